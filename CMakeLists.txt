@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.25)
+project(exac VERSION 0.1.0 LANGUAGES CXX)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(Defaults)      # build type, C++17, ccache
+include(Warnings)      # exac_warnings INTERFACE target
+include(Dependencies)  # LibTorch, Eigen, CLI11, fmt, nlohmann_json, toml++, Boost.Math
+
+option(EXAC_BUILD_TESTS "Build the GoogleTest suites and CLI tests" ON)
+option(EXAC_BUILD_BENCHMARKS "Build the Google Benchmark programs under tests/bench" OFF)
+option(EXAC_PCH "Precompile the LibTorch headers" ON)
+
+# envs/: plain C++, no LibTorch.
+add_library(exac_envs STATIC envs/cartpole.cpp envs/registry.cpp envs/vector_env.cpp)
+add_library(exac::envs ALIAS exac_envs)
+target_include_directories(exac_envs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exac_envs PRIVATE exac_warnings)
+
+# models/: torch::nn modules.
+add_library(exac_models STATIC models/baseline.cpp models/factory.cpp)
+add_library(exac::models ALIAS exac_models)
+target_include_directories(exac_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE exac_warnings)
+
+# src/: configs, files, training, evaluation.
+add_library(exac_core STATIC
+  src/io/config.cpp src/io/files.cpp
+  src/rl/returns.cpp src/rl/evaluate.cpp src/rl/checkpoint.cpp src/rl/trainer.cpp
+  src/rl/run_directory.cpp)
+add_library(exac::core ALIAS exac_core)
+target_include_directories(exac_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exac_core
+  PUBLIC exac::envs exac::models nlohmann_json::nlohmann_json fmt::fmt
+  PRIVATE tomlplusplus::tomlplusplus exac_warnings)
+if(EXAC_PCH)
+  target_precompile_headers(exac_core PRIVATE <torch/torch.h> <nlohmann/json.hpp>)
+endif()
+
+# tools/: the exac program (no LibTorch headers: it compiles fast).
+add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
+  tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp)
+target_link_libraries(exac PRIVATE exac::core CLI11::CLI11 fmt::fmt exac_warnings)
+
+if(EXAC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(EXAC_BUILD_BENCHMARKS)
+  add_subdirectory(tests/bench)
+endif()

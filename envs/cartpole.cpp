@@ -1,0 +1,205 @@
+#include "envs/cartpole.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+#include <stdexcept>
+
+namespace exac::envs {
+namespace {
+constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
+
+void require(bool ok, const std::string& message) {
+  if (!ok) throw std::invalid_argument(message);
+}
+}  // namespace
+
+std::vector<Regime> parse_regimes(const std::string& text) {
+  std::vector<Regime> out;
+  std::stringstream entries(text);
+  std::string entry;
+  while (std::getline(entries, entry, ';')) {
+    if (entry.find_first_not_of(" \t") == std::string::npos) continue;
+    const auto colon = entry.find(':');
+    const auto eq = entry.find('=');
+    require(colon != std::string::npos && eq != std::string::npos && colon < eq,
+            "regime '" + entry + "': expected EPISODE:PARAM=VALUE");
+    Regime r;
+    std::string ep = entry.substr(0, colon);
+    r.param = entry.substr(colon + 1, eq - colon - 1);
+    std::string val = entry.substr(eq + 1);
+    char* end = nullptr;
+    r.episode = std::strtoll(ep.c_str(), &end, 10);
+    require(!ep.empty() && *end == '\0' && r.episode >= 0,
+            "regime '" + entry + "': episode must be a non-negative integer");
+    r.value = std::strtod(val.c_str(), &end);
+    require(!val.empty() && *end == '\0' && std::isfinite(r.value) && r.value > 0,
+            "regime '" + entry + "': value must be a positive number");
+    require(r.param == "masspole" || r.param == "length" || r.param == "force_mag",
+            "regime '" + entry + "': parameter must be masspole, length or force_mag");
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::string format_regimes(const std::vector<Regime>& regimes) {
+  std::string out;
+  for (size_t i = 0; i < regimes.size(); ++i) {
+    char buf[64];
+    const auto res = std::to_chars(buf, buf + sizeof(buf), regimes[i].value);
+    out += (i ? ";" : "") + std::to_string(regimes[i].episode) + ":" + regimes[i].param + "=" +
+           std::string(buf, res.ptr);
+  }
+  return out;
+}
+
+void CartPoleOptions::validate() const {
+  auto finite_nonneg = [](double v, const char* name) {
+    require(std::isfinite(v) && v >= 0,
+            std::string(name) + " must be a finite number >= 0, got " + std::to_string(v));
+  };
+  finite_nonneg(noise_std, "noise_std");
+  finite_nonneg(perturb_pos_amp, "perturb_pos_amp");
+  finite_nonneg(perturb_vel_amp, "perturb_vel_amp");
+  finite_nonneg(perturb_freq_min, "perturb_freq_min");
+  finite_nonneg(perturb_freq_max, "perturb_freq_max");
+  finite_nonneg(drag_coef, "drag_coef");
+  require(perturb_freq_min <= perturb_freq_max,
+          "perturb_freq_min must be <= perturb_freq_max, got " + std::to_string(perturb_freq_min) +
+              " > " + std::to_string(perturb_freq_max));
+  require(max_episode_steps > 0,
+          "max_episode_steps must be > 0, got " + std::to_string(max_episode_steps));
+}
+
+CartPole::CartPole(CartPoleOptions options, uint64_t seed)
+    : options_(std::move(options)), rng_(seed) {
+  options_.validate();
+}
+
+std::array<double, 2> CartPole::offset(int64_t k) const {
+  if (options_.perturb_pos_amp == 0.0 && options_.perturb_vel_amp == 0.0) return {0.0, 0.0};
+  const double s = std::sin(kTwoPi * state_.frequency * static_cast<double>(k) * kTau);
+  return {options_.perturb_pos_amp * s, options_.perturb_vel_amp * s};
+}
+
+void CartPole::apply_regimes() {
+  masspole_ = kMassPole;
+  length_ = kHalfLength;
+  force_mag_ = kForceMag;
+  for (const auto& r : options_.regimes) {
+    if (r.episode > state_.episodes) continue;
+    if (r.param == "masspole") masspole_ = r.value;
+    if (r.param == "length") length_ = r.value;
+    if (r.param == "force_mag") force_mag_ = r.value;
+  }
+  total_mass_ = masspole_ + kMassCart;
+  polemass_length_ = masspole_ * length_;
+}
+
+void CartPole::begin_episode() {
+  apply_regimes();
+  state_.steps = 0;
+  state_.needs_reset = false;
+  // Drawn on every reset (even with perturbations off) so that switching an
+  // option does not shift the rest of the random stream.
+  state_.frequency = rng_.uniform(options_.perturb_freq_min, options_.perturb_freq_max);
+  ++state_.episodes;
+}
+
+void CartPole::reset(uint64_t seed, float* observation) {
+  rng_.seed_with(seed);
+  reset(observation);
+}
+
+void CartPole::reset(float* observation) {
+  for (auto& v : state_.physical) v = rng_.uniform(-0.05, 0.05);
+  begin_episode();
+  observe(observation);
+}
+
+void CartPole::reset_to(const std::array<double, 4>& physical, float* observation) {
+  for (double v : physical)
+    require(std::isfinite(v), "initial state must be finite, got " + std::to_string(v));
+  state_.physical = physical;
+  begin_episode();
+  observe(observation);
+}
+
+StepResult CartPole::step(int action, float* observation) {
+  if (state_.needs_reset)
+    throw std::logic_error(state_.episodes == 0
+                               ? "CartPole: step() called before reset()"
+                               : "CartPole: step() called after the episode ended; call reset()");
+  if (action != 0 && action != 1)
+    throw std::invalid_argument("CartPole: action must be 0 or 1, got " + std::to_string(action));
+
+  auto& [x, x_dot, theta, theta_dot] = state_.physical;
+  double force = action == 1 ? force_mag_ : -force_mag_;
+  force += -options_.drag_coef * x_dot * std::abs(x_dot);  // non-linear drag joins F
+
+  const double costheta = std::cos(theta);
+  const double sintheta = std::sin(theta);
+  const double temp = (force + polemass_length_ * (theta_dot * theta_dot) * sintheta) / total_mass_;
+  const double thetaacc = (kGravity * sintheta - costheta * temp) /
+                          (length_ * (4.0 / 3.0 - masspole_ * (costheta * costheta) / total_mass_));
+  const double xacc = temp - polemass_length_ * thetaacc * costheta / total_mass_;
+  x = x + kTau * x_dot;  // Euler, as Gymnasium's default kinematics_integrator
+  x_dot = x_dot + kTau * xacc;
+  theta = theta + kTau * theta_dot;
+  theta_dot = theta_dot + kTau * thetaacc;
+
+  // Periodic perturbation as a bounded offset: the offset of the previous
+  // step is taken out and the current one put in, so the injected terms
+  // telescope and the state never carries more than one offset, |P(t)| <= A.
+  const auto prev = offset(state_.steps);
+  ++state_.steps;
+  const auto cur = offset(state_.steps);
+  x += cur[0] - prev[0];
+  x_dot += cur[1] - prev[1];
+
+  StepResult r;
+  r.reward = 1.0;
+  r.terminated = x < -kXThreshold || x > kXThreshold || theta < -kThetaThreshold ||
+                 theta > kThetaThreshold;
+  r.truncated = state_.steps >= options_.max_episode_steps;
+  state_.needs_reset = r.terminated || r.truncated;
+  observe(observation);
+  return r;
+}
+
+void CartPole::observe(float* observation) {
+  const auto& s = state_.physical;
+  const double sigma = options_.noise_std;
+  auto noisy = [&](double v) {
+    return static_cast<float>(sigma > 0.0 ? v + sigma * rng_.normal() : v);
+  };
+  if (options_.mask_velocity) {
+    observation[0] = noisy(s[0]);
+    observation[1] = noisy(s[2]);
+  } else {
+    for (int i = 0; i < 4; ++i) observation[i] = noisy(s[i]);
+  }
+}
+
+CartPole::State CartPole::state() const {
+  State st = state_;
+  st.rng = rng_.state();
+  return st;
+}
+
+void CartPole::set_state(const State& state) {
+  state_ = state;
+  rng_.set_state(state.rng);
+  if (state_.episodes > 0) {
+    // Parameters of the episode in progress: regimes are applied at the
+    // reset that started it, when the count was one lower.
+    --state_.episodes;
+    apply_regimes();
+    ++state_.episodes;
+  } else {
+    apply_regimes();
+  }
+}
+
+}  // namespace exac::envs

@@ -1,0 +1,110 @@
+#pragma once
+// CartPole-v1 with Gymnasium's exact semantics, plus the eXActor-Critic
+// paper's modifications (observation noise, periodic perturbations, non-linear
+// drag) and two of exac's own (velocity masking, a regime schedule).
+// Reference: gymnasium/envs/classic_control/cartpole.py; equations and order
+// of operations in shared/DESIGN.md section 1.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "envs/rng.hpp"
+
+namespace exac::envs {
+
+// Physical constants of Gymnasium's CartPole-v1.
+inline constexpr double kGravity = 9.8;
+inline constexpr double kMassCart = 1.0;
+inline constexpr double kMassPole = 0.1;
+inline constexpr double kHalfLength = 0.5;  // "length" in Gymnasium: half the pole
+inline constexpr double kForceMag = 10.0;
+inline constexpr double kTau = 0.02;  // seconds between state updates
+inline constexpr double kThetaThreshold = 12.0 * 2.0 * 3.14159265358979323846 / 360.0;
+inline constexpr double kXThreshold = 2.4;
+inline constexpr int kNumActions = 2;
+
+// A parameter change that takes effect from a given episode on (counting the
+// resets of one env, 0-based). Non-stationarity across episodes.
+struct Regime {
+  int64_t episode = 0;
+  std::string param;  // "masspole", "length" or "force_mag"
+  double value = 0.0;
+};
+
+// Parses "EPISODE:PARAM=VALUE;EPISODE:PARAM=VALUE" (empty string: none).
+// Throws std::invalid_argument naming the bad entry.
+std::vector<Regime> parse_regimes(const std::string& text);
+std::string format_regimes(const std::vector<Regime>& regimes);
+
+struct CartPoleOptions {
+  double noise_std = 0.0;         // sigma of Gaussian noise added to each observation
+  double perturb_pos_amp = 0.0;   // A of P(t) = A sin(2 pi f t) on cart position (m)
+  double perturb_vel_amp = 0.0;   // A of P(t) on cart velocity (m/s)
+  double perturb_freq_min = 0.1;  // f ~ U[min, max] Hz, drawn per episode
+  double perturb_freq_max = 1.0;
+  double drag_coef = 0.0;         // C_d of F_d = -C_d v |v| (N s^2 / m^2)
+  bool mask_velocity = false;     // observe only (x, theta)
+  int64_t max_episode_steps = 500;
+  std::vector<Regime> regimes;
+  void validate() const;  // throws std::invalid_argument naming the option
+};
+
+struct StepResult {
+  double reward = 0.0;
+  bool terminated = false;
+  bool truncated = false;
+};
+
+class CartPole {
+ public:
+  // Everything needed to continue an episode exactly (checkpoints).
+  struct State {
+    std::array<double, 4> physical{};  // x, x_dot, theta, theta_dot (perturbation included)
+    int64_t steps = 0;                 // steps taken in the current episode
+    int64_t episodes = 0;              // resets so far
+    double frequency = 0.0;            // perturbation frequency of this episode (Hz)
+    bool needs_reset = true;
+    Rng::State rng;
+  };
+
+  explicit CartPole(CartPoleOptions options = {}, uint64_t seed = 0);
+
+  int observation_size() const { return options_.mask_velocity ? 2 : 4; }
+  const CartPoleOptions& options() const { return options_; }
+
+  // Reseeds the generator (as Gymnasium's reset(seed=...)), then resets.
+  void reset(uint64_t seed, float* observation);
+  // Resets with the generator as it is: x, x_dot, theta, theta_dot ~ U(-0.05, 0.05).
+  void reset(float* observation);
+  // Resets with the physical state given instead of drawn (the rest as reset()).
+  void reset_to(const std::array<double, 4>& physical, float* observation);
+
+  // action in {0, 1}; writes observation_size() floats.
+  // Throws std::logic_error before reset or after the episode ended.
+  StepResult step(int action, float* observation);
+
+  const std::array<double, 4>& physical_state() const { return state_.physical; }
+  State state() const;
+  void set_state(const State& state);
+
+  // Current (possibly regime-changed) physical parameters.
+  double masspole() const { return masspole_; }
+  double length() const { return length_; }
+  double force_mag() const { return force_mag_; }
+
+ private:
+  void begin_episode();
+  void apply_regimes();
+  void observe(float* observation);
+  // Bounded perturbation offset at step k of the episode: [position, velocity].
+  std::array<double, 2> offset(int64_t k) const;
+
+  CartPoleOptions options_;
+  State state_;
+  Rng rng_;
+  double masspole_ = kMassPole, length_ = kHalfLength, force_mag_ = kForceMag;
+  double total_mass_ = kMassPole + kMassCart, polemass_length_ = kMassPole * kHalfLength;
+};
+
+}  // namespace exac::envs

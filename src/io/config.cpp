@@ -1,0 +1,280 @@
+#include "src/io/config.hpp"
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <toml++/toml.h>
+#include <variant>
+
+namespace exac::io {
+namespace {
+
+using FieldPtr = std::variant<int64_t*, double*, bool*, std::string*>;
+
+struct Field {
+  const char* key;
+  const char* help;
+  FieldPtr ptr;
+};
+
+std::vector<Field> fields(Config& c) {
+  auto& m = c.model;
+  auto& t = c.train;
+  return {
+      {"env.name", "environment name (see `exac envs`)", &c.env.name},
+      {"model.kind", "model family: baseline (MLP actor and critic)", &m.kind},
+      {"model.hidden", "hidden units per layer", &m.hidden},
+      {"model.layers", "hidden layers of the actor and of the critic", &m.layers},
+      {"model.activation", "tanh | relu", &m.activation},
+      {"train.algorithm", "episodic (paper: Monte-Carlo returns, one env) | a2c (GAE over a VectorEnv)",
+       &t.algorithm},
+      {"train.episodes", "stop at the first update after this many finished episodes", &t.episodes},
+      {"train.seed", "seed: env i gets seed + i; LibTorch and action sampling derive from it", &t.seed},
+      {"train.num_envs", "a2c: parallel environments", &t.num_envs},
+      {"train.n_steps", "a2c: steps per environment per update", &t.n_steps},
+      {"train.gamma", "discount factor (eq. 21)", &t.gamma},
+      {"train.gae_lambda", "a2c: GAE lambda (1 = n-step Monte-Carlo)", &t.gae_lambda},
+      {"train.lr", "Adam learning rate", &t.lr},
+      {"train.entropy_coef", "entropy bonus weight", &t.entropy_coef},
+      {"train.value_coef", "critic loss weight (eq. 24)", &t.value_coef},
+      {"train.max_grad_norm", "global gradient-norm clip (0 = off)", &t.max_grad_norm},
+      {"train.normalize_advantages", "z-score advantages in each update", &t.normalize_advantages},
+      {"train.eval_every", "greedy evaluation every this many episodes (0 = never)", &t.eval_every},
+      {"train.eval_episodes", "episodes per periodic evaluation", &t.eval_episodes},
+      {"train.stop_reward", "stop once an evaluation mean reaches this (0 = off)", &t.stop_reward},
+      {"train.threads", "LibTorch intra-op threads", &t.threads},
+      {"train.device", "cpu | cuda", &t.device},
+      {"train.checkpoint_every_s", "write latest.pt at most this often, in seconds (and at the end)",
+       &t.checkpoint_every_s},
+  };
+}
+
+std::string fmt_double(double v) {
+  // Shortest text that reads back as the same double.
+  char buf[64];
+  const auto res = std::to_chars(buf, buf + sizeof(buf), v);
+  std::string s(buf, res.ptr);
+  // TOML needs a '.' or exponent to read the value back as a float.
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+std::string to_text(const FieldPtr& p) {
+  return std::visit(
+      [](auto* v) -> std::string {
+        using T = std::decay_t<decltype(*v)>;
+        if constexpr (std::is_same_v<T, int64_t>) return std::to_string(*v);
+        else if constexpr (std::is_same_v<T, double>) return fmt_double(*v);
+        else if constexpr (std::is_same_v<T, bool>) return *v ? "true" : "false";
+        else return *v;
+      },
+      p);
+}
+
+FieldType type_of(const FieldPtr& p) {
+  switch (p.index()) {
+    case 0: return FieldType::kInt;
+    case 1: return FieldType::kDouble;
+    case 2: return FieldType::kBool;
+    default: return FieldType::kString;
+  }
+}
+
+void parse_into(const FieldPtr& p, const std::string& key, const std::string& text) {
+  std::visit(
+      [&](auto* v) {
+        using T = std::decay_t<decltype(*v)>;
+        errno = 0;
+        char* end = nullptr;
+        if constexpr (std::is_same_v<T, int64_t>) {
+          const long long x = std::strtoll(text.c_str(), &end, 10);
+          if (text.empty() || *end != '\0' || errno == ERANGE)
+            throw UsageError(key + ": expected an integer, got '" + text + "'");
+          *v = x;
+        } else if constexpr (std::is_same_v<T, double>) {
+          const double x = std::strtod(text.c_str(), &end);
+          if (text.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(x))
+            throw UsageError(key + ": expected a number, got '" + text + "'");
+          *v = x;
+        } else if constexpr (std::is_same_v<T, bool>) {
+          if (text == "true" || text == "1") *v = true;
+          else if (text == "false" || text == "0") *v = false;
+          else throw UsageError(key + ": expected true or false, got '" + text + "'");
+        } else {
+          *v = text;
+        }
+      },
+      p);
+}
+
+bool is_env_option(const std::string& key) {
+  if (key.rfind("env.", 0) != 0) return false;
+  const std::string name = key.substr(4);
+  for (const auto& o : envs::option_specs())
+    if (o.key == name) return true;
+  return false;
+}
+
+void require(bool ok, const std::string& message) {
+  if (!ok) throw UsageError(message);
+}
+
+}  // namespace
+
+void Config::validate() const {
+  try {
+    (void)env.resolve();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  const auto& t = train;
+  require(model.hidden > 0, "model.hidden must be > 0, got " + std::to_string(model.hidden));
+  require(model.layers > 0, "model.layers must be > 0, got " + std::to_string(model.layers));
+  require(model.activation == "tanh" || model.activation == "relu",
+          "model.activation must be tanh or relu, got '" + model.activation + "'");
+  require(t.algorithm == "episodic" || t.algorithm == "a2c",
+          "train.algorithm must be episodic or a2c, got '" + t.algorithm + "'");
+  require(t.episodes > 0, "train.episodes must be > 0, got " + std::to_string(t.episodes));
+  require(t.seed >= 0, "train.seed must be >= 0, got " + std::to_string(t.seed));
+  require(t.num_envs > 0 && t.num_envs <= 4096,
+          "train.num_envs must be in [1, 4096], got " + std::to_string(t.num_envs));
+  require(t.n_steps > 0, "train.n_steps must be > 0, got " + std::to_string(t.n_steps));
+  require(t.gamma > 0 && t.gamma <= 1, "train.gamma must be in (0, 1], got " + fmt_double(t.gamma));
+  require(t.gae_lambda >= 0 && t.gae_lambda <= 1,
+          "train.gae_lambda must be in [0, 1], got " + fmt_double(t.gae_lambda));
+  require(t.lr > 0, "train.lr must be > 0, got " + fmt_double(t.lr));
+  require(t.entropy_coef >= 0, "train.entropy_coef must be >= 0, got " + fmt_double(t.entropy_coef));
+  require(t.value_coef >= 0, "train.value_coef must be >= 0, got " + fmt_double(t.value_coef));
+  require(t.max_grad_norm >= 0,
+          "train.max_grad_norm must be >= 0, got " + fmt_double(t.max_grad_norm));
+  require(t.eval_every >= 0, "train.eval_every must be >= 0, got " + std::to_string(t.eval_every));
+  require(t.eval_episodes > 0,
+          "train.eval_episodes must be > 0, got " + std::to_string(t.eval_episodes));
+  require(t.stop_reward >= 0, "train.stop_reward must be >= 0, got " + fmt_double(t.stop_reward));
+  require(t.threads > 0 && t.threads <= 256,
+          "train.threads must be in [1, 256], got " + std::to_string(t.threads));
+  require(t.device == "cpu" || t.device == "cuda",
+          "train.device must be cpu or cuda, got '" + t.device + "'");
+  require(t.checkpoint_every_s >= 0,
+          "train.checkpoint_every_s must be >= 0, got " + fmt_double(t.checkpoint_every_s));
+}
+
+std::vector<FieldInfo> config_fields() {
+  Config defaults;
+  std::vector<FieldInfo> out;
+  for (const auto& f : fields(defaults)) out.push_back({f.key, type_of(f.ptr), f.help, to_text(f.ptr)});
+  for (const auto& o : envs::option_specs()) {
+    FieldType t = o.type == envs::OptionType::kDouble ? FieldType::kDouble
+                  : o.type == envs::OptionType::kInt  ? FieldType::kInt
+                  : o.type == envs::OptionType::kBool ? FieldType::kBool
+                                                      : FieldType::kString;
+    out.push_back({"env." + o.key, t, o.help + " (default: per environment)", ""});
+  }
+  return out;
+}
+
+void set_field(Config& config, const std::string& key, const std::string& text) {
+  if (is_env_option(key)) {
+    config.env.overrides[key.substr(4)] = text;
+    return;
+  }
+  for (const auto& f : fields(config)) {
+    if (key == f.key) {
+      parse_into(f.ptr, key, text);
+      return;
+    }
+  }
+  throw UsageError("unknown config key '" + key + "'");
+}
+
+std::string get_field(const Config& config, const std::string& key) {
+  if (is_env_option(key)) return envs::option_value(config.env.resolve(), key.substr(4));
+  Config copy = config;
+  for (const auto& f : fields(copy))
+    if (key == f.key) return to_text(f.ptr);
+  throw UsageError("unknown config key '" + key + "'");
+}
+
+Config load_config_file(const std::string& path, Config base) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UsageError("cannot read config file '" + path + "'");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  toml::table table;
+  try {
+    table = toml::parse(buffer.str(), path);
+  } catch (const toml::parse_error& e) {
+    const auto& where = e.source().begin;
+    throw UsageError("config file '" + path + "' line " + std::to_string(where.line) + ", column " +
+                     std::to_string(where.column) + ": " + std::string(e.description()));
+  }
+  for (const auto& [section, node] : table) {
+    const std::string sec(section.str());
+    if (sec != "env" && sec != "model" && sec != "train")
+      throw UsageError("config file '" + path + "': unknown section or key '" + sec +
+                       "' (expected [env], [model], [train])");
+    const auto* sub = node.as_table();
+    if (!sub) throw UsageError("config file '" + path + "': '" + sec + "' must be a table");
+    for (const auto& [name, value] : *sub) {
+      const std::string key = sec + "." + std::string(name.str());
+      std::string text;
+      if (auto s = value.value_exact<std::string>()) text = *s;
+      else if (auto i = value.value_exact<int64_t>()) text = std::to_string(*i);
+      else if (auto d = value.value_exact<double>()) text = fmt_double(*d);
+      else if (auto b = value.value_exact<bool>()) text = *b ? "true" : "false";
+      else throw UsageError("config file '" + path + "': " + key + " must be a string, number or boolean");
+      try {
+        set_field(base, key, text);
+      } catch (const UsageError& e) {
+        throw UsageError("config file '" + path + "': " + e.what());
+      }
+    }
+  }
+  return base;
+}
+
+namespace {
+std::string toml_value(FieldType type, const std::string& text) {
+  if (type != FieldType::kString) return text;
+  nlohmann::json j = text;  // JSON string escaping is valid TOML basic-string escaping
+  return j.dump();
+}
+}  // namespace
+
+std::string to_toml(const Config& config) {
+  std::ostringstream out;
+  out << "# exac resolved configuration: every key, as the run used it.\n";
+  for (const std::string sec : {"env", "model", "train"}) {
+    out << (sec == "env" ? "" : "\n") << '[' << sec << "]\n";
+    for (const auto& f : config_fields()) {
+      if (f.key.compare(0, sec.size() + 1, sec + ".") != 0) continue;
+      out << "# " << f.help << '\n'
+          << f.key.substr(sec.size() + 1) << " = " << toml_value(f.type, get_field(config, f.key)) << '\n';
+    }
+  }
+  return out.str();
+}
+
+std::string to_json(const Config& config) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& f : config_fields()) {
+    const std::string sec = f.key.substr(0, f.key.find('.'));
+    const std::string name = f.key.substr(f.key.find('.') + 1);
+    j[sec][name] = get_field(config, f.key);
+  }
+  return j.dump();
+}
+
+Config from_json(const std::string& json_text) {
+  Config c;
+  const auto j = nlohmann::json::parse(json_text);
+  for (const auto& [sec, obj] : j.items())
+    for (const auto& [name, value] : obj.items()) set_field(c, sec + "." + name, value.get<std::string>());
+  return c;
+}
+
+}  // namespace exac::io

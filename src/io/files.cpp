@@ -1,0 +1,122 @@
+#include "src/io/files.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <array>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace exac::io {
+namespace {
+constexpr char kMagic[8] = {'E', 'X', 'A', 'C', 'C', 'K', 'P', 'T'};
+
+template <typename T>
+void put(std::string& out, T v) {
+  for (size_t i = 0; i < sizeof(T); ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+template <typename T>
+T get(const std::string& in, size_t at) {
+  T v = 0;
+  for (size_t i = 0; i < sizeof(T); ++i)
+    v |= static_cast<T>(static_cast<unsigned char>(in[at + i])) << (8 * i);
+  return v;
+}
+}  // namespace
+
+void write_file_atomic(const std::string& path, const std::string& data) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write '" + path + "': " + std::strerror(errno));
+  size_t done = 0;
+  while (done < data.size()) {
+    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int err = errno;
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      throw std::runtime_error("cannot write '" + path + "': " + std::strerror(err));
+    }
+    done += static_cast<size_t>(n);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw std::runtime_error("cannot write '" + path + "': " + std::strerror(err));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw std::runtime_error("cannot write '" + path + "': " + std::strerror(err));
+  }
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read '" + path + "': " + std::strerror(errno));
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) throw std::runtime_error("cannot read '" + path + "'");
+  return buffer.str();
+}
+
+uint32_t crc32(const void* data, size_t size, uint32_t crc) {
+  static const std::array<uint32_t, 256> table = [] {
+    std::array<uint32_t, 256> t{};
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  const auto* p = static_cast<const unsigned char*>(data);
+  crc = ~crc;
+  for (size_t i = 0; i < size; ++i) crc = table[(crc ^ p[i]) & 0xff] ^ (crc >> 8);
+  return ~crc;
+}
+
+std::string encode_checkpoint(const CheckpointBlob& blob) {
+  std::string out(kMagic, sizeof(kMagic));
+  put<uint32_t>(out, kCheckpointFormatVersion);
+  put<uint64_t>(out, blob.header.size());
+  out += blob.header;
+  put<uint64_t>(out, blob.payload.size());
+  out += blob.payload;
+  put<uint32_t>(out, crc32(out.data(), out.size()));
+  return out;
+}
+
+CheckpointBlob decode_checkpoint(const std::string& bytes, const std::string& path) {
+  auto fail = [&](const std::string& what) {
+    throw std::runtime_error("checkpoint '" + path + "': " + what);
+  };
+  if (bytes.empty()) fail("file is empty");
+  if (bytes.size() < sizeof(kMagic) || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
+    fail("not an exac checkpoint (bad magic bytes)");
+  constexpr size_t kFixed = sizeof(kMagic) + 4 + 8;
+  if (bytes.size() < kFixed) fail("truncated");
+  const uint32_t version = get<uint32_t>(bytes, sizeof(kMagic));
+  const uint64_t header_size = get<uint64_t>(bytes, sizeof(kMagic) + 4);
+  if (header_size > bytes.size() - kFixed) fail("truncated (or corrupted header size)");
+  const size_t payload_at = kFixed + header_size + 8;
+  if (bytes.size() < payload_at) fail("truncated");
+  const uint64_t payload_size = get<uint64_t>(bytes, kFixed + header_size);
+  if (payload_size > bytes.size() - payload_at || bytes.size() - payload_at - payload_size < 4)
+    fail("truncated (or corrupted payload size)");
+  const size_t crc_at = payload_at + payload_size;
+  if (bytes.size() != crc_at + 4) fail("has trailing bytes after the checksum");
+  if (crc32(bytes.data(), crc_at) != get<uint32_t>(bytes, crc_at))
+    fail("checksum mismatch: the file is corrupted");
+  if (version != kCheckpointFormatVersion)
+    fail("format version " + std::to_string(version) + " is not supported (this exac reads " +
+         std::to_string(kCheckpointFormatVersion) + ")");
+  return {bytes.substr(kFixed, header_size), bytes.substr(payload_at, payload_size)};
+}
+
+}  // namespace exac::io

@@ -1,0 +1,76 @@
+#include "src/rl/evaluate.hpp"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+
+namespace exac::rl {
+
+void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out) {
+  for (int64_t r = 0; r < rows; ++r) {
+    const double u = rng.uniform();
+    double cum = 0.0;
+    int a = static_cast<int>(actions - 1);
+    for (int64_t k = 0; k < actions; ++k) {
+      cum += probs[r * actions + k];
+      if (u < cum) {
+        a = static_cast<int>(k);
+        break;
+      }
+    }
+    out[r] = a;
+  }
+}
+
+std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
+                                  const envs::EnvSettings& env, int64_t episodes, uint64_t seed,
+                                  bool sample, uint64_t sample_seed, const torch::Device& device) {
+  constexpr int64_t kChunk = 256;
+  const bool was_training = model.is_training();
+  model.eval();
+  torch::NoGradGuard no_grad;
+  std::vector<double> rewards(episodes, 0.0);
+  envs::Rng rng(sample_seed);
+  const int64_t num_actions = model.spec().num_actions;
+  for (int64_t first = 0; first < episodes; first += kChunk) {
+    const int64_t b = std::min(kChunk, episodes - first);
+    std::vector<envs::CartPole> pool;
+    pool.reserve(b);
+    const int f = envs::CartPole(env.options).observation_size();
+    std::vector<float> raw(b * f), obs(b * f);
+    std::vector<uint8_t> done(b, 0);
+    for (int64_t i = 0; i < b; ++i) {
+      pool.emplace_back(env.options);
+      pool.back().reset(seed + static_cast<uint64_t>(first + i), raw.data() + i * f);
+    }
+    std::vector<int> actions(b, 0);
+    const torch::Tensor mask = torch::ones({b, 1}, torch::TensorOptions().device(device));
+    int64_t active = b;
+    while (active > 0) {
+      if (normalizer != nullptr) normalizer->normalize(raw.data(), obs.data(), static_cast<int>(b));
+      else obs = raw;
+      torch::Tensor x = torch::from_blob(obs.data(), {b, 1, f}).to(device);
+      const auto out = model.forward(x, mask);
+      if (sample) {
+        const torch::Tensor probs = torch::softmax(out.logits, -1).to(torch::kCPU).contiguous();
+        sample_actions(probs.data_ptr<float>(), b, num_actions, rng, actions.data());
+      } else {
+        const torch::Tensor best = out.logits.argmax(-1).to(torch::kCPU).to(torch::kInt32).contiguous();
+        std::copy(best.data_ptr<int>(), best.data_ptr<int>() + b, actions.begin());
+      }
+      for (int64_t i = 0; i < b; ++i) {
+        if (done[i]) continue;
+        const auto r = pool[i].step(actions[i], raw.data() + i * f);
+        rewards[first + i] += r.reward;
+        if (r.terminated || r.truncated) {
+          done[i] = 1;
+          --active;
+        }
+      }
+    }
+  }
+  if (was_training) model.train();
+  return rewards;
+}
+
+}  // namespace exac::rl

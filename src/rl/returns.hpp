@@ -1,0 +1,30 @@
+#pragma once
+// Returns and advantages as free functions on plain arrays, time-major
+// [T, N] (index t * N + i), so that they can be checked against worked
+// examples without LibTorch.
+#include <cstdint>
+#include <vector>
+
+namespace exac::rl {
+
+// eq. 21: R_t = r_t + gamma R_{t+1}, with R_T = bootstrap (V(s_T) when the
+// episode was truncated, 0 when it terminated).
+std::vector<float> discounted_returns(const std::vector<float>& rewards, double gamma,
+                                      double bootstrap = 0.0);
+
+// GAE(lambda) (Schulman et al. 2016):
+//   delta_t = r_t + gamma * (1 - terminated_t) * next_value_t - value_t
+//   A_t     = delta_t + gamma * lambda * (1 - ended_t) * A_{t+1}
+// next_value_t is V(s_{t+1}); where an episode ended at t it is V of the
+// final observation (bootstraps a truncation; ignored on termination).
+// ended_t = terminated_t or truncated_t cuts the recursion. returns = A + V.
+// With lambda = 1 and a whole episode this is eq. 22: R_t - V(s_t).
+void gae(int64_t steps, int64_t envs, double gamma, double lambda, const float* rewards,
+         const float* values, const float* next_values, const uint8_t* terminated,
+         const uint8_t* ended, float* advantages, float* returns);
+
+// z-score in place: (x - mean) / (std + eps), population std. A single
+// element or a constant vector becomes zeros.
+void zscore(float* x, int64_t n, double eps = 1e-8);
+
+}  // namespace exac::rl

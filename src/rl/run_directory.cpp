@@ -1,0 +1,126 @@
+#include "src/rl/run_directory.hpp"
+
+#include <filesystem>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "src/io/files.hpp"
+#include "src/version.hpp"
+
+namespace exac::rl {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr const char* kMetricsHeader = "episode,env_steps,reward,length,wall_s";
+constexpr const char* kUpdatesHeader =
+    "update,env_steps,policy_loss,value_loss,entropy,grad_norm,explained_variance";
+constexpr const char* kEvalsHeader = "episode,env_steps,mean_reward,std_reward,best";
+
+// Keeps the header and the first `rows` data rows (a run resumed from a
+// checkpoint continues exactly where the checkpoint was taken).
+void cut_csv(const std::string& path, const char* header, int64_t rows) {
+  std::string kept = std::string(header) + "\n";
+  if (fs::exists(path)) {
+    std::istringstream in(io::read_file(path));
+    std::string line;
+    std::getline(in, line);
+    for (int64_t k = 0; k < rows && std::getline(in, line); ++k) kept += line + "\n";
+  }
+  io::write_file_atomic(path, kept);
+}
+
+std::ofstream open_append(const std::string& path) {
+  std::ofstream out(path, std::ios::app);
+  if (!out) throw std::runtime_error("cannot write '" + path + "'");
+  return out;
+}
+
+}  // namespace
+
+RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resuming)
+    : dir_(std::move(dir)), every_s_(trainer.config().train.checkpoint_every_s) {
+  std::error_code ec;
+  if (!resuming) {
+    if (fs::exists(path("config.toml")) || fs::exists(path("latest.pt")))
+      throw io::UsageError("run directory '" + dir_ +
+                           "' already holds a run; continue it with --resume " + dir_ +
+                           " or choose another --out");
+    fs::create_directories(dir_, ec);
+    if (ec) throw std::runtime_error("cannot create run directory '" + dir_ + "': " + ec.message());
+    io::write_file_atomic(path("config.toml"), io::to_toml(trainer.config()));
+  }
+  const Progress p = trainer.progress();
+  cut_csv(path("metrics.csv"), kMetricsHeader, resuming ? p.episodes : 0);
+  cut_csv(path("updates.csv"), kUpdatesHeader, resuming ? p.updates : 0);
+  cut_csv(path("evals.csv"), kEvalsHeader, resuming ? p.evals : 0);
+  metrics_ = open_append(path("metrics.csv"));
+  updates_ = open_append(path("updates.csv"));
+  evals_ = open_append(path("evals.csv"));
+  last_checkpoint_ = std::chrono::steady_clock::now();
+}
+
+void RunDirectory::on_episode(const EpisodeRecord& r) {
+  metrics_ << fmt::format("{},{},{},{},{:.3f}\n", r.episode, r.env_steps, r.reward, r.length, r.wall_s);
+}
+
+void RunDirectory::on_update(const UpdateRecord& r) {
+  updates_ << fmt::format("{},{},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", r.update, r.env_steps,
+                          r.policy_loss, r.value_loss, r.entropy, r.grad_norm, r.explained_variance);
+}
+
+void RunDirectory::on_eval(const EvalRecord& r, const Trainer& trainer) {
+  evals_ << fmt::format("{},{},{},{:.6g},{}\n", r.episode, r.env_steps, r.mean_reward, r.std_reward,
+                        r.improved ? 1 : 0);
+  if (r.improved) trainer.save_checkpoint(path("best.pt"));
+}
+
+void RunDirectory::checkpoint(const Trainer& trainer) {
+  metrics_.flush();
+  updates_.flush();
+  evals_.flush();
+  if (!metrics_ || !updates_ || !evals_) throw std::runtime_error("cannot write the CSV files in '" + dir_ + "'");
+  trainer.save_checkpoint(path("latest.pt"));
+  last_checkpoint_ = std::chrono::steady_clock::now();
+}
+
+void RunDirectory::on_iteration(const Trainer& trainer) {
+  const double since =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint_).count();
+  if (since >= every_s_) checkpoint(trainer);
+}
+
+void RunDirectory::finish(const Trainer& trainer, Trainer::Outcome outcome) {
+  checkpoint(trainer);
+  const Progress p = trainer.progress();
+  const auto& c = trainer.config();
+  nlohmann::json s;
+  s["exac_version"] = kVersion;
+  s["status"] = outcome == Trainer::Outcome::kInterrupted        ? "interrupted"
+                : outcome == Trainer::Outcome::kReachedStopReward ? "reached_stop_reward"
+                                                                  : "finished";
+  s["env"] = c.env.name;
+  s["model"] = c.model.kind;
+  s["algorithm"] = c.train.algorithm;
+  s["seed"] = c.train.seed;
+  s["episodes"] = p.episodes;
+  s["target_episodes"] = p.target_episodes;
+  s["env_steps"] = p.env_steps;
+  s["updates"] = p.updates;
+  s["wall_s"] = p.wall_s;
+  s["env_steps_per_s"] = p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0;
+  s["recent_mean_reward"] = p.recent_mean;
+  s["evaluations"] = p.evals;
+  if (p.evals > 0) {
+    s["best_eval_mean_reward"] = p.best_eval;
+    s["last_eval_mean_reward"] = p.last_eval;
+  }
+  s["parameters_crc32"] = fmt::format("{:08x}", trainer.parameters_crc());
+  s["files"] = {{"config", path("config.toml")}, {"metrics", path("metrics.csv")},
+                {"updates", path("updates.csv")}, {"evals", path("evals.csv")},
+                {"latest", path("latest.pt")}};
+  if (fs::exists(path("best.pt"))) s["files"]["best"] = path("best.pt");
+  io::write_file_atomic(path("summary.json"), s.dump(2) + "\n");
+}
+
+}  // namespace exac::rl

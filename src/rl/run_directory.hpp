@@ -1,0 +1,36 @@
+#pragma once
+// The sink that turns a training run into files: config.toml, metrics.csv,
+// updates.csv, evals.csv, latest.pt, best.pt and summary.json.
+#include <chrono>
+#include <fstream>
+#include <string>
+
+#include "src/rl/trainer.hpp"
+
+namespace exac::rl {
+
+class RunDirectory : public TrainerSink {
+ public:
+  // Fresh run: creates dir; refuses one that already holds a run.
+  // Resumed run: cuts the CSV files back to what the checkpoint counted.
+  RunDirectory(std::string dir, const Trainer& trainer, bool resuming);
+
+  void on_episode(const EpisodeRecord& r) override;
+  void on_update(const UpdateRecord& r) override;
+  void on_eval(const EvalRecord& r, const Trainer& trainer) override;
+  void on_iteration(const Trainer& trainer) override;
+
+  // Writes latest.pt and summary.json.
+  void finish(const Trainer& trainer, Trainer::Outcome outcome);
+
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+
+ private:
+  void checkpoint(const Trainer& trainer);
+  std::string dir_;
+  std::ofstream metrics_, updates_, evals_;
+  std::chrono::steady_clock::time_point last_checkpoint_;
+  double every_s_;
+};
+
+}  // namespace exac::rl

@@ -1,0 +1,81 @@
+// Returns, GAE and z-scores against worked examples.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "src/rl/returns.hpp"
+
+namespace exac::rl {
+namespace {
+
+TEST(Returns, DiscountedMonteCarlo) {
+  // gamma 0.5: R2 = 1, R1 = 1 + 0.5, R0 = 1 + 0.5 * 1.5.
+  EXPECT_EQ(discounted_returns({1, 1, 1}, 0.5), (std::vector<float>{1.75f, 1.5f, 1.0f}));
+  // Truncated: bootstrap V(s_T) = 4 -> R2 = 1 + 0.5 * 4 = 3, R1 = 2.5, R0 = 2.25.
+  EXPECT_EQ(discounted_returns({1, 1, 1}, 0.5, 4.0), (std::vector<float>{2.25f, 2.5f, 3.0f}));
+}
+
+TEST(Returns, GaeWorkedExampleWithTerminationAndTruncation) {
+  // One env, 4 steps, gamma 0.9, lambda 0.5.
+  // t=0: normal, t=1: terminated, t=2: normal, t=3: truncated (final value 2).
+  const float r[4] = {1, 1, 1, 1};
+  const float v[4] = {0.5f, 0.2f, 0.4f, 0.3f};
+  const float nv[4] = {0.2f, 99.0f /* ignored: terminated */, 0.3f, 2.0f};
+  const uint8_t term[4] = {0, 1, 0, 0};
+  const uint8_t end[4] = {0, 1, 0, 1};
+  float adv[4], ret[4];
+  gae(4, 1, 0.9, 0.5, r, v, nv, term, end, adv, ret);
+  // By hand: d3 = 1 + 0.9*2 - 0.3 = 2.5, A3 = 2.5
+  //          d2 = 1 + 0.9*0.3 - 0.4 = 0.87, A2 = 0.87 + 0.45*2.5 = 1.995
+  //          d1 = 1 - 0.2 = 0.8, A1 = 0.8 (episode ended)
+  //          d0 = 1 + 0.9*0.2 - 0.5 = 0.68, A0 = 0.68 + 0.45*0.8 = 1.04
+  EXPECT_NEAR(adv[3], 2.5, 1e-6);
+  EXPECT_NEAR(adv[2], 1.995, 1e-6);
+  EXPECT_NEAR(adv[1], 0.8, 1e-6);
+  EXPECT_NEAR(adv[0], 1.04, 1e-6);
+  for (int k = 0; k < 4; ++k) EXPECT_NEAR(ret[k], adv[k] + v[k], 1e-6);
+}
+
+TEST(Returns, GaeWithLambdaOneIsMonteCarloMinusValue) {
+  // eq. 22: A_t = R_t - V(s_t) over a whole terminated episode.
+  const std::vector<float> r = {1, 0, 2, 1};
+  const float v[4] = {0.1f, 0.7f, -0.3f, 0.2f};
+  float nv[4] = {v[1], v[2], v[3], 0.0f};
+  const uint8_t term[4] = {0, 0, 0, 1};
+  float adv[4], ret[4];
+  gae(4, 1, 0.95, 1.0, r.data(), v, nv, term, term, adv, ret);
+  const auto mc = discounted_returns(r, 0.95);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_NEAR(ret[k], mc[k], 1e-5);
+    EXPECT_NEAR(adv[k], mc[k] - v[k], 1e-5);
+  }
+}
+
+TEST(Returns, GaeIsTimeMajorAcrossEnvs) {
+  // Two envs interleaved: env 1's values must not leak into env 0.
+  const float r[4] = {1, 10, 1, 10};
+  const float v[4] = {0, 0, 0, 0};
+  const float nv[4] = {0, 0, 0, 0};
+  const uint8_t none[4] = {0, 0, 0, 0};
+  float adv[4], ret[4];
+  gae(2, 2, 1.0, 1.0, r, v, nv, none, none, adv, ret);
+  EXPECT_FLOAT_EQ(adv[0], 2.0f);   // env 0, t 0: 1 + 1
+  EXPECT_FLOAT_EQ(adv[1], 20.0f);  // env 1, t 0: 10 + 10
+}
+
+TEST(Returns, ZScore) {
+  float x[4] = {1, 2, 3, 4};
+  zscore(x, 4);
+  const double sd = std::sqrt(1.25);
+  EXPECT_NEAR(x[0], -1.5 / sd, 1e-6);
+  EXPECT_NEAR(x[3], 1.5 / sd, 1e-6);
+  float c[3] = {5, 5, 5};
+  zscore(c, 3);
+  for (float v : c) EXPECT_EQ(v, 0.0f);
+  float one[1] = {7};
+  zscore(one, 1);
+  EXPECT_EQ(one[0], 0.0f);
+}
+
+}  // namespace
+}  // namespace exac::rl

@@ -1,0 +1,126 @@
+// Trainer: determinism, exact resume, evaluation, the model interface.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "models/actor_critic.hpp"
+#include "src/rl/trainer.hpp"
+#include "tests/test_util.hpp"
+
+namespace exac::rl {
+namespace {
+
+io::Config small(const std::string& algorithm) {
+  io::Config c;
+  c.env.name = "ChallengingCartPole-v1";
+  c.train.algorithm = algorithm;
+  c.train.num_envs = 4;
+  c.train.n_steps = 8;
+  c.train.episodes = 40;
+  c.train.eval_every = 10;
+  c.train.eval_episodes = 3;
+  c.train.seed = 3;
+  c.model.hidden = 16;
+  return c;
+}
+
+class ResumeTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(ResumeTest, StoppedAndResumedRunEndsBitIdentical) {
+  const auto dir = exac::testing::temp_dir("resume_" + GetParam());
+  Trainer whole(small(GetParam()));
+  whole.run();
+
+  io::Config first = small(GetParam());
+  first.train.episodes = 17;
+  Trainer part(first);
+  part.run();
+  part.save_checkpoint(dir + "/ck.pt");
+  auto rest = Trainer::resume(dir + "/ck.pt");
+  rest->set_target_episodes(40);
+  rest->run();
+
+  EXPECT_EQ(rest->progress().episodes, whole.progress().episodes);
+  EXPECT_EQ(rest->progress().env_steps, whole.progress().env_steps);
+  EXPECT_EQ(rest->progress().updates, whole.progress().updates);
+  EXPECT_EQ(rest->parameters_crc(), whole.parameters_crc());
+}
+
+INSTANTIATE_TEST_SUITE_P(Algorithms, ResumeTest, ::testing::Values("a2c", "episodic"));
+
+TEST(Trainer, SameSeedSameRunOtherSeedOtherRun) {
+  Trainer a(small("a2c")), b(small("a2c"));
+  a.run();
+  b.run();
+  EXPECT_EQ(a.parameters_crc(), b.parameters_crc());
+  io::Config other = small("a2c");
+  other.train.seed = 4;
+  Trainer c(other);
+  c.run();
+  EXPECT_NE(a.parameters_crc(), c.parameters_crc());
+}
+
+TEST(Trainer, EpisodicPlaysOneEpisodePerUpdate) {
+  io::Config c = small("episodic");
+  c.train.episodes = 5;
+  Trainer t(c);
+  t.run();
+  EXPECT_EQ(t.progress().episodes, 5);
+  EXPECT_EQ(t.progress().updates, 5);
+}
+
+struct Recorder : TrainerSink {
+  std::vector<EpisodeRecord> episodes;
+  std::vector<EvalRecord> evals;
+  int iterations = 0;
+  void on_episode(const EpisodeRecord& r) override { episodes.push_back(r); }
+  void on_eval(const EvalRecord& r, const Trainer&) override { evals.push_back(r); }
+  void on_iteration(const Trainer&) override { ++iterations; }
+};
+
+TEST(Trainer, SinksSeeEveryEpisodeAndStopFlagInterrupts) {
+  Trainer t(small("a2c"));
+  Recorder rec;
+  t.add_sink(&rec);
+  EXPECT_EQ(t.run(), Trainer::Outcome::kFinished);
+  ASSERT_EQ(static_cast<int64_t>(rec.episodes.size()), t.progress().episodes);
+  for (size_t k = 0; k < rec.episodes.size(); ++k) {
+    EXPECT_EQ(rec.episodes[k].episode, static_cast<int64_t>(k + 1));
+    EXPECT_EQ(rec.episodes[k].reward, static_cast<double>(rec.episodes[k].length));
+  }
+  EXPECT_GE(rec.evals.size(), 3u);
+  std::atomic<bool> stop{true};
+  Trainer u(small("a2c"));
+  EXPECT_EQ(u.run(&stop), Trainer::Outcome::kInterrupted);
+  EXPECT_EQ(u.progress().updates, 0);
+}
+
+TEST(Evaluation, IsDeterministicAndChecksObservationSpace) {
+  const auto dir = exac::testing::temp_dir("evaluate");
+  Trainer t(small("a2c"));
+  t.run();
+  t.save_checkpoint(dir + "/ck.pt");
+  EvaluationRequest req;
+  req.episodes = 7;
+  const auto a = evaluate_checkpoint(dir + "/ck.pt", req);
+  const auto b = evaluate_checkpoint(dir + "/ck.pt", req);
+  EXPECT_EQ(a.rewards, b.rewards);
+  EXPECT_EQ(a.rewards.size(), 7u);
+  req.env_name = "CartPole-v1";
+  EXPECT_EQ(evaluate_checkpoint(dir + "/ck.pt", req).env_name, "CartPole-v1");
+  req.env_overrides["mask_velocity"] = "true";
+  EXPECT_THROW(evaluate_checkpoint(dir + "/ck.pt", req), io::UsageError);
+}
+
+TEST(Models, BaselineForwardShapesAndUnknownKind) {
+  models::ModelSpec spec;
+  auto m = models::make_model(spec);
+  const auto out = m->forward(torch::randn({5, 1, 4}), torch::ones({5, 1}));
+  EXPECT_EQ(out.logits.sizes(), (std::vector<int64_t>{5, 2}));
+  EXPECT_EQ(out.value.sizes(), (std::vector<int64_t>{5}));
+  EXPECT_THROW(m->forward(torch::randn({5, 4}), torch::ones({5, 1})), c10::Error);
+  spec.kind = "transformer";
+  EXPECT_THROW(models::make_model(spec), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace exac::rl

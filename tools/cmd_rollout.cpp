@@ -1,0 +1,127 @@
+// exac rollout: play given actions in an environment and print the trajectory.
+#include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <sstream>
+
+#include "envs/cartpole.hpp"
+#include "envs/registry.hpp"
+#include "src/io/config.hpp"
+#include "src/io/files.hpp"
+#include "tools/commands.hpp"
+
+namespace exac::tools {
+namespace {
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::string item;
+  for (char ch : text) {
+    if (ch == ',' || ch == '\n' || ch == '\r' || ch == ' ' || ch == '\t') {
+      if (!item.empty()) out.push_back(item);
+      item.clear();
+    } else {
+      item += ch;
+    }
+  }
+  if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+std::vector<int> parse_actions(const std::string& spec) {
+  const bool is_file = std::filesystem::is_regular_file(spec);
+  const std::string text = is_file ? io::read_file(spec) : spec;
+  std::vector<int> actions;
+  const auto items = split_list(text);
+  for (size_t k = 0; k < items.size(); ++k) {
+    if (items[k] != "0" && items[k] != "1")
+      throw io::UsageError(fmt::format("--actions: action {} is '{}', expected 0 or 1{}", k + 1, items[k],
+                                       is_file ? " (in file " + spec + ")" : ""));
+    actions.push_back(items[k] == "1");
+  }
+  if (actions.empty())
+    throw io::UsageError("--actions: no actions given" + (is_file ? " (file " + spec + " is empty)" : std::string()));
+  return actions;
+}
+
+}  // namespace
+
+Command add_rollout(CLI::App& app) {
+  auto* cmd = app.add_subcommand("rollout", "Play a fixed action sequence and print the trajectory as CSV");
+  struct Opts {
+    std::string env = "CartPole-v1";
+    uint64_t seed = 0;
+    std::string init, actions, format = "csv";
+    std::map<std::string, std::string> env_options;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("--env", o->env, "environment (see exac envs)")->capture_default_str();
+  auto* seed = cmd->add_option("--seed", o->seed,
+                               "seed of the env's generator (initial state, noise, perturbation frequency)")
+                   ->capture_default_str();
+  auto* init = cmd->add_option("--init", o->init, "initial physical state x,x_dot,theta,theta_dot (instead of a random reset)");
+  cmd->add_option("--actions", o->actions, "actions (0 or 1) as a comma-separated list, or a file of them")
+      ->required();
+  cmd->add_option("--format", o->format, "output format")->check(CLI::IsMember({"csv"}))->capture_default_str();
+  add_env_option_flags(*cmd, o->env_options);
+  cmd->footer(
+      "Row 0 is the reset observation (reward 0); row k the observation after action k. Observations "
+      "are as the environment emits them (before any normalisation), 9 significant digits. Stops at "
+      "the end of the episode.");
+  (void)seed;
+  (void)init;
+
+  auto run = [o, init]() -> int {
+    envs::EnvSettings settings;
+    try {
+      settings = envs::resolve_env(o->env, o->env_options);
+    } catch (const std::invalid_argument& e) {
+      throw io::UsageError(e.what());
+    }
+    const std::vector<int> actions = parse_actions(o->actions);
+    envs::CartPole env(settings.options, o->seed);
+    const int f = env.observation_size();
+    std::vector<float> obs(f);
+    if (init->count() > 0) {
+      const auto items = split_list(o->init);
+      if (items.size() != 4)
+        throw io::UsageError(fmt::format("--init: expected 4 values x,x_dot,theta,theta_dot, got {}", items.size()));
+      std::array<double, 4> state{};
+      for (int k = 0; k < 4; ++k) {
+        char* end = nullptr;
+        state[k] = std::strtod(items[k].c_str(), &end);
+        if (*end != '\0' || !std::isfinite(state[k]))
+          throw io::UsageError(fmt::format("--init: value {} is '{}', expected a finite number", k + 1, items[k]));
+      }
+      env.reset_to(state, obs.data());
+    } else {
+      env.reset(o->seed, obs.data());
+    }
+    std::string out = "step";
+    for (int k = 0; k < f; ++k) out += fmt::format(",obs_{}", k);
+    out += ",reward,terminated,truncated\n";
+    auto row = [&](size_t step, double reward, bool term, bool trunc) {
+      out += std::to_string(step);
+      for (float v : obs) out += fmt::format(",{:.9g}", v);
+      out += fmt::format(",{},{},{}\n", reward, term ? 1 : 0, trunc ? 1 : 0);
+    };
+    row(0, 0.0, false, false);
+    size_t played = 0;
+    for (; played < actions.size(); ++played) {
+      const auto r = env.step(actions[played], obs.data());
+      row(played + 1, r.reward, r.terminated, r.truncated);
+      if (r.terminated || r.truncated) {
+        ++played;
+        break;
+      }
+    }
+    fmt::print("{}", out);
+    if (played < actions.size())
+      fmt::print(stderr, "exac: episode ended after {} steps; {} remaining actions not played\n", played,
+                 actions.size() - played);
+    return 0;
+  };
+  return {cmd, run};
+}
+
+}  // namespace exac::tools

@@ -1,0 +1,185 @@
+// exac train: train an agent from a config, or resume a run.
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fmt/format.h>
+
+#include "src/rl/run_directory.hpp"
+#include "src/rl/trainer.hpp"
+#include "tools/commands.hpp"
+
+namespace exac::tools {
+namespace {
+
+std::string clock_text(double s) {
+  if (!(s >= 0) || s > 1e7) return "--:--";
+  const auto t = static_cast<int64_t>(s);
+  return t >= 3600 ? fmt::format("{}:{:02}:{:02}", t / 3600, t / 60 % 60, t % 60)
+                   : fmt::format("{:02}:{:02}", t / 60, t % 60);
+}
+
+// Console progress: a live line on a terminal, periodic plain lines otherwise.
+class ProgressSink : public rl::TrainerSink {
+ public:
+  explicit ProgressSink(int64_t target) : tty_(::isatty(STDOUT_FILENO) != 0), target_(target) {
+    every_ = std::max<int64_t>(1, target / 20);
+  }
+  void on_eval(const rl::EvalRecord& r, const rl::Trainer& /*trainer*/) override {
+    end_line();
+    fmt::print("eval at episode {}: mean reward {:.1f} +- {:.1f}{}\n", r.episode, r.mean_reward,
+               r.std_reward, r.improved ? " (best so far, saved best.pt)" : "");
+    std::fflush(stdout);
+  }
+  void on_iteration(const rl::Trainer& trainer) override {
+    const auto p = trainer.progress();
+    const auto now = std::chrono::steady_clock::now();
+    if (tty_) {
+      if (now - last_ < std::chrono::milliseconds(200)) return;
+      last_ = now;
+      fmt::print("\r{}", line(p));
+      live_ = true;
+    } else {
+      if (p.episodes < next_) return;
+      while (next_ <= p.episodes) next_ += every_;
+      fmt::print("{}\n", line(p));
+    }
+    std::fflush(stdout);
+  }
+  void end_line() {
+    if (live_) fmt::print("\n");
+    live_ = false;
+  }
+
+ private:
+  std::string line(const rl::Progress& p) const {
+    const double rate = p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0;
+    const double eta = p.episodes > 0 ? p.wall_s * (p.target_episodes - p.episodes) / p.episodes : -1;
+    return fmt::format("episode {}/{} | mean reward (last 20) {:.1f} | {:.0f} env steps/s | {} elapsed | ETA {}",
+                       p.episodes, p.target_episodes, p.recent_mean, rate, clock_text(p.wall_s),
+                       clock_text(eta));
+  }
+  bool tty_;
+  int64_t target_, every_, next_ = 0;
+  bool live_ = false;
+  std::chrono::steady_clock::time_point last_{};
+};
+
+}  // namespace
+
+Command add_train(CLI::App& app) {
+  auto* cmd = app.add_subcommand("train", "Train an agent; writes a run directory");
+  struct Opts {
+    std::string config, out, resume;
+    std::map<std::string, std::string> given;
+    std::map<std::string, std::string> env_options;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("--config", o->config, "TOML config ([env], [model], [train]); see models/configs/")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out", o->out, "run directory to create (must not hold a run already)");
+  cmd->add_option("--resume", o->resume, "continue the run in this directory from its latest.pt")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option_function<std::string>(
+         "--env", [o](const std::string& v) { o->given["env.name"] = v; },
+         "environment (see exac envs)")
+      ->default_str(io::Config{}.env.name);
+  cmd->add_option_function<std::string>(
+         "--episodes", [o](const std::string& v) { o->given["train.episodes"] = v; },
+         "training episodes (same as --train.episodes)")
+      ->default_str(std::to_string(io::Config{}.train.episodes));
+  cmd->add_option_function<std::string>(
+         "--seed", [o](const std::string& v) { o->given["train.seed"] = v; },
+         "seed (same as --train.seed)")
+      ->default_str(std::to_string(io::Config{}.train.seed));
+  for (const auto& f : io::config_fields()) {
+    if (f.key.rfind("env.", 0) == 0 && f.key != "env.name") continue;
+    const std::string key = f.key;
+    const char* type = f.type == io::FieldType::kInt      ? "INT"
+                       : f.type == io::FieldType::kDouble ? "FLOAT"
+                       : f.type == io::FieldType::kBool   ? "BOOL"
+                                                          : "TEXT";
+    cmd->add_option_function<std::string>(
+           "--" + key, [o, key](const std::string& v) { o->given[key] = v; }, f.help)
+        ->type_name(type)
+        ->default_str(f.default_text)
+        ->group("Config overrides");
+  }
+  add_env_option_flags(*cmd, o->env_options);
+  cmd->footer(
+      "Precedence: built-in defaults < --config file < flags. With --resume, only --episodes may be "
+      "given (to extend the run).\nOn SIGINT or SIGTERM the run writes latest.pt and exits; resume "
+      "it with --resume.");
+
+  auto run = [o]() -> int {
+    std::unique_ptr<rl::Trainer> trainer;
+    std::string dir;
+    const bool resuming = !o->resume.empty();
+    if (resuming) {
+      if (!o->out.empty()) throw io::UsageError("give either --out or --resume, not both");
+      if (!o->config.empty()) throw io::UsageError("--resume uses the run's saved config; drop --config");
+      for (const auto& [key, v] : o->given)
+        if (key != "train.episodes")
+          throw io::UsageError("--resume uses the run's saved config; only --episodes may be given, not " + key);
+      if (!o->env_options.empty())
+        throw io::UsageError("--resume uses the run's saved config; environment options cannot change");
+      dir = o->resume;
+      const std::string latest = dir + "/latest.pt";
+      if (!std::filesystem::exists(latest))
+        throw std::runtime_error("run directory '" + dir + "' has no latest.pt to resume from");
+      trainer = rl::Trainer::resume(latest);
+      if (o->given.count("train.episodes")) {
+        io::Config probe;
+        io::set_field(probe, "train.episodes", o->given["train.episodes"]);
+        trainer->set_target_episodes(probe.train.episodes);
+      }
+    } else {
+      if (o->out.empty()) throw io::UsageError("--out RUN_DIR is required (or --resume RUN_DIR)");
+      dir = o->out;
+      io::Config config = o->config.empty() ? io::Config{} : io::load_config_file(o->config);
+      for (const auto& [key, v] : o->given) io::set_field(config, key, v);
+      for (const auto& [key, v] : o->env_options) io::set_field(config, "env." + key, v);
+      config.validate();
+      trainer = std::make_unique<rl::Trainer>(config);
+    }
+    rl::RunDirectory run_dir(dir, *trainer, resuming);
+    ProgressSink progress(trainer->progress().target_episodes);
+    trainer->add_sink(&run_dir);
+    trainer->add_sink(&progress);
+    const auto& c = trainer->config();
+    const auto start = trainer->progress();
+    fmt::print("{} {} ({}) on {} with {}, seed {}: episodes {} -> {}; writing {}\n",
+               resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
+               c.train.algorithm == "episodic" ? std::string("1 env")
+                                               : fmt::format("{} envs", c.train.num_envs),
+               c.train.seed, start.episodes, start.target_episodes, dir);
+    std::fflush(stdout);
+    const auto& stop = install_stop_handlers();
+    const auto outcome = trainer->run(&stop);
+    progress.end_line();
+    run_dir.finish(*trainer, outcome);
+    const auto p = trainer->progress();
+    if (outcome == rl::Trainer::Outcome::kInterrupted) {
+      const int sig = stop_signal();
+      fmt::print(stderr, "exac: interrupted by {} at episode {}; checkpoint {} written; continue with: exac train --resume {}\n",
+                 sig == SIGTERM ? "SIGTERM" : "SIGINT", p.episodes, run_dir.path("latest.pt"), dir);
+      return 128 + (sig ? sig : SIGINT);
+    }
+    fmt::print("{} after {} episodes, {} env steps, {:.1f} s ({:.0f} env steps/s)\n",
+               outcome == rl::Trainer::Outcome::kReachedStopReward ? "reached train.stop_reward"
+                                                                   : "finished",
+               p.episodes, p.env_steps, p.wall_s, p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0);
+    if (p.evals > 0)
+      fmt::print("evaluation: best mean reward {:.1f}, last {:.1f}\n", p.best_eval, p.last_eval);
+    fmt::print("checkpoint: {}\n", run_dir.path("latest.pt"));
+    if (std::filesystem::exists(run_dir.path("best.pt")))
+      fmt::print("best:       {}\n", run_dir.path("best.pt"));
+    fmt::print("metrics:    {}\nsummary:    {}\n", run_dir.path("metrics.csv"), run_dir.path("summary.json"));
+    return 0;
+  };
+  return {cmd, run};
+}
+
+}  // namespace exac::tools

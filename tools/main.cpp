@@ -1,0 +1,54 @@
+// exac: train, evaluate and explain actor-critic agents.
+#include <malloc.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "src/io/config.hpp"
+#include "src/version.hpp"
+#include "tools/commands.hpp"
+
+int main(int argc, char** argv) {
+  // glibc's default mmap threshold makes batch timings swing 2-6x (PLATFORM.md).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+
+  CLI::App app{"exac: explainable actor-critic reinforcement learning on LibTorch", "exac"};
+  app.set_version_flag("--version", std::string("exac ") + exac::kVersion);
+  app.require_subcommand(1);
+  app.get_formatter()->column_width(34);
+  const std::vector<exac::tools::Command> commands = {
+      exac::tools::add_train(app), exac::tools::add_evaluate(app), exac::tools::add_rollout(app),
+      exac::tools::add_envs(app)};
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "exac: %s (see exac --help)\n", e.what());
+    return 2;
+  }
+  try {
+    for (const auto& c : commands)
+      if (c.app->parsed()) return c.run();
+    return 2;
+  } catch (const exac::io::UsageError& e) {
+    std::fprintf(stderr, "exac: %s\n", e.what());
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "exac: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::string msg = e.what();
+    std::fprintf(stderr, "exac: error: %s\n", msg.substr(0, msg.find('\n')).c_str());
+    return 1;
+  }
+}
