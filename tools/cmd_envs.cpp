@@ -9,6 +9,7 @@ namespace exac::tools {
 
 Command add_envs(CLI::App& app) {
   auto* cmd = app.add_subcommand("envs", "List environments and their options with defaults");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
   auto json = std::make_shared<bool>(false);
   cmd->add_flag("--json", *json, "print JSON");
   auto run = [json]() -> int {

@@ -12,6 +12,7 @@ namespace exac::tools {
 
 Command add_evaluate(CLI::App& app) {
   auto* cmd = app.add_subcommand("evaluate", "Evaluate a checkpoint over N episodes");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
   struct Opts {
     std::string checkpoint;
     bool json = false;

@@ -29,7 +29,8 @@ std::vector<std::string> split_list(const std::string& text) {
 }
 
 std::vector<int> parse_actions(const std::string& spec) {
-  const bool is_file = std::filesystem::is_regular_file(spec);
+  std::error_code ec;  // a long action list is no valid path: not an error
+  const bool is_file = std::filesystem::is_regular_file(spec, ec);
   const std::string text = is_file ? io::read_file(spec) : spec;
   std::vector<int> actions;
   const auto items = split_list(text);
@@ -48,6 +49,7 @@ std::vector<int> parse_actions(const std::string& spec) {
 
 Command add_rollout(CLI::App& app) {
   auto* cmd = app.add_subcommand("rollout", "Play a fixed action sequence and print the trajectory as CSV");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
   struct Opts {
     std::string env = "CartPole-v1";
     uint64_t seed = 0;

@@ -71,6 +71,7 @@ class ProgressSink : public rl::TrainerSink {
 
 Command add_train(CLI::App& app) {
   auto* cmd = app.add_subcommand("train", "Train an agent; writes a run directory");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
   struct Opts {
     std::string config, out, resume;
     std::map<std::string, std::string> given;

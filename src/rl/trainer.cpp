@@ -21,7 +21,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr uint64_t kSamplingStream = 0x5eed5a3b1e000000ULL;  // action sampling rng: seed ^ this
-constexpr uint64_t kEvalSeedBase = 1000000;                  // periodic evaluation: episode i -> base + seed*1000 + i
+// Periodic evaluation: episode i is seeded base + seed * 1000 + i, apart from
+// training seeds (seed + env) and from `exac evaluate`'s default (1000000 + i),
+// so that choosing best.pt does not bias a later evaluation.
+constexpr uint64_t kEvalSeedBase = 500000;
 constexpr size_t kRecentWindow = 20;
 
 torch::Device device_of(const io::Config& c) {
@@ -439,9 +442,14 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
   LoadedCheckpoint ck = load_checkpoint(checkpoint_path);
   envs::EnvSettings env = ck.env;
   if (!request.env_name.empty() || !request.env_overrides.empty()) {
+    // Options apply on top of the checkpoint's own environment, or of the
+    // defaults of the environment named by --env.
+    std::map<std::string, std::string> overrides;
+    if (request.env_name.empty())
+      for (const auto& o : envs::option_specs()) overrides[o.key] = envs::option_value(ck.env, o.key);
+    for (const auto& [key, value] : request.env_overrides) overrides[key] = value;
     try {
-      env = envs::resolve_env(request.env_name.empty() ? ck.env.name : request.env_name,
-                              request.env_overrides);
+      env = envs::resolve_env(request.env_name.empty() ? ck.env.name : request.env_name, overrides);
     } catch (const std::invalid_argument& e) {
       throw io::UsageError(e.what());
     }

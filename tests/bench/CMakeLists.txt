@@ -1,0 +1,5 @@
+find_package(benchmark REQUIRED)
+add_executable(bench_envs bench_envs.cpp)
+target_link_libraries(bench_envs PRIVATE exac::envs benchmark::benchmark_main exac_warnings)
+add_executable(bench_train bench_train.cpp)
+target_link_libraries(bench_train PRIVATE exac::core benchmark::benchmark_main exac_warnings)

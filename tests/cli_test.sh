@@ -1,0 +1,149 @@
+#!/usr/bin/env bash
+# CLI tests: run the real exac binary as a user would.
+# usage: cli_test.sh EXAC SOURCE_DIR TMP_DIR
+set -u
+EXAC=$1
+SRC=$2
+TMP=$3
+rm -rf "$TMP" && mkdir -p "$TMP"
+cd "$TMP" || exit 1
+passed=0
+failed=0
+ok() { passed=$((passed + 1)); }
+bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
+check() { local what=$1; shift; if "$@"; then ok; else bad "$what"; fi; }
+json() { /usr/bin/python3 -c "import json,sys; d=json.load(open('$1')); print($2)"; }
+
+# expect_error CODE PATTERN -- command...: exit code, one stderr line naming the problem.
+expect_error() {
+  local code=$1 pattern=$2
+  shift 3
+  "$@" >out.txt 2>err.txt
+  local rc=$?
+  local lines
+  lines=$(wc -l <err.txt)
+  if [ "$rc" -ne "$code" ] || [ "$lines" -ne 1 ] || ! grep -qi -- "$pattern" err.txt; then
+    bad "expected exit $code and one stderr line matching '$pattern' from: $* (got $rc, $lines lines: $(head -c 300 err.txt))"
+  else
+    ok
+  fi
+}
+
+# --- version and help ---------------------------------------------------------
+check "--version" bash -c "'$EXAC' --version | grep -q '^exac [0-9]'"
+for sub in train evaluate rollout envs; do
+  check "$sub --help" bash -c "'$EXAC' $sub --help | grep -q -- '--'"
+done
+check "train --help lists config keys with defaults" bash -c \
+  "'$EXAC' train --help | grep -- '--train.lr' | grep -q '0.001'"
+check "train --help lists env options" bash -c "'$EXAC' train --help | grep -q -- '--env.noise_std'"
+check "evaluate --help shows defaults" bash -c "'$EXAC' evaluate --help | grep -- '--episodes' | grep -q 100"
+
+# --- envs -------------------------------------------------------------------------
+check "envs lists both" bash -c "'$EXAC' envs | grep -q '^CartPole-v1' && '$EXAC' envs | grep -q '^ChallengingCartPole-v1'"
+check "envs --json" bash -c "'$EXAC' envs --json | /usr/bin/python3 -c 'import json,sys; d=json.load(sys.stdin); assert d[1][\"options\"][\"noise_std\"]==\"0.01\"'"
+
+# --- rollout ------------------------------------------------------------------------
+"$EXAC" rollout --env CartPole-v1 --init 0,0,0,0 --actions 1,1 >roll.csv 2>roll.err
+check "rollout header" bash -c "head -1 roll.csv | grep -qx 'step,obs_0,obs_1,obs_2,obs_3,reward,terminated,truncated'"
+check "rollout rows" test "$(wc -l <roll.csv)" -eq 4
+# Hand-computed first step from rest with F = +10: x_dot = 0.195121951, theta_dot = -0.292682927,
+# printed as float32 observations with 9 significant digits.
+check "rollout physics" bash -c "sed -n 3p roll.csv | grep -qx '1,0,0.195121944,0,-0.292682916,1,0,0'"
+yes 1 | head -400 >actions.txt
+"$EXAC" rollout --env CartPole-v1 --seed 3 --actions actions.txt >roll2.csv 2>roll2.err
+check "rollout stops at episode end" bash -c "tail -1 roll2.csv | grep -q ',1,1,0$' && [ \$(wc -l <roll2.csv) -lt 100 ]"
+check "rollout reports unplayed actions" grep -q "not played" roll2.err
+"$EXAC" rollout --env CartPole-v1 --seed 3 --actions "$(paste -sd, actions.txt)" >roll3.csv 2>/dev/null
+check "rollout file and list agree" cmp -s roll2.csv roll3.csv
+check "rollout seeds differ" bash -c "'$EXAC' rollout --env ChallengingCartPole-v1 --seed 1 --actions 0 | sed -n 2p >a; '$EXAC' rollout --env ChallengingCartPole-v1 --seed 2 --actions 0 | sed -n 2p >b; ! cmp -s a b"
+check "rollout masked velocity" bash -c "'$EXAC' rollout --env CartPole-v1 --env.mask_velocity true --seed 0 --actions 1 | head -1 | grep -qx 'step,obs_0,obs_1,reward,terminated,truncated'"
+expect_error 2 "action 2 is '2'" -- "$EXAC" rollout --env CartPole-v1 --seed 0 --actions 1,2
+expect_error 2 "unknown environment 'Pong'" -- "$EXAC" rollout --env Pong --seed 0 --actions 1
+expect_error 2 "expected 4 values" -- "$EXAC" rollout --env CartPole-v1 --init 0,0 --actions 1
+expect_error 2 "noise_std must be" -- "$EXAC" rollout --env CartPole-v1 --env.noise_std -0.5 --seed 0 --actions 1
+: >empty.txt
+expect_error 2 "no actions" -- "$EXAC" rollout --env CartPole-v1 --seed 0 --actions empty.txt
+
+# --- train ------------------------------------------------------------------------------
+CFG="$SRC/models/configs/baseline.toml"
+"$EXAC" train --config "$CFG" --episodes 30 --train.eval_every 10 --train.num_envs 4 --out run1 >train.out 2>train.err
+check "train exit 0" test $? -eq 0
+for f in config.toml metrics.csv updates.csv evals.csv latest.pt best.pt summary.json; do
+  check "train wrote $f" test -s "run1/$f"
+done
+check "train printed paths" bash -c "grep -q 'checkpoint: run1/latest.pt' train.out && grep -q 'summary:' train.out"
+check "metrics header" bash -c "head -1 run1/metrics.csv | grep -qx 'episode,env_steps,reward,length,wall_s'"
+check "metrics rows = episodes" test "$(($(wc -l <run1/metrics.csv) - 1))" -eq "$(json run1/summary.json "d['episodes']")"
+check "updates header" bash -c "head -1 run1/updates.csv | grep -qx 'update,env_steps,policy_loss,value_loss,entropy,grad_norm,explained_variance'"
+check "no temporary files left" bash -c "! ls run1 | grep -q tmp"
+check "resolved config is reusable" bash -c "'$EXAC' train --config run1/config.toml --train.episodes 5 --out run1b >/dev/null 2>&1"
+check "plain progress lines when not a terminal" grep -q "episode .*/30 | mean reward" train.out
+
+# --- evaluate -----------------------------------------------------------------------------
+"$EXAC" evaluate --checkpoint run1/latest.pt --episodes 5 --json >eval.json
+check "evaluate --json keys" /usr/bin/python3 -c "
+import json; d=json.load(open('eval.json'))
+assert set(['env','episodes','mean_reward','std_reward','min_reward','max_reward','rewards']) <= set(d)
+assert d['episodes']==5 and len(d['rewards'])==5 and d['env']=='ChallengingCartPole-v1'"
+check "evaluate is deterministic" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 5 --json | cmp -s - eval.json"
+check "evaluate on another env" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 3 --env CartPole-v1 | grep -q '^CartPole-v1 over 3 episodes'"
+expect_error 2 "gives 2 observations" -- "$EXAC" evaluate --checkpoint run1/latest.pt --env.mask_velocity true
+
+# --- bad input ----------------------------------------------------------------------------
+expect_error 2 "unknown environment" -- "$EXAC" train --env Nope-v0 --out bad1
+expect_error 2 "unknown model" -- "$EXAC" train --model.kind transformer --episodes 1 --out bad2
+expect_error 2 "train.episodes must be > 0" -- "$EXAC" train --episodes -5 --out bad3
+expect_error 2 "noise_std" -- "$EXAC" train --env.noise_std -1 --out bad4
+expect_error 2 "--bogus" -- "$EXAC" train --bogus 1 --out bad5
+expect_error 2 "episodes" -- "$EXAC" train --episodes ten --out bad6
+expect_error 2 "already holds a run" -- "$EXAC" train --episodes 5 --out run1
+expect_error 2 "out" -- "$EXAC" train --episodes 5
+printf '[train]\nlrr = 1\n' >typo.toml
+expect_error 2 "unknown config key 'train.lrr'" -- "$EXAC" train --config typo.toml --out bad7
+printf '[train\nlr = 1\n' >broken.toml
+expect_error 2 "line 1" -- "$EXAC" train --config broken.toml --out bad8
+expect_error 2 "config" -- "$EXAC" train --config missing.toml --out bad9
+check "bad runs left no directories" bash -c "! ls -d bad* 2>/dev/null | grep -q ."
+expect_error 2 "cuda" -- "$EXAC" train --train.device cuda --episodes 1 --out bad10
+: >empty.pt
+expect_error 1 "empty" -- "$EXAC" evaluate --checkpoint empty.pt
+head -c 2000 run1/latest.pt >cut.pt
+expect_error 1 "truncated" -- "$EXAC" evaluate --checkpoint cut.pt
+cp run1/latest.pt flip.pt
+printf '\x7f' | dd of=flip.pt bs=1 seek=3000 conv=notrunc status=none
+expect_error 1 "checksum" -- "$EXAC" evaluate --checkpoint flip.pt
+expect_error 1 "not an exac checkpoint" -- "$EXAC" evaluate --checkpoint "$CFG"
+expect_error 2 "checkpoint" -- "$EXAC" evaluate --episodes 3
+expect_error 2 "episodes must be > 0" -- "$EXAC" evaluate --checkpoint run1/latest.pt --episodes 0
+
+# --- resume: stopped and resumed equals uninterrupted ------------------------------------------
+common=(--config "$CFG" --train.num_envs 4 --train.eval_every 10 --train.stop_reward 0 --seed 7)
+"$EXAC" train "${common[@]}" --episodes 40 --out whole >/dev/null 2>&1
+"$EXAC" train "${common[@]}" --episodes 20 --out part >/dev/null 2>&1
+"$EXAC" train --resume part --episodes 40 >resume.out 2>&1
+check "resume exit 0" test $? -eq 0
+check "resume equals uninterrupted" test "$(json part/summary.json "d['parameters_crc32']")" = "$(json whole/summary.json "d['parameters_crc32']")"
+check "resumed metrics equal" bash -c "diff <(cut -d, -f1-4 part/metrics.csv) <(cut -d, -f1-4 whole/metrics.csv) >/dev/null"
+expect_error 2 "only --episodes" -- "$EXAC" train --resume part --train.lr 0.1
+
+# --- SIGTERM writes a checkpoint and exits; the run resumes -------------------------------------
+"$EXAC" train "${common[@]}" --episodes 100000000 --train.eval_every 0 --out sig >sig.out 2>sig.err &
+pid=$!
+for _ in $(seq 1 300); do
+  [ -f sig/metrics.csv ] && [ "$(wc -l <sig/metrics.csv)" -gt 200 ] && break
+  sleep 0.1
+done
+kill -TERM $pid
+wait $pid
+rc=$?
+check "SIGTERM exit code 143" test "$rc" -eq 143
+check "SIGTERM message" grep -q "interrupted by SIGTERM" sig.err
+check "SIGTERM summary" test "$(json sig/summary.json "d['status']")" = interrupted
+n=$(json sig/summary.json "d['episodes']")
+check "SIGTERM metrics consistent" test "$(($(wc -l <sig/metrics.csv) - 1))" -eq "$n"
+"$EXAC" train --resume sig --episodes $((n + 20)) >/dev/null 2>&1
+check "resume after SIGTERM" test "$(json sig/summary.json "d['status']")" = finished
+
+echo "cli: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]
