@@ -8,7 +8,10 @@ include(Dependencies)  # LibTorch, Eigen, CLI11, fmt, nlohmann_json, toml++, Boo
 
 option(EXAC_BUILD_TESTS "Build the GoogleTest suites and CLI tests" ON)
 option(EXAC_BUILD_BENCHMARKS "Build the Google Benchmark programs under tests/bench" OFF)
-option(EXAC_PCH "Precompile the LibTorch headers" ON)
+# Measured on 2 cores without ccache (6 LibTorch translation units): clean build
+# 145 s with the precompiled header against 130 s without, a one-file rebuild
+# 27.3 s against 26.6 s. It does not pay yet; re-measure as models/ grows.
+option(EXAC_PCH "Precompile the LibTorch headers" OFF)
 
 # envs/: plain C++, no LibTorch.
 add_library(exac_envs STATIC envs/cartpole.cpp envs/registry.cpp envs/vector_env.cpp)
@@ -22,16 +25,22 @@ add_library(exac::models ALIAS exac_models)
 target_include_directories(exac_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE exac_warnings)
 
-# src/: configs, files, training, evaluation.
+# src/io config and files: no LibTorch (toml++ stays private here, so that its
+# macros do not reach the targets that share exac_core's precompiled header).
+add_library(exac_io STATIC src/io/config.cpp src/io/files.cpp)
+add_library(exac::io ALIAS exac_io)
+target_include_directories(exac_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exac_io PUBLIC exac::envs PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json exac_warnings)
+
+# src/: training, evaluation, checkpoints.
 add_library(exac_core STATIC
-  src/io/config.cpp src/io/files.cpp
   src/rl/returns.cpp src/rl/evaluate.cpp src/rl/checkpoint.cpp src/rl/trainer.cpp
   src/rl/run_directory.cpp)
 add_library(exac::core ALIAS exac_core)
 target_include_directories(exac_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_core
-  PUBLIC exac::envs exac::models nlohmann_json::nlohmann_json fmt::fmt
-  PRIVATE tomlplusplus::tomlplusplus exac_warnings)
+  PUBLIC exac::io exac::envs exac::models nlohmann_json::nlohmann_json fmt::fmt
+  PRIVATE exac_warnings)
 if(EXAC_PCH)
   target_precompile_headers(exac_core PRIVATE <torch/torch.h> <nlohmann/json.hpp>)
 endif()

@@ -65,15 +65,13 @@ void CartPoleOptions::validate() const {
   finite_nonneg(perturb_freq_min, "perturb_freq_min");
   finite_nonneg(perturb_freq_max, "perturb_freq_max");
   finite_nonneg(drag_coef, "drag_coef");
-  require(perturb_freq_min <= perturb_freq_max,
-          "perturb_freq_min must be <= perturb_freq_max, got " + std::to_string(perturb_freq_min) +
-              " > " + std::to_string(perturb_freq_max));
-  require(max_episode_steps > 0,
-          "max_episode_steps must be > 0, got " + std::to_string(max_episode_steps));
+  require(perturb_freq_min <= perturb_freq_max, "perturb_freq_min must be <= perturb_freq_max, got " +
+                                                    std::to_string(perturb_freq_min) + " > " +
+                                                    std::to_string(perturb_freq_max));
+  require(max_episode_steps > 0, "max_episode_steps must be > 0, got " + std::to_string(max_episode_steps));
 }
 
-CartPole::CartPole(CartPoleOptions options, uint64_t seed)
-    : options_(std::move(options)), rng_(seed) {
+CartPole::CartPole(CartPoleOptions options, uint64_t seed) : options_(std::move(options)), rng_(seed) {
   options_.validate();
 }
 
@@ -160,8 +158,7 @@ StepResult CartPole::step(int action, float* observation) {
 
   StepResult r;
   r.reward = 1.0;
-  r.terminated = x < -kXThreshold || x > kXThreshold || theta < -kThetaThreshold ||
-                 theta > kThetaThreshold;
+  r.terminated = x < -kXThreshold || x > kXThreshold || theta < -kThetaThreshold || theta > kThetaThreshold;
   r.truncated = state_.steps >= options_.max_episode_steps;
   state_.needs_reset = r.terminated || r.truncated;
   observe(observation);
@@ -171,9 +168,7 @@ StepResult CartPole::step(int action, float* observation) {
 void CartPole::observe(float* observation) {
   const auto& s = state_.physical;
   const double sigma = options_.noise_std;
-  auto noisy = [&](double v) {
-    return static_cast<float>(sigma > 0.0 ? v + sigma * rng_.normal() : v);
-  };
+  auto noisy = [&](double v) { return static_cast<float>(sigma > 0.0 ? v + sigma * rng_.normal() : v); };
   if (options_.mask_velocity) {
     observation[0] = noisy(s[0]);
     observation[1] = noisy(s[2]);

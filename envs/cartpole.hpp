@@ -43,8 +43,8 @@ struct CartPoleOptions {
   double perturb_vel_amp = 0.0;   // A of P(t) on cart velocity (m/s)
   double perturb_freq_min = 0.1;  // f ~ U[min, max] Hz, drawn per episode
   double perturb_freq_max = 1.0;
-  double drag_coef = 0.0;         // C_d of F_d = -C_d v |v| (N s^2 / m^2)
-  bool mask_velocity = false;     // observe only (x, theta)
+  double drag_coef = 0.0;      // C_d of F_d = -C_d v |v| (N s^2 / m^2)
+  bool mask_velocity = false;  // observe only (x, theta)
   int64_t max_episode_steps = 500;
   std::vector<Regime> regimes;
   void validate() const;  // throws std::invalid_argument naming the option

@@ -60,8 +60,7 @@ std::string fmt_double(double v) {
 const std::vector<OptionSpec>& option_specs() {
   static const std::vector<OptionSpec> specs = {
       {"noise_std", OptionType::kDouble, "sigma of Gaussian noise on every observation"},
-      {"perturb_pos_amp", OptionType::kDouble,
-       "amplitude A (m) of P(t) = A sin(2 pi f t) on cart position"},
+      {"perturb_pos_amp", OptionType::kDouble, "amplitude A (m) of P(t) = A sin(2 pi f t) on cart position"},
       {"perturb_vel_amp", OptionType::kDouble, "amplitude A (m/s) of P(t) on cart velocity"},
       {"perturb_freq_min", OptionType::kDouble, "lower bound (Hz) of f ~ U[min, max], per episode"},
       {"perturb_freq_max", OptionType::kDouble, "upper bound (Hz) of f ~ U[min, max], per episode"},
@@ -98,17 +97,28 @@ EnvSettings resolve_env(const std::string& name, const std::map<std::string, std
   EnvSettings env{spec.name, spec.defaults, spec.normalize};
   auto& o = env.options;
   for (const auto& [key, text] : overrides) {
-    if (key == "noise_std") o.noise_std = parse_double(key, text);
-    else if (key == "perturb_pos_amp") o.perturb_pos_amp = parse_double(key, text);
-    else if (key == "perturb_vel_amp") o.perturb_vel_amp = parse_double(key, text);
-    else if (key == "perturb_freq_min") o.perturb_freq_min = parse_double(key, text);
-    else if (key == "perturb_freq_max") o.perturb_freq_max = parse_double(key, text);
-    else if (key == "drag_coef") o.drag_coef = parse_double(key, text);
-    else if (key == "mask_velocity") o.mask_velocity = parse_bool(key, text);
-    else if (key == "max_episode_steps") o.max_episode_steps = parse_int(key, text);
-    else if (key == "regimes") o.regimes = parse_regimes(text);
-    else if (key == "normalize") env.normalize = parse_bool(key, text);
-    else throw std::invalid_argument("unknown environment option 'env." + key + "'");
+    if (key == "noise_std")
+      o.noise_std = parse_double(key, text);
+    else if (key == "perturb_pos_amp")
+      o.perturb_pos_amp = parse_double(key, text);
+    else if (key == "perturb_vel_amp")
+      o.perturb_vel_amp = parse_double(key, text);
+    else if (key == "perturb_freq_min")
+      o.perturb_freq_min = parse_double(key, text);
+    else if (key == "perturb_freq_max")
+      o.perturb_freq_max = parse_double(key, text);
+    else if (key == "drag_coef")
+      o.drag_coef = parse_double(key, text);
+    else if (key == "mask_velocity")
+      o.mask_velocity = parse_bool(key, text);
+    else if (key == "max_episode_steps")
+      o.max_episode_steps = parse_int(key, text);
+    else if (key == "regimes")
+      o.regimes = parse_regimes(text);
+    else if (key == "normalize")
+      env.normalize = parse_bool(key, text);
+    else
+      throw std::invalid_argument("unknown environment option 'env." + key + "'");
   }
   try {
     o.validate();

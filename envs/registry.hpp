@@ -13,7 +13,7 @@ namespace exac::envs {
 enum class OptionType { kDouble, kInt, kBool, kString };
 
 struct OptionSpec {
-  std::string key;   // as written in [env] of a config and as --env.KEY
+  std::string key;  // as written in [env] of a config and as --env.KEY
   OptionType type;
   std::string help;  // one line, with units
 };

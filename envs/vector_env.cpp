@@ -8,8 +8,7 @@
 namespace exac::envs {
 
 VectorEnv::VectorEnv(const EnvSettings& settings, int num_envs, uint64_t seed) : seed_(seed) {
-  if (num_envs <= 0)
-    throw std::invalid_argument("num_envs must be > 0, got " + std::to_string(num_envs));
+  if (num_envs <= 0) throw std::invalid_argument("num_envs must be > 0, got " + std::to_string(num_envs));
   envs_.reserve(num_envs);
   for (int i = 0; i < num_envs; ++i) envs_.emplace_back(settings.options, seed + i);
   obs_size_ = envs_.front().observation_size();
@@ -96,10 +95,8 @@ void RunningNormalizer::normalize(const float* in, float* out, int rows) const {
   }
 }
 
-void RunningNormalizer::set_statistics(std::vector<double> mean, std::vector<double> var,
-                                       double count) {
-  if (mean.size() != var.size())
-    throw std::invalid_argument("normalizer: mean and var sizes differ");
+void RunningNormalizer::set_statistics(std::vector<double> mean, std::vector<double> var, double count) {
+  if (mean.size() != var.size()) throw std::invalid_argument("normalizer: mean and var sizes differ");
   mean_ = std::move(mean);
   var_ = std::move(var);
   count_ = count;

@@ -19,12 +19,12 @@ class VectorEnv {
   int num_envs() const { return static_cast<int>(envs_.size()); }
   int observation_size() const { return obs_size_; }
 
-  void reset();                     // env i: reset(seed + i)
-  void step(const int* actions);    // actions: [N]
+  void reset();                   // env i: reset(seed + i)
+  void step(const int* actions);  // actions: [N]
 
   const float* observations() const { return obs_.data(); }  // [N, F]
   const float* final_observation(int i) const { return final_obs_.data() + i * obs_size_; }
-  const float* rewards() const { return rewards_.data(); }   // [N]
+  const float* rewards() const { return rewards_.data(); }  // [N]
   bool terminated(int i) const { return terminated_[i] != 0; }
   bool truncated(int i) const { return truncated_[i] != 0; }
   bool ended(int i) const { return terminated_[i] != 0 || truncated_[i] != 0; }
@@ -50,7 +50,7 @@ class RunningNormalizer {
   explicit RunningNormalizer(int size = 0, double clip = 10.0, double epsilon = 1e-8);
 
   int size() const { return static_cast<int>(mean_.size()); }
-  void update(const float* batch, int rows);          // batch: [rows, size]
+  void update(const float* batch, int rows);  // batch: [rows, size]
   void normalize(const float* in, float* out, int rows) const;
   void set_frozen(bool frozen) { frozen_ = frozen; }
   bool frozen() const { return frozen_; }

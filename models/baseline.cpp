@@ -25,8 +25,10 @@ torch::nn::Sequential mlp(const ModelSpec& s, int64_t out, double out_gain) {
   };
   for (int64_t i = 0; i < s.layers; ++i) {
     seq->push_back(linear(in, s.hidden, hidden_gain));
-    if (s.activation == "relu") seq->push_back(torch::nn::ReLU());
-    else seq->push_back(torch::nn::Tanh());
+    if (s.activation == "relu")
+      seq->push_back(torch::nn::ReLU());
+    else
+      seq->push_back(torch::nn::Tanh());
     in = s.hidden;
   }
   seq->push_back(linear(in, out, out_gain));
@@ -43,8 +45,8 @@ BaselineImpl::BaselineImpl(const ModelSpec& spec) : spec_(spec) {
 }
 
 PolicyOutput BaselineImpl::forward(const torch::Tensor& window, const torch::Tensor& mask) {
-  TORCH_CHECK(window.dim() == 3 && window.size(2) == spec_.observation_size,
-              "expected window [B, T, ", spec_.observation_size, "], got ", window.sizes());
+  TORCH_CHECK(window.dim() == 3 && window.size(2) == spec_.observation_size, "expected window [B, T, ",
+              spec_.observation_size, "], got ", window.sizes());
   TORCH_CHECK(mask.dim() == 2 && mask.size(0) == window.size(0) && mask.size(1) == window.size(1),
               "expected mask [B, T], got ", mask.sizes());
   const torch::Tensor obs = window.select(1, window.size(1) - 1);  // newest: [B, F]

@@ -1,4 +1,6 @@
 // Checkpoints: round trip, corruption, truncation, wrong architecture.
+#include "src/rl/checkpoint.hpp"
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -6,7 +8,6 @@
 #include <nlohmann/json.hpp>
 
 #include "src/io/files.hpp"
-#include "src/rl/checkpoint.hpp"
 #include "src/rl/trainer.hpp"
 #include "tests/test_util.hpp"
 

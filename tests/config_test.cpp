@@ -1,9 +1,10 @@
 // Config: TOML, flags, validation, the resolved round trip.
+#include "src/io/config.hpp"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
 
-#include "src/io/config.hpp"
 #include "tests/test_util.hpp"
 
 namespace exac::io {

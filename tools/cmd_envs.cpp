@@ -1,5 +1,6 @@
 // exac envs: list environments and their options.
 #include <fmt/format.h>
+
 #include <nlohmann/json.hpp>
 
 #include "envs/registry.hpp"
@@ -17,8 +18,9 @@ Command add_envs(CLI::App& app) {
     for (const auto& spec : envs::env_specs()) {
       const envs::EnvSettings s = envs::resolve_env(spec.name, {});
       nlohmann::json options = nlohmann::json::object();
-      if (!*json) fmt::print("{}\n  {}\n  observation: {} floats, actions: 2\n", spec.name, spec.summary,
-                             s.options.mask_velocity ? 2 : 4);
+      if (!*json)
+        fmt::print("{}\n  {}\n  observation: {} floats, actions: 2\n", spec.name, spec.summary,
+                   s.options.mask_velocity ? 2 : 4);
       for (const auto& o : envs::option_specs()) {
         const std::string value = envs::option_value(s, o.key);
         options[o.key] = value;

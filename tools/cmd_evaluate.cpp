@@ -1,7 +1,8 @@
 // exac evaluate: play N episodes of a checkpoint.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <numeric>
 
@@ -42,10 +43,16 @@ Command add_evaluate(CLI::App& app) {
     const double lo = *std::min_element(x.begin(), x.end());
     const double hi = *std::max_element(x.begin(), x.end());
     if (o->json) {
-      nlohmann::json j = {{"env", r.env_name},       {"episodes", x.size()}, {"mean_reward", mean},
-                          {"std_reward", sd},        {"min_reward", lo},     {"max_reward", hi},
-                          {"rewards", x},            {"greedy", !o->request.sample},
-                          {"seed", o->request.seed}, {"checkpoint", o->checkpoint}};
+      nlohmann::json j = {{"env", r.env_name},
+                          {"episodes", x.size()},
+                          {"mean_reward", mean},
+                          {"std_reward", sd},
+                          {"min_reward", lo},
+                          {"max_reward", hi},
+                          {"rewards", x},
+                          {"greedy", !o->request.sample},
+                          {"seed", o->request.seed},
+                          {"checkpoint", o->checkpoint}};
       fmt::print("{}\n", j.dump());
     } else {
       fmt::print("{} over {} episodes ({}): mean reward {:.2f} +- {:.2f} (min {:.0f}, max {:.0f})\n",

@@ -1,7 +1,8 @@
 // exac rollout: play given actions in an environment and print the trajectory.
+#include <fmt/format.h>
+
 #include <cmath>
 #include <filesystem>
-#include <fmt/format.h>
 #include <sstream>
 
 #include "envs/cartpole.hpp"
@@ -41,7 +42,8 @@ std::vector<int> parse_actions(const std::string& spec) {
     actions.push_back(items[k] == "1");
   }
   if (actions.empty())
-    throw io::UsageError("--actions: no actions given" + (is_file ? " (file " + spec + " is empty)" : std::string()));
+    throw io::UsageError("--actions: no actions given" +
+                         (is_file ? " (file " + spec + " is empty)" : std::string()));
   return actions;
 }
 
@@ -61,10 +63,13 @@ Command add_rollout(CLI::App& app) {
   auto* seed = cmd->add_option("--seed", o->seed,
                                "seed of the env's generator (initial state, noise, perturbation frequency)")
                    ->capture_default_str();
-  auto* init = cmd->add_option("--init", o->init, "initial physical state x,x_dot,theta,theta_dot (instead of a random reset)");
+  auto* init = cmd->add_option("--init", o->init,
+                               "initial physical state x,x_dot,theta,theta_dot (instead of a random reset)");
   cmd->add_option("--actions", o->actions, "actions (0 or 1) as a comma-separated list, or a file of them")
       ->required();
-  cmd->add_option("--format", o->format, "output format")->check(CLI::IsMember({"csv"}))->capture_default_str();
+  cmd->add_option("--format", o->format, "output format")
+      ->check(CLI::IsMember({"csv"}))
+      ->capture_default_str();
   add_env_option_flags(*cmd, o->env_options);
   cmd->footer(
       "Row 0 is the reset observation (reward 0); row k the observation after action k. Observations "
@@ -87,13 +92,15 @@ Command add_rollout(CLI::App& app) {
     if (init->count() > 0) {
       const auto items = split_list(o->init);
       if (items.size() != 4)
-        throw io::UsageError(fmt::format("--init: expected 4 values x,x_dot,theta,theta_dot, got {}", items.size()));
+        throw io::UsageError(
+            fmt::format("--init: expected 4 values x,x_dot,theta,theta_dot, got {}", items.size()));
       std::array<double, 4> state{};
       for (int k = 0; k < 4; ++k) {
         char* end = nullptr;
         state[k] = std::strtod(items[k].c_str(), &end);
         if (*end != '\0' || !std::isfinite(state[k]))
-          throw io::UsageError(fmt::format("--init: value {} is '{}', expected a finite number", k + 1, items[k]));
+          throw io::UsageError(
+              fmt::format("--init: value {} is '{}', expected a finite number", k + 1, items[k]));
       }
       env.reset_to(state, obs.data());
     } else {

@@ -1,11 +1,11 @@
 // exac train: train an agent from a config, or resume a run.
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
-#include <fmt/format.h>
 
 #include "src/rl/run_directory.hpp"
 #include "src/rl/trainer.hpp"
@@ -29,8 +29,8 @@ class ProgressSink : public rl::TrainerSink {
   }
   void on_eval(const rl::EvalRecord& r, const rl::Trainer& /*trainer*/) override {
     end_line();
-    fmt::print("eval at episode {}: mean reward {:.1f} +- {:.1f}{}\n", r.episode, r.mean_reward,
-               r.std_reward, r.improved ? " (best so far, saved best.pt)" : "");
+    fmt::print("eval at episode {}: mean reward {:.1f} +- {:.1f}{}\n", r.episode, r.mean_reward, r.std_reward,
+               r.improved ? " (best so far, saved best.pt)" : "");
     std::fflush(stdout);
   }
   void on_iteration(const rl::Trainer& trainer) override {
@@ -39,7 +39,7 @@ class ProgressSink : public rl::TrainerSink {
     if (tty_) {
       if (now - last_ < std::chrono::milliseconds(200)) return;
       last_ = now;
-      fmt::print("\r{}", line(p));
+      fmt::print("\r{}\x1b[K", line(p));  // clear what a longer line left
       live_ = true;
     } else {
       if (p.episodes < next_) return;
@@ -57,9 +57,9 @@ class ProgressSink : public rl::TrainerSink {
   std::string line(const rl::Progress& p) const {
     const double rate = p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0;
     const double eta = p.episodes > 0 ? p.wall_s * (p.target_episodes - p.episodes) / p.episodes : -1;
-    return fmt::format("episode {}/{} | mean reward (last 20) {:.1f} | {:.0f} env steps/s | {} elapsed | ETA {}",
-                       p.episodes, p.target_episodes, p.recent_mean, rate, clock_text(p.wall_s),
-                       clock_text(eta));
+    return fmt::format(
+        "episode {}/{} | mean reward (last 20) {:.1f} | {:.0f} env steps/s | {} elapsed | ETA {}", p.episodes,
+        p.target_episodes, p.recent_mean, rate, clock_text(p.wall_s), clock_text(eta));
   }
   bool tty_;
   int64_t target_, every_, next_ = 0;
@@ -84,16 +84,14 @@ Command add_train(CLI::App& app) {
   cmd->add_option("--resume", o->resume, "continue the run in this directory from its latest.pt")
       ->check(CLI::ExistingDirectory);
   cmd->add_option_function<std::string>(
-         "--env", [o](const std::string& v) { o->given["env.name"] = v; },
-         "environment (see exac envs)")
+         "--env", [o](const std::string& v) { o->given["env.name"] = v; }, "environment (see exac envs)")
       ->default_str(io::Config{}.env.name);
   cmd->add_option_function<std::string>(
          "--episodes", [o](const std::string& v) { o->given["train.episodes"] = v; },
          "training episodes (same as --train.episodes)")
       ->default_str(std::to_string(io::Config{}.train.episodes));
   cmd->add_option_function<std::string>(
-         "--seed", [o](const std::string& v) { o->given["train.seed"] = v; },
-         "seed (same as --train.seed)")
+         "--seed", [o](const std::string& v) { o->given["train.seed"] = v; }, "seed (same as --train.seed)")
       ->default_str(std::to_string(io::Config{}.train.seed));
   for (const auto& f : io::config_fields()) {
     if (f.key.rfind("env.", 0) == 0 && f.key != "env.name") continue;
@@ -123,7 +121,8 @@ Command add_train(CLI::App& app) {
       if (!o->config.empty()) throw io::UsageError("--resume uses the run's saved config; drop --config");
       for (const auto& [key, v] : o->given)
         if (key != "train.episodes")
-          throw io::UsageError("--resume uses the run's saved config; only --episodes may be given, not " + key);
+          throw io::UsageError("--resume uses the run's saved config; only --episodes may be given, not " +
+                               key);
       if (!o->env_options.empty())
         throw io::UsageError("--resume uses the run's saved config; environment options cannot change");
       dir = o->resume;
@@ -151,11 +150,11 @@ Command add_train(CLI::App& app) {
     trainer->add_sink(&progress);
     const auto& c = trainer->config();
     const auto start = trainer->progress();
-    fmt::print("{} {} ({}) on {} with {}, seed {}: episodes {} -> {}; writing {}\n",
-               resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
-               c.train.algorithm == "episodic" ? std::string("1 env")
-                                               : fmt::format("{} envs", c.train.num_envs),
-               c.train.seed, start.episodes, start.target_episodes, dir);
+    fmt::print(
+        "{} {} ({}) on {} with {}, seed {}: episodes {} -> {}; writing {}\n",
+        resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
+        c.train.algorithm == "episodic" ? std::string("1 env") : fmt::format("{} envs", c.train.num_envs),
+        c.train.seed, start.episodes, start.target_episodes, dir);
     std::fflush(stdout);
     const auto& stop = install_stop_handlers();
     const auto outcome = trainer->run(&stop);
@@ -164,13 +163,14 @@ Command add_train(CLI::App& app) {
     const auto p = trainer->progress();
     if (outcome == rl::Trainer::Outcome::kInterrupted) {
       const int sig = stop_signal();
-      fmt::print(stderr, "exac: interrupted by {} at episode {}; checkpoint {} written; continue with: exac train --resume {}\n",
+      fmt::print(stderr,
+                 "exac: interrupted by {} at episode {}; checkpoint {} written; continue with: exac train "
+                 "--resume {}\n",
                  sig == SIGTERM ? "SIGTERM" : "SIGINT", p.episodes, run_dir.path("latest.pt"), dir);
       return 128 + (sig ? sig : SIGINT);
     }
     fmt::print("{} after {} episodes, {} env steps, {:.1f} s ({:.0f} env steps/s)\n",
-               outcome == rl::Trainer::Outcome::kReachedStopReward ? "reached train.stop_reward"
-                                                                   : "finished",
+               outcome == rl::Trainer::Outcome::kReachedStopReward ? "reached train.stop_reward" : "finished",
                p.episodes, p.env_steps, p.wall_s, p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0);
     if (p.evals > 0)
       fmt::print("evaluation: best mean reward {:.1f}, last {:.1f}\n", p.best_eval, p.last_eval);

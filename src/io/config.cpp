@@ -1,5 +1,7 @@
 #include "src/io/config.hpp"
 
+#include <toml++/toml.h>
+
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -7,7 +9,6 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
-#include <toml++/toml.h>
 #include <variant>
 
 namespace exac::io {
@@ -67,20 +68,28 @@ std::string to_text(const FieldPtr& p) {
   return std::visit(
       [](auto* v) -> std::string {
         using T = std::decay_t<decltype(*v)>;
-        if constexpr (std::is_same_v<T, int64_t>) return std::to_string(*v);
-        else if constexpr (std::is_same_v<T, double>) return fmt_double(*v);
-        else if constexpr (std::is_same_v<T, bool>) return *v ? "true" : "false";
-        else return *v;
+        if constexpr (std::is_same_v<T, int64_t>)
+          return std::to_string(*v);
+        else if constexpr (std::is_same_v<T, double>)
+          return fmt_double(*v);
+        else if constexpr (std::is_same_v<T, bool>)
+          return *v ? "true" : "false";
+        else
+          return *v;
       },
       p);
 }
 
 FieldType type_of(const FieldPtr& p) {
   switch (p.index()) {
-    case 0: return FieldType::kInt;
-    case 1: return FieldType::kDouble;
-    case 2: return FieldType::kBool;
-    default: return FieldType::kString;
+    case 0:
+      return FieldType::kInt;
+    case 1:
+      return FieldType::kDouble;
+    case 2:
+      return FieldType::kBool;
+    default:
+      return FieldType::kString;
   }
 }
 
@@ -101,9 +110,12 @@ void parse_into(const FieldPtr& p, const std::string& key, const std::string& te
             throw UsageError(key + ": expected a number, got '" + text + "'");
           *v = x;
         } else if constexpr (std::is_same_v<T, bool>) {
-          if (text == "true" || text == "1") *v = true;
-          else if (text == "false" || text == "0") *v = false;
-          else throw UsageError(key + ": expected true or false, got '" + text + "'");
+          if (text == "true" || text == "1")
+            *v = true;
+          else if (text == "false" || text == "0")
+            *v = false;
+          else
+            throw UsageError(key + ": expected true or false, got '" + text + "'");
         } else {
           *v = text;
         }
@@ -149,11 +161,9 @@ void Config::validate() const {
   require(t.lr > 0, "train.lr must be > 0, got " + fmt_double(t.lr));
   require(t.entropy_coef >= 0, "train.entropy_coef must be >= 0, got " + fmt_double(t.entropy_coef));
   require(t.value_coef >= 0, "train.value_coef must be >= 0, got " + fmt_double(t.value_coef));
-  require(t.max_grad_norm >= 0,
-          "train.max_grad_norm must be >= 0, got " + fmt_double(t.max_grad_norm));
+  require(t.max_grad_norm >= 0, "train.max_grad_norm must be >= 0, got " + fmt_double(t.max_grad_norm));
   require(t.eval_every >= 0, "train.eval_every must be >= 0, got " + std::to_string(t.eval_every));
-  require(t.eval_episodes > 0,
-          "train.eval_episodes must be > 0, got " + std::to_string(t.eval_episodes));
+  require(t.eval_episodes > 0, "train.eval_episodes must be > 0, got " + std::to_string(t.eval_episodes));
   require(t.stop_reward >= 0, "train.stop_reward must be >= 0, got " + fmt_double(t.stop_reward));
   require(t.threads > 0 && t.threads <= 256,
           "train.threads must be in [1, 256], got " + std::to_string(t.threads));
@@ -222,11 +232,16 @@ Config load_config_file(const std::string& path, Config base) {
     for (const auto& [name, value] : *sub) {
       const std::string key = sec + "." + std::string(name.str());
       std::string text;
-      if (auto s = value.value_exact<std::string>()) text = *s;
-      else if (auto i = value.value_exact<int64_t>()) text = std::to_string(*i);
-      else if (auto d = value.value_exact<double>()) text = fmt_double(*d);
-      else if (auto b = value.value_exact<bool>()) text = *b ? "true" : "false";
-      else throw UsageError("config file '" + path + "': " + key + " must be a string, number or boolean");
+      if (auto s = value.value_exact<std::string>())
+        text = *s;
+      else if (auto i = value.value_exact<int64_t>())
+        text = std::to_string(*i);
+      else if (auto d = value.value_exact<double>())
+        text = fmt_double(*d);
+      else if (auto b = value.value_exact<bool>())
+        text = *b ? "true" : "false";
+      else
+        throw UsageError("config file '" + path + "': " + key + " must be a string, number or boolean");
       try {
         set_field(base, key, text);
       } catch (const UsageError& e) {

@@ -19,7 +19,7 @@ struct UsageError : std::invalid_argument {
 };
 
 struct EnvConfig {
-  std::string name = "ChallengingCartPole-v1";  // see `exac envs`
+  std::string name = "ChallengingCartPole-v1";   // see `exac envs`
   std::map<std::string, std::string> overrides;  // env option key -> value text
   envs::EnvSettings resolve() const { return envs::resolve_env(name, overrides); }
 };
@@ -32,24 +32,24 @@ struct ModelConfig {
 };
 
 struct TrainConfig {
-  std::string algorithm = "a2c";   // episodic (paper: Monte-Carlo, one env) | a2c (GAE, VectorEnv)
-  int64_t episodes = 2000;         // stop at the first update after this many finished episodes
-  int64_t seed = 0;                // env i of the VectorEnv is seeded seed + i; LibTorch seed
-  int64_t num_envs = 32;           // a2c: parallel environments
-  int64_t n_steps = 16;            // a2c: steps per env per update
-  double gamma = 0.99;             // discount (eq. 21)
-  double gae_lambda = 0.95;        // a2c: GAE lambda (1 = Monte-Carlo n-step)
-  double lr = 1e-3;                // Adam learning rate
-  double entropy_coef = 0.0;       // entropy bonus weight
-  double value_coef = 0.5;         // critic loss weight (eq. 24)
-  double max_grad_norm = 0.5;      // global gradient-norm clip (0 = off)
+  std::string algorithm = "a2c";     // episodic (paper: Monte-Carlo, one env) | a2c (GAE, VectorEnv)
+  int64_t episodes = 2000;           // stop at the first update after this many finished episodes
+  int64_t seed = 0;                  // env i of the VectorEnv is seeded seed + i; LibTorch seed
+  int64_t num_envs = 32;             // a2c: parallel environments
+  int64_t n_steps = 16;              // a2c: steps per env per update
+  double gamma = 0.99;               // discount (eq. 21)
+  double gae_lambda = 0.95;          // a2c: GAE lambda (1 = Monte-Carlo n-step)
+  double lr = 1e-3;                  // Adam learning rate
+  double entropy_coef = 0.0;         // entropy bonus weight
+  double value_coef = 0.5;           // critic loss weight (eq. 24)
+  double max_grad_norm = 0.5;        // global gradient-norm clip (0 = off)
   bool normalize_advantages = true;  // z-score advantages per update
-  int64_t eval_every = 50;         // evaluate greedily every this many episodes (0 = never)
-  int64_t eval_episodes = 20;      // episodes per periodic evaluation
-  double stop_reward = 0.0;        // stop once a periodic evaluation mean reaches this (0 = off)
-  int64_t threads = 1;             // LibTorch intra-op threads
-  std::string device = "cpu";      // cpu | cuda
-  double checkpoint_every_s = 30;  // write latest.pt at most this often (seconds), and at the end
+  int64_t eval_every = 50;           // evaluate greedily every this many episodes (0 = never)
+  int64_t eval_episodes = 20;        // episodes per periodic evaluation
+  double stop_reward = 0.0;          // stop once a periodic evaluation mean reaches this (0 = off)
+  int64_t threads = 1;               // LibTorch intra-op threads
+  std::string device = "cpu";        // cpu | cuda
+  double checkpoint_every_s = 30;    // write latest.pt at most this often (seconds), and at the end
 };
 
 struct Config {
@@ -62,7 +62,7 @@ struct Config {
 enum class FieldType { kInt, kDouble, kBool, kString };
 
 struct FieldInfo {
-  std::string key;   // "section.name"
+  std::string key;  // "section.name"
   FieldType type;
   std::string help;
   std::string default_text;

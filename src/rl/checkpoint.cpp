@@ -36,8 +36,11 @@ nlohmann::json describe_parameters(models::ActorCriticImpl& model) {
 }
 
 nlohmann::json normalizer_to_json(const envs::RunningNormalizer& norm) {
-  return {{"mean", norm.mean()}, {"var", norm.var()}, {"count", norm.count()},
-          {"clip", norm.clip()}, {"epsilon", norm.epsilon()}};
+  return {{"mean", norm.mean()},
+          {"var", norm.var()},
+          {"count", norm.count()},
+          {"clip", norm.clip()},
+          {"epsilon", norm.epsilon()}};
 }
 
 envs::RunningNormalizer normalizer_from_json(const nlohmann::json& j) {
@@ -73,8 +76,8 @@ LoadedCheckpoint load_checkpoint(const std::string& path) {
   const auto saved = ck.header.at("model").at("parameters");
   const auto built = describe_parameters(*ck.model);
   for (const auto& b : built) {
-    const auto it = std::find_if(saved.begin(), saved.end(),
-                                 [&](const auto& s) { return s.at("name") == b.at("name"); });
+    const auto it =
+        std::find_if(saved.begin(), saved.end(), [&](const auto& s) { return s.at("name") == b.at("name"); });
     if (it == saved.end())
       fail("architecture mismatch: parameter '" + b.at("name").get<std::string>() +
            "' of the configured model is missing from the file");
@@ -97,8 +100,8 @@ LoadedCheckpoint load_checkpoint(const std::string& path) {
     fail("cannot load the weights: " + first_line(e.what_without_backtrace()));
   }
   for (const auto& p : ck.model->named_parameters()) {
-    const auto want = std::find_if(built.begin(), built.end(),
-                                   [&](const auto& b) { return b.at("name") == p.key(); });
+    const auto want =
+        std::find_if(built.begin(), built.end(), [&](const auto& b) { return b.at("name") == p.key(); });
     if (want == built.end() || p.value().sizes().vec() != want->at("shape").get<std::vector<int64_t>>())
       fail("architecture mismatch after loading parameter '" + p.key() + "'");
   }

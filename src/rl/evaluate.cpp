@@ -23,8 +23,8 @@ void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng
 }
 
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
-                                  const envs::EnvSettings& env, int64_t episodes, uint64_t seed,
-                                  bool sample, uint64_t sample_seed, const torch::Device& device) {
+                                  const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
+                                  uint64_t sample_seed, const torch::Device& device) {
   constexpr int64_t kChunk = 256;
   const bool was_training = model.is_training();
   model.eval();
@@ -47,8 +47,10 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
     const torch::Tensor mask = torch::ones({b, 1}, torch::TensorOptions().device(device));
     int64_t active = b;
     while (active > 0) {
-      if (normalizer != nullptr) normalizer->normalize(raw.data(), obs.data(), static_cast<int>(b));
-      else obs = raw;
+      if (normalizer != nullptr)
+        normalizer->normalize(raw.data(), obs.data(), static_cast<int>(b));
+      else
+        obs = raw;
       torch::Tensor x = torch::from_blob(obs.data(), {b, 1, f}).to(device);
       const auto out = model.forward(x, mask);
       if (sample) {

@@ -12,8 +12,8 @@ namespace exac::rl {
 // Episode i is seeded seed + i; normalizer (may be null) is applied frozen.
 // Returns the reward of each episode, in order.
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
-                                  const envs::EnvSettings& env, int64_t episodes, uint64_t seed,
-                                  bool sample, uint64_t sample_seed, const torch::Device& device);
+                                  const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
+                                  uint64_t sample_seed, const torch::Device& device);
 
 // Samples one action per row of probs [B, A] (CPU, contiguous float) with u ~ U[0,1).
 void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out);

@@ -4,8 +4,7 @@
 
 namespace exac::rl {
 
-std::vector<float> discounted_returns(const std::vector<float>& rewards, double gamma,
-                                      double bootstrap) {
+std::vector<float> discounted_returns(const std::vector<float>& rewards, double gamma, double bootstrap) {
   std::vector<float> out(rewards.size());
   double running = bootstrap;
   for (size_t k = rewards.size(); k-- > 0;) {
@@ -15,9 +14,9 @@ std::vector<float> discounted_returns(const std::vector<float>& rewards, double 
   return out;
 }
 
-void gae(int64_t steps, int64_t envs, double gamma, double lambda, const float* rewards,
-         const float* values, const float* next_values, const uint8_t* terminated,
-         const uint8_t* ended, float* advantages, float* returns) {
+void gae(int64_t steps, int64_t envs, double gamma, double lambda, const float* rewards, const float* values,
+         const float* next_values, const uint8_t* terminated, const uint8_t* ended, float* advantages,
+         float* returns) {
   for (int64_t i = 0; i < envs; ++i) {
     double running = 0.0;
     for (int64_t t = steps; t-- > 0;) {

@@ -19,9 +19,9 @@ std::vector<float> discounted_returns(const std::vector<float>& rewards, double 
 // final observation (bootstraps a truncation; ignored on termination).
 // ended_t = terminated_t or truncated_t cuts the recursion. returns = A + V.
 // With lambda = 1 and a whole episode this is eq. 22: R_t - V(s_t).
-void gae(int64_t steps, int64_t envs, double gamma, double lambda, const float* rewards,
-         const float* values, const float* next_values, const uint8_t* terminated,
-         const uint8_t* ended, float* advantages, float* returns);
+void gae(int64_t steps, int64_t envs, double gamma, double lambda, const float* rewards, const float* values,
+         const float* next_values, const uint8_t* terminated, const uint8_t* ended, float* advantages,
+         float* returns);
 
 // z-score in place: (x - mean) / (std + eps), population std. A single
 // element or a constant vector becomes zeros.

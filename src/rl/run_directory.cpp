@@ -1,7 +1,8 @@
 #include "src/rl/run_directory.hpp"
 
-#include <filesystem>
 #include <fmt/format.h>
+
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -43,9 +44,8 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   std::error_code ec;
   if (!resuming) {
     if (fs::exists(path("config.toml")) || fs::exists(path("latest.pt")))
-      throw io::UsageError("run directory '" + dir_ +
-                           "' already holds a run; continue it with --resume " + dir_ +
-                           " or choose another --out");
+      throw io::UsageError("run directory '" + dir_ + "' already holds a run; continue it with --resume " +
+                           dir_ + " or choose another --out");
     fs::create_directories(dir_, ec);
     if (ec) throw std::runtime_error("cannot create run directory '" + dir_ + "': " + ec.message());
     io::write_file_atomic(path("config.toml"), io::to_toml(trainer.config()));
@@ -65,8 +65,8 @@ void RunDirectory::on_episode(const EpisodeRecord& r) {
 }
 
 void RunDirectory::on_update(const UpdateRecord& r) {
-  updates_ << fmt::format("{},{},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", r.update, r.env_steps,
-                          r.policy_loss, r.value_loss, r.entropy, r.grad_norm, r.explained_variance);
+  updates_ << fmt::format("{},{},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", r.update, r.env_steps, r.policy_loss,
+                          r.value_loss, r.entropy, r.grad_norm, r.explained_variance);
 }
 
 void RunDirectory::on_eval(const EvalRecord& r, const Trainer& trainer) {
@@ -79,7 +79,8 @@ void RunDirectory::checkpoint(const Trainer& trainer) {
   metrics_.flush();
   updates_.flush();
   evals_.flush();
-  if (!metrics_ || !updates_ || !evals_) throw std::runtime_error("cannot write the CSV files in '" + dir_ + "'");
+  if (!metrics_ || !updates_ || !evals_)
+    throw std::runtime_error("cannot write the CSV files in '" + dir_ + "'");
   trainer.save_checkpoint(path("latest.pt"));
   last_checkpoint_ = std::chrono::steady_clock::now();
 }
@@ -96,7 +97,7 @@ void RunDirectory::finish(const Trainer& trainer, Trainer::Outcome outcome) {
   const auto& c = trainer.config();
   nlohmann::json s;
   s["exac_version"] = kVersion;
-  s["status"] = outcome == Trainer::Outcome::kInterrupted        ? "interrupted"
+  s["status"] = outcome == Trainer::Outcome::kInterrupted         ? "interrupted"
                 : outcome == Trainer::Outcome::kReachedStopReward ? "reached_stop_reward"
                                                                   : "finished";
   s["env"] = c.env.name;
@@ -116,8 +117,10 @@ void RunDirectory::finish(const Trainer& trainer, Trainer::Outcome outcome) {
     s["last_eval_mean_reward"] = p.last_eval;
   }
   s["parameters_crc32"] = fmt::format("{:08x}", trainer.parameters_crc());
-  s["files"] = {{"config", path("config.toml")}, {"metrics", path("metrics.csv")},
-                {"updates", path("updates.csv")}, {"evals", path("evals.csv")},
+  s["files"] = {{"config", path("config.toml")},
+                {"metrics", path("metrics.csv")},
+                {"updates", path("updates.csv")},
+                {"evals", path("evals.csv")},
                 {"latest", path("latest.pt")}};
   if (fs::exists(path("best.pt"))) s["files"]["best"] = path("best.pt");
   io::write_file_atomic(path("summary.json"), s.dump(2) + "\n");

@@ -31,15 +31,16 @@ torch::Device device_of(const io::Config& c) {
   if (c.train.device == "cuda") {
     if (!torch::cuda::is_available())
       throw io::UsageError(
-          "train.device = cuda, but CUDA is not available (this LibTorch build has no CUDA support or no GPU is visible)");
+          "train.device = cuda, but CUDA is not available (this LibTorch build has no CUDA support or no GPU "
+          "is visible)");
     return torch::Device(torch::kCUDA);
   }
   return torch::Device(torch::kCPU);
 }
 
 nlohmann::json rng_to_json(const envs::Rng::State& s) {
-  return {{"s", std::vector<uint64_t>(s.s.begin(), s.s.end())}, {"has_spare", s.has_spare},
-          {"spare", s.spare}};
+  return {
+      {"s", std::vector<uint64_t>(s.s.begin(), s.s.end())}, {"has_spare", s.has_spare}, {"spare", s.spare}};
 }
 envs::Rng::State rng_from_json(const nlohmann::json& j) {
   envs::Rng::State s;
@@ -78,9 +79,7 @@ struct Trainer::Impl {
   std::vector<int64_t> actions;
   std::vector<uint8_t> terminated, ended;
 
-  double wall() const {
-    return wall_offset + std::chrono::duration<double>(Clock::now() - started).count();
-  }
+  double wall() const { return wall_offset + std::chrono::duration<double>(Clock::now() - started).count(); }
 
   void build(const io::Config& config) {
     cfg = config;
@@ -92,8 +91,8 @@ struct Trainer::Impl {
     model = models::make_model(model_spec(cfg, env));
     model->to(device);
     model->train();
-    optimizer = std::make_unique<torch::optim::Adam>(model->parameters(),
-                                                     torch::optim::AdamOptions(cfg.train.lr));
+    optimizer =
+        std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.train.lr));
     num_envs = cfg.train.algorithm == "episodic" ? 1 : static_cast<int>(cfg.train.num_envs);
     venv = std::make_unique<envs::VectorEnv>(env, num_envs, static_cast<uint64_t>(cfg.train.seed));
     obs_size = venv->observation_size();
@@ -236,10 +235,10 @@ struct Trainer::Impl {
     const torch::Tensor logp = torch::log_softmax(out.logits, -1);
     const torch::Tensor logp_a = logp.gather(1, act).squeeze(1);
     const torch::Tensor entropy = -(logp.exp() * logp).sum(-1).mean();
-    const torch::Tensor policy_loss = -(logp_a * adv).mean();      // eq. 23
+    const torch::Tensor policy_loss = -(logp_a * adv).mean();          // eq. 23
     const torch::Tensor value_loss = (ret - out.value).pow(2).mean();  // eq. 24
-    const torch::Tensor loss = policy_loss + cfg.train.value_coef * value_loss -
-                               cfg.train.entropy_coef * entropy;
+    const torch::Tensor loss =
+        policy_loss + cfg.train.value_coef * value_loss - cfg.train.entropy_coef * entropy;
     optimizer->zero_grad();
     loss.backward();
     const double max_norm =
@@ -247,8 +246,13 @@ struct Trainer::Impl {
     const double grad_norm = torch::nn::utils::clip_grad_norm_(model->parameters(), max_norm);
     optimizer->step();
     ++progress.updates;
-    return {progress.updates, progress.env_steps, policy_loss.item<double>(), value_loss.item<double>(),
-            entropy.item<double>(), grad_norm, explained};
+    return {progress.updates,
+            progress.env_steps,
+            policy_loss.item<double>(),
+            value_loss.item<double>(),
+            entropy.item<double>(),
+            grad_norm,
+            explained};
   }
 
   void evaluate_now() {
@@ -285,8 +289,7 @@ Trainer::~Trainer() = default;
 void Trainer::add_sink(TrainerSink* sink) { impl_->sinks.push_back(sink); }
 
 void Trainer::set_target_episodes(int64_t episodes) {
-  if (episodes <= 0)
-    throw io::UsageError("train.episodes must be > 0, got " + std::to_string(episodes));
+  if (episodes <= 0) throw io::UsageError("train.episodes must be > 0, got " + std::to_string(episodes));
   impl_->progress.target_episodes = episodes;
   impl_->cfg.train.episodes = episodes;
 }
@@ -296,9 +299,9 @@ const io::Config& Trainer::config() const { return impl_->cfg; }
 Progress Trainer::progress() const {
   Progress p = impl_->progress;
   p.wall_s = impl_->wall();
-  p.recent_mean = impl_->recent.empty()
-                      ? 0.0
-                      : std::accumulate(impl_->recent.begin(), impl_->recent.end(), 0.0) / impl_->recent.size();
+  p.recent_mean = impl_->recent.empty() ? 0.0
+                                        : std::accumulate(impl_->recent.begin(), impl_->recent.end(), 0.0) /
+                                              impl_->recent.size();
   return p;
 }
 
@@ -341,16 +344,25 @@ void Trainer::save_checkpoint(const std::string& path) const {
   h["model"] = {{"kind", m.cfg.model.kind}, {"parameters", describe_parameters(*m.model)}};
   h["normalizer"] = normalizer_to_json(m.normalizer);
   const Progress p = progress();
-  h["counters"] = {{"episodes", p.episodes}, {"env_steps", p.env_steps}, {"updates", p.updates},
-                   {"evals", p.evals}, {"target_episodes", p.target_episodes}, {"wall_s", p.wall_s},
-                   {"best_eval", p.best_eval}, {"last_eval", p.last_eval}, {"next_eval", m.next_eval}};
+  h["counters"] = {{"episodes", p.episodes},
+                   {"env_steps", p.env_steps},
+                   {"updates", p.updates},
+                   {"evals", p.evals},
+                   {"target_episodes", p.target_episodes},
+                   {"wall_s", p.wall_s},
+                   {"best_eval", p.best_eval},
+                   {"last_eval", p.last_eval},
+                   {"next_eval", m.next_eval}};
   h["recent_rewards"] = std::vector<double>(m.recent.begin(), m.recent.end());
   h["sampling_rng"] = rng_to_json(m.rng.state());
   nlohmann::json envs_json = nlohmann::json::array();
   for (const auto& s : m.venv->states())
     envs_json.push_back({{"physical", std::vector<double>(s.physical.begin(), s.physical.end())},
-                         {"steps", s.steps}, {"episodes", s.episodes}, {"frequency", s.frequency},
-                         {"needs_reset", s.needs_reset}, {"rng", rng_to_json(s.rng)}});
+                         {"steps", s.steps},
+                         {"episodes", s.episodes},
+                         {"frequency", s.frequency},
+                         {"needs_reset", s.needs_reset},
+                         {"rng", rng_to_json(s.rng)}});
   h["envs"] = envs_json;
   const float* o = m.venv->observations();
   h["observations"] = std::vector<double>(o, o + m.num_envs * m.obs_size);
@@ -461,9 +473,9 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
                          std::to_string(ck.model->spec().observation_size));
   at::set_num_threads(1);
   const torch::Device device(torch::kCPU);
-  const auto rewards = play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env,
-                                     request.episodes, request.seed, request.sample,
-                                     request.seed ^ kSamplingStream, device);
+  const auto rewards =
+      play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env, request.episodes,
+                    request.seed, request.sample, request.seed ^ kSamplingStream, device);
   return {env.name, rewards};
 }
 
