@@ -55,23 +55,60 @@ std::string fmt_double(double v) {
   return std::string(buf, res.ptr);
 }
 
+template <typename T>
+OptionSpec member(const char* key, const char* help, T CartPoleOptions::*m) {
+  OptionSpec spec;
+  spec.key = key;
+  spec.help = help;
+  if constexpr (std::is_same_v<T, double>) {
+    spec.type = OptionType::kDouble;
+    spec.set = [m, k = std::string(key)](EnvSettings& e, const std::string& t) {
+      e.options.*m = parse_double(k, t);
+    };
+    spec.get = [m](const EnvSettings& e) { return fmt_double(e.options.*m); };
+  } else if constexpr (std::is_same_v<T, int64_t>) {
+    spec.type = OptionType::kInt;
+    spec.set = [m, k = std::string(key)](EnvSettings& e, const std::string& t) {
+      e.options.*m = parse_int(k, t);
+    };
+    spec.get = [m](const EnvSettings& e) { return std::to_string(e.options.*m); };
+  } else {
+    static_assert(std::is_same_v<T, bool>);
+    spec.type = OptionType::kBool;
+    spec.set = [m, k = std::string(key)](EnvSettings& e, const std::string& t) {
+      e.options.*m = parse_bool(k, t);
+    };
+    spec.get = [m](const EnvSettings& e) { return std::string(e.options.*m ? "true" : "false"); };
+  }
+  return spec;
+}
+
 }  // namespace
 
 const std::vector<OptionSpec>& option_specs() {
-  static const std::vector<OptionSpec> specs = {
-      {"noise_std", OptionType::kDouble, "sigma of Gaussian noise on every observation"},
-      {"perturb_pos_amp", OptionType::kDouble, "amplitude A (m) of P(t) = A sin(2 pi f t) on cart position"},
-      {"perturb_vel_amp", OptionType::kDouble, "amplitude A (m/s) of P(t) on cart velocity"},
-      {"perturb_freq_min", OptionType::kDouble, "lower bound (Hz) of f ~ U[min, max], per episode"},
-      {"perturb_freq_max", OptionType::kDouble, "upper bound (Hz) of f ~ U[min, max], per episode"},
-      {"drag_coef", OptionType::kDouble, "C_d of the drag force F_d = -C_d v |v| added to F"},
-      {"mask_velocity", OptionType::kBool, "observe only cart position and pole angle"},
-      {"max_episode_steps", OptionType::kInt, "truncation limit in steps"},
-      {"regimes", OptionType::kString,
-       "parameter schedule 'EPISODE:PARAM=VALUE;...' (PARAM: masspole, length, force_mag)"},
-      {"normalize", OptionType::kBool,
-       "normalise observations with a running mean/variance (agent side, saved in checkpoints)"},
-  };
+  static const std::vector<OptionSpec> specs = [] {
+    using O = CartPoleOptions;
+    std::vector<OptionSpec> v = {
+        member("noise_std", "sigma of Gaussian noise on every observation", &O::noise_std),
+        member("perturb_pos_amp", "amplitude A (m) of P(t) = A sin(2 pi f t) on cart position",
+               &O::perturb_pos_amp),
+        member("perturb_vel_amp", "amplitude A (m/s) of P(t) on cart velocity", &O::perturb_vel_amp),
+        member("perturb_freq_min", "lower bound (Hz) of f ~ U[min, max], per episode", &O::perturb_freq_min),
+        member("perturb_freq_max", "upper bound (Hz) of f ~ U[min, max], per episode", &O::perturb_freq_max),
+        member("drag_coef", "C_d of the drag force F_d = -C_d v |v| added to F", &O::drag_coef),
+        member("mask_velocity", "observe only cart position and pole angle", &O::mask_velocity),
+        member("max_episode_steps", "truncation limit in steps", &O::max_episode_steps),
+    };
+    v.push_back({"regimes", OptionType::kString,
+                 "parameter schedule 'EPISODE:PARAM=VALUE;...' (PARAM: masspole, length, force_mag)",
+                 [](EnvSettings& e, const std::string& t) { e.options.regimes = parse_regimes(t); },
+                 [](const EnvSettings& e) { return format_regimes(e.options.regimes); }});
+    v.push_back({"normalize", OptionType::kBool,
+                 "normalise observations with a running mean/variance (agent side, saved in checkpoints)",
+                 [](EnvSettings& e, const std::string& t) { e.normalize = parse_bool("normalize", t); },
+                 [](const EnvSettings& e) { return std::string(e.normalize ? "true" : "false"); }});
+    return v;
+  }();
   return specs;
 }
 
@@ -92,36 +129,22 @@ const EnvSpec& find_env(const std::string& name) {
   throw std::invalid_argument("unknown environment '" + name + "' (known: " + known + ")");
 }
 
+const OptionSpec* find_option(const std::string& key) {
+  for (const auto& o : option_specs())
+    if (o.key == key) return &o;
+  return nullptr;
+}
+
 EnvSettings resolve_env(const std::string& name, const std::map<std::string, std::string>& overrides) {
   const EnvSpec& spec = find_env(name);
   EnvSettings env{spec.name, spec.defaults, spec.normalize};
-  auto& o = env.options;
   for (const auto& [key, text] : overrides) {
-    if (key == "noise_std")
-      o.noise_std = parse_double(key, text);
-    else if (key == "perturb_pos_amp")
-      o.perturb_pos_amp = parse_double(key, text);
-    else if (key == "perturb_vel_amp")
-      o.perturb_vel_amp = parse_double(key, text);
-    else if (key == "perturb_freq_min")
-      o.perturb_freq_min = parse_double(key, text);
-    else if (key == "perturb_freq_max")
-      o.perturb_freq_max = parse_double(key, text);
-    else if (key == "drag_coef")
-      o.drag_coef = parse_double(key, text);
-    else if (key == "mask_velocity")
-      o.mask_velocity = parse_bool(key, text);
-    else if (key == "max_episode_steps")
-      o.max_episode_steps = parse_int(key, text);
-    else if (key == "regimes")
-      o.regimes = parse_regimes(text);
-    else if (key == "normalize")
-      env.normalize = parse_bool(key, text);
-    else
-      throw std::invalid_argument("unknown environment option 'env." + key + "'");
+    const OptionSpec* option = find_option(key);
+    if (option == nullptr) throw std::invalid_argument("unknown environment option 'env." + key + "'");
+    option->set(env, text);
   }
   try {
-    o.validate();
+    env.options.validate();
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("env.") + e.what());
   }
@@ -129,18 +152,9 @@ EnvSettings resolve_env(const std::string& name, const std::map<std::string, std
 }
 
 std::string option_value(const EnvSettings& env, const std::string& key) {
-  const auto& o = env.options;
-  if (key == "noise_std") return fmt_double(o.noise_std);
-  if (key == "perturb_pos_amp") return fmt_double(o.perturb_pos_amp);
-  if (key == "perturb_vel_amp") return fmt_double(o.perturb_vel_amp);
-  if (key == "perturb_freq_min") return fmt_double(o.perturb_freq_min);
-  if (key == "perturb_freq_max") return fmt_double(o.perturb_freq_max);
-  if (key == "drag_coef") return fmt_double(o.drag_coef);
-  if (key == "mask_velocity") return o.mask_velocity ? "true" : "false";
-  if (key == "max_episode_steps") return std::to_string(o.max_episode_steps);
-  if (key == "regimes") return format_regimes(o.regimes);
-  if (key == "normalize") return env.normalize ? "true" : "false";
-  throw std::invalid_argument("unknown environment option 'env." + key + "'");
+  const OptionSpec* option = find_option(key);
+  if (option == nullptr) throw std::invalid_argument("unknown environment option 'env." + key + "'");
+  return option->get(env);
 }
 
 }  // namespace exac::envs

@@ -2,6 +2,7 @@
 // The named environments and their options: one table that `exac envs`,
 // the config loader and the CLI flags all read, so an option exists in one
 // place only.
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -12,10 +13,15 @@ namespace exac::envs {
 
 enum class OptionType { kDouble, kInt, kBool, kString };
 
+struct EnvSettings;
+
 struct OptionSpec {
   std::string key;  // as written in [env] of a config and as --env.KEY
   OptionType type;
   std::string help;  // one line, with units
+  // Parses text into the option (throws std::invalid_argument naming it) / formats it.
+  std::function<void(EnvSettings&, const std::string&)> set;
+  std::function<std::string(const EnvSettings&)> get;
 };
 
 struct EnvSpec {
