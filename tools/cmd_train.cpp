@@ -89,9 +89,11 @@ Command add_train(CLI::App& app) {
   cmd->add_option_function<std::string>(
          "--episodes", [o](const std::string& v) { o->given["train.episodes"] = v; },
          "training episodes (same as --train.episodes)")
+      ->type_name("INT")
       ->default_str(std::to_string(io::Config{}.train.episodes));
   cmd->add_option_function<std::string>(
          "--seed", [o](const std::string& v) { o->given["train.seed"] = v; }, "seed (same as --train.seed)")
+      ->type_name("INT")
       ->default_str(std::to_string(io::Config{}.train.seed));
   for (const auto& f : io::config_fields()) {
     if (f.key.rfind("env.", 0) == 0 && f.key != "env.name") continue;

@@ -33,7 +33,7 @@ struct ModelConfig {
 
 struct TrainConfig {
   std::string algorithm = "a2c";     // episodic (paper: Monte-Carlo, one env) | a2c (GAE, VectorEnv)
-  int64_t episodes = 2000;           // stop at the first update after this many finished episodes
+  int64_t episodes = 10000;           // stop at the first update after this many finished episodes
   int64_t seed = 0;                  // env i of the VectorEnv is seeded seed + i; LibTorch seed
   int64_t num_envs = 32;             // a2c: parallel environments
   int64_t n_steps = 16;              // a2c: steps per env per update
@@ -46,7 +46,7 @@ struct TrainConfig {
   bool normalize_advantages = true;  // z-score advantages per update
   int64_t eval_every = 50;           // evaluate greedily every this many episodes (0 = never)
   int64_t eval_episodes = 20;        // episodes per periodic evaluation
-  double stop_reward = 0.0;          // stop once a periodic evaluation mean reaches this (0 = off)
+  double stop_reward = 500.0;        // stop once a periodic evaluation mean reaches this (0 = off)
   int64_t threads = 1;               // LibTorch intra-op threads
   std::string device = "cpu";        // cpu | cuda
   double checkpoint_every_s = 30;    // write latest.pt at most this often (seconds), and at the end
