@@ -20,7 +20,7 @@ target_include_directories(exac_envs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_envs PRIVATE exac_warnings)
 
 # models/: torch::nn modules.
-add_library(exac_models STATIC models/baseline.cpp models/factory.cpp)
+add_library(exac_models STATIC models/baseline.cpp models/recurrent.cpp models/factory.cpp)
 add_library(exac::models ALIAS exac_models)
 target_include_directories(exac_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE exac_warnings)
@@ -35,7 +35,7 @@ target_link_libraries(exac_io PUBLIC exac::envs PRIVATE tomlplusplus::tomlpluspl
 # src/: training, evaluation, checkpoints.
 add_library(exac_core STATIC
   src/rl/returns.cpp src/rl/evaluate.cpp src/rl/checkpoint.cpp src/rl/trainer.cpp
-  src/rl/run_directory.cpp)
+  src/rl/run_directory.cpp src/rl/window.cpp src/rl/mode_switcher.cpp)
 add_library(exac::core ALIAS exac_core)
 target_include_directories(exac_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_core

@@ -2,25 +2,37 @@
 // The interface every exac policy implements, and the model factory.
 #include <torch/nn/module.h>
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
 namespace exac::models {
 
+// Attention weights of one head (actor or critic).
+struct Attention {
+  torch::Tensor temporal;  // [B, T] softmax over real window steps (0 on padding), eq. 17
+  torch::Tensor feature;   // [B, F] softmax over state variables
+};
+
 // What a forward pass returns; fields are named, never positional.
 struct PolicyOutput {
-  torch::Tensor logits;  // [B, A] unnormalised action log-probabilities
-  torch::Tensor value;   // [B] state-value estimate V(s)
+  torch::Tensor logits;                         // [B, A] unnormalised action log-probabilities
+  torch::Tensor value;                          // [B] state-value estimate V(s)
+  Attention actor_attention, critic_attention;  // undefined tensors for the baseline
+  std::map<std::string, torch::Tensor> hidden;  // path name -> [B, T, H] encoder states of the path(s) run
 };
 
 struct ModelSpec {
-  std::string kind = "baseline";
+  std::string kind = "baseline";  // baseline | model1 | model2 | model3 | model4
   int64_t observation_size = 4;
   int64_t num_actions = 2;
   int64_t hidden = 64;
-  int64_t layers = 2;
+  int64_t layers = 2;  // baseline: hidden layers per MLP
   std::string activation = "tanh";
+  int64_t window = 8;       // recurrent models: observations per window
+  double dropout = 0.0;     // on the attention context
+  std::string mode = "bi";  // model4: bi | uni | dual (dual: both paths averaged, an ablation)
 };
 
 class ActorCriticImpl : public torch::nn::Module {
@@ -29,10 +41,22 @@ class ActorCriticImpl : public torch::nn::Module {
   // mask: [B, T], 1 for real steps. Models without memory read window[:, T-1].
   virtual PolicyOutput forward(const torch::Tensor& window, const torch::Tensor& mask) = 0;
   virtual const ModelSpec& spec() const = 0;
+  // Observations per window the model reads (1: the newest only).
+  virtual int64_t window_length() const { return 1; }
+
+  // Paths that dynamic mode switching chooses between (empty: none).
+  virtual std::vector<std::string> switchable_modes() const { return {}; }
+  virtual std::string mode() const { return ""; }
+  virtual void set_mode(const std::string& mode);  // throws std::invalid_argument
+  // Forward through the named path whatever the current mode is.
+  virtual PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
+                                    const std::string& mode);
 };
 
 // Throws std::invalid_argument for an unknown kind (listing the known ones).
 std::shared_ptr<ActorCriticImpl> make_model(const ModelSpec& spec);
 std::vector<std::string> model_kinds();
+// A new model of the same spec and mode with the same parameters and buffers.
+std::shared_ptr<ActorCriticImpl> copy_model(ActorCriticImpl& model);
 
 }  // namespace exac::models

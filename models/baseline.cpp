@@ -50,7 +50,10 @@ PolicyOutput BaselineImpl::forward(const torch::Tensor& window, const torch::Ten
   TORCH_CHECK(mask.dim() == 2 && mask.size(0) == window.size(0) && mask.size(1) == window.size(1),
               "expected mask [B, T], got ", mask.sizes());
   const torch::Tensor obs = window.select(1, window.size(1) - 1);  // newest: [B, F]
-  return {actor_->forward(obs), critic_->forward(obs).squeeze(-1)};
+  PolicyOutput out;
+  out.logits = actor_->forward(obs);
+  out.value = critic_->forward(obs).squeeze(-1);
+  return out;
 }
 
 }  // namespace exac::models

@@ -27,11 +27,15 @@ std::vector<Field> fields(Config& c) {
   auto& t = c.train;
   return {
       {"env.name", "environment name (see `exac envs`)", &c.env.name},
-      {"model.kind", "model family: baseline (MLP actor and critic)", &m.kind},
+      {"model.kind",
+       "baseline (MLP) | model1 (GRU) | model2 (tuned GRU) | model3 (BiGRU) | model4 (Dual-Path)", &m.kind},
       {"model.hidden", "hidden units per layer", &m.hidden},
       {"model.layers", "hidden layers of the actor and of the critic", &m.layers},
-      {"model.activation", "tanh | relu", &m.activation},
-      {"train.algorithm", "episodic (paper: Monte-Carlo returns, one env) | a2c (GAE over a VectorEnv)",
+      {"model.activation", "baseline: tanh | relu", &m.activation},
+      {"model.window", "recurrent models: observations per window (newest last)", &m.window},
+      {"model.dropout", "recurrent models: dropout on the attention context", &m.dropout},
+      {"model.mode", "model4: initial path, bi | uni, or dual (both paths fused, no switching)", &m.mode},
+      {"train.algorithm", "episodic (paper: Monte-Carlo returns, one env) | a2c | ppo (GAE over a VectorEnv)",
        &t.algorithm},
       {"train.episodes", "stop at the first update after this many finished episodes", &t.episodes},
       {"train.seed", "seed: env i gets seed + i; LibTorch and action sampling derive from it", &t.seed},
@@ -44,6 +48,18 @@ std::vector<Field> fields(Config& c) {
       {"train.value_coef", "critic loss weight (eq. 24)", &t.value_coef},
       {"train.max_grad_norm", "global gradient-norm clip (0 = off)", &t.max_grad_norm},
       {"train.normalize_advantages", "z-score advantages in each update", &t.normalize_advantages},
+      {"train.ppo_epochs", "ppo: passes over each rollout", &t.ppo_epochs},
+      {"train.ppo_minibatches", "ppo: minibatches per pass", &t.ppo_minibatches},
+      {"train.clip_eps", "ppo: ratio clip; also clips the inactive path's importance weights", &t.clip_eps},
+      {"train.clip_value", "ppo: clip value updates to +-clip_eps around the rollout's values",
+       &t.clip_value},
+      {"train.amp", "mixed precision: bf16 autocast on CPU, fp16 with dynamic loss scaling on CUDA", &t.amp},
+      {"train.switch_every", "model4: compare its two modes every this many episodes (0 = never)",
+       &t.switch_every},
+      {"train.switch_episodes", "model4: greedy episodes per mode in each comparison (same seeds)",
+       &t.switch_episodes},
+      {"train.switch_threshold", "model4: switch when the other mode's mean is this fraction higher",
+       &t.switch_threshold},
       {"train.eval_every", "greedy evaluation every this many episodes (0 = never)", &t.eval_every},
       {"train.eval_episodes", "episodes per periodic evaluation", &t.eval_episodes},
       {"train.stop_reward", "stop once an evaluation mean reaches this (0 = off)", &t.stop_reward},
@@ -148,8 +164,25 @@ void Config::validate() const {
   require(model.layers > 0, "model.layers must be > 0, got " + std::to_string(model.layers));
   require(model.activation == "tanh" || model.activation == "relu",
           "model.activation must be tanh or relu, got '" + model.activation + "'");
-  require(t.algorithm == "episodic" || t.algorithm == "a2c",
-          "train.algorithm must be episodic or a2c, got '" + t.algorithm + "'");
+  require(t.algorithm == "episodic" || t.algorithm == "a2c" || t.algorithm == "ppo",
+          "train.algorithm must be episodic, a2c or ppo, got '" + t.algorithm + "'");
+  require(model.window >= 1 && model.window <= 1024,
+          "model.window must be in [1, 1024], got " + std::to_string(model.window));
+  require(model.dropout >= 0 && model.dropout < 1,
+          "model.dropout must be in [0, 1), got " + fmt_double(model.dropout));
+  require(model.mode == "bi" || model.mode == "uni" || model.mode == "dual",
+          "model.mode must be bi, uni or dual, got '" + model.mode + "'");
+  require(t.ppo_epochs > 0, "train.ppo_epochs must be > 0, got " + std::to_string(t.ppo_epochs));
+  require(
+      t.ppo_minibatches > 0 && t.ppo_minibatches <= t.num_envs * t.n_steps,
+      "train.ppo_minibatches must be in [1, num_envs * n_steps], got " + std::to_string(t.ppo_minibatches));
+  require(t.clip_eps > 0 && t.clip_eps < 1,
+          "train.clip_eps must be in (0, 1), got " + fmt_double(t.clip_eps));
+  require(t.switch_every >= 0, "train.switch_every must be >= 0, got " + std::to_string(t.switch_every));
+  require(t.switch_episodes > 0,
+          "train.switch_episodes must be > 0, got " + std::to_string(t.switch_episodes));
+  require(t.switch_threshold >= 0,
+          "train.switch_threshold must be >= 0, got " + fmt_double(t.switch_threshold));
   require(t.episodes > 0, "train.episodes must be > 0, got " + std::to_string(t.episodes));
   require(t.seed >= 0, "train.seed must be >= 0, got " + std::to_string(t.seed));
   require(t.num_envs > 0 && t.num_envs <= 4096,

@@ -29,11 +29,14 @@ struct ModelConfig {
   int64_t hidden = 64;              // hidden units per layer
   int64_t layers = 2;               // hidden layers of the actor and of the critic
   std::string activation = "tanh";  // tanh | relu
+  int64_t window = 8;               // recurrent models: observations per window
+  double dropout = 0.0;             // recurrent models: dropout on the attention context
+  std::string mode = "bi";          // model4: initial path, bi | uni | dual (dual: fixed, both paths)
 };
 
 struct TrainConfig {
   std::string algorithm = "a2c";     // episodic (paper: Monte-Carlo, one env) | a2c (GAE, VectorEnv)
-  int64_t episodes = 10000;           // stop at the first update after this many finished episodes
+  int64_t episodes = 10000;          // stop at the first update after this many finished episodes
   int64_t seed = 0;                  // env i of the VectorEnv is seeded seed + i; LibTorch seed
   int64_t num_envs = 32;             // a2c: parallel environments
   int64_t n_steps = 16;              // a2c: steps per env per update
@@ -44,6 +47,14 @@ struct TrainConfig {
   double value_coef = 0.5;           // critic loss weight (eq. 24)
   double max_grad_norm = 0.5;        // global gradient-norm clip (0 = off)
   bool normalize_advantages = true;  // z-score advantages per update
+  int64_t ppo_epochs = 4;            // ppo: passes over each rollout
+  int64_t ppo_minibatches = 4;       // ppo: minibatches per pass
+  double clip_eps = 0.2;             // ppo: ratio clip (also clips the inactive path's importance weights)
+  bool clip_value = false;           // ppo: clip the value update to +-clip_eps of the rollout's value
+  bool amp = false;                  // mixed precision: bf16 autocast on CPU, fp16 + loss scaling on CUDA
+  int64_t switch_every = 20;         // model4: compare its two modes every this many episodes (0 = never)
+  int64_t switch_episodes = 5;       // model4: greedy episodes per mode per comparison (same seeds)
+  double switch_threshold = 0.05;    // model4: switch when the other mode earns this fraction more
   int64_t eval_every = 50;           // evaluate greedily every this many episodes (0 = never)
   int64_t eval_episodes = 20;        // episodes per periodic evaluation
   double stop_reward = 500.0;        // stop once a periodic evaluation mean reaches this (0 = off)

@@ -25,6 +25,9 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   s.hidden = config.model.hidden;
   s.layers = config.model.layers;
   s.activation = config.model.activation;
+  s.window = config.model.window;
+  s.dropout = config.model.dropout;
+  s.mode = config.model.mode;
   return s;
 }
 
@@ -98,6 +101,12 @@ LoadedCheckpoint load_checkpoint(const std::string& path) {
     ck.model->load(model_archive);
   } catch (const c10::Error& e) {
     fail("cannot load the weights: " + first_line(e.what_without_backtrace()));
+  }
+  try {
+    const std::string mode = ck.header.at("model").value("mode", std::string());
+    if (!mode.empty()) ck.model->set_mode(mode);
+  } catch (const std::exception& e) {
+    fail(std::string("invalid model mode: ") + first_line(e.what()));
   }
   for (const auto& p : ck.model->named_parameters()) {
     const auto want =

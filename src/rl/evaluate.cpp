@@ -4,6 +4,8 @@
 
 #include <algorithm>
 
+#include "src/rl/window.hpp"
+
 namespace exac::rl {
 
 void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out) {
@@ -28,31 +30,34 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
   constexpr int64_t kChunk = 256;
   const bool was_training = model.is_training();
   model.eval();
-  torch::NoGradGuard no_grad;
+  c10::InferenceMode inference;
   std::vector<double> rewards(episodes, 0.0);
   envs::Rng rng(sample_seed);
   const int64_t num_actions = model.spec().num_actions;
+  const int t = static_cast<int>(model.window_length());
+  const int f = envs::CartPole(env.options).observation_size();
   for (int64_t first = 0; first < episodes; first += kChunk) {
-    const int64_t b = std::min(kChunk, episodes - first);
+    const int b = static_cast<int>(std::min(kChunk, episodes - first));
     std::vector<envs::CartPole> pool;
     pool.reserve(b);
-    const int f = envs::CartPole(env.options).observation_size();
-    std::vector<float> raw(b * f), obs(b * f);
+    std::vector<float> raw(static_cast<size_t>(b) * f), obs(raw.size());
     std::vector<uint8_t> done(b, 0);
-    for (int64_t i = 0; i < b; ++i) {
+    for (int i = 0; i < b; ++i) {
       pool.emplace_back(env.options);
-      pool.back().reset(seed + static_cast<uint64_t>(first + i), raw.data() + i * f);
+      pool.back().reset(seed + static_cast<uint64_t>(first + i), raw.data() + static_cast<size_t>(i) * f);
     }
+    ObservationWindow window(b, t, f);
     std::vector<int> actions(b, 0);
-    const torch::Tensor mask = torch::ones({b, 1}, torch::TensorOptions().device(device));
-    int64_t active = b;
+    int active = b;
     while (active > 0) {
       if (normalizer != nullptr)
-        normalizer->normalize(raw.data(), obs.data(), static_cast<int>(b));
+        normalizer->normalize(raw.data(), obs.data(), b);
       else
         obs = raw;
-      torch::Tensor x = torch::from_blob(obs.data(), {b, 1, f}).to(device);
-      const auto out = model.forward(x, mask);
+      window.push_all(obs.data());
+      const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {b, t, f}).to(device);
+      const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {b, t}).to(device);
+      const auto out = model.forward(x, m);
       if (sample) {
         const torch::Tensor probs = torch::softmax(out.logits, -1).to(torch::kCPU).contiguous();
         sample_actions(probs.data_ptr<float>(), b, num_actions, rng, actions.data());
@@ -60,9 +65,9 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
         const torch::Tensor best = out.logits.argmax(-1).to(torch::kCPU).to(torch::kInt32).contiguous();
         std::copy(best.data_ptr<int>(), best.data_ptr<int>() + b, actions.begin());
       }
-      for (int64_t i = 0; i < b; ++i) {
+      for (int i = 0; i < b; ++i) {
         if (done[i]) continue;
-        const auto r = pool[i].step(actions[i], raw.data() + i * f);
+        const auto r = pool[i].step(actions[i], raw.data() + static_cast<size_t>(i) * f);
         rewards[first + i] += r.reward;
         if (r.terminated || r.truncated) {
           done[i] = 1;

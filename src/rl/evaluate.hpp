@@ -1,5 +1,7 @@
 #pragma once
 // Internal: play whole episodes with a model (greedy or sampled), batched.
+#include <torch/types.h>
+
 #include <cstdint>
 #include <vector>
 
@@ -9,8 +11,10 @@
 
 namespace exac::rl {
 
-// Episode i is seeded seed + i; normalizer (may be null) is applied frozen.
-// Returns the reward of each episode, in order.
+// Episode i is seeded seed + i; normalizer (may be null) is applied frozen;
+// the model sees windows of model.window_length() observations.
+// Returns the reward of each episode, in order. Safe to call from several
+// threads on distinct models.
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
                                   uint64_t sample_seed, const torch::Device& device);

@@ -1,10 +1,13 @@
 #include "src/rl/trainer.hpp"
 
+#include <ATen/autocast_mode.h>
 #include <torch/torch.h>
 
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <limits>
+#include <map>
 #include <numeric>
 #include <sstream>
 
@@ -14,6 +17,7 @@
 #include "src/rl/checkpoint.hpp"
 #include "src/rl/evaluate.hpp"
 #include "src/rl/returns.hpp"
+#include "src/rl/window.hpp"
 #include "src/version.hpp"
 
 namespace exac::rl {
@@ -26,6 +30,7 @@ constexpr uint64_t kSamplingStream = 0x5eed5a3b1e000000ULL;  // action sampling 
 // so that choosing best.pt does not bias a later evaluation.
 constexpr uint64_t kEvalSeedBase = 500000;
 constexpr size_t kRecentWindow = 20;
+constexpr uint64_t kSwitchSeedBase = 700000;  // mode comparisons: base + seed*1000 + i
 
 torch::Device device_of(const io::Config& c) {
   if (c.train.device == "cuda") {
@@ -52,6 +57,37 @@ envs::Rng::State rng_from_json(const nlohmann::json& j) {
   return s;
 }
 
+// Autocast for mixed precision: bf16 on CPU, fp16 on CUDA (PLATFORM.md).
+class AutocastScope {
+ public:
+  AutocastScope(bool enabled, const torch::Device& device) : enabled_(enabled), cuda_(device.is_cuda()) {
+    if (!enabled_) return;
+    if (cuda_) {
+      at::autocast::set_enabled(true);
+    } else {
+      at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+      at::autocast::set_cpu_enabled(true);
+    }
+  }
+  ~AutocastScope() {
+    if (!enabled_) return;
+    if (cuda_)
+      at::autocast::set_enabled(false);
+    else
+      at::autocast::set_cpu_enabled(false);
+    at::autocast::clear_cache();
+  }
+  AutocastScope(const AutocastScope&) = delete;
+  AutocastScope& operator=(const AutocastScope&) = delete;
+
+ private:
+  bool enabled_, cuda_;
+};
+
+struct LossTerms {
+  torch::Tensor policy, value, entropy;
+};
+
 }  // namespace
 
 struct Trainer::Impl {
@@ -62,24 +98,34 @@ struct Trainer::Impl {
   std::unique_ptr<torch::optim::Adam> optimizer;
   std::unique_ptr<envs::VectorEnv> venv;
   envs::RunningNormalizer normalizer;
+  ObservationWindow window;
   envs::Rng rng;
   std::vector<double> ep_return;
   std::vector<int64_t> ep_length;
   std::deque<double> recent;
   Progress progress;
   int64_t next_eval = 0;
+  int64_t next_switch = 0;
+  double loss_scale = 65536.0;  // CUDA fp16: dynamic loss scale
+  int64_t good_steps = 0;       // CUDA fp16: steps since the scale last changed
   double wall_offset = 0.0;
   Clock::time_point started = Clock::now();
   std::vector<TrainerSink*> sinks;
   int obs_size = 4;
   int num_envs = 1;
+  int win = 1;  // window length
 
-  // Rollout storage, time-major [T, N].
-  std::vector<float> obs, values, next_values, rewards, advantages, returns;
+  // Rollout storage, time-major [steps, N] (windows [steps, N, T, F]).
+  std::vector<float> windows, masks, values, next_values, rewards, advantages, returns, logp_old;
   std::vector<int64_t> actions;
   std::vector<uint8_t> terminated, ended;
 
   double wall() const { return wall_offset + std::chrono::duration<double>(Clock::now() - started).count(); }
+  bool switching() const { return model->switchable_modes().size() == 2 && model->mode() != "dual"; }
+  std::string inactive_mode() const {
+    const auto modes = model->switchable_modes();
+    return modes[0] == model->mode() ? modes[1] : modes[0];
+  }
 
   void build(const io::Config& config) {
     cfg = config;
@@ -96,12 +142,15 @@ struct Trainer::Impl {
     num_envs = cfg.train.algorithm == "episodic" ? 1 : static_cast<int>(cfg.train.num_envs);
     venv = std::make_unique<envs::VectorEnv>(env, num_envs, static_cast<uint64_t>(cfg.train.seed));
     obs_size = venv->observation_size();
+    win = static_cast<int>(model->window_length());
+    window = ObservationWindow(num_envs, win, obs_size);
     normalizer = envs::RunningNormalizer(obs_size);
     rng = envs::Rng(static_cast<uint64_t>(cfg.train.seed) ^ kSamplingStream);
     ep_return.assign(num_envs, 0.0);
     ep_length.assign(num_envs, 0);
     progress.target_episodes = cfg.train.episodes;
     next_eval = cfg.train.eval_every;
+    next_switch = cfg.train.switch_every;
   }
 
   void fresh_start() { venv->reset(); }
@@ -111,19 +160,22 @@ struct Trainer::Impl {
       if (update_stats) normalizer.update(raw, rows);
       normalizer.normalize(raw, out, rows);
     } else {
-      std::copy(raw, raw + rows * obs_size, out);
+      std::copy(raw, raw + static_cast<size_t>(rows) * obs_size, out);
     }
   }
 
-  models::PolicyOutput forward(float* data, int64_t rows) {
-    const torch::Tensor x = torch::from_blob(data, {rows, 1, obs_size}).to(device);
-    const torch::Tensor mask = torch::ones({rows, 1}, torch::TensorOptions().device(device));
-    return model->forward(x, mask);
+  // windows: [rows, T, F], masks: [rows, T] (host memory, not copied on CPU)
+  models::PolicyOutput forward(float* win_data, float* mask_data, int64_t rows,
+                               const std::string& mode = "") {
+    const torch::Tensor x = torch::from_blob(win_data, {rows, win, obs_size}).to(device);
+    const torch::Tensor m = torch::from_blob(mask_data, {rows, win}).to(device);
+    return mode.empty() ? model->forward(x, m) : model->forward_mode(x, m, mode);
   }
 
   void finish_episode(int i) {
     ++progress.episodes;
-    EpisodeRecord rec{progress.episodes, progress.env_steps, ep_return[i], ep_length[i], wall()};
+    EpisodeRecord rec{progress.episodes, progress.env_steps, ep_return[i], ep_length[i], wall(),
+                      model->mode()};
     recent.push_back(ep_return[i]);
     if (recent.size() > kRecentWindow) recent.pop_front();
     ep_return[i] = 0.0;
@@ -132,26 +184,30 @@ struct Trainer::Impl {
   }
 
   // Collects up to max_steps steps of every env (episodic: until env 0's
-  // episode ends). Returns the number of steps T.
+  // episode ends). Returns the number of steps.
   int64_t collect(int64_t max_steps, bool until_episode_end) {
     torch::NoGradGuard no_grad;
-    const int n = num_envs;
-    const int f = obs_size;
-    obs.resize(static_cast<size_t>(max_steps) * n * f);
-    values.resize(max_steps * n);
-    next_values.resize(max_steps * n);
-    rewards.resize(max_steps * n);
+    model->eval();  // act without dropout; updates run in training mode
+    const int n = num_envs, f = obs_size, w = win;
+    const size_t per_step = static_cast<size_t>(n) * w * f;
+    windows.resize(max_steps * per_step);
+    masks.resize(static_cast<size_t>(max_steps) * n * w);
+    for (auto* v : {&values, &next_values, &rewards, &logp_old}) v->resize(max_steps * n);
     actions.resize(max_steps * n);
     terminated.resize(max_steps * n);
     ended.resize(max_steps * n);
     std::vector<int> act(n);
-    std::vector<float> final_obs(static_cast<size_t>(n) * f);
+    std::vector<float> norm(static_cast<size_t>(n) * f), peek_w(per_step), peek_m(static_cast<size_t>(n) * w);
     std::vector<int> truncated_envs;
     int64_t t = 0;
     for (; t < max_steps; ++t) {
-      float* slot = obs.data() + t * n * f;
-      prepare(venv->observations(), slot, n, /*update_stats=*/true);
-      const auto out = forward(slot, n);
+      prepare(venv->observations(), norm.data(), n, /*update_stats=*/true);
+      window.push_all(norm.data());
+      float* wslot = windows.data() + t * per_step;
+      float* mslot = masks.data() + static_cast<size_t>(t) * n * w;
+      std::copy(window.data(), window.data() + per_step, wslot);
+      std::copy(window.mask(), window.mask() + static_cast<size_t>(n) * w, mslot);
+      const auto out = forward(wslot, mslot, n);
       const torch::Tensor probs = torch::softmax(out.logits, -1).to(torch::kCPU).contiguous();
       const torch::Tensor v = out.value.to(torch::kCPU).contiguous();
       std::copy(v.data_ptr<float>(), v.data_ptr<float>() + n, values.begin() + t * n);
@@ -160,9 +216,11 @@ struct Trainer::Impl {
       progress.env_steps += n;
       truncated_envs.clear();
       bool episode0_ended = false;
+      const float* p = probs.data_ptr<float>();
       for (int i = 0; i < n; ++i) {
         const int64_t k = t * n + i;
         actions[k] = act[i];
+        logp_old[k] = std::log(std::max(p[i * envs::kNumActions + act[i]], 1e-30f));
         rewards[k] = venv->rewards()[i];
         terminated[k] = venv->terminated(i);
         ended[k] = venv->ended(i);
@@ -178,30 +236,95 @@ struct Trainer::Impl {
       if (!truncated_envs.empty()) {
         // Bootstrap truncated episodes from V(final observation), never terminated ones.
         const int m = static_cast<int>(truncated_envs.size());
-        std::vector<float> raw(static_cast<size_t>(m) * f);
-        for (int j = 0; j < m; ++j)
-          std::copy(venv->final_observation(truncated_envs[j]),
-                    venv->final_observation(truncated_envs[j]) + f, raw.begin() + j * f);
-        prepare(raw.data(), final_obs.data(), m, /*update_stats=*/false);
-        const torch::Tensor fv = forward(final_obs.data(), m).value.to(torch::kCPU).contiguous();
+        for (int j = 0; j < m; ++j) {
+          const int i = truncated_envs[j];
+          std::vector<float> fin(f);
+          prepare(venv->final_observation(i), fin.data(), 1, /*update_stats=*/false);
+          window.peek(i, fin.data(), peek_w.data() + static_cast<size_t>(j) * w * f,
+                      peek_m.data() + static_cast<size_t>(j) * w);
+        }
+        const torch::Tensor fv = forward(peek_w.data(), peek_m.data(), m).value.to(torch::kCPU).contiguous();
         for (int j = 0; j < m; ++j) next_values[t * n + truncated_envs[j]] = fv.data_ptr<float>()[j];
       }
+      for (int i = 0; i < n; ++i)
+        if (venv->ended(i)) window.reset(i);  // the next push is the new episode's first observation
       if (until_episode_end && episode0_ended) {
         ++t;
         break;
       }
     }
     const int64_t steps = t;
-    // V(s_{t+1}) for steps that did not end an episode.
     for (int64_t s = 0; s + 1 < steps; ++s)
       for (int i = 0; i < n; ++i)
         if (!ended[s * n + i]) next_values[s * n + i] = values[(s + 1) * n + i];
-    std::vector<float> last(static_cast<size_t>(n) * f);
-    prepare(venv->observations(), last.data(), n, /*update_stats=*/false);
-    const torch::Tensor lv = forward(last.data(), n).value.to(torch::kCPU).contiguous();
+    prepare(venv->observations(), norm.data(), n, /*update_stats=*/false);
+    for (int i = 0; i < n; ++i)
+      window.peek(i, norm.data() + static_cast<size_t>(i) * f, peek_w.data() + static_cast<size_t>(i) * w * f,
+                  peek_m.data() + static_cast<size_t>(i) * w);
+    const torch::Tensor lv = forward(peek_w.data(), peek_m.data(), n).value.to(torch::kCPU).contiguous();
     for (int i = 0; i < n; ++i)
       if (!ended[(steps - 1) * n + i]) next_values[(steps - 1) * n + i] = lv.data_ptr<float>()[i];
+    model->train();
     return steps;
+  }
+
+  // Policy, value and entropy terms on a batch. a2c/episodic: plain policy
+  // gradient (eq. 23); ppo, and any path that did not act: the clipped
+  // surrogate with ratio pi / pi_behaviour, i.e. clipped importance weights.
+  LossTerms loss_terms(const models::PolicyOutput& out, const torch::Tensor& act, const torch::Tensor& adv,
+                       const torch::Tensor& ret, const torch::Tensor& old_logp,
+                       const torch::Tensor& old_value, bool clipped) const {
+    const torch::Tensor logits = out.logits.to(torch::kFloat);
+    const torch::Tensor value = out.value.to(torch::kFloat);
+    const torch::Tensor logp = torch::log_softmax(logits, -1);
+    const torch::Tensor logp_a = logp.gather(1, act).squeeze(1);
+    LossTerms t;
+    t.entropy = -(logp.exp() * logp).sum(-1).mean();
+    const double eps = cfg.train.clip_eps;
+    if (clipped) {
+      const torch::Tensor ratio = (logp_a - old_logp).exp();
+      t.policy = -torch::min(ratio * adv, ratio.clamp(1.0 - eps, 1.0 + eps) * adv).mean();
+    } else {
+      t.policy = -(logp_a * adv).mean();
+    }
+    if (clipped && cfg.train.clip_value) {
+      const torch::Tensor v_clip = old_value + (value - old_value).clamp(-eps, eps);
+      t.value = torch::max((ret - value).pow(2), (ret - v_clip).pow(2)).mean();
+    } else {
+      t.value = (ret - value).pow(2).mean();  // eq. 24
+    }
+    return t;
+  }
+
+  // One optimizer step on loss; returns the gradient norm before clipping.
+  double step(const torch::Tensor& loss) {
+    optimizer->zero_grad();
+    const bool scaled = cfg.train.amp && device.is_cuda();
+    if (scaled)
+      (loss * loss_scale).backward();
+    else
+      loss.backward();
+    const double max_norm =
+        cfg.train.max_grad_norm > 0 ? cfg.train.max_grad_norm : std::numeric_limits<double>::infinity();
+    if (scaled) {
+      // Dynamic loss scaling for fp16: unscale, skip the step on inf/nan.
+      bool finite = true;
+      for (auto& p : model->parameters()) {
+        if (!p.grad().defined()) continue;
+        p.mutable_grad().div_(loss_scale);
+        finite = finite && torch::isfinite(p.grad()).all().item<bool>();
+      }
+      if (!finite) {
+        loss_scale = std::max(1.0, loss_scale / 2);
+        good_steps = 0;
+        optimizer->zero_grad();
+        return std::numeric_limits<double>::quiet_NaN();
+      }
+      if (++good_steps % 2000 == 0) loss_scale *= 2;
+    }
+    const double grad_norm = torch::nn::utils::clip_grad_norm_(model->parameters(), max_norm);
+    optimizer->step();
+    return grad_norm;
   }
 
   UpdateRecord update(int64_t steps) {
@@ -212,7 +335,6 @@ struct Trainer::Impl {
     returns.resize(rows);
     gae(steps, n, cfg.train.gamma, lambda, rewards.data(), values.data(), next_values.data(),
         terminated.data(), ended.data(), advantages.data(), returns.data());
-    // Explained variance of the rollout's value estimates.
     double mean_r = 0, var_r = 0, mean_e = 0, var_e = 0;
     for (int64_t k = 0; k < rows; ++k) {
       mean_r += returns[k];
@@ -228,31 +350,68 @@ struct Trainer::Impl {
     const double explained = var_r > 0 ? 1.0 - var_e / var_r : 0.0;
     if (cfg.train.normalize_advantages) zscore(advantages.data(), rows);
 
-    const auto out = forward(obs.data(), rows);
-    const torch::Tensor act = torch::from_blob(actions.data(), {rows, 1}, torch::kInt64).to(device);
-    const torch::Tensor adv = torch::from_blob(advantages.data(), {rows}).to(device);
-    const torch::Tensor ret = torch::from_blob(returns.data(), {rows}).to(device);
-    const torch::Tensor logp = torch::log_softmax(out.logits, -1);
-    const torch::Tensor logp_a = logp.gather(1, act).squeeze(1);
-    const torch::Tensor entropy = -(logp.exp() * logp).sum(-1).mean();
-    const torch::Tensor policy_loss = -(logp_a * adv).mean();          // eq. 23
-    const torch::Tensor value_loss = (ret - out.value).pow(2).mean();  // eq. 24
-    const torch::Tensor loss =
-        policy_loss + cfg.train.value_coef * value_loss - cfg.train.entropy_coef * entropy;
-    optimizer->zero_grad();
-    loss.backward();
-    const double max_norm =
-        cfg.train.max_grad_norm > 0 ? cfg.train.max_grad_norm : std::numeric_limits<double>::infinity();
-    const double grad_norm = torch::nn::utils::clip_grad_norm_(model->parameters(), max_norm);
-    optimizer->step();
+    const torch::Tensor all_w = torch::from_blob(windows.data(), {rows, win, obs_size}).to(device);
+    const torch::Tensor all_m = torch::from_blob(masks.data(), {rows, win}).to(device);
+    const torch::Tensor all_a = torch::from_blob(actions.data(), {rows, 1}, torch::kInt64).to(device);
+    const torch::Tensor all_adv = torch::from_blob(advantages.data(), {rows}).to(device);
+    const torch::Tensor all_ret = torch::from_blob(returns.data(), {rows}).to(device);
+    const torch::Tensor all_lp = torch::from_blob(logp_old.data(), {rows}).to(device);
+    const torch::Tensor all_v = torch::from_blob(values.data(), {rows}).to(device);
+
+    const bool ppo = cfg.train.algorithm == "ppo";
+    const int64_t epochs = ppo ? cfg.train.ppo_epochs : 1;
+    const int64_t batches = ppo ? std::min<int64_t>(cfg.train.ppo_minibatches, rows) : 1;
+    const bool train_inactive = switching();
+    const std::string inactive = train_inactive ? inactive_mode() : "";
+    UpdateRecord rec;
+    int64_t count = 0;
+    std::vector<int64_t> order(rows);
+    std::iota(order.begin(), order.end(), 0);
+    for (int64_t epoch = 0; epoch < epochs; ++epoch) {
+      if (batches > 1)  // Fisher-Yates with the trainer's own generator (saved in checkpoints)
+        for (int64_t k = rows - 1; k > 0; --k)
+          std::swap(order[k], order[static_cast<int64_t>(rng.uniform() * static_cast<double>(k + 1))]);
+      for (int64_t b = 0; b < batches; ++b) {
+        const int64_t lo = b * rows / batches, hi = (b + 1) * rows / batches;
+        torch::Tensor idx;
+        if (batches > 1) idx = torch::from_blob(order.data() + lo, {hi - lo}, torch::kInt64).to(device);
+        auto pick = [&](const torch::Tensor& x) { return batches > 1 ? x.index_select(0, idx) : x; };
+        const torch::Tensor w = pick(all_w), m = pick(all_m), a = pick(all_a), adv = pick(all_adv),
+                            ret = pick(all_ret), lp = pick(all_lp), v = pick(all_v);
+        torch::Tensor loss;
+        LossTerms active;
+        {
+          AutocastScope autocast(cfg.train.amp, device);
+          const auto out = model->forward(w, m);
+          active = loss_terms(out, a, adv, ret, lp, v, ppo);
+          loss =
+              active.policy + cfg.train.value_coef * active.value - cfg.train.entropy_coef * active.entropy;
+          // The inactive path learns from every rollout too, off-policy: one
+          // pass (the first epoch) of the clipped surrogate against the acting
+          // path's probabilities, so switching to it can help.
+          if (train_inactive && epoch == 0) {
+            const auto other = model->forward_mode(w, m, inactive);
+            const LossTerms t = loss_terms(other, a, adv, ret, lp, v, /*clipped=*/true);
+            loss = loss + t.policy + cfg.train.value_coef * t.value - cfg.train.entropy_coef * t.entropy;
+          }
+        }
+        const double grad_norm = step(loss);
+        rec.policy_loss += active.policy.item<double>();
+        rec.value_loss += active.value.item<double>();
+        rec.entropy += active.entropy.item<double>();
+        rec.grad_norm += grad_norm;
+        ++count;
+      }
+    }
     ++progress.updates;
-    return {progress.updates,
-            progress.env_steps,
-            policy_loss.item<double>(),
-            value_loss.item<double>(),
-            entropy.item<double>(),
-            grad_norm,
-            explained};
+    rec.update = progress.updates;
+    rec.env_steps = progress.env_steps;
+    rec.policy_loss /= count;
+    rec.value_loss /= count;
+    rec.entropy /= count;
+    rec.grad_norm /= count;
+    rec.explained_variance = explained;
+    return rec;
   }
 
   void evaluate_now() {
@@ -267,8 +426,39 @@ struct Trainer::Impl {
     ++progress.evals;
     progress.last_eval = mean;
     if (rec.improved) progress.best_eval = mean;
-    return emit_eval(rec);
+    emit_eval(rec);
   }
+
+  // Model-4: compare both modes on the same seeds, on two threads, each
+  // with its own CPU copy of the model.
+  void compare_modes() {
+    const std::string current = model->mode(), other = inactive_mode();
+    std::map<std::string, std::shared_ptr<models::ActorCriticImpl>> copies;
+    for (const auto& mode : {current, other}) {
+      auto c = models::copy_model(*model);
+      c->to(torch::kCPU);
+      c->set_mode(mode);
+      copies[mode] = c;
+    }
+    const envs::RunningNormalizer frozen = normalizer;
+    const bool normalize = env.normalize;
+    const envs::EnvSettings settings = env;
+    const ModeSwitcher switcher(cfg.train.switch_threshold, cfg.train.switch_episodes,
+                                kSwitchSeedBase + static_cast<uint64_t>(cfg.train.seed) * 1000);
+    const SwitchRecord rec = switcher.compare(
+        progress.episodes, current, other, [&](const std::string& mode, uint64_t first, int64_t count) {
+          const auto r = play_episodes(*copies.at(mode), normalize ? &frozen : nullptr, settings, count,
+                                       first, false, 0, torch::Device(torch::kCPU));
+          return std::accumulate(r.begin(), r.end(), 0.0) / static_cast<double>(r.size());
+        });
+    ++progress.comparisons;
+    if (rec.switched) {
+      model->set_mode(other);
+      ++progress.switches;
+    }
+    for (auto* s : sinks) s->on_switch(rec);
+  }
+
   void emit_eval(const EvalRecord& rec);
   Trainer* owner = nullptr;
 };
@@ -299,6 +489,7 @@ const io::Config& Trainer::config() const { return impl_->cfg; }
 Progress Trainer::progress() const {
   Progress p = impl_->progress;
   p.wall_s = impl_->wall();
+  p.mode = impl_->model->mode();
   p.recent_mean = impl_->recent.empty() ? 0.0
                                         : std::accumulate(impl_->recent.begin(), impl_->recent.end(), 0.0) /
                                               impl_->recent.size();
@@ -315,6 +506,10 @@ Trainer::Outcome Trainer::run(const std::atomic<bool>* stop) {
     const int64_t steps = m.collect(max_steps, episodic);
     const UpdateRecord rec = m.update(steps);
     for (auto* s : m.sinks) s->on_update(rec);
+    if (m.switching() && m.cfg.train.switch_every > 0 && m.progress.episodes >= m.next_switch) {
+      while (m.next_switch <= m.progress.episodes) m.next_switch += m.cfg.train.switch_every;
+      m.compare_modes();
+    }
     bool reached = false;
     if (m.cfg.train.eval_every > 0 && m.progress.episodes >= m.next_eval) {
       while (m.next_eval <= m.progress.episodes) m.next_eval += m.cfg.train.eval_every;
@@ -341,7 +536,8 @@ void Trainer::save_checkpoint(const std::string& path) const {
   nlohmann::json h;
   h["exac_version"] = kVersion;
   h["config"] = nlohmann::json::parse(io::to_json(m.cfg));
-  h["model"] = {{"kind", m.cfg.model.kind}, {"parameters", describe_parameters(*m.model)}};
+  h["model"] = {
+      {"kind", m.cfg.model.kind}, {"mode", m.model->mode()}, {"parameters", describe_parameters(*m.model)}};
   h["normalizer"] = normalizer_to_json(m.normalizer);
   const Progress p = progress();
   h["counters"] = {{"episodes", p.episodes},
@@ -352,7 +548,13 @@ void Trainer::save_checkpoint(const std::string& path) const {
                    {"wall_s", p.wall_s},
                    {"best_eval", p.best_eval},
                    {"last_eval", p.last_eval},
-                   {"next_eval", m.next_eval}};
+                   {"next_eval", m.next_eval},
+                   {"next_switch", m.next_switch},
+                   {"switches", p.switches},
+                   {"comparisons", p.comparisons},
+                   {"loss_scale", m.loss_scale},
+                   {"good_steps", m.good_steps}};
+  h["window"] = {{"data", m.window.data_vector()}, {"mask", m.window.mask_vector()}};
   h["recent_rewards"] = std::vector<double>(m.recent.begin(), m.recent.end());
   h["sampling_rng"] = rng_to_json(m.rng.state());
   nlohmann::json envs_json = nlohmann::json::array();
@@ -416,6 +618,13 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& checkpoint_path) {
     m.progress.best_eval = c.at("best_eval");
     m.progress.last_eval = c.at("last_eval");
     m.next_eval = c.at("next_eval");
+    m.next_switch = c.at("next_switch");
+    m.progress.switches = c.at("switches");
+    m.progress.comparisons = c.at("comparisons");
+    m.loss_scale = c.at("loss_scale");
+    m.good_steps = c.at("good_steps");
+    m.window.set(h.at("window").at("data").get<std::vector<float>>(),
+                 h.at("window").at("mask").get<std::vector<float>>());
     m.wall_offset = c.at("wall_s");
     const auto recent = h.at("recent_rewards").get<std::vector<double>>();
     m.recent.assign(recent.begin(), recent.end());

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "src/io/config.hpp"
+#include "src/rl/mode_switcher.hpp"
 
 namespace exac::rl {
 
@@ -17,6 +18,7 @@ struct EpisodeRecord {
   double reward = 0.0;
   int64_t length = 0;
   double wall_s = 0.0;
+  std::string mode;  // model4: the mode that played the episode's last step
 };
 
 struct UpdateRecord {
@@ -40,6 +42,9 @@ struct Progress {
   double best_eval = -1.0;  // -1: none yet
   double last_eval = -1.0;
   double recent_mean = 0.0;  // mean reward of the last (up to) 20 training episodes
+  int64_t switches = 0;      // model4: mode switches so far
+  int64_t comparisons = 0;   // model4: mode comparisons so far
+  std::string mode;          // model4: current mode
 };
 
 class Trainer;
@@ -50,6 +55,7 @@ class TrainerSink {
   virtual void on_episode(const EpisodeRecord& /*record*/) {}
   virtual void on_update(const UpdateRecord& /*record*/) {}
   virtual void on_eval(const EvalRecord& /*record*/, const Trainer& /*trainer*/) {}
+  virtual void on_switch(const SwitchRecord& /*record*/) {}
   // End of a training iteration: the trainer is at a resumable point.
   virtual void on_iteration(const Trainer& /*trainer*/) {}
 };

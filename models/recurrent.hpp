@@ -1,0 +1,81 @@
+#pragma once
+// eXActor-Critic models 1-4: GRU / BiGRU / Dual-Path encoders over an
+// observation window, with temporal and feature attention for the actor and
+// for the critic (eq. 13-18, 20).
+#include <torch/nn/modules/container/sequential.h>
+#include <torch/nn/modules/dropout.h>
+#include <torch/nn/modules/linear.h>
+#include <torch/nn/modules/normalization.h>
+#include <torch/nn/modules/rnn.h>
+
+#include "models/actor_critic.hpp"
+
+namespace exac::models {
+
+// A GRU over a right-aligned window (padding at the front) in which padded
+// steps never influence a real step's output: the forward direction runs on
+// the window rotated so that real steps come first, the backward direction on
+// the window reversed (newest first, padding last); outputs are put back in
+// window order. Outputs at padded positions are meaningless and must be masked.
+class WindowGRUImpl : public torch::nn::Module {
+ public:
+  WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional);
+  // x: [B, T, F], mask: [B, T] -> [B, T, H] or [B, T, 2H]
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask);
+  int64_t calls() const { return calls_; }  // forward passes so far (tests: selective activation)
+
+ private:
+  torch::nn::GRU forward_{nullptr}, backward_{nullptr};
+  bool bidirectional_;
+  int64_t calls_ = 0;
+};
+TORCH_MODULE(WindowGRU);
+
+// One head with its own attention: temporal attention alpha = softmax(W_a h_t)
+// over real steps, context c = sum alpha_t h_t (eq. 17-18); feature attention
+// beta = softmax(W_f c) over state variables, which gates the newest
+// observation fed to the head beside c: z = [c, F * beta * s_T].
+class AttentionHeadImpl : public torch::nn::Module {
+ public:
+  AttentionHeadImpl(int64_t hidden, int64_t features, int64_t out, double dropout);
+  struct Output {
+    torch::Tensor out;  // [B, out]
+    Attention attention;
+  };
+  Output forward(const torch::Tensor& h, const torch::Tensor& mask, const torch::Tensor& newest);
+
+ private:
+  torch::nn::Linear score_{nullptr}, feature_{nullptr}, hidden_{nullptr}, out_{nullptr};
+  torch::nn::Dropout dropout_{nullptr};
+  int64_t features_;
+};
+TORCH_MODULE(AttentionHead);
+
+// A path: encoder, then optional LayerNorm and projection to the heads' width.
+struct Path {
+  WindowGRU gru{nullptr};
+  torch::nn::LayerNorm norm{nullptr};
+  torch::nn::Linear project{nullptr};
+};
+
+class RecurrentActorCriticImpl : public ActorCriticImpl {
+ public:
+  explicit RecurrentActorCriticImpl(const ModelSpec& spec);
+  PolicyOutput forward(const torch::Tensor& window, const torch::Tensor& mask) override;
+  PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
+                            const std::string& mode) override;
+  const ModelSpec& spec() const override { return spec_; }
+  int64_t window_length() const override { return spec_.window; }
+  std::vector<std::string> switchable_modes() const override;
+  std::string mode() const override { return spec_.mode; }
+  void set_mode(const std::string& mode) override;
+  const WindowGRUImpl& path_encoder(const std::string& name) const { return *paths_.at(name).gru; }
+
+ private:
+  torch::Tensor run_path(const std::string& name, const torch::Tensor& window, const torch::Tensor& mask);
+  ModelSpec spec_;
+  std::map<std::string, Path> paths_;
+  AttentionHead actor_{nullptr}, critic_{nullptr};
+};
+
+}  // namespace exac::models
