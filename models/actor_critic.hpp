@@ -1,5 +1,6 @@
 #pragma once
 // The interface every exac policy implements, and the model factory.
+#include <ATen/core/Generator.h>
 #include <torch/nn/module.h>
 
 #include <map>
@@ -48,6 +49,9 @@ class ActorCriticImpl : public torch::nn::Module {
   virtual std::vector<std::string> switchable_modes() const { return {}; }
   virtual std::string mode() const { return ""; }
   virtual void set_mode(const std::string& mode);  // throws std::invalid_argument
+  // The generator that dropout draws from (never the global one).
+  virtual void set_generator(const at::Generator& /*generator*/) {}
+
   // Forward through the named path whatever the current mode is.
   virtual PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
                                     const std::string& mode);

@@ -56,12 +56,11 @@ torch::Tensor WindowGRUImpl::forward(const torch::Tensor& x, const torch::Tensor
 }
 
 AttentionHeadImpl::AttentionHeadImpl(int64_t hidden, int64_t features, int64_t out, double dropout)
-    : features_(features) {
+    : dropout_(dropout), features_(features) {
   score_ = register_module("score", orthogonal_linear(hidden, 1, 1.0));
   feature_ = register_module("feature", orthogonal_linear(hidden, features, 1.0));
   hidden_ = register_module("hidden", orthogonal_linear(hidden + features, hidden, std::sqrt(2.0)));
   out_ = register_module("out", orthogonal_linear(hidden, out, out == 1 ? 1.0 : 0.01));
-  dropout_ = register_module("dropout", torch::nn::Dropout(dropout));
 }
 
 AttentionHeadImpl::Output AttentionHeadImpl::forward(const torch::Tensor& h, const torch::Tensor& mask,
@@ -73,7 +72,11 @@ AttentionHeadImpl::Output AttentionHeadImpl::forward(const torch::Tensor& h, con
                                    .masked_fill(mask <= 0, -std::numeric_limits<float>::infinity());
   const torch::Tensor alpha = torch::softmax(scores, 1);                 // [B, T]
   torch::Tensor c = (alpha.unsqueeze(-1) * h.to(torch::kFloat)).sum(1);  // eq. 18: [B, H]
-  c = dropout_->forward(c);
+  if (is_training() && dropout_ > 0) {
+    // Inverted dropout drawing from the trainer's generator (saved in checkpoints).
+    const torch::Tensor keep = torch::bernoulli(torch::full_like(c, 1.0 - dropout_), generator_);
+    c = c * keep / (1.0 - dropout_);
+  }
   const torch::Tensor beta = torch::softmax(feature_->forward(c).to(torch::kFloat), -1);  // [B, F]
   const torch::Tensor z = torch::cat({c, static_cast<double>(features_) * beta * newest}, -1);
   const torch::Tensor out = out_->forward(torch::tanh(hidden_->forward(z))).to(torch::kFloat);
@@ -123,6 +126,11 @@ void RecurrentActorCriticImpl::set_mode(const std::string& mode) {
       spec_.kind == "model4" ? (mode == "bi" || mode == "uni" || mode == "dual") : mode == spec_.mode;
   if (!ok) throw std::invalid_argument("model " + spec_.kind + " has no mode '" + mode + "'");
   spec_.mode = mode;
+}
+
+void RecurrentActorCriticImpl::set_generator(const at::Generator& g) {
+  actor_->set_generator(g);
+  critic_->set_generator(g);
 }
 
 torch::Tensor RecurrentActorCriticImpl::run_path(const std::string& name, const torch::Tensor& window,

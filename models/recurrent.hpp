@@ -3,7 +3,6 @@
 // observation window, with temporal and feature attention for the actor and
 // for the critic (eq. 13-18, 20).
 #include <torch/nn/modules/container/sequential.h>
-#include <torch/nn/modules/dropout.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/modules/normalization.h>
 #include <torch/nn/modules/rnn.h>
@@ -43,11 +42,13 @@ class AttentionHeadImpl : public torch::nn::Module {
     Attention attention;
   };
   Output forward(const torch::Tensor& h, const torch::Tensor& mask, const torch::Tensor& newest);
+  void set_generator(const at::Generator& g) { generator_ = g; }
 
  private:
   torch::nn::Linear score_{nullptr}, feature_{nullptr}, hidden_{nullptr}, out_{nullptr};
-  torch::nn::Dropout dropout_{nullptr};
+  double dropout_;
   int64_t features_;
+  c10::optional<at::Generator> generator_;
 };
 TORCH_MODULE(AttentionHead);
 
@@ -69,6 +70,7 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   std::vector<std::string> switchable_modes() const override;
   std::string mode() const override { return spec_.mode; }
   void set_mode(const std::string& mode) override;
+  void set_generator(const at::Generator& g) override;
   const WindowGRUImpl& path_encoder(const std::string& name) const { return *paths_.at(name).gru; }
 
  private:

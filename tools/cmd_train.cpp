@@ -33,6 +33,13 @@ class ProgressSink : public rl::TrainerSink {
                r.improved ? " (best so far, saved best.pt)" : "");
     std::fflush(stdout);
   }
+  void on_switch(const rl::SwitchRecord& r) override {
+    if (!r.switched) return;
+    end_line();
+    fmt::print("mode switch at episode {}: {} -> {} ({:.1f} vs {:.1f})\n", r.episode, r.current, r.other,
+               r.other_mean, r.current_mean);
+    std::fflush(stdout);
+  }
   void on_iteration(const rl::Trainer& trainer) override {
     const auto p = trainer.progress();
     const auto now = std::chrono::steady_clock::now();
@@ -176,6 +183,8 @@ Command add_train(CLI::App& app) {
                p.episodes, p.env_steps, p.wall_s, p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0);
     if (p.evals > 0)
       fmt::print("evaluation: best mean reward {:.1f}, last {:.1f}\n", p.best_eval, p.last_eval);
+    if (p.comparisons > 0)
+      fmt::print("modes: {} comparisons, {} switches, now {}\n", p.comparisons, p.switches, p.mode);
     fmt::print("checkpoint: {}\n", run_dir.path("latest.pt"));
     if (std::filesystem::exists(run_dir.path("best.pt")))
       fmt::print("best:       {}\n", run_dir.path("best.pt"));

@@ -17,6 +17,7 @@ constexpr const char* kMetricsHeader = "episode,env_steps,reward,length,wall_s";
 constexpr const char* kUpdatesHeader =
     "update,env_steps,policy_loss,value_loss,entropy,grad_norm,explained_variance";
 constexpr const char* kEvalsHeader = "episode,env_steps,mean_reward,std_reward,best";
+constexpr const char* kSwitchesHeader = "episode,current,other,current_mean,other_mean,switched";
 
 // Keeps the header and the first `rows` data rows (a run resumed from a
 // checkpoint continues exactly where the checkpoint was taken).
@@ -51,7 +52,13 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
     io::write_file_atomic(path("config.toml"), io::to_toml(trainer.config()));
   }
   const Progress p = trainer.progress();
-  cut_csv(path("metrics.csv"), kMetricsHeader, resuming ? p.episodes : 0);
+  with_mode_ = !p.mode.empty() && trainer.config().model.kind == "model4";
+  const std::string metrics_header = std::string(kMetricsHeader) + (with_mode_ ? ",mode" : "");
+  cut_csv(path("metrics.csv"), metrics_header.c_str(), resuming ? p.episodes : 0);
+  if (with_mode_) {
+    cut_csv(path("switches.csv"), kSwitchesHeader, resuming ? p.comparisons : 0);
+    switches_ = open_append(path("switches.csv"));
+  }
   cut_csv(path("updates.csv"), kUpdatesHeader, resuming ? p.updates : 0);
   cut_csv(path("evals.csv"), kEvalsHeader, resuming ? p.evals : 0);
   metrics_ = open_append(path("metrics.csv"));
@@ -61,7 +68,8 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
 }
 
 void RunDirectory::on_episode(const EpisodeRecord& r) {
-  metrics_ << fmt::format("{},{},{},{},{:.3f}\n", r.episode, r.env_steps, r.reward, r.length, r.wall_s);
+  metrics_ << fmt::format("{},{},{},{},{:.3f}", r.episode, r.env_steps, r.reward, r.length, r.wall_s)
+           << (with_mode_ ? "," + r.mode + "\n" : "\n");
 }
 
 void RunDirectory::on_update(const UpdateRecord& r) {
@@ -75,11 +83,17 @@ void RunDirectory::on_eval(const EvalRecord& r, const Trainer& trainer) {
   if (r.improved) trainer.save_checkpoint(path("best.pt"));
 }
 
+void RunDirectory::on_switch(const SwitchRecord& r) {
+  switches_ << fmt::format("{},{},{},{},{},{}\n", r.episode, r.current, r.other, r.current_mean, r.other_mean,
+                           r.switched ? 1 : 0);
+}
+
 void RunDirectory::checkpoint(const Trainer& trainer) {
   metrics_.flush();
   updates_.flush();
   evals_.flush();
-  if (!metrics_ || !updates_ || !evals_)
+  if (with_mode_) switches_.flush();
+  if (!metrics_ || !updates_ || !evals_ || (with_mode_ && !switches_))
     throw std::runtime_error("cannot write the CSV files in '" + dir_ + "'");
   trainer.save_checkpoint(path("latest.pt"));
   last_checkpoint_ = std::chrono::steady_clock::now();
@@ -116,6 +130,12 @@ void RunDirectory::finish(const Trainer& trainer, Trainer::Outcome outcome) {
     s["best_eval_mean_reward"] = p.best_eval;
     s["last_eval_mean_reward"] = p.last_eval;
   }
+  if (with_mode_) {
+    s["mode"] = p.mode;
+    s["mode_comparisons"] = p.comparisons;
+    s["mode_switches"] = p.switches;
+    s["switches_per_100_episodes"] = p.episodes > 0 ? 100.0 * p.switches / p.episodes : 0.0;
+  }
   s["parameters_crc32"] = fmt::format("{:08x}", trainer.parameters_crc());
   s["files"] = {{"config", path("config.toml")},
                 {"metrics", path("metrics.csv")},
@@ -123,6 +143,7 @@ void RunDirectory::finish(const Trainer& trainer, Trainer::Outcome outcome) {
                 {"evals", path("evals.csv")},
                 {"latest", path("latest.pt")}};
   if (fs::exists(path("best.pt"))) s["files"]["best"] = path("best.pt");
+  if (with_mode_) s["files"]["switches"] = path("switches.csv");
   io::write_file_atomic(path("summary.json"), s.dump(2) + "\n");
 }
 

@@ -18,6 +18,7 @@ class RunDirectory : public TrainerSink {
   void on_episode(const EpisodeRecord& r) override;
   void on_update(const UpdateRecord& r) override;
   void on_eval(const EvalRecord& r, const Trainer& trainer) override;
+  void on_switch(const SwitchRecord& r) override;
   void on_iteration(const Trainer& trainer) override;
 
   // Writes latest.pt and summary.json.
@@ -28,7 +29,8 @@ class RunDirectory : public TrainerSink {
  private:
   void checkpoint(const Trainer& trainer);
   std::string dir_;
-  std::ofstream metrics_, updates_, evals_;
+  std::ofstream metrics_, updates_, evals_, switches_;
+  bool with_mode_ = false;  // model4: metrics.csv gets a mode column
   std::chrono::steady_clock::time_point last_checkpoint_;
   double every_s_;
 };

@@ -29,6 +29,7 @@ constexpr uint64_t kSamplingStream = 0x5eed5a3b1e000000ULL;  // action sampling 
 // training seeds (seed + env) and from `exac evaluate`'s default (1000000 + i),
 // so that choosing best.pt does not bias a later evaluation.
 constexpr uint64_t kEvalSeedBase = 500000;
+constexpr uint64_t kDropoutStream = 0xd20b0a7ULL;  // dropout generator: seed ^ this
 constexpr size_t kRecentWindow = 20;
 constexpr uint64_t kSwitchSeedBase = 700000;  // mode comparisons: base + seed*1000 + i
 
@@ -97,6 +98,7 @@ struct Trainer::Impl {
   std::shared_ptr<models::ActorCriticImpl> model;
   std::unique_ptr<torch::optim::Adam> optimizer;
   std::unique_ptr<envs::VectorEnv> venv;
+  at::Generator dropout_generator;  // the model's dropout, never the global generator
   envs::RunningNormalizer normalizer;
   ObservationWindow window;
   envs::Rng rng;
@@ -137,6 +139,9 @@ struct Trainer::Impl {
     model = models::make_model(model_spec(cfg, env));
     model->to(device);
     model->train();
+    dropout_generator =
+        at::detail::createCPUGenerator(static_cast<uint64_t>(cfg.train.seed) ^ kDropoutStream);
+    if (!device.is_cuda()) model->set_generator(dropout_generator);  // CUDA dropout uses CUDA's generator
     optimizer =
         std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.train.lr));
     num_envs = cfg.train.algorithm == "episodic" ? 1 : static_cast<int>(cfg.train.num_envs);
@@ -577,6 +582,7 @@ void Trainer::save_checkpoint(const std::string& path) const {
   archive.write("model", model_archive);
   archive.write("optimizer", optimizer_archive);
   archive.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
+  archive.write("dropout_rng", m.dropout_generator.get_state());
   std::ostringstream payload;
   archive.save_to(payload);
   io::write_file_atomic(path, io::encode_checkpoint({h.dump(), payload.str()}));
@@ -603,6 +609,10 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& checkpoint_path) {
     ck.archive.read("torch_rng", rng_state);
     at::Generator gen = at::detail::getDefaultCPUGenerator();
     gen.set_state(rng_state);
+    torch::Tensor dropout_state;
+    ck.archive.read("dropout_rng", dropout_state);
+    m.dropout_generator.set_state(dropout_state);
+    m.model->set_generator(m.dropout_generator);
   } catch (const c10::Error& e) {
     fail(std::string("cannot restore the optimizer: ") + e.what_without_backtrace());
   }

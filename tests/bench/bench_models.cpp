@@ -1,0 +1,104 @@
+// Model latency: acting (B = 1, 16) per model and mode, one PPO minibatch
+// update, and end-to-end PPO training throughput. Run: tools/bench.sh
+#include <benchmark/benchmark.h>
+#include <malloc.h>
+#include <torch/torch.h>
+
+#include <cstdlib>
+
+#include "models/actor_critic.hpp"
+#include "src/rl/trainer.hpp"
+
+namespace exac::models {
+namespace {
+
+const char* kModes[] = {"", "bi", "uni", "dual"};
+
+std::shared_ptr<ActorCriticImpl> build(const std::string& kind, int mode) {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  const char* threads = std::getenv("EXAC_BENCH_THREADS");  // intra-op threads (default 1)
+  at::set_num_threads(threads ? std::atoi(threads) : 1);
+  torch::manual_seed(0);
+  ModelSpec spec;
+  spec.kind = kind;
+  spec.window = 8;
+  spec.hidden = 64;
+  spec.dropout = kind == "model4" ? 0.1 : 0.0;
+  auto m = make_model(spec);
+  if (mode > 0) m->set_mode(kModes[mode]);
+  return m;
+}
+
+// args: batch, mode index (model4)
+void act(benchmark::State& state, const char* kind) {
+  auto m = build(kind, static_cast<int>(state.range(1)));
+  m->eval();
+  const int64_t b = state.range(0);
+  const torch::Tensor w = torch::randn({b, 8, 4});
+  const torch::Tensor mask = torch::ones({b, 8});
+  torch::NoGradGuard no_grad;
+  for (auto _ : state) {
+    const auto out = m->forward(w, mask);
+    benchmark::DoNotOptimize(out.logits.argmax(-1).data_ptr<int64_t>());
+  }
+  state.SetLabel(kModes[state.range(1)]);
+}
+BENCHMARK_CAPTURE(act, baseline, "baseline")->Args({1, 0})->Args({16, 0})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(act, model1, "model1")->Args({1, 0})->Args({16, 0})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(act, model3, "model3")->Args({1, 0})->Args({16, 0})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16}, {1, 2, 3}})->Unit(benchmark::kMicrosecond);
+
+// One PPO minibatch step (forward, backward, clip, Adam) at B = 512.
+void update(benchmark::State& state, const char* kind) {
+  auto m = build(kind, static_cast<int>(state.range(0)));
+  m->train();
+  torch::optim::Adam opt(m->parameters(), torch::optim::AdamOptions(1e-3));
+  const torch::Tensor w = torch::randn({512, 8, 4});
+  const torch::Tensor mask = torch::ones({512, 8});
+  const torch::Tensor a = torch::randint(0, 2, {512, 1}, torch::kInt64);
+  const torch::Tensor adv = torch::randn({512});
+  for (auto _ : state) {
+    const auto out = m->forward(w, mask);
+    const auto logp = torch::log_softmax(out.logits, -1).gather(1, a).squeeze(1);
+    const auto loss = -(logp * adv).mean() + out.value.pow(2).mean();
+    opt.zero_grad();
+    loss.backward();
+    torch::nn::utils::clip_grad_norm_(m->parameters(), 0.5);
+    opt.step();
+  }
+  state.SetLabel(kModes[state.range(0)]);
+}
+BENCHMARK_CAPTURE(update, model1, "model1")->Arg(0)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(update, model3, "model3")->Arg(0)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(update, model4, "model4")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+// End to end: model4, PPO, 16 envs x 128 steps, 4 epochs x 4 minibatches.
+void train_model4(benchmark::State& state) {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  int64_t steps = 0;
+  for (auto _ : state) {
+    io::Config c;
+    c.env.name = "ChallengingCartPole-v1";
+    c.model.kind = "model4";
+    c.model.mode = state.range(0) == 0 ? "bi" : "uni";
+    c.model.dropout = 0.1;
+    c.train.algorithm = "ppo";
+    c.train.num_envs = 16;
+    c.train.n_steps = 128;
+    c.train.episodes = 150;
+    c.train.eval_every = 0;
+    c.train.switch_every = 0;
+    c.train.threads = state.range(1);
+    rl::Trainer t(c);
+    t.run();
+    steps += t.progress().env_steps;
+  }
+  state.SetItemsProcessed(steps);
+  state.SetLabel(state.range(0) == 0 ? "bi" : "uni");
+}
+BENCHMARK(train_model4)->ArgsProduct({{0, 1}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace exac::models
