@@ -206,7 +206,9 @@ TEST_P(TrainEveryModel, ShortPpoRunIsDeterministicAndFinite) {
   b.run();
   EXPECT_GE(a.progress().episodes, 24);
   EXPECT_EQ(a.parameters_crc(), b.parameters_crc());
-  if (GetParam() == "model4") EXPECT_GE(a.progress().comparisons, 2);
+  if (GetParam() == "model4") {
+    EXPECT_GE(a.progress().comparisons, 2);
+  }
 }
 INSTANTIATE_TEST_SUITE_P(Models, TrainEveryModel,
                          ::testing::Values("baseline", "model1", "model2", "model3", "model4"));

@@ -1,31 +1,49 @@
 #!/usr/bin/env bash
-# "It must actually learn": trains the baseline with its default config
-# (models/configs/baseline.toml) on CartPole-v1 and ChallengingCartPole-v1 and
+# "It must actually learn": trains each model with its default config and
 # evaluates best.pt greedily over 100 episodes (seeds 1000000..1000099, never
 # seen in training or in the periodic evaluations that chose best.pt).
-# Passes when both reach a mean of at least 475 within 60 s of training.
-# usage: tools/check_learning.sh [SEED]
+#   baseline  CartPole-v1, ChallengingCartPole-v1   mean >= 475 within 60 s of training
+#   model4    ChallengingCartPole-v1                 mean >= 475 within 120 s
+#   model1    CartPole-v1                            mean >= 475 within 120 s
+#   model3    CartPole-v1                            mean >= 475 within 120 s
+# usage: tools/check_learning.sh [SEED] [MODEL...]   (default: seed 0, every model)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seed=${1:-0}
+shift || true
+models=("$@")
+[ ${#models[@]} -gt 0 ] || models=(baseline model4 model1 model3)
 bash tools/setup.sh >/dev/null
+mkdir -p runs/check_learning
 status=0
-for env in CartPole-v1 ChallengingCartPole-v1; do
-  run=runs/check_learning/$env-seed$seed
-  rm -rf "$run" && mkdir -p runs/check_learning
-  ./build/exac train --config models/configs/baseline.toml --env "$env" --seed "$seed" --out "$run" >"$run.log" 2>&1 \
-    || { echo "$env: training failed, see $run.log"; status=1; continue; }
+check() {  # config env limit_s
+  local config=$1 env=$2 limit=$3 name
+  name=$(basename "$config" .toml)
+  local run=runs/check_learning/$name-$env-seed$seed
+  rm -rf "$run"
+  ./build/exac train --config "$config" --env "$env" --seed "$seed" --out "$run" >"$run.log" 2>&1 \
+    || { echo "$name on $env: training failed, see $run.log"; status=1; return; }
   ./build/exac evaluate --checkpoint "$run/best.pt" --episodes 100 --json >"$run/eval100.json"
-  /usr/bin/python3 - "$run" "$env" <<'PY' || status=1
+  /usr/bin/python3 - "$run" "$name" "$env" "$limit" <<'PY' || status=1
 import json, sys
-run, env = sys.argv[1], sys.argv[2]
+run, name, env, limit = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4])
 s = json.load(open(f"{run}/summary.json"))
 e = json.load(open(f"{run}/eval100.json"))
-ok = e["mean_reward"] >= 475 and s["wall_s"] <= 60
-print(f"{env}: eval mean {e['mean_reward']:.2f} +- {e['std_reward']:.2f} over 100 episodes; "
-      f"trained {s['wall_s']:.1f} s, {s['env_steps']} env steps, {s['episodes']} episodes "
-      f"({s['env_steps_per_s']:.0f} steps/s) -> {'PASS' if ok else 'FAIL'}")
+ok = e["mean_reward"] >= 475 and s["wall_s"] <= limit
+modes = f"; {s['mode_switches']} mode switches in {s['mode_comparisons']} comparisons, ends in {s['mode']}" if "mode" in s else ""
+print(f"{name} on {env}: eval mean {e['mean_reward']:.2f} +- {e['std_reward']:.2f} over 100 episodes; "
+      f"trained {s['wall_s']:.1f} s (limit {limit:.0f}), {s['env_steps']} env steps, {s['episodes']} episodes"
+      f"{modes} -> {'PASS' if ok else 'FAIL'}")
 sys.exit(0 if ok else 1)
 PY
+}
+for m in "${models[@]}"; do
+  case $m in
+    baseline) check models/configs/baseline.toml CartPole-v1 60
+              check models/configs/baseline.toml ChallengingCartPole-v1 60 ;;
+    model4) check models/configs/model4.toml ChallengingCartPole-v1 120 ;;
+    model1|model2|model3) check "models/configs/$m.toml" CartPole-v1 120 ;;
+    *) echo "unknown model '$m' (baseline, model1, model2, model3, model4)" >&2; exit 2 ;;
+  esac
 done
 exit $status
