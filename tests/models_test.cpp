@@ -217,6 +217,7 @@ TEST(Model4, ResumedRunWithSwitchingEndsBitIdentical) {
   const auto dir = exac::testing::temp_dir("model4_resume");
   io::Config whole_cfg = tiny("model4", "ppo");
   whole_cfg.train.episodes = 40;
+  whole_cfg.train.update_threads = 2;  // replicas and their dropout generators are resumed too
   rl::Trainer whole(whole_cfg);
   whole.run();
   io::Config first = whole_cfg;
@@ -231,6 +232,39 @@ TEST(Model4, ResumedRunWithSwitchingEndsBitIdentical) {
   EXPECT_EQ(rest->progress().switches, whole.progress().switches);
   EXPECT_EQ(rest->progress().mode, whole.progress().mode);
   EXPECT_EQ(rest->parameters_crc(), whole.parameters_crc());
+}
+
+struct UpdateLog : rl::TrainerSink {
+  std::vector<rl::UpdateRecord> updates;
+  void on_update(const rl::UpdateRecord& r) override { updates.push_back(r); }
+};
+
+TEST(Training, DataParallelUpdateMatchesOneThread) {
+  // One epoch of one minibatch: the same parameters see the same batch, once
+  // whole and once split over two replicas. Losses and the summed gradient's
+  // norm agree up to float summation order. (Parameters after Adam cannot be
+  // compared: its first steps are about lr * sign(g), even for g ~ 1e-9.)
+  io::Config one = tiny("model3", "ppo");
+  one.train.n_steps = 64;  // one rollout finishes an episode: exactly one update
+  one.train.episodes = 1;
+  one.train.ppo_epochs = 1;
+  one.train.ppo_minibatches = 1;
+  io::Config two = one;
+  two.train.update_threads = 2;
+  rl::Trainer a(one), b(two);
+  UpdateLog la, lb;
+  a.add_sink(&la);
+  b.add_sink(&lb);
+  a.run();
+  b.run();
+  ASSERT_EQ(la.updates.size(), 1u);
+  ASSERT_EQ(lb.updates.size(), 1u);
+  const auto &ua = la.updates[0], &ub = lb.updates[0];
+  EXPECT_NEAR(ua.policy_loss, ub.policy_loss, 1e-6);
+  EXPECT_NEAR(ua.value_loss, ub.value_loss, 1e-5 * std::abs(ua.value_loss));
+  EXPECT_NEAR(ua.entropy, ub.entropy, 1e-6);
+  EXPECT_NEAR(ua.grad_norm, ub.grad_norm, 1e-5 * ua.grad_norm);
+  EXPECT_GT(ua.grad_norm, 0.0);
 }
 
 TEST(Model4, CheckpointKeepsTheMode) {

@@ -64,6 +64,8 @@ std::vector<Field> fields(Config& c) {
       {"train.eval_episodes", "episodes per periodic evaluation", &t.eval_episodes},
       {"train.stop_reward", "stop once an evaluation mean reaches this (0 = off)", &t.stop_reward},
       {"train.threads", "LibTorch intra-op threads", &t.threads},
+      {"train.update_threads", "threads that split each minibatch, one model replica each (data parallel)",
+       &t.update_threads},
       {"train.device", "cpu | cuda", &t.device},
       {"train.checkpoint_every_s", "write latest.pt at most this often, in seconds (and at the end)",
        &t.checkpoint_every_s},
@@ -200,6 +202,8 @@ void Config::validate() const {
   require(t.stop_reward >= 0, "train.stop_reward must be >= 0, got " + fmt_double(t.stop_reward));
   require(t.threads > 0 && t.threads <= 256,
           "train.threads must be in [1, 256], got " + std::to_string(t.threads));
+  require(t.update_threads > 0 && t.update_threads <= 64,
+          "train.update_threads must be in [1, 64], got " + std::to_string(t.update_threads));
   require(t.device == "cpu" || t.device == "cuda",
           "train.device must be cpu or cuda, got '" + t.device + "'");
   require(t.checkpoint_every_s >= 0,

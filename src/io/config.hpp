@@ -59,6 +59,7 @@ struct TrainConfig {
   int64_t eval_episodes = 20;        // episodes per periodic evaluation
   double stop_reward = 500.0;        // stop once a periodic evaluation mean reaches this (0 = off)
   int64_t threads = 1;               // LibTorch intra-op threads
+  int64_t update_threads = 1;        // threads that split every minibatch (data parallel, one replica each)
   std::string device = "cpu";        // cpu | cuda
   double checkpoint_every_s = 30;    // write latest.pt at most this often (seconds), and at the end
 };

@@ -6,10 +6,12 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <exception>
 #include <limits>
 #include <map>
 #include <numeric>
 #include <sstream>
+#include <thread>
 
 #include "envs/vector_env.hpp"
 #include "models/actor_critic.hpp"
@@ -89,6 +91,16 @@ struct LossTerms {
   torch::Tensor policy, value, entropy;
 };
 
+struct Minibatch {
+  torch::Tensor windows, masks, actions, advantages, returns, logp, values;
+  Minibatch slice(int64_t start, int64_t length) const {
+    return {windows.narrow(0, start, length), masks.narrow(0, start, length),
+            actions.narrow(0, start, length), advantages.narrow(0, start, length),
+            returns.narrow(0, start, length), logp.narrow(0, start, length),
+            values.narrow(0, start, length)};
+  }
+};
+
 }  // namespace
 
 struct Trainer::Impl {
@@ -99,6 +111,8 @@ struct Trainer::Impl {
   std::unique_ptr<torch::optim::Adam> optimizer;
   std::unique_ptr<envs::VectorEnv> venv;
   at::Generator dropout_generator;  // the model's dropout, never the global generator
+  std::vector<std::shared_ptr<models::ActorCriticImpl>> replicas;  // data-parallel update workers
+  std::vector<at::Generator> replica_generators;
   envs::RunningNormalizer normalizer;
   ObservationWindow window;
   envs::Rng rng;
@@ -144,6 +158,7 @@ struct Trainer::Impl {
     if (!device.is_cuda()) model->set_generator(dropout_generator);  // CUDA dropout uses CUDA's generator
     optimizer =
         std::make_unique<torch::optim::Adam>(model->parameters(), torch::optim::AdamOptions(cfg.train.lr));
+    make_replicas();
     num_envs = cfg.train.algorithm == "episodic" ? 1 : static_cast<int>(cfg.train.num_envs);
     venv = std::make_unique<envs::VectorEnv>(env, num_envs, static_cast<uint64_t>(cfg.train.seed));
     obs_size = venv->observation_size();
@@ -156,6 +171,20 @@ struct Trainer::Impl {
     progress.target_episodes = cfg.train.episodes;
     next_eval = cfg.train.eval_every;
     next_switch = cfg.train.switch_every;
+  }
+
+  void make_replicas() {
+    replicas.clear();
+    replica_generators.clear();
+    for (int64_t k = 1; k < cfg.train.update_threads; ++k) {
+      auto r = models::copy_model(*model);
+      r->to(device);
+      r->train();
+      replica_generators.push_back(at::detail::createCPUGenerator(
+          (static_cast<uint64_t>(cfg.train.seed) ^ kDropoutStream) + 7919 * static_cast<uint64_t>(k)));
+      if (!device.is_cuda()) r->set_generator(replica_generators.back());
+      replicas.push_back(r);
+    }
   }
 
   void fresh_start() { venv->reset(); }
@@ -301,17 +330,40 @@ struct Trainer::Impl {
     return t;
   }
 
-  // One optimizer step on loss; returns the gradient norm before clipping.
-  double step(const torch::Tensor& loss) {
-    optimizer->zero_grad();
-    const bool scaled = cfg.train.amp && device.is_cuda();
-    if (scaled)
-      (loss * loss_scale).backward();
-    else
-      loss.backward();
+  // Forward and backward of one slice of a minibatch on `net`, the loss
+  // scaled by `weight` (the slice's share of the minibatch). Returns the
+  // active path's terms, weighted likewise.
+  LossTerms backward_part(models::ActorCriticImpl& net, const Minibatch& mb, bool with_inactive,
+                          const std::string& inactive, double weight, bool ppo) {
+    torch::Tensor loss;
+    LossTerms active;
+    {
+      AutocastScope autocast(cfg.train.amp, device);
+      const auto out = net.forward(mb.windows, mb.masks);
+      active = loss_terms(out, mb.actions, mb.advantages, mb.returns, mb.logp, mb.values, ppo);
+      loss = active.policy + cfg.train.value_coef * active.value - cfg.train.entropy_coef * active.entropy;
+      // The inactive path learns from every rollout too, off-policy: one
+      // pass (the first epoch) of the clipped surrogate against the acting
+      // path's probabilities, so switching to it can help.
+      if (with_inactive) {
+        const auto other = net.forward_mode(mb.windows, mb.masks, inactive);
+        const LossTerms t =
+            loss_terms(other, mb.actions, mb.advantages, mb.returns, mb.logp, mb.values, true);
+        loss = loss + t.policy + cfg.train.value_coef * t.value - cfg.train.entropy_coef * t.entropy;
+      }
+    }
+    loss = loss * weight;
+    if (cfg.train.amp && device.is_cuda()) loss = loss * loss_scale;
+    loss.backward();
+    return {active.policy.detach() * weight, active.value.detach() * weight,
+            active.entropy.detach() * weight};
+  }
+
+  // Clips and applies the gradients; returns their norm before clipping.
+  double apply_step() {
     const double max_norm =
         cfg.train.max_grad_norm > 0 ? cfg.train.max_grad_norm : std::numeric_limits<double>::infinity();
-    if (scaled) {
+    if (cfg.train.amp && device.is_cuda()) {
       // Dynamic loss scaling for fp16: unscale, skip the step on inf/nan.
       bool finite = true;
       for (auto& p : model->parameters()) {
@@ -330,6 +382,20 @@ struct Trainer::Impl {
     const double grad_norm = torch::nn::utils::clip_grad_norm_(model->parameters(), max_norm);
     optimizer->step();
     return grad_norm;
+  }
+
+  // Replicas for data-parallel updates: the model's parameters and mode.
+  void sync_replicas() {
+    torch::NoGradGuard no_grad;
+    const auto mine = model->parameters();
+    for (auto& r : replicas) {
+      if (r->mode() != model->mode()) r->set_mode(model->mode());
+      auto theirs = r->parameters();
+      for (size_t j = 0; j < mine.size(); ++j) {
+        theirs[j].copy_(mine[j]);
+        theirs[j].mutable_grad() = torch::Tensor();
+      }
+    }
   }
 
   UpdateRecord update(int64_t steps) {
@@ -381,29 +447,53 @@ struct Trainer::Impl {
         torch::Tensor idx;
         if (batches > 1) idx = torch::from_blob(order.data() + lo, {hi - lo}, torch::kInt64).to(device);
         auto pick = [&](const torch::Tensor& x) { return batches > 1 ? x.index_select(0, idx) : x; };
-        const torch::Tensor w = pick(all_w), m = pick(all_m), a = pick(all_a), adv = pick(all_adv),
-                            ret = pick(all_ret), lp = pick(all_lp), v = pick(all_v);
-        torch::Tensor loss;
-        LossTerms active;
-        {
-          AutocastScope autocast(cfg.train.amp, device);
-          const auto out = model->forward(w, m);
-          active = loss_terms(out, a, adv, ret, lp, v, ppo);
-          loss =
-              active.policy + cfg.train.value_coef * active.value - cfg.train.entropy_coef * active.entropy;
-          // The inactive path learns from every rollout too, off-policy: one
-          // pass (the first epoch) of the clipped surrogate against the acting
-          // path's probabilities, so switching to it can help.
-          if (train_inactive && epoch == 0) {
-            const auto other = model->forward_mode(w, m, inactive);
-            const LossTerms t = loss_terms(other, a, adv, ret, lp, v, /*clipped=*/true);
-            loss = loss + t.policy + cfg.train.value_coef * t.value - cfg.train.entropy_coef * t.entropy;
+        const Minibatch mb{pick(all_w),   pick(all_m),  pick(all_a), pick(all_adv),
+                           pick(all_ret), pick(all_lp), pick(all_v)};
+        const bool with_inactive = train_inactive && epoch == 0;
+        // Data parallel over update_threads: each thread runs a slice of the
+        // minibatch on its own replica; gradients are summed into the model's.
+        const int64_t parts = std::min<int64_t>(1 + static_cast<int64_t>(replicas.size()), hi - lo);
+        optimizer->zero_grad();
+        std::vector<LossTerms> terms(parts);
+        std::vector<std::exception_ptr> errors(parts);
+        std::vector<std::thread> workers;
+        auto run_part = [&](int64_t k) {
+          try {
+            if (k > 0) at::set_num_threads(static_cast<int>(cfg.train.threads));
+            const int64_t from = k * (hi - lo) / parts, to = (k + 1) * (hi - lo) / parts;
+            models::ActorCriticImpl& net = k == 0 ? *model : *replicas[k - 1];
+            terms[k] = backward_part(net, mb.slice(from, to - from), with_inactive, inactive,
+                                     static_cast<double>(to - from) / static_cast<double>(hi - lo), ppo);
+          } catch (...) {
+            errors[k] = std::current_exception();
+          }
+        };
+        for (int64_t k = 1; k < parts; ++k) workers.emplace_back(run_part, k);
+        run_part(0);
+        for (auto& t : workers) t.join();
+        for (const auto& e : errors)
+          if (e) std::rethrow_exception(e);
+        if (parts > 1) {
+          torch::NoGradGuard no_grad;
+          auto mine = model->parameters();
+          for (int64_t k = 1; k < parts; ++k) {
+            auto theirs = replicas[k - 1]->parameters();
+            for (size_t j = 0; j < mine.size(); ++j)
+              if (theirs[j].grad().defined()) {
+                if (mine[j].grad().defined())
+                  mine[j].mutable_grad().add_(theirs[j].grad());
+                else
+                  mine[j].mutable_grad() = theirs[j].grad().clone();
+              }
           }
         }
-        const double grad_norm = step(loss);
-        rec.policy_loss += active.policy.item<double>();
-        rec.value_loss += active.value.item<double>();
-        rec.entropy += active.entropy.item<double>();
+        const double grad_norm = apply_step();
+        if (!replicas.empty()) sync_replicas();
+        for (const auto& t : terms) {
+          rec.policy_loss += t.policy.item<double>();
+          rec.value_loss += t.value.item<double>();
+          rec.entropy += t.entropy.item<double>();
+        }
         rec.grad_norm += grad_norm;
         ++count;
       }
@@ -583,6 +673,8 @@ void Trainer::save_checkpoint(const std::string& path) const {
   archive.write("optimizer", optimizer_archive);
   archive.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
   archive.write("dropout_rng", m.dropout_generator.get_state());
+  for (size_t k = 0; k < m.replica_generators.size(); ++k)
+    archive.write("dropout_rng_" + std::to_string(k + 1), m.replica_generators[k].get_state());
   std::ostringstream payload;
   archive.save_to(payload);
   io::write_file_atomic(path, io::encode_checkpoint({h.dump(), payload.str()}));
@@ -613,6 +705,12 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& checkpoint_path) {
     ck.archive.read("dropout_rng", dropout_state);
     m.dropout_generator.set_state(dropout_state);
     m.model->set_generator(m.dropout_generator);
+    m.make_replicas();  // from the loaded weights and mode
+    for (size_t k = 0; k < m.replica_generators.size(); ++k) {
+      torch::Tensor state;
+      ck.archive.read("dropout_rng_" + std::to_string(k + 1), state);
+      m.replica_generators[k].set_state(state);
+    }
   } catch (const c10::Error& e) {
     fail(std::string("cannot restore the optimizer: ") + e.what_without_backtrace());
   }

@@ -73,7 +73,8 @@ BENCHMARK_CAPTURE(update, model1, "model1")->Arg(0)->Unit(benchmark::kMillisecon
 BENCHMARK_CAPTURE(update, model3, "model3")->Arg(0)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(update, model4, "model4")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
-// End to end: model4, PPO, 16 envs x 128 steps, 4 epochs x 4 minibatches.
+// End to end: model4, PPO, 16 envs x 128 steps, 4 epochs x 4 minibatches;
+// args: mode (0 bi, 1 uni), update threads.
 void train_model4(benchmark::State& state) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
@@ -90,7 +91,7 @@ void train_model4(benchmark::State& state) {
     c.train.episodes = 150;
     c.train.eval_every = 0;
     c.train.switch_every = 0;
-    c.train.threads = state.range(1);
+    c.train.update_threads = state.range(1);
     rl::Trainer t(c);
     t.run();
     steps += t.progress().env_steps;
