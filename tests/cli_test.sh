@@ -80,6 +80,18 @@ check "no temporary files left" bash -c "! ls run1 | grep -q tmp"
 check "resolved config is reusable" bash -c "'$EXAC' train --config run1/config.toml --train.episodes 5 --out run1b >/dev/null 2>&1"
 check "plain progress lines when not a terminal" grep -q "episode .*/30 | mean reward" train.out
 
+# --- model4: switching files ----------------------------------------------------------------
+"$EXAC" train --config "$SRC/models/configs/model4.toml" --episodes 30 --train.num_envs 4 --train.n_steps 32 \
+  --train.switch_every 10 --train.switch_episodes 2 --train.eval_every 15 --train.eval_episodes 2 --out run4 >run4.out 2>&1
+check "model4 train exit 0" test $? -eq 0
+check "switches.csv header" bash -c "head -1 run4/switches.csv | grep -qx 'episode,current,other,current_mean,other_mean,switched'"
+check "switches.csv rows" test "$(($(wc -l <run4/switches.csv) - 1))" -eq "$(json run4/summary.json "d['mode_comparisons']")"
+check "metrics mode column" bash -c "head -1 run4/metrics.csv | grep -q ',mode$' && sed -n 2p run4/metrics.csv | grep -Eq ',(bi|uni)$'"
+check "summary switching frequency" test -n "$(json run4/summary.json "d['switches_per_100_episodes']")"
+check "model4 evaluate" bash -c "'$EXAC' evaluate --checkpoint run4/latest.pt --episodes 2 | grep -q 'over 2 episodes'"
+expect_error 2 "cuda" -- "$EXAC" train --device cuda --episodes 1 --out bad11
+expect_error 2 "model.window must be" -- "$EXAC" train --model.kind model1 --model.window 0 --out bad12
+
 # --- evaluate -----------------------------------------------------------------------------
 "$EXAC" evaluate --checkpoint run1/latest.pt --episodes 5 --json >eval.json
 check "evaluate --json keys" /usr/bin/python3 -c "
@@ -89,6 +101,13 @@ assert d['episodes']==5 and len(d['rewards'])==5 and d['env']=='ChallengingCartP
 check "evaluate is deterministic" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 5 --json | cmp -s - eval.json"
 check "evaluate on another env" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 3 --env CartPole-v1 | grep -q '^CartPole-v1 over 3 episodes'"
 expect_error 2 "gives 2 observations" -- "$EXAC" evaluate --checkpoint run1/latest.pt --env.mask_velocity true
+
+# --- shipped weights load and still solve the task ------------------------------------------------
+for w in model4-challenging baseline-challenging; do
+  "$EXAC" evaluate --checkpoint "$SRC/weights/$w.pt" --episodes 20 --json >"$w.json"
+  check "weights/$w.pt solves ChallengingCartPole-v1" /usr/bin/python3 -c "
+import json; d=json.load(open('$w.json')); assert d['env']=='ChallengingCartPole-v1' and d['mean_reward']>=475, d['mean_reward']"
+done
 
 # --- bad input ----------------------------------------------------------------------------
 expect_error 2 "unknown environment" -- "$EXAC" train --env Nope-v0 --out bad1

@@ -102,6 +102,13 @@ Command add_train(CLI::App& app) {
          "--seed", [o](const std::string& v) { o->given["train.seed"] = v; }, "seed (same as --train.seed)")
       ->type_name("INT")
       ->default_str(std::to_string(io::Config{}.train.seed));
+  cmd->add_flag_function(
+      "--amp", [o](int64_t) { o->given["train.amp"] = "true"; },
+      "mixed precision (same as --train.amp true): bf16 autocast on CPU, fp16 with loss scaling on CUDA");
+  cmd->add_option_function<std::string>(
+         "--device", [o](const std::string& v) { o->given["train.device"] = v; },
+         "cpu | cuda (same as --train.device)")
+      ->default_str("cpu");
   for (const auto& f : io::config_fields()) {
     if (f.key.rfind("env.", 0) == 0 && f.key != "env.name") continue;
     const std::string key = f.key;
