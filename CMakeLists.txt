@@ -32,6 +32,12 @@ add_library(exac::io ALIAS exac_io)
 target_include_directories(exac_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_io PUBLIC exac::envs PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json exac_warnings)
 
+# src/stats: descriptive statistics and tests (Boost.Math), no LibTorch.
+add_library(exac_stats STATIC src/stats/stats.cpp)
+add_library(exac::stats ALIAS exac_stats)
+target_include_directories(exac_stats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exac_stats PUBLIC Boost::headers PRIVATE exac_warnings)
+
 # src/: training, evaluation, checkpoints.
 add_library(exac_core STATIC
   src/rl/returns.cpp src/rl/evaluate.cpp src/rl/checkpoint.cpp src/rl/trainer.cpp
@@ -47,8 +53,8 @@ endif()
 
 # tools/: the exac program (no LibTorch headers: it compiles fast).
 add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
-  tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp)
-target_link_libraries(exac PRIVATE exac::core CLI11::CLI11 fmt::fmt exac_warnings)
+  tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp)
+target_link_libraries(exac PRIVATE exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
 
 if(EXAC_BUILD_TESTS)
   enable_testing()

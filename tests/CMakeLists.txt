@@ -17,3 +17,7 @@ gtest_discover_tests(core_test DISCOVERY_TIMEOUT 60
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:exac>
   ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_tmp)
 set_tests_properties(cli PROPERTIES TIMEOUT 600)
+
+add_executable(stats_test stats_test.cpp)
+target_link_libraries(stats_test PRIVATE exac::stats GTest::gtest_main exac_warnings)
+gtest_discover_tests(stats_test DISCOVERY_TIMEOUT 60)

@@ -109,6 +109,23 @@ for w in model4-challenging baseline-challenging; do
 import json; d=json.load(open('$w.json')); assert d['env']=='ChallengingCartPole-v1' and d['mean_reward']>=475, d['mean_reward']"
 done
 
+# --- stats -----------------------------------------------------------------------------------------
+"$EXAC" evaluate --checkpoint run1/latest.pt --episodes 30 --json >evA.json
+"$EXAC" evaluate --checkpoint run1/latest.pt --episodes 30 --seed 5 --sample --json >evB.json
+"$EXAC" stats evA.json evB.json --json >stats.json
+check "stats --json keys" /usr/bin/python3 -c "
+import json; d=json.load(open('stats.json'))
+assert set(d) == {'a','b','mean_difference','relative_improvement_pct','variance_ratio','welch_t','mann_whitney_u'}, set(d)
+assert set(d['a']) == {'n','mean','std','min','max','skewness','kurtosis'} and d['a']['n'] == 30
+assert set(d['welch_t']) == {'statistic','p_value'} and 0 <= d['mann_whitney_u']['p_value'] <= 1
+a=json.load(open('evA.json')); b=json.load(open('evB.json'))
+assert abs(d['mean_difference'] - (a['mean_reward'] - b['mean_reward'])) < 1e-9"
+check "stats table" bash -c "'$EXAC' stats evA.json evB.json | grep -q \"Welch's t\""
+echo '{"rewards": []}' >norewards.json
+expect_error 1 "is empty" -- "$EXAC" stats evA.json norewards.json
+expect_error 1 "not JSON" -- "$EXAC" stats evA.json "$CFG"
+expect_error 1 "cannot read" -- "$EXAC" stats evA.json missing.json
+
 # --- bad input ----------------------------------------------------------------------------
 expect_error 2 "unknown environment" -- "$EXAC" train --env Nope-v0 --out bad1
 expect_error 2 "unknown model" -- "$EXAC" train --model.kind transformer --episodes 1 --out bad2

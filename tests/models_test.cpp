@@ -42,6 +42,7 @@ TEST(ObservationWindow, KeepsTheLastStepsNewestLastWithFrontPadding) {
 struct Case {
   std::string kind, mode;
 };
+void PrintTo(const Case& c, std::ostream* os) { *os << c.kind << (c.mode.empty() ? "" : " " + c.mode); }
 std::vector<Case> all_cases() {
   return {{"baseline", ""}, {"model1", ""},    {"model2", ""},    {"model3", ""},
           {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}};

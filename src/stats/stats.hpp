@@ -1,0 +1,50 @@
+#pragma once
+// Descriptive statistics and two-sample tests with scipy.stats' default
+// definitions, so results can be cross-checked:
+//   std          population standard deviation (numpy's default, ddof = 0)
+//   skewness     biased, Fisher-Pearson g1 = m3 / m2^1.5 (scipy.stats.skew)
+//   kurtosis     biased, Fisher's excess m4 / m2^2 - 3 (scipy.stats.kurtosis)
+//                (both NaN for a constant sample, as scipy)
+//   welch        Welch's unequal-variance t-test, two-sided
+//                (scipy.stats.ttest_ind(a, b, equal_var=False))
+//   mann_whitney U of the first sample, two-sided, asymptotic normal
+//                approximation with tie and continuity correction
+//                (scipy.stats.mannwhitneyu(a, b, method="asymptotic"))
+// Distribution functions come from Boost.Math.
+#include <cstddef>
+#include <vector>
+
+namespace exac::stats {
+
+struct Summary {
+  size_t n = 0;
+  double mean = 0, std = 0, min = 0, max = 0, skewness = 0, kurtosis = 0;
+};
+
+struct TestResult {
+  double statistic = 0;
+  double p_value = 0;
+};
+
+// Throws std::invalid_argument for an empty sample.
+Summary summarize(const std::vector<double>& x);
+double sample_variance(const std::vector<double>& x);  // ddof = 1; NaN for n < 2
+
+TestResult welch_t_test(const std::vector<double>& a, const std::vector<double>& b);
+TestResult mann_whitney_u(const std::vector<double>& a, const std::vector<double>& b);
+
+// Two-sided tail probabilities: P(|T_df| >= |t|) and P(|Z| >= |z|).
+double two_sided_t_p(double t, double df);
+double two_sided_normal_p(double z);
+
+// The comparison of two reward samples (a against b).
+struct Comparison {
+  Summary a, b;
+  double mean_difference = 0;           // mean(a) - mean(b)
+  double relative_improvement_pct = 0;  // 100 (mean(a) - mean(b)) / |mean(b)|
+  double variance_ratio = 0;            // var(a) / var(b), sample variances
+  TestResult welch_t, mann_whitney;
+};
+Comparison compare(const std::vector<double>& a, const std::vector<double>& b);
+
+}  // namespace exac::stats

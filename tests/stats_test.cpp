@@ -1,0 +1,103 @@
+// Statistics against hand-worked cases and published table values.
+#include "src/stats/stats.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace exac::stats {
+namespace {
+
+TEST(Summary, MomentsOfAHandWorkedSample) {
+  // [1, 2, 3, 10]: mean 4, deviations -3 -2 -1 6; m2 = 12.5, m3 = 45, m4 = 348.5.
+  const Summary s = summarize({1, 2, 3, 10});
+  EXPECT_EQ(s.n, 4u);
+  EXPECT_DOUBLE_EQ(s.mean, 4.0);
+  EXPECT_DOUBLE_EQ(s.std, std::sqrt(12.5));
+  EXPECT_DOUBLE_EQ(s.min, 1.0);
+  EXPECT_DOUBLE_EQ(s.max, 10.0);
+  EXPECT_NEAR(s.skewness, 45.0 / std::pow(12.5, 1.5), 1e-12);  // 1.01823
+  EXPECT_NEAR(s.kurtosis, 348.5 / 156.25 - 3.0, 1e-12);        // -0.7696
+  EXPECT_NEAR(sample_variance({1, 2, 3, 10}), 50.0 / 3.0, 1e-12);
+}
+
+TEST(Summary, ConstantAndTinySamples) {
+  const Summary c = summarize({500, 500, 500});
+  EXPECT_EQ(c.std, 0.0);
+  EXPECT_TRUE(std::isnan(c.skewness));
+  EXPECT_TRUE(std::isnan(c.kurtosis));
+  const Summary one = summarize({7});
+  EXPECT_EQ(one.mean, 7.0);
+  EXPECT_TRUE(std::isnan(sample_variance({7})));
+  EXPECT_THROW(summarize({}), std::invalid_argument);
+}
+
+TEST(Distributions, TwoSidedTailsAtTableValues) {
+  // Student's t table: t_{0.975, 10} = 2.228139, t_{0.995, 5} = 4.032143; normal z_{0.975} = 1.959964.
+  EXPECT_NEAR(two_sided_t_p(2.228138851986, 10), 0.05, 1e-9);
+  EXPECT_NEAR(two_sided_t_p(-4.032142983557, 5), 0.01, 1e-9);
+  EXPECT_NEAR(two_sided_normal_p(1.959963984540), 0.05, 1e-9);
+  EXPECT_NEAR(two_sided_normal_p(0.0), 1.0, 1e-12);
+  EXPECT_EQ(two_sided_t_p(INFINITY, 3), 0.0);
+}
+
+TEST(Welch, HandWorkedExample) {
+  // a = 1..5, b = 2, 4, ..., 10: means 3 and 6, sample variances 2.5 and 10.
+  // se^2 = 0.5 + 2 = 2.5, t = -3 / sqrt(2.5) = -1.897367,
+  // df = 2.5^2 / (0.5^2 / 4 + 2^2 / 4) = 5.882353.
+  const TestResult r = welch_t_test({1, 2, 3, 4, 5}, {2, 4, 6, 8, 10});
+  EXPECT_NEAR(r.statistic, -3.0 / std::sqrt(2.5), 1e-12);
+  EXPECT_NEAR(r.p_value, two_sided_t_p(-3.0 / std::sqrt(2.5), 6.25 / 1.0625), 1e-12);
+  EXPECT_GT(r.p_value, 0.10);  // |t| < t_{0.95, 5.88} ~ 1.95
+  EXPECT_LT(r.p_value, 0.12);
+  // Symmetric: swapping the samples flips the sign only.
+  const TestResult s = welch_t_test({2, 4, 6, 8, 10}, {1, 2, 3, 4, 5});
+  EXPECT_DOUBLE_EQ(s.statistic, -r.statistic);
+  EXPECT_DOUBLE_EQ(s.p_value, r.p_value);
+}
+
+TEST(Welch, EqualAndConstantSamples) {
+  const TestResult same = welch_t_test({1, 2, 3}, {1, 2, 3});
+  EXPECT_EQ(same.statistic, 0.0);
+  EXPECT_NEAR(same.p_value, 1.0, 1e-12);
+  EXPECT_TRUE(std::isnan(welch_t_test({5, 5}, {5, 5}).p_value));
+  const TestResult apart = welch_t_test({5, 5, 5}, {3, 3, 3});
+  EXPECT_TRUE(std::isinf(apart.statistic));
+  EXPECT_EQ(apart.p_value, 0.0);
+  EXPECT_TRUE(std::isnan(welch_t_test({1}, {2, 3}).p_value));
+}
+
+TEST(MannWhitney, SeparatedSamplesWithoutTies) {
+  // a = 1, 2, 3 below b = 4, 5, 6: U1 = 0, U2 = 9, mu = 4.5,
+  // sigma = sqrt(9 / 12 * 7), z = (9 - 4.5 - 0.5) / sigma = 1.745743.
+  const TestResult r = mann_whitney_u({1, 2, 3}, {4, 5, 6});
+  EXPECT_EQ(r.statistic, 0.0);
+  EXPECT_NEAR(r.p_value, two_sided_normal_p(4.0 / std::sqrt(5.25)), 1e-12);
+  EXPECT_NEAR(r.p_value, 0.080856, 1e-5);
+  EXPECT_EQ(mann_whitney_u({4, 5, 6}, {1, 2, 3}).statistic, 9.0);  // U of the first sample
+}
+
+TEST(MannWhitney, TiesUseAverageRanksAndTheTieCorrection) {
+  // Combined 1, 2, 2, 2, 3, 3: ranks 1, 3, 3, 3, 5.5, 5.5. R1 = 7, U1 = 1, U2 = 8;
+  // tie term (27 - 3) + (8 - 2) = 30 = n (n - 1): sigma = sqrt(9 / 12 * (7 - 1)).
+  const TestResult r = mann_whitney_u({1, 2, 2}, {2, 3, 3});
+  EXPECT_EQ(r.statistic, 1.0);
+  EXPECT_NEAR(r.p_value, two_sided_normal_p(3.0 / std::sqrt(4.5)), 1e-12);  // 0.157299
+  EXPECT_NEAR(r.p_value, 0.157299, 1e-5);
+  const TestResult all_tied = mann_whitney_u({500, 500}, {500, 500, 500});
+  EXPECT_EQ(all_tied.statistic, 3.0);
+  EXPECT_EQ(all_tied.p_value, 1.0);
+}
+
+TEST(Compare, DifferencesAndRatios) {
+  const Comparison c = compare({28, 30, 26, 32}, {10, 12, 11, 11});
+  EXPECT_DOUBLE_EQ(c.mean_difference, 29.0 - 11.0);
+  EXPECT_DOUBLE_EQ(c.relative_improvement_pct, 100.0 * 18.0 / 11.0);
+  EXPECT_NEAR(c.variance_ratio, (20.0 / 3.0) / (2.0 / 3.0), 1e-12);
+  EXPECT_LT(c.welch_t.p_value, 0.01);
+  EXPECT_EQ(c.mann_whitney.statistic, 16.0);
+  EXPECT_TRUE(std::isnan(compare({1, 2}, {0, 0}).relative_improvement_pct));
+}
+
+}  // namespace
+}  // namespace exac::stats

@@ -1,0 +1,103 @@
+// exac stats: the paper's Table 5 statistics for two evaluation files.
+#include <fmt/format.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "src/io/files.hpp"
+#include "src/stats/stats.hpp"
+#include "tools/commands.hpp"
+
+namespace exac::tools {
+namespace {
+
+std::vector<double> read_rewards(const std::string& path) {
+  const std::string text = io::read_file(path);
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+    throw std::runtime_error("'" + path + "' is empty");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw std::runtime_error("'" + path + "' is not JSON (expected the output of exac evaluate --json)");
+  }
+  if (!j.is_object() || !j.contains("rewards") || !j["rewards"].is_array())
+    throw std::runtime_error("'" + path +
+                             "' has no \"rewards\" array (expected the output of exac evaluate --json)");
+  std::vector<double> out;
+  for (const auto& v : j["rewards"]) {
+    if (!v.is_number()) throw std::runtime_error("'" + path + "': \"rewards\" must hold numbers only");
+    out.push_back(v.get<double>());
+  }
+  if (out.empty()) throw std::runtime_error("'" + path + "': \"rewards\" is empty");
+  return out;
+}
+
+nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json summary_json(const stats::Summary& s) {
+  return {{"n", s.n},
+          {"mean", number(s.mean)},
+          {"std", number(s.std)},
+          {"min", number(s.min)},
+          {"max", number(s.max)},
+          {"skewness", number(s.skewness)},
+          {"kurtosis", number(s.kurtosis)}};
+}
+
+std::string cell(double v) { return std::isfinite(v) ? fmt::format("{:.4g}", v) : "nan"; }
+
+}  // namespace
+
+Command add_stats(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "stats", "Compare two evaluations (exac evaluate --json) with the paper's Table 5 statistics");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  struct Opts {
+    std::string a, b;
+    bool json = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("A", o->a, "first evaluation JSON (e.g. model4)")->required();
+  cmd->add_option("B", o->b, "second evaluation JSON (e.g. the baseline)")->required();
+  cmd->add_flag("--json", o->json, "print one JSON object");
+  cmd->footer(
+      "Definitions follow scipy.stats defaults: population std; biased skewness and Fisher (excess) "
+      "kurtosis; Welch's t-test, two-sided; Mann-Whitney U of A, two-sided, normal approximation with tie "
+      "and continuity correction. Mean difference = mean(A) - mean(B); relative improvement = 100 * "
+      "difference / |mean(B)|; variance ratio = var(A) / var(B) with sample variances.");
+  auto run = [o]() -> int {
+    const auto c = stats::compare(read_rewards(o->a), read_rewards(o->b));
+    if (o->json) {
+      const nlohmann::json j = {
+          {"a", summary_json(c.a)},
+          {"b", summary_json(c.b)},
+          {"mean_difference", number(c.mean_difference)},
+          {"relative_improvement_pct", number(c.relative_improvement_pct)},
+          {"variance_ratio", number(c.variance_ratio)},
+          {"welch_t", {{"statistic", number(c.welch_t.statistic)}, {"p_value", number(c.welch_t.p_value)}}},
+          {"mann_whitney_u",
+           {{"statistic", number(c.mann_whitney.statistic)}, {"p_value", number(c.mann_whitney.p_value)}}}};
+      fmt::print("{}\n", j.dump());
+      return 0;
+    }
+    fmt::print("| statistic | A | B |\n| --- | --- | --- |\n");
+    fmt::print("| episodes | {} | {} |\n", c.a.n, c.b.n);
+    fmt::print("| max reward | {} | {} |\n", cell(c.a.max), cell(c.b.max));
+    fmt::print("| mean reward | {} | {} |\n", cell(c.a.mean), cell(c.b.mean));
+    fmt::print("| std | {} | {} |\n", cell(c.a.std), cell(c.b.std));
+    fmt::print("| skewness | {} | {} |\n", cell(c.a.skewness), cell(c.b.skewness));
+    fmt::print("| kurtosis | {} | {} |\n", cell(c.a.kurtosis), cell(c.b.kurtosis));
+    fmt::print("\n| comparison (A against B) | value |\n| --- | --- |\n");
+    fmt::print("| mean difference | {} |\n", cell(c.mean_difference));
+    fmt::print("| relative improvement (%) | {} |\n", cell(c.relative_improvement_pct));
+    fmt::print("| variance ratio | {} |\n", cell(c.variance_ratio));
+    fmt::print("| Welch's t | {} (p = {}) |\n", cell(c.welch_t.statistic), cell(c.welch_t.p_value));
+    fmt::print("| Mann-Whitney U | {} (p = {}) |\n", cell(c.mann_whitney.statistic),
+               cell(c.mann_whitney.p_value));
+    return 0;
+  };
+  return {cmd, run};
+}
+
+}  // namespace exac::tools
