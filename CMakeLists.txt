@@ -53,7 +53,8 @@ endif()
 
 # tools/: the exac program (no LibTorch headers: it compiles fast).
 add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
-  tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp)
+  tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp
+  tools/cmd_compare.cpp)
 target_link_libraries(exac PRIVATE exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
 
 if(EXAC_BUILD_TESTS)

@@ -126,6 +126,29 @@ expect_error 1 "is empty" -- "$EXAC" stats evA.json norewards.json
 expect_error 1 "not JSON" -- "$EXAC" stats evA.json "$CFG"
 expect_error 1 "cannot read" -- "$EXAC" stats evA.json missing.json
 
+# --- compare ------------------------------------------------------------------------------------
+printf '[model]\nkind = "baseline"\nhidden = 16\n[train]\nnum_envs = 4\neval_every = 0\n' >small.toml
+printf '[model]\nkind = "baseline"\nhidden = 32\n[train]\nnum_envs = 4\neval_every = 0\n' >wide.toml
+"$EXAC" compare --configs small.toml wide.toml --seeds 2 --train-episodes 12 --eval-episodes 10 --jobs 2 --out cmp >cmp.out 2>&1
+check "compare exit 0" test $? -eq 0
+for f in table.md table.csv results.json learning_curves.gp reward_distribution.gp curve_small.dat rewards_wide.dat; do
+  check "compare wrote $f" test -s "cmp/$f"
+done
+check "compare results" /usr/bin/python3 -c "
+import json; d=json.load(open('cmp/results.json'))
+assert set(d['configs']) == {'small','wide'} and d['configs']['small']['n'] == 20
+c=d['comparisons'][0]; assert c['a']=='small' and c['b']=='wide' and len(c['per_seed'])==2
+assert len(c['mean_difference_ci95_over_seeds'])==2
+assert all(len(s['training_rewards'])==12 for s in d['configs']['small']['per_seed'])"
+check "compare table layout" bash -c "grep -q '| mean reward |' cmp/table.md && grep -q 'Mann-Whitney U' cmp/table.md"
+cp cmp/table.md cmp_first.md
+"$EXAC" compare --configs small.toml wide.toml --seeds 2 --train-episodes 12 --eval-episodes 10 --jobs 2 --out cmp >cmp2.out 2>&1
+check "compare resumes from finished runs" bash -c "grep -q '4 of 4 runs already done' cmp2.out && cmp -s cmp/table.md cmp_first.md"
+expect_error 2 "--seeds must be > 0" -- "$EXAC" compare --configs small.toml wide.toml --seeds 0 --out cmp_bad
+expect_error 2 "configs" -- "$EXAC" compare --configs small.toml --out cmp_bad
+printf '[train]\nlrr = 1\n' >typo.toml
+expect_error 2 "unknown config key" -- "$EXAC" compare --configs small.toml typo.toml --out cmp_bad
+
 # --- bad input ----------------------------------------------------------------------------
 expect_error 2 "unknown environment" -- "$EXAC" train --env Nope-v0 --out bad1
 expect_error 2 "unknown model" -- "$EXAC" train --model.kind transformer --episodes 1 --out bad2

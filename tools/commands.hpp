@@ -19,6 +19,7 @@ Command add_evaluate(CLI::App& app);
 Command add_rollout(CLI::App& app);
 Command add_envs(CLI::App& app);
 Command add_stats(CLI::App& app);
+Command add_compare(CLI::App& app);
 
 // Installs SIGINT/SIGTERM handlers that set the returned flag.
 const std::atomic<bool>& install_stop_handlers();

@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   app.get_formatter()->column_width(34);
   const std::vector<exac::tools::Command> commands = {
       exac::tools::add_train(app), exac::tools::add_evaluate(app), exac::tools::add_rollout(app),
-      exac::tools::add_envs(app), exac::tools::add_stats(app)};
+      exac::tools::add_envs(app), exac::tools::add_stats(app), exac::tools::add_compare(app)};
 
   try {
     app.parse(argc, argv);
