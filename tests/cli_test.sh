@@ -144,6 +144,21 @@ check "compare table layout" bash -c "grep -q '| mean reward |' cmp/table.md && 
 cp cmp/table.md cmp_first.md
 "$EXAC" compare --configs small.toml wide.toml --seeds 2 --train-episodes 12 --eval-episodes 10 --jobs 2 --out cmp >cmp2.out 2>&1
 check "compare resumes from finished runs" bash -c "grep -q '4 of 4 runs already done' cmp2.out && cmp -s cmp/table.md cmp_first.md"
+# Interrupted, then resumed by the same command.
+long=(compare --configs small.toml wide.toml --seeds 1 --train-episodes 4000 --eval-episodes 5 --jobs 2 --out cmp_int)
+"$EXAC" "${long[@]}" >int.out 2>int.err &
+pid=$!
+for _ in $(seq 1 300); do
+  [ -f cmp_int/runs/small-seed0/metrics.csv ] && [ "$(wc -l <cmp_int/runs/small-seed0/metrics.csv)" -gt 50 ] && break
+  sleep 0.1
+done
+kill -TERM $pid
+wait $pid
+check "compare SIGTERM exit 143" test $? -eq 143
+check "compare SIGTERM message" grep -q "rerun the same command to resume" int.err
+check "interrupted run kept its checkpoint" test -f cmp_int/runs/small-seed0/latest.pt
+"$EXAC" "${long[@]}" >int2.out 2>&1
+check "compare resumes after SIGTERM" bash -c "test -s cmp_int/table.md && grep -q '^resuming' cmp_int/runs/small-seed0.log"
 expect_error 2 "--seeds must be > 0" -- "$EXAC" compare --configs small.toml wide.toml --seeds 0 --out cmp_bad
 expect_error 2 "configs" -- "$EXAC" compare --configs small.toml --out cmp_bad
 printf '[train]\nlrr = 1\n' >typo.toml

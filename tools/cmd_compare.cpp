@@ -231,6 +231,7 @@ Command add_compare(CLI::App& app) {
     std::map<pid_t, size_t> active;
     std::vector<int> stage(runs.size(), 0);
     size_t next = 0, finished = 0;
+    bool forwarded = false;
     for (const auto& r : runs) finished += r.done();
     fmt::print("compare: {} configs x {} seeds on {}; {} of {} runs already done; logs in {}/runs\n",
                labels.size(), o->seeds, o->env, finished, runs.size(), o->out);
@@ -249,6 +250,11 @@ Command add_compare(CLI::App& app) {
         ++next;
       }
       if (active.empty()) break;
+      if (stop.load() && !forwarded) {
+        // Children checkpoint and exit on SIGTERM; they resume on the next run.
+        for (const auto& [p, _] : active) ::kill(p, SIGTERM);
+        forwarded = true;
+      }
       int status = 0;
       const pid_t pid = ::waitpid(-1, &status, 0);
       if (pid < 0) {
