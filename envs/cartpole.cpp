@@ -102,6 +102,7 @@ void CartPole::begin_episode() {
   // Drawn on every reset (even with perturbations off) so that switching an
   // option does not shift the rest of the random stream.
   state_.frequency = rng_.uniform(options_.perturb_freq_min, options_.perturb_freq_max);
+  offset_now_ = offset(0);
   ++state_.episodes;
 }
 
@@ -150,9 +151,10 @@ StepResult CartPole::step(int action, float* observation) {
   // Periodic perturbation as a bounded offset: the offset of the previous
   // step is taken out and the current one put in, so the injected terms
   // telescope and the state never carries more than one offset, |P(t)| <= A.
-  const auto prev = offset(state_.steps);
+  const auto prev = offset_now_;
   ++state_.steps;
   const auto cur = offset(state_.steps);
+  offset_now_ = cur;
   x += cur[0] - prev[0];
   x_dot += cur[1] - prev[1];
 
@@ -186,6 +188,7 @@ CartPole::State CartPole::state() const {
 void CartPole::set_state(const State& state) {
   state_ = state;
   rng_.set_state(state.rng);
+  offset_now_ = offset(state_.steps);
   if (state_.episodes > 0) {
     // Parameters of the episode in progress: regimes are applied at the
     // reset that started it, when the count was one lower.

@@ -103,6 +103,7 @@ class CartPole {
   CartPoleOptions options_;
   State state_;
   Rng rng_;
+  std::array<double, 2> offset_now_{};  // offset(state_.steps), derived: saves a sine per step
   double masspole_ = kMassPole, length_ = kHalfLength, force_mag_ = kForceMag;
   double total_mass_ = kMassPole + kMassCart, polemass_length_ = kMassPole * kHalfLength;
 };
