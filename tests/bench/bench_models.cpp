@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "models/actor_critic.hpp"
+#include "models/recurrent.hpp"
 #include "src/rl/trainer.hpp"
 
 namespace exac::models {
@@ -101,5 +102,24 @@ void train_model4(benchmark::State& state) {
 }
 BENCHMARK(train_model4)->ArgsProduct({{0, 1}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
+}  // namespace
+}  // namespace exac::models
+
+namespace exac::models {
+namespace {
+// The encoder alone: forward + backward of the window BiGRU / GRU at B = 512.
+void encoder(benchmark::State& state) {
+  at::set_num_threads(1);
+  torch::manual_seed(0);
+  WindowGRU gru(4, 64, state.range(0) == 1);
+  const torch::Tensor w = torch::randn({512, 8, 4});
+  const torch::Tensor mask = torch::ones({512, 8});
+  for (auto _ : state) {
+    gru->zero_grad();
+    gru->forward(w, mask).sum().backward();
+  }
+  state.SetLabel(state.range(0) == 1 ? "bi" : "uni");
+}
+BENCHMARK(encoder)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace exac::models
