@@ -1,12 +1,10 @@
 // exac evaluate: play N episodes of a checkpoint.
 #include <fmt/format.h>
 
-#include <algorithm>
-#include <cmath>
 #include <nlohmann/json.hpp>
-#include <numeric>
 
 #include "src/rl/trainer.hpp"
+#include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
 
 namespace exac::tools {
@@ -35,13 +33,8 @@ Command add_evaluate(CLI::App& app) {
   auto run = [o]() -> int {
     const rl::EvaluationResult r = rl::evaluate_checkpoint(o->checkpoint, o->request);
     const auto& x = r.rewards;
-    const double n = static_cast<double>(x.size());
-    const double mean = std::accumulate(x.begin(), x.end(), 0.0) / n;
-    double var = 0;
-    for (double v : x) var += (v - mean) * (v - mean);
-    const double sd = std::sqrt(var / n);
-    const double lo = *std::min_element(x.begin(), x.end());
-    const double hi = *std::max_element(x.begin(), x.end());
+    const stats::Summary sum = stats::summarize(x);  // population std, as numpy
+    const double mean = sum.mean, sd = sum.std, lo = sum.min, hi = sum.max;
     if (o->json) {
       nlohmann::json j = {{"env", r.env_name},
                           {"episodes", x.size()},
