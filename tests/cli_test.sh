@@ -78,6 +78,15 @@ check "metrics rows = episodes" test "$(($(wc -l <run1/metrics.csv) - 1))" -eq "
 check "updates header" bash -c "head -1 run1/updates.csv | grep -qx 'update,env_steps,policy_loss,value_loss,entropy,grad_norm,explained_variance'"
 check "no temporary files left" bash -c "! ls run1 | grep -q tmp"
 check "resolved config is reusable" bash -c "'$EXAC' train --config run1/config.toml --train.episodes 5 --out run1b >/dev/null 2>&1"
+"$EXAC" train --config "$CFG" --episodes 30 --train.eval_every 10 --train.eval_episodes 2 --train.num_envs 4 \
+  --train.stop_reward 0 --report report.jsonl --out run_report >/dev/null 2>&1
+check "--report writes one JSON line per evaluation" /usr/bin/python3 -c "
+import json; rows=[json.loads(l) for l in open('report.jsonl')]
+assert len(rows) == len(open('run_report/evals.csv').read().splitlines()) - 1 >= 3, len(rows)
+assert all(set(r) == {'episode','env_steps','mean_reward','std_reward'} for r in rows)
+assert [r['episode'] for r in rows] == sorted(r['episode'] for r in rows)"
+expect_error 1 "cannot write report file" -- "$EXAC" train --episodes 5 --report /nonexistent/dir/r.jsonl --out run_report2
+check "a bad --report leaves no run directory" test ! -e run_report2
 check "plain progress lines when not a terminal" grep -q "episode .*/30 | mean reward" train.out
 
 # --- model4: switching files ----------------------------------------------------------------

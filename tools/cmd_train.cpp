@@ -6,6 +6,8 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "src/rl/run_directory.hpp"
 #include "src/rl/trainer.hpp"
@@ -74,13 +76,35 @@ class ProgressSink : public rl::TrainerSink {
   std::chrono::steady_clock::time_point last_{};
 };
 
+// --report FILE: one JSON object per periodic evaluation, flushed at once, so
+// that a driver (tools/tune.py's pruner) can follow a run as it trains.
+class ReportSink : public rl::TrainerSink {
+ public:
+  explicit ReportSink(const std::string& path) : path_(path), out_(path, std::ios::app) {
+    if (!out_) throw std::runtime_error("cannot write report file '" + path + "'");
+  }
+  void on_eval(const rl::EvalRecord& r, const rl::Trainer& /*trainer*/) override {
+    out_ << nlohmann::json{{"episode", r.episode},
+                           {"env_steps", r.env_steps},
+                           {"mean_reward", r.mean_reward},
+                           {"std_reward", r.std_reward}}
+                .dump()
+         << std::endl;
+    if (!out_) throw std::runtime_error("cannot write report file '" + path_ + "'");
+  }
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+};
+
 }  // namespace
 
 Command add_train(CLI::App& app) {
   auto* cmd = app.add_subcommand("train", "Train an agent; writes a run directory");
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
   struct Opts {
-    std::string config, out, resume;
+    std::string config, out, resume, report;
     std::map<std::string, std::string> given;
     std::map<std::string, std::string> env_options;
   };
@@ -90,6 +114,10 @@ Command add_train(CLI::App& app) {
   cmd->add_option("--out", o->out, "run directory to create (must not hold a run already)");
   cmd->add_option("--resume", o->resume, "continue the run in this directory from its latest.pt")
       ->check(CLI::ExistingDirectory);
+  cmd->add_option(
+      "--report", o->report,
+      "append one JSON line per periodic evaluation to this file: episode, env_steps, mean_reward, "
+      "std_reward");
   cmd->add_option_function<std::string>(
          "--env", [o](const std::string& v) { o->given["env.name"] = v; }, "environment (see exac envs)")
       ->default_str(io::Config{}.env.name);
@@ -160,10 +188,14 @@ Command add_train(CLI::App& app) {
       config.validate();
       trainer = std::make_unique<rl::Trainer>(config);
     }
+    // Opened before the run directory, so that a bad path leaves nothing behind.
+    std::unique_ptr<ReportSink> report;
+    if (!o->report.empty()) report = std::make_unique<ReportSink>(o->report);
     rl::RunDirectory run_dir(dir, *trainer, resuming);
     ProgressSink progress(trainer->progress().target_episodes);
     trainer->add_sink(&run_dir);
     trainer->add_sink(&progress);
+    if (report) trainer->add_sink(report.get());
     const auto& c = trainer->config();
     const auto start = trainer->progress();
     fmt::print(
