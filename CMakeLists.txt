@@ -46,7 +46,7 @@ add_library(exac::core ALIAS exac_core)
 target_include_directories(exac_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_core
   PUBLIC exac::io exac::envs exac::models nlohmann_json::nlohmann_json fmt::fmt
-  PRIVATE exac_warnings)
+  PRIVATE exac::stats exac_warnings)
 if(EXAC_PCH)
   target_precompile_headers(exac_core PRIVATE <torch/torch.h> <nlohmann/json.hpp>)
 endif()
@@ -54,7 +54,7 @@ endif()
 # tools/: the exac program (no LibTorch headers: it compiles fast).
 add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
   tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp
-  tools/cmd_compare.cpp)
+  tools/cmd_compare.cpp tools/stats_output.cpp)
 target_link_libraries(exac PRIVATE exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
 
 if(EXAC_BUILD_TESTS)

@@ -25,6 +25,7 @@
 #include "src/io/files.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
+#include "tools/stats_output.hpp"
 
 extern char** environ;
 
@@ -152,11 +153,6 @@ int64_t convergence_episode(const std::vector<double>& rewards) {
 
 double mean_of(const std::vector<double>& x) {
   return x.empty() ? NAN : std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
-}
-
-nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-std::string cell(double v, int digits = 4) {
-  return std::isfinite(v) ? fmt::format("{:.{}g}", v, digits) : "n/a";
 }
 
 bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
@@ -294,8 +290,7 @@ Command add_compare(CLI::App& app) {
     std::map<std::string, PerConfig> data;
     for (const auto& r : runs) {
       auto& d = data[r.label];
-      const auto ev = nlohmann::json::parse(io::read_file(r.dir + "/eval.json"));
-      d.rewards.push_back(ev.at("rewards").get<std::vector<double>>());
+      d.rewards.push_back(read_rewards(r.dir + "/eval.json"));
       d.pooled.insert(d.pooled.end(), d.rewards.back().begin(), d.rewards.back().end());
       const auto s = nlohmann::json::parse(io::read_file(r.dir + "/summary.json"));
       d.train_time.push_back(s.at("wall_s").get<double>());
@@ -323,23 +318,18 @@ Command add_compare(CLI::App& app) {
       nlohmann::json per_seed = nlohmann::json::array();
       for (size_t k = 0; k < d.rewards.size(); ++k)
         per_seed.push_back({{"seed", k},
-                            {"mean", num(mean_of(d.rewards[k]))},
+                            {"mean", json_number(mean_of(d.rewards[k]))},
                             {"rewards", d.rewards[k]},
                             {"training_time_s", d.train_time[k]},
                             {"convergence_episode", d.convergence[k]},
                             {"training_rewards", d.curves[k]}});
-      results["configs"][label] = {
-          {"n", s.n},
-          {"max", s.max},
-          {"mean", s.mean},
-          {"std", s.std},
-          {"skewness", num(s.skewness)},
-          {"kurtosis", num(s.kurtosis)},
-          {"convergence_episode", mean_of(d.convergence)},
-          {"training_time_s", mean_of(d.train_time)},
-          {"switches_per_100_episodes",
-           d.switch_freq.empty() ? nlohmann::json(nullptr) : num(mean_of(d.switch_freq))},
-          {"per_seed", per_seed}};
+      nlohmann::json summary = summary_json(s);
+      summary["convergence_episode"] = mean_of(d.convergence);
+      summary["training_time_s"] = mean_of(d.train_time);
+      summary["switches_per_100_episodes"] =
+          d.switch_freq.empty() ? nlohmann::json(nullptr) : json_number(mean_of(d.switch_freq));
+      summary["per_seed"] = per_seed;
+      results["configs"][label] = summary;
     }
     envs::Rng rng(12345);
     const auto& a = data[labels[0]];
@@ -384,16 +374,14 @@ Command add_compare(CLI::App& app) {
       const auto pooled = stats::compare(a.pooled, b.pooled);
       // Per seed (seed k of A against seed k of B) and a bootstrap over seeds.
       std::vector<double> diffs;
+      std::vector<stats::Comparison> seeds;
       nlohmann::json per_seed = nlohmann::json::array();
       for (size_t k = 0; k < a.rewards.size(); ++k) {
-        const auto ck = stats::compare(a.rewards[k], b.rewards[k]);
-        diffs.push_back(ck.mean_difference);
-        per_seed.push_back(
-            {{"seed", k},
-             {"mean_difference", num(ck.mean_difference)},
-             {"welch_t", {{"statistic", num(ck.welch_t.statistic)}, {"p_value", num(ck.welch_t.p_value)}}},
-             {"mann_whitney_u",
-              {{"statistic", num(ck.mann_whitney.statistic)}, {"p_value", num(ck.mann_whitney.p_value)}}}});
+        seeds.push_back(stats::compare(a.rewards[k], b.rewards[k]));
+        diffs.push_back(seeds.back().mean_difference);
+        nlohmann::json row = comparison_json(seeds.back());
+        row["seed"] = k;
+        per_seed.push_back(row);
       }
       std::vector<double> boot(o->bootstrap);
       for (auto& v : boot) {
@@ -405,19 +393,12 @@ Command add_compare(CLI::App& app) {
       std::sort(boot.begin(), boot.end());
       const double lo = boot[static_cast<size_t>(0.025 * (boot.size() - 1))];
       const double hi = boot[static_cast<size_t>(0.975 * (boot.size() - 1))];
-      results["comparisons"].push_back(
-          {{"a", labels[0]},
-           {"b", labels[c]},
-           {"mean_difference", num(pooled.mean_difference)},
-           {"relative_improvement_pct", num(pooled.relative_improvement_pct)},
-           {"variance_ratio", num(pooled.variance_ratio)},
-           {"welch_t",
-            {{"statistic", num(pooled.welch_t.statistic)}, {"p_value", num(pooled.welch_t.p_value)}}},
-           {"mann_whitney_u",
-            {{"statistic", num(pooled.mann_whitney.statistic)},
-             {"p_value", num(pooled.mann_whitney.p_value)}}},
-           {"mean_difference_ci95_over_seeds", {num(lo), num(hi)}},
-           {"per_seed", per_seed}});
+      nlohmann::json pair = comparison_json(pooled);
+      pair["a"] = labels[0];
+      pair["b"] = labels[c];
+      pair["mean_difference_ci95_over_seeds"] = {json_number(lo), json_number(hi)};
+      pair["per_seed"] = per_seed;
+      results["comparisons"].push_back(pair);
       md += fmt::format("## {} against {} (pooled over seeds)\n\n| statistic | value |\n| --- | --- |\n",
                         labels[0], labels[c]);
       md += fmt::format("| mean difference | {} |\n", cell(pooled.mean_difference));
@@ -430,13 +411,9 @@ Command add_compare(CLI::App& app) {
       md += fmt::format("| Mann-Whitney U | {} (p = {}) |\n\n", cell(pooled.mann_whitney.statistic, 8),
                         cell(pooled.mann_whitney.p_value));
       md += "| seed | mean difference | Welch's p | Mann-Whitney p |\n| --- | --- | --- | --- |\n";
-      for (const auto& ps : per_seed)
-        md += fmt::format(
-            "| {} | {} | {} | {} |\n", ps["seed"].get<int>(),
-            cell(ps["mean_difference"].is_null() ? NAN : ps["mean_difference"].get<double>()),
-            cell(ps["welch_t"]["p_value"].is_null() ? NAN : ps["welch_t"]["p_value"].get<double>()),
-            cell(ps["mann_whitney_u"]["p_value"].is_null() ? NAN
-                                                           : ps["mann_whitney_u"]["p_value"].get<double>()));
+      for (size_t k = 0; k < seeds.size(); ++k)
+        md += fmt::format("| {} | {} | {} | {} |\n", k, cell(seeds[k].mean_difference),
+                          cell(seeds[k].welch_t.p_value), cell(seeds[k].mann_whitney.p_value));
       md += "\n";
       csv += fmt::format("{}_vs_{}_mean_difference,{}\n", labels[0], labels[c], pooled.mean_difference);
       csv += fmt::format("{}_vs_{}_relative_improvement_pct,{}\n", labels[0], labels[c],

@@ -4,50 +4,11 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "src/io/files.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
+#include "tools/stats_output.hpp"
 
 namespace exac::tools {
-namespace {
-
-std::vector<double> read_rewards(const std::string& path) {
-  const std::string text = io::read_file(path);
-  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
-    throw std::runtime_error("'" + path + "' is empty");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw std::runtime_error("'" + path + "' is not JSON (expected the output of exac evaluate --json)");
-  }
-  if (!j.is_object() || !j.contains("rewards") || !j["rewards"].is_array())
-    throw std::runtime_error("'" + path +
-                             "' has no \"rewards\" array (expected the output of exac evaluate --json)");
-  std::vector<double> out;
-  for (const auto& v : j["rewards"]) {
-    if (!v.is_number()) throw std::runtime_error("'" + path + "': \"rewards\" must hold numbers only");
-    out.push_back(v.get<double>());
-  }
-  if (out.empty()) throw std::runtime_error("'" + path + "': \"rewards\" is empty");
-  return out;
-}
-
-nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-
-nlohmann::json summary_json(const stats::Summary& s) {
-  return {{"n", s.n},
-          {"mean", number(s.mean)},
-          {"std", number(s.std)},
-          {"min", number(s.min)},
-          {"max", number(s.max)},
-          {"skewness", number(s.skewness)},
-          {"kurtosis", number(s.kurtosis)}};
-}
-
-std::string cell(double v) { return std::isfinite(v) ? fmt::format("{:.4g}", v) : "nan"; }
-
-}  // namespace
 
 Command add_stats(CLI::App& app) {
   auto* cmd = app.add_subcommand(
@@ -69,15 +30,9 @@ Command add_stats(CLI::App& app) {
   auto run = [o]() -> int {
     const auto c = stats::compare(read_rewards(o->a), read_rewards(o->b));
     if (o->json) {
-      const nlohmann::json j = {
-          {"a", summary_json(c.a)},
-          {"b", summary_json(c.b)},
-          {"mean_difference", number(c.mean_difference)},
-          {"relative_improvement_pct", number(c.relative_improvement_pct)},
-          {"variance_ratio", number(c.variance_ratio)},
-          {"welch_t", {{"statistic", number(c.welch_t.statistic)}, {"p_value", number(c.welch_t.p_value)}}},
-          {"mann_whitney_u",
-           {{"statistic", number(c.mann_whitney.statistic)}, {"p_value", number(c.mann_whitney.p_value)}}}};
+      nlohmann::json j = comparison_json(c);
+      j["a"] = summary_json(c.a);
+      j["b"] = summary_json(c.b);
       fmt::print("{}\n", j.dump());
       return 0;
     }

@@ -20,6 +20,7 @@
 #include "src/rl/evaluate.hpp"
 #include "src/rl/returns.hpp"
 #include "src/rl/window.hpp"
+#include "src/stats/stats.hpp"
 #include "src/version.hpp"
 
 namespace exac::rl {
@@ -513,11 +514,9 @@ struct Trainer::Impl {
     const auto rewards_eval =
         play_episodes(*model, env.normalize ? &normalizer : nullptr, env, cfg.train.eval_episodes,
                       kEvalSeedBase + static_cast<uint64_t>(cfg.train.seed) * 1000, false, 0, device);
-    const double mean = std::accumulate(rewards_eval.begin(), rewards_eval.end(), 0.0) / rewards_eval.size();
-    double var = 0;
-    for (double r : rewards_eval) var += (r - mean) * (r - mean);
-    EvalRecord rec{progress.episodes, progress.env_steps, mean, std::sqrt(var / rewards_eval.size()),
-                   mean > progress.best_eval};
+    const stats::Summary s = stats::summarize(rewards_eval);  // population std, as everywhere
+    const double mean = s.mean;
+    EvalRecord rec{progress.episodes, progress.env_steps, mean, s.std, mean > progress.best_eval};
     ++progress.evals;
     progress.last_eval = mean;
     if (rec.improved) progress.best_eval = mean;
