@@ -51,11 +51,17 @@ if(EXAC_PCH)
   target_precompile_headers(exac_core PRIVATE <torch/torch.h> <nlohmann/json.hpp>)
 endif()
 
+# src/deploy: TorchScript export, exac act, evaluate --model.
+add_library(exac_deploy STATIC src/deploy/torchscript.cpp src/deploy/deploy.cpp)
+add_library(exac::deploy ALIAS exac_deploy)
+target_include_directories(exac_deploy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exac_deploy PUBLIC exac::core PRIVATE exac_warnings)
+
 # tools/: the exac program (no LibTorch headers: it compiles fast).
 add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
   tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp
-  tools/cmd_compare.cpp tools/stats_output.cpp)
-target_link_libraries(exac PRIVATE exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
+  tools/cmd_compare.cpp tools/stats_output.cpp tools/cmd_deploy.cpp)
+target_link_libraries(exac PRIVATE exac::deploy exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
 
 if(EXAC_BUILD_TESTS)
   enable_testing()

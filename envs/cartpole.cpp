@@ -167,6 +167,11 @@ StepResult CartPole::step(int action, float* observation) {
   return r;
 }
 
+std::vector<std::string> CartPole::observation_names(const CartPoleOptions& options) {
+  if (options.mask_velocity) return {"cart_position", "pole_angle"};
+  return {"cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"};
+}
+
 void CartPole::observe(float* observation) {
   const auto& s = state_.physical;
   const double sigma = options_.noise_std;

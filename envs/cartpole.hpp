@@ -71,6 +71,8 @@ class CartPole {
   explicit CartPole(CartPoleOptions options = {}, uint64_t seed = 0);
 
   int observation_size() const { return options_.mask_velocity ? 2 : 4; }
+  // One name per observed variable, in observation order (figures, exports, tables).
+  static std::vector<std::string> observation_names(const CartPoleOptions& options);
   const CartPoleOptions& options() const { return options_; }
 
   // Reseeds the generator (as Gymnasium's reset(seed=...)), then resets.

@@ -21,3 +21,16 @@ set_tests_properties(cli PROPERTIES TIMEOUT 600)
 add_executable(stats_test stats_test.cpp)
 target_link_libraries(stats_test PRIVATE exac::stats GTest::gtest_main exac_warnings)
 gtest_discover_tests(stats_test DISCOVERY_TIMEOUT 60)
+
+# TorchScript exports: C++ equality tests, then the same exports read by PyTorch.
+add_executable(deploy_test deploy_test.cpp)
+target_link_libraries(deploy_test PRIVATE exac::deploy GTest::gtest_main exac_warnings)
+gtest_discover_tests(deploy_test DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "EXAC_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+set(EXPORT_FIXTURES ${CMAKE_CURRENT_BINARY_DIR}/export_fixtures)
+add_test(NAME export_fixtures COMMAND deploy_test --gtest_filter=*CarriesItsMetadataAndWritesFixtures*)
+set_tests_properties(export_fixtures PROPERTIES FIXTURES_SETUP exports ENVIRONMENT
+  "EXAC_EXPORT_FIXTURES=${EXPORT_FIXTURES};EXAC_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp_fixtures")
+add_test(NAME export_python COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/export_test.py
+  ${EXPORT_FIXTURES} ${CMAKE_SOURCE_DIR})
+set_tests_properties(export_python PROPERTIES FIXTURES_REQUIRED exports TIMEOUT 300)

@@ -118,6 +118,38 @@ for w in model4-challenging baseline-challenging; do
 import json; d=json.load(open('$w.json')); assert d['env']=='ChallengingCartPole-v1' and d['mean_reward']>=475, d['mean_reward']"
 done
 
+# --- export, act, evaluate --model ---------------------------------------------------------------
+check "export --help" bash -c "'$EXAC' export --help | grep -q -- '--mode'"
+"$EXAC" export --checkpoint run1/latest.pt --out run1.ts.pt >export.out 2>&1
+check "export writes a module" bash -c "test -s run1.ts.pt && grep -q 'matches the native model' export.out"
+for a in "" "--sample --env.noise_std 0.2"; do
+  "$EXAC" evaluate --checkpoint run1/latest.pt --episodes 8 $a --json | json /dev/stdin "d['rewards']" >ev_ck.txt
+  "$EXAC" evaluate --model run1.ts.pt --episodes 8 $a --json | json /dev/stdin "d['rewards']" >ev_ts.txt
+  check "evaluate --model equals the checkpoint ($a)" cmp -s ev_ck.txt ev_ts.txt
+done
+for w in model4-challenging baseline-challenging; do
+  "$EXAC" evaluate --checkpoint "$SRC/weights/$w.pt" --episodes 5 --sample --json | json /dev/stdin "d['rewards']" >w_ck.txt
+  "$EXAC" evaluate --model "$SRC/weights/$w.torchscript.pt" --episodes 5 --sample --json | json /dev/stdin "d['rewards']" >w_ts.txt
+  check "weights/$w.torchscript.pt equals its checkpoint" cmp -s w_ck.txt w_ts.txt
+done
+printf '0.01,0.02,0.03,0.04\n[0.01, 0.1, -0.02, 0.3]\n\n0.0 0.0 0.05 0.0\n' >obs.txt
+"$EXAC" act --model "$SRC/weights/model4-challenging.torchscript.pt" <obs.txt >act.out 2>act.err
+rc=$?
+check "act: one action per observation, exit 0" bash -c "test $rc -eq 0 && test \$(wc -l <act.out) -eq 3 && test \$(grep -cx '[01]' act.out) -eq 3 && test ! -s act.err"
+"$EXAC" act --model "$SRC/weights/model4-challenging.torchscript.pt" --probs <obs.txt >probs.out
+check "act --probs: action,p0,p1,value" /usr/bin/python3 -c "
+rows=[l.split(',') for l in open('probs.out').read().split()]
+assert len(rows)==3 and all(len(r)==4 for r in rows), rows
+assert all(abs(float(r[1])+float(r[2])-1)<1e-5 and int(r[0])==(float(r[2])>float(r[1])) for r in rows), rows"
+printf '0.01,0.02,0.03,0.04\n1,2,3\nabc,1,2,3\n0,0,0,0\n' | "$EXAC" act --model run1.ts.pt >act2.out 2>act2.err
+rc=$?
+check "act: bad lines are named and skipped, the stream goes on" bash -c "test $rc -eq 1 && test \$(wc -l <act2.out) -eq 2 && grep -q 'line 2: expected 4 numbers, got 3' act2.err && grep -q \"line 3: 'abc' is not a number\" act2.err"
+expect_error 1 "is an exac checkpoint" -- "$EXAC" act --model run1/latest.pt
+expect_error 1 "as a TorchScript module" -- "$EXAC" evaluate --model "$CFG"
+expect_error 2 "is the checkpoint itself" -- "$EXAC" export --checkpoint run1/latest.pt --out run1/latest.pt
+expect_error 2 "only model4 has modes" -- "$EXAC" export --checkpoint run1/latest.pt --out x.pt --mode bi
+expect_error 2 "excludes" -- "$EXAC" evaluate --model run1.ts.pt --checkpoint run1/latest.pt
+
 # --- stats -----------------------------------------------------------------------------------------
 "$EXAC" evaluate --checkpoint run1/latest.pt --episodes 30 --json >evA.json
 "$EXAC" evaluate --checkpoint run1/latest.pt --episodes 30 --seed 5 --sample --json >evB.json

@@ -3,6 +3,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "src/deploy/deploy.hpp"
+#include "src/io/config.hpp"
 #include "src/rl/trainer.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
@@ -10,16 +12,18 @@
 namespace exac::tools {
 
 Command add_evaluate(CLI::App& app) {
-  auto* cmd = app.add_subcommand("evaluate", "Evaluate a checkpoint over N episodes");
+  auto* cmd = app.add_subcommand("evaluate", "Evaluate a checkpoint or an exported model over N episodes");
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
   struct Opts {
-    std::string checkpoint;
+    std::string checkpoint, model;
     bool json = false;
     rl::EvaluationRequest request;
   };
   auto o = std::make_shared<Opts>();
-  cmd->add_option("--checkpoint", o->checkpoint, "checkpoint file (latest.pt or best.pt of a run)")
-      ->required();
+  auto* checkpoint =
+      cmd->add_option("--checkpoint", o->checkpoint, "checkpoint file (latest.pt or best.pt of a run)");
+  cmd->add_option("--model", o->model, "a TorchScript export (exac export) instead of a checkpoint")
+      ->excludes(checkpoint);
   cmd->add_option("--episodes", o->request.episodes, "episodes to play")->capture_default_str();
   cmd->add_option("--env", o->request.env_name,
                   "evaluate on another environment with the same observation space (default: the "
@@ -31,7 +35,10 @@ Command add_evaluate(CLI::App& app) {
   cmd->footer("Environment options apply on top of the checkpoint's environment (or of --env's defaults).");
 
   auto run = [o]() -> int {
-    const rl::EvaluationResult r = rl::evaluate_checkpoint(o->checkpoint, o->request);
+    if (o->checkpoint.empty() && o->model.empty())
+      throw io::UsageError("evaluate needs --checkpoint FILE or --model FILE");
+    const rl::EvaluationResult r = o->model.empty() ? rl::evaluate_checkpoint(o->checkpoint, o->request)
+                                                    : deploy::evaluate_export(o->model, o->request);
     const auto& x = r.rewards;
     const stats::Summary sum = stats::summarize(x);  // population std, as numpy
     const double mean = sum.mean, sd = sum.std, lo = sum.min, hi = sum.max;
@@ -45,7 +52,8 @@ Command add_evaluate(CLI::App& app) {
                           {"rewards", x},
                           {"greedy", !o->request.sample},
                           {"seed", o->request.seed},
-                          {"checkpoint", o->checkpoint}};
+                          {o->model.empty() ? "checkpoint" : "model",
+                           o->model.empty() ? o->checkpoint : o->model}};
       fmt::print("{}\n", j.dump());
     } else {
       fmt::print("{} over {} episodes ({}): mean reward {:.2f} +- {:.2f} (min {:.0f}, max {:.0f})\n",

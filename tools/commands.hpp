@@ -20,6 +20,8 @@ Command add_rollout(CLI::App& app);
 Command add_envs(CLI::App& app);
 Command add_stats(CLI::App& app);
 Command add_compare(CLI::App& app);
+Command add_export(CLI::App& app);
+Command add_act(CLI::App& app);
 
 // Installs SIGINT/SIGTERM handlers that set the returned flag.
 const std::atomic<bool>& install_stop_handlers();

@@ -22,7 +22,8 @@ int main(int argc, char** argv) {
   app.get_formatter()->column_width(34);
   const std::vector<exac::tools::Command> commands = {
       exac::tools::add_train(app), exac::tools::add_evaluate(app), exac::tools::add_rollout(app),
-      exac::tools::add_envs(app), exac::tools::add_stats(app), exac::tools::add_compare(app)};
+      exac::tools::add_envs(app), exac::tools::add_stats(app), exac::tools::add_compare(app),
+      exac::tools::add_export(app), exac::tools::add_act(app)};
 
   try {
     app.parse(argc, argv);
@@ -46,8 +47,14 @@ int main(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "exac: %s\n", e.what());
     return 2;
+  } catch (const std::logic_error& e) {
+    // An exac bug: the whole message, for the report.
+    std::fprintf(stderr, "exac: %s\n", e.what());
+    return 3;
   } catch (const std::exception& e) {
+    // LibTorch's messages run over many lines (and may start with one): the first non-empty one.
     std::string msg = e.what();
+    msg.erase(0, msg.find_first_not_of(" \n\r\t"));
     std::fprintf(stderr, "exac: error: %s\n", msg.substr(0, msg.find('\n')).c_str());
     return 1;
   }

@@ -11,6 +11,8 @@ packages=(
   libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev libtomlplusplus-dev libboost-math-dev
   libgtest-dev libbenchmark-dev
   gnuplot-nox
+  python3-torch   # the tests load exports with torch.jit.load (PyTorch 1.13, the same as LibTorch)
+  python3-optuna  # tools/tune.py
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "src/io/config.hpp"
 #include "src/rl/window.hpp"
 
 namespace exac::rl {
@@ -27,14 +28,47 @@ void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
                                   uint64_t sample_seed, const torch::Device& device) {
-  constexpr int64_t kChunk = 256;
   const bool was_training = model.is_training();
   model.eval();
   c10::InferenceMode inference;
+  auto policy = [&model](const torch::Tensor& x, const torch::Tensor& m) { return model.forward(x, m).logits; };
+  auto rewards = play_episodes(policy, model.window_length(), model.spec().num_actions, normalizer, env,
+                               episodes, seed, sample, sample_seed, device);
+  if (was_training) model.train();
+  return rewards;
+}
+
+envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
+                                 int64_t observation_size) {
+  envs::EnvSettings env = own;
+  if (!request.env_name.empty() || !request.env_overrides.empty()) {
+    // Options apply on top of the model's own environment, or of the
+    // defaults of the environment named by --env.
+    std::map<std::string, std::string> overrides;
+    if (request.env_name.empty())
+      for (const auto& o : envs::option_specs()) overrides[o.key] = envs::option_value(own, o.key);
+    for (const auto& [key, value] : request.env_overrides) overrides[key] = value;
+    try {
+      env = envs::resolve_env(request.env_name.empty() ? own.name : request.env_name, overrides);
+    } catch (const std::invalid_argument& e) {
+      throw io::UsageError(e.what());
+    }
+  }
+  const int f = envs::CartPole(env.options).observation_size();
+  if (f != observation_size)
+    throw io::UsageError("environment " + env.name + " gives " + std::to_string(f) +
+                         " observations, the model expects " + std::to_string(observation_size));
+  return env;
+}
+
+std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length, int64_t num_actions,
+                                  const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
+                                  int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
+                                  const torch::Device& device) {
+  constexpr int64_t kChunk = 256;
   std::vector<double> rewards(episodes, 0.0);
   envs::Rng rng(sample_seed);
-  const int64_t num_actions = model.spec().num_actions;
-  const int t = static_cast<int>(model.window_length());
+  const int t = static_cast<int>(window_length);
   const int f = envs::CartPole(env.options).observation_size();
   for (int64_t first = 0; first < episodes; first += kChunk) {
     const int b = static_cast<int>(std::min(kChunk, episodes - first));
@@ -57,12 +91,12 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
       window.push_all(obs.data());
       const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {b, t, f}).to(device);
       const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {b, t}).to(device);
-      const auto out = model.forward(x, m);
+      const torch::Tensor logits = policy(x, m);
       if (sample) {
-        const torch::Tensor probs = torch::softmax(out.logits, -1).to(torch::kCPU).contiguous();
+        const torch::Tensor probs = torch::softmax(logits, -1).to(torch::kCPU).contiguous();
         sample_actions(probs.data_ptr<float>(), b, num_actions, rng, actions.data());
       } else {
-        const torch::Tensor best = out.logits.argmax(-1).to(torch::kCPU).to(torch::kInt32).contiguous();
+        const torch::Tensor best = logits.argmax(-1).to(torch::kCPU).to(torch::kInt32).contiguous();
         std::copy(best.data_ptr<int>(), best.data_ptr<int>() + b, actions.begin());
       }
       for (int i = 0; i < b; ++i) {
@@ -76,7 +110,6 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
       }
     }
   }
-  if (was_training) model.train();
   return rewards;
 }
 

@@ -3,21 +3,41 @@
 #include <torch/types.h>
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "envs/registry.hpp"
 #include "envs/vector_env.hpp"
 #include "models/actor_critic.hpp"
+#include "src/rl/trainer.hpp"
 
 namespace exac::rl {
 
+// Any policy: window [B, T, F], mask [B, T] -> logits [B, A].
+using LogitsFn = std::function<torch::Tensor(const torch::Tensor& window, const torch::Tensor& mask)>;
+
 // Episode i is seeded seed + i; normalizer (may be null) is applied frozen;
-// the model sees windows of model.window_length() observations.
-// Returns the reward of each episode, in order. Safe to call from several
-// threads on distinct models.
+// the policy sees windows of window_length observations.
+// Returns the reward of each episode, in order.
+std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length, int64_t num_actions,
+                                  const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
+                                  int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
+                                  const torch::Device& device);
+
+// The same with a model, in eval mode and InferenceMode. Safe to call from
+// several threads on distinct models.
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
                                   uint64_t sample_seed, const torch::Device& device);
+
+// Action sampling in evaluations draws from seed ^ this.
+inline constexpr uint64_t kSamplingStream = 0x5eed5a3b1e000000ULL;
+
+// The environment a request plays: its options on top of `own` (or of the
+// defaults of request.env_name). Throws io::UsageError for a bad request or
+// an environment whose observations do not have observation_size values.
+envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
+                                 int64_t observation_size);
 
 // Samples one action per row of probs [B, A] (CPU, contiguous float) with u ~ U[0,1).
 void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out);

@@ -27,7 +27,6 @@ namespace exac::rl {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr uint64_t kSamplingStream = 0x5eed5a3b1e000000ULL;  // action sampling rng: seed ^ this
 // Periodic evaluation: episode i is seeded base + seed * 1000 + i, apart from
 // training seeds (seed + env) and from `exac evaluate`'s default (1000000 + i),
 // so that choosing best.pt does not bias a later evaluation.
@@ -768,25 +767,7 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
   if (request.episodes <= 0)
     throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
   LoadedCheckpoint ck = load_checkpoint(checkpoint_path);
-  envs::EnvSettings env = ck.env;
-  if (!request.env_name.empty() || !request.env_overrides.empty()) {
-    // Options apply on top of the checkpoint's own environment, or of the
-    // defaults of the environment named by --env.
-    std::map<std::string, std::string> overrides;
-    if (request.env_name.empty())
-      for (const auto& o : envs::option_specs()) overrides[o.key] = envs::option_value(ck.env, o.key);
-    for (const auto& [key, value] : request.env_overrides) overrides[key] = value;
-    try {
-      env = envs::resolve_env(request.env_name.empty() ? ck.env.name : request.env_name, overrides);
-    } catch (const std::invalid_argument& e) {
-      throw io::UsageError(e.what());
-    }
-  }
-  const int f = env.options.mask_velocity ? 2 : 4;
-  if (f != ck.model->spec().observation_size)
-    throw io::UsageError("environment " + env.name + " gives " + std::to_string(f) +
-                         " observations, the checkpoint's model expects " +
-                         std::to_string(ck.model->spec().observation_size));
+  const envs::EnvSettings env = evaluation_env(ck.env, request, ck.model->spec().observation_size);
   at::set_num_threads(1);
   const torch::Device device(torch::kCPU);
   const auto rewards =

@@ -1,0 +1,229 @@
+#include "src/deploy/deploy.hpp"
+
+#include <fmt/format.h>
+#include <torch/torch.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <istream>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <sstream>
+
+#include "src/deploy/torchscript.hpp"
+#include "src/io/config.hpp"
+#include "src/io/files.hpp"
+#include "src/rl/checkpoint.hpp"
+#include "src/rl/evaluate.hpp"
+#include "src/rl/window.hpp"
+
+namespace exac::deploy {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Random raw windows around the normaliser's statistics, some of them padded.
+std::pair<torch::Tensor, torch::Tensor> check_inputs(const rl::LoadedCheckpoint& ck, int64_t b, int64_t t) {
+  const int64_t f = ck.model->spec().observation_size;
+  auto gen = at::detail::createCPUGenerator(12345);
+  torch::Tensor x = torch::randn({b, t, f}, gen, torch::TensorOptions().dtype(torch::kFloat));
+  if (ck.env.normalize) {
+    std::vector<float> mean, sd;
+    for (int64_t j = 0; j < f; ++j) {
+      mean.push_back(static_cast<float>(ck.normalizer.mean()[j]));
+      sd.push_back(static_cast<float>(std::sqrt(ck.normalizer.var()[j] + ck.normalizer.epsilon())));
+    }
+    x = x * torch::tensor(sd) + torch::tensor(mean);
+  }
+  torch::Tensor mask = torch::ones({b, t});
+  for (int64_t i = 0; i < b; ++i) {
+    const int64_t pad = i % t;  // row i has i % T padded steps at the front
+    if (pad > 0) {
+      mask.index_put_({i, torch::indexing::Slice(0, pad)}, 0.0);
+      x.index_put_({i, torch::indexing::Slice(0, pad)}, 0.0);
+    }
+  }
+  return {x, mask};
+}
+
+// What the native pipeline computes on raw windows: normalise, then forward.
+std::pair<torch::Tensor, torch::Tensor> native_outputs(rl::LoadedCheckpoint& ck, const torch::Tensor& raw,
+                                                       const torch::Tensor& mask, const std::string& mode) {
+  torch::Tensor x = raw.contiguous().clone();
+  if (ck.env.normalize) {
+    const int rows = static_cast<int>(x.size(0) * x.size(1));
+    ck.normalizer.normalize(x.data_ptr<float>(), x.data_ptr<float>(), rows);
+  }
+  ck.model->eval();
+  torch::NoGradGuard no_grad;
+  const auto out = ck.model->forward_mode(x, mask, mode.empty() ? ck.model->mode() : mode);
+  return {out.logits, out.value};
+}
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string::npos) return "";
+  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
+}
+
+// One observation of `size` finite numbers, or an error message.
+bool parse_observation(const std::string& line, int64_t size, std::vector<float>& out, std::string& error) {
+  std::vector<double> values;
+  if (line.front() == '[') {
+    try {
+      const auto j = nlohmann::json::parse(line);
+      for (const auto& v : j) {
+        if (!v.is_number()) {
+          error = "JSON array must hold numbers only";
+          return false;
+        }
+        values.push_back(v.get<double>());
+      }
+    } catch (const nlohmann::json::exception&) {
+      error = "not a valid JSON array";
+      return false;
+    }
+  } else {
+    std::string token;
+    std::string normalized = line;
+    for (char& c : normalized)
+      if (c == ',' || c == '\t') c = ' ';
+    std::istringstream tokens(normalized);
+    while (tokens >> token) {
+      char* end = nullptr;
+      const double v = std::strtod(token.c_str(), &end);
+      if (end == token.c_str() || *end != '\0') {
+        error = "'" + token + "' is not a number";
+        return false;
+      }
+      values.push_back(v);
+    }
+  }
+  if (static_cast<int64_t>(values.size()) != size) {
+    error = fmt::format("expected {} numbers, got {}", size, values.size());
+    return false;
+  }
+  out.clear();
+  for (double v : values) {
+    if (!std::isfinite(v)) {
+      error = "values must be finite";
+      return false;
+    }
+    out.push_back(static_cast<float>(v));
+  }
+  return true;
+}
+
+}  // namespace
+
+ExportResult export_checkpoint(const std::string& checkpoint, const std::string& out, const std::string& mode) {
+  if (out.empty()) throw io::UsageError("--out must name a file");
+  std::error_code ec;
+  if (fs::exists(out, ec) && fs::equivalent(out, checkpoint, ec))
+    throw io::UsageError("--out '" + out + "' is the checkpoint itself; choose another file");
+  rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
+  torch::jit::Module module;
+  try {
+    module = build_module(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, ck.env, mode);
+  } catch (const std::invalid_argument& e) {
+    throw io::UsageError(e.what());
+  }
+  std::ostringstream bytes;
+  module.save(bytes);
+  const std::string data = bytes.str();
+
+  // Self-check: the export, read back from the bytes about to be written,
+  // must reproduce the native pipeline on windows with and without padding.
+  std::istringstream back(data);
+  torch::jit::Module reloaded = torch::jit::load(back);
+  const int64_t b = 64, t = ck.model->window_length();
+  const auto [raw, mask] = check_inputs(ck, b, t);
+  const auto [logits, value] = native_outputs(ck, raw, mask, mode);
+  torch::NoGradGuard no_grad;
+  const auto result = reloaded.forward({raw, mask}).toTuple();
+  const double diff = std::max((result->elements()[0].toTensor() - logits).abs().max().item<double>(),
+                               (result->elements()[1].toTensor() - value).abs().max().item<double>());
+  if (!(diff <= 1e-6))
+    throw std::runtime_error(fmt::format(
+        "export check failed: the TorchScript module differs from the native model by {} (not written)", diff));
+  io::write_file_atomic(out, data);
+  ExportResult r;
+  r.path = out;
+  r.model_kind = reloaded.attr("model_kind").toStringRef();
+  r.mode = reloaded.attr("mode").toStringRef();
+  r.window_length = t;
+  r.bytes = data.size();
+  r.max_difference = diff;
+  r.checked_windows = b;
+  return r;
+}
+
+rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::EvaluationRequest& request) {
+  if (request.episodes <= 0)
+    throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
+  LoadedExport e = load_export(model_path);
+  const envs::EnvSettings env = rl::evaluation_env(e.env, request, e.observation_size);
+  at::set_num_threads(1);
+  torch::NoGradGuard no_grad;
+  auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m) {
+    return e.module.forward({x, m}).toTuple()->elements()[0].toTensor();
+  };
+  const auto rewards =
+      rl::play_episodes(policy, e.window_length, e.num_actions, nullptr, env, request.episodes, request.seed,
+                        request.sample, request.seed ^ rl::kSamplingStream, torch::Device(torch::kCPU));
+  return {env.name, rewards};
+}
+
+int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream& out, std::ostream& err,
+                   const ActOptions& options) {
+  LoadedExport e = load_export(model_path);
+  at::set_num_threads(1);
+  torch::NoGradGuard no_grad;
+  const int t = static_cast<int>(e.window_length), f = static_cast<int>(e.observation_size);
+  rl::ObservationWindow window(1, t, f);
+  std::string line, error;
+  std::vector<float> obs;
+  int64_t number = 0, bad = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    line = trim(line);
+    if (line.empty()) {
+      window.reset_all();  // a new episode
+      continue;
+    }
+    if (!parse_observation(line, f, obs, error)) {
+      err << "exac act: line " << number << ": " << error << " (skipped)\n" << std::flush;
+      ++bad;
+      continue;
+    }
+    window.push_all(obs.data());
+    const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {1, t, f});
+    const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {1, t});
+    const auto result = e.module.forward({x, m}).toTuple();
+    const torch::Tensor logits = result->elements()[0].toTensor();
+    const int64_t action = logits.argmax(-1).item<int64_t>();
+    if (!options.probs && !options.json) {
+      out << action << '\n' << std::flush;
+      continue;
+    }
+    const torch::Tensor probs = torch::softmax(logits, -1).contiguous();
+    const double value = result->elements()[1].toTensor().item<double>();
+    std::vector<double> p(probs.data_ptr<float>(), probs.data_ptr<float>() + e.num_actions);
+    if (options.json) {
+      nlohmann::json j = {{"action", action}};
+      if (options.probs) {
+        j["probs"] = p;
+        j["value"] = value;
+      }
+      out << j.dump() << '\n' << std::flush;
+    } else {
+      out << action;
+      for (double v : p) out << fmt::format(",{:.6g}", v);
+      out << fmt::format(",{:.6g}", value) << '\n' << std::flush;
+    }
+  }
+  return bad;
+}
+
+}  // namespace exac::deploy

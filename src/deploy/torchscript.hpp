@@ -1,0 +1,35 @@
+#pragma once
+// Internal: a trained model as a self-contained TorchScript module, and
+// reading one back. Includes LibTorch.
+#include <torch/script.h>
+
+#include <string>
+#include <vector>
+
+#include "envs/registry.hpp"
+#include "envs/vector_env.hpp"
+#include "models/actor_critic.hpp"
+
+namespace exac::deploy {
+
+// Builds the module for `model` in `mode` (empty: the model's own). The
+// normaliser (null: none) is baked in, so the module takes raw observations.
+// Methods: forward(window, mask) -> (logits, value), act, attention, saliency.
+// Throws std::invalid_argument for a mode the model does not have.
+torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
+                                const envs::EnvSettings& env, const std::string& mode);
+
+// An export read back, with its metadata checked.
+struct LoadedExport {
+  torch::jit::Module module;
+  std::string model_kind, mode, exac_version;
+  int64_t window_length = 1, observation_size = 0, num_actions = 0;
+  std::vector<std::string> observation_names;
+  envs::EnvSettings env;  // the environment the model was trained on
+};
+
+// Throws std::runtime_error with one line naming the path: missing, not
+// TorchScript, or TorchScript that is not an exac export.
+LoadedExport load_export(const std::string& path);
+
+}  // namespace exac::deploy

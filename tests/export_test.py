@@ -1,0 +1,73 @@
+"""Exports load in PyTorch (Debian's python3-torch) and give exac's outputs.
+
+usage: /usr/bin/python3 export_test.py FIXTURES_DIR SOURCE_DIR
+FIXTURES_DIR holds one folder per model and mode (written by deploy_test):
+model.pt and expected.json with the inputs and exac's native outputs.
+"""
+import json
+import pathlib
+import sys
+
+import torch
+
+fixtures, source = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
+failures = []
+
+
+def close(name, got, want, tol=1e-6):
+    want = torch.tensor(want, dtype=torch.float32).reshape(got.shape)
+    diff = (got.float() - want).abs().max().item() if got.numel() else 0.0
+    if diff > tol:
+        failures.append(f"{name}: max difference {diff:g} > {tol:g}")
+
+
+cases = sorted(p for p in fixtures.iterdir() if (p / "expected.json").exists())
+if len(cases) < 14:
+    sys.exit(f"expected 14 fixtures in {fixtures}, found {len(cases)}")
+for case in cases:
+    e = json.loads((case / "expected.json").read_text())
+    m = torch.jit.load(str(case / "model.pt"))
+    for attr in ("model_kind", "mode", "window_length", "observation_names", "exac_version", "env_name"):
+        if not hasattr(m, attr):
+            failures.append(f"{case.name}: no attribute {attr}")
+    if m.model_kind != e["kind"] or m.mode != e["mode"]:
+        failures.append(f"{case.name}: metadata {m.model_kind}/{m.mode}")
+    window = torch.tensor(e["window"], dtype=torch.float32).reshape(e["window_shape"])
+    mask = torch.tensor(e["mask"], dtype=torch.float32).reshape(e["window_shape"][:2])
+    with torch.no_grad():
+        logits, value = m(window, mask)
+        actions = m.act(window, mask)
+    close(f"{case.name} logits", logits, e["logits"])
+    close(f"{case.name} value", value, e["value"])
+    if not torch.equal(actions, logits.argmax(-1)):
+        failures.append(f"{case.name}: act is not the argmax")
+    if e["kind"] != "baseline":
+        temporal, feature = m.attention(window, mask)
+        close(f"{case.name} temporal attention", temporal, e["temporal"])
+        close(f"{case.name} feature attention", feature, e["feature"])
+    close(f"{case.name} saliency", m.saliency(window, mask), e["saliency"], tol=1e-5)
+    # Any batch size (nothing is frozen by tracing).
+    with torch.no_grad():
+        one, _ = m(window[:1], mask[:1])
+    close(f"{case.name} batch of one", one, e["logits"][:2], tol=1e-5)
+
+# The shipped exports load and act.
+for name in ("model4-challenging", "baseline-challenging"):
+    path = source / "weights" / f"{name}.torchscript.pt"
+    m = torch.jit.load(str(path))
+    t = m.window_length
+    window = torch.zeros(1, t, 4)
+    window[0, -1] = torch.tensor([0.01, 0.0, 0.02, 0.0])
+    mask = torch.zeros(1, t)
+    mask[0, -1] = 1
+    with torch.no_grad():
+        logits, value = m(window, mask)
+    if logits.shape != (1, 2) or not torch.isfinite(value).all():
+        failures.append(f"weights/{path.name}: bad outputs {logits} {value}")
+    if m.env_name != "ChallengingCartPole-v1":
+        failures.append(f"weights/{path.name}: env {m.env_name}")
+
+for f in failures:
+    print("FAIL:", f)
+print(f"export_test.py: {len(cases)} exports checked, {len(failures)} failures")
+sys.exit(1 if failures else 0)

@@ -1,0 +1,62 @@
+// exac export and exac act: TorchScript exports and running them.
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "src/deploy/deploy.hpp"
+#include "tools/commands.hpp"
+
+namespace exac::tools {
+
+Command add_export(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "export", "Export a checkpoint as a TorchScript module that runs without exac (LibTorch or PyTorch)");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  struct Opts {
+    std::string checkpoint, out, mode;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("--checkpoint", o->checkpoint, "checkpoint file (latest.pt or best.pt of a run)")->required();
+  cmd->add_option("--out", o->out, "TorchScript file to write (written atomically)")->required();
+  cmd->add_option("--mode", o->mode, "model4: the path to export, bi, uni or dual (default: the checkpoint's)");
+  cmd->footer(
+      "The module takes raw observations (the normaliser is baked in): windows [B, T, F] oldest to newest,\n"
+      "newest at T-1, padding at the front, mask [B, T] with 1 for real steps. Methods: forward -> (logits,\n"
+      "value), act -> greedy actions, attention -> the actor's (temporal, feature) weights, saliency ->\n"
+      "|d log pi(a*|window) / d window|. Attributes: model_kind, mode, window_length, observation_names,\n"
+      "exac_version, env_name, env_options. Before writing, the export is checked against the native model.");
+  auto run = [o]() -> int {
+    const auto r = deploy::export_checkpoint(o->checkpoint, o->out, o->mode);
+    fmt::print("exported {}{} (window {}) to {} ({:.0f} KB); matches the native model on {} windows (max "
+               "difference {:.1e})\n",
+               r.model_kind, r.mode.empty() ? "" : " mode " + r.mode, r.window_length, r.path,
+               static_cast<double>(r.bytes) / 1024.0, r.checked_windows, r.max_difference);
+    return 0;
+  };
+  return {cmd, run};
+}
+
+Command add_act(CLI::App& app) {
+  auto* cmd = app.add_subcommand("act", "Read raw observations from stdin, write the exported model's actions");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  struct Opts {
+    std::string model;
+    deploy::ActOptions act;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("--model", o->model, "TorchScript file made by exac export")->required();
+  cmd->add_flag("--probs", o->act.probs, "also print the action probabilities and the value");
+  cmd->add_flag("--json", o->act.json, "print one JSON object per line");
+  cmd->footer(
+      "Input: one observation per line, numbers separated by commas or spaces, or a JSON array.\n"
+      "The window of the last observations is kept across lines; a blank line starts a new episode.\n"
+      "Output: one line per observation: the action (with --probs: action,p0,p1,value).\n"
+      "A bad line gets a message on stderr naming its number and is skipped; the exit status is then 1.");
+  auto run = [o]() -> int {
+    const int64_t bad = deploy::act_stream(o->model, std::cin, std::cout, std::cerr, o->act);
+    return bad > 0 ? 1 : 0;
+  };
+  return {cmd, run};
+}
+
+}  // namespace exac::tools
