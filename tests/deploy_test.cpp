@@ -227,6 +227,20 @@ TEST(Export, FilesThatAreNotExportsGetOneClearError) {
   data.resize(data.size() / 2);
   io::write_file_atomic(dir + "/cut.pt", data);
   EXPECT_NE(message(dir + "/cut.pt").find("as a TorchScript module"), std::string::npos);
+  // Flipped bytes in the weights (stored uncompressed): the export's checksum catches them.
+  {
+    std::stringstream saved;
+    b.module.save(saved);
+    std::string flipped = saved.str();
+    // The first float of the actor's output weights, found by value.
+    const torch::Tensor w = b.module.attr("actor_out_weight").toTensor().contiguous();
+    const std::string needle(static_cast<const char*>(w.data_ptr()), 16);
+    const size_t at = flipped.find(needle);
+    ASSERT_NE(at, std::string::npos);
+    flipped[at + 1] ^= 0x40;
+    io::write_file_atomic(dir + "/flipped.pt", flipped);
+    EXPECT_NE(message(dir + "/flipped.pt").find("is corrupted"), std::string::npos) << message(dir + "/flipped.pt");
+  }
 }
 
 }  // namespace

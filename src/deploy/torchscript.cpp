@@ -11,6 +11,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "src/io/files.hpp"
 #include "src/version.hpp"
 
 namespace exac::deploy {
@@ -177,6 +178,20 @@ bool used(const std::string& parameter, const models::ModelSpec& spec, const std
   return parameter.rfind(other, 0) != 0;
 }
 
+// CRC-32 over every parameter's and buffer's name and bytes: a zip archive
+// with flipped bytes in a tensor loads silently otherwise (PLATFORM.md).
+int64_t tensor_checksum(const torch::jit::Module& m) {
+  uint32_t crc = 0;
+  auto add = [&crc](const std::string& name, const torch::Tensor& t) {
+    const torch::Tensor c = t.detach().to(torch::kCPU).contiguous();
+    crc = io::crc32(name.data(), name.size(), crc);
+    crc = io::crc32(c.data_ptr(), c.numel() * c.element_size(), crc);
+  };
+  for (const auto& p : m.named_parameters(/*recurse=*/false)) add(p.name, p.value);
+  for (const auto& b : m.named_buffers(/*recurse=*/false)) add(b.name, b.value);
+  return static_cast<int64_t>(crc);
+}
+
 template <typename T>
 T attribute(const torch::jit::Module& m, const std::string& name, const std::string& path) {
   if (!m.hasattr(name))
@@ -235,6 +250,7 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   m.register_attribute("env_name", c10::StringType::get(), env.name);
   m.register_attribute("env_options", c10::StringType::get(), options.dump());
 
+  m.register_attribute("tensor_crc32", c10::IntType::get(), tensor_checksum(m));
   const std::string source =
       (spec.kind == "baseline" ? baseline_source(spec) : recurrent_source(spec, mode)) + kCommonSource;
   try {
@@ -276,6 +292,8 @@ LoadedExport load_export(const std::string& path) {
     e.observation_names.push_back(n);
   const auto env_name = attribute<std::string>(e.module, "env_name", path);
   const auto env_options = attribute<std::string>(e.module, "env_options", path);
+  if (attribute<int64_t>(e.module, "tensor_crc32", path) != tensor_checksum(e.module))
+    throw std::runtime_error("'" + path + "' is corrupted: its weights do not match their checksum");
   for (const char* method : {"forward", "act", "attention", "saliency"})
     if (!e.module.find_method(method))
       throw std::runtime_error("'" + path + "' is not an exac export: it has no method '" + method + "'");
