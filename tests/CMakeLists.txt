@@ -34,3 +34,8 @@ set_tests_properties(export_fixtures PROPERTIES FIXTURES_SETUP exports ENVIRONME
 add_test(NAME export_python COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/export_test.py
   ${EXPORT_FIXTURES} ${CMAKE_SOURCE_DIR})
 set_tests_properties(export_python PROPERTIES FIXTURES_REQUIRED exports TIMEOUT 300)
+
+# tools/tune.py with the real Optuna on SQLite.
+add_test(NAME tune COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune_test.sh $<TARGET_FILE:exac>
+  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/tune_tmp)
+set_tests_properties(tune PROPERTIES TIMEOUT 600)

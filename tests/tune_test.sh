@@ -1,0 +1,102 @@
+#!/usr/bin/env bash
+# tools/tune.py with the real Optuna (python3-optuna) on SQLite: a tiny search,
+# two processes on one study, a pruned trial, failed trials, bad input.
+# usage: tune_test.sh EXAC SOURCE_DIR TMP_DIR
+set -u
+EXAC=$1
+SRC=$2
+TMP=$3
+rm -rf "$TMP" && mkdir -p "$TMP"
+cd "$TMP" || exit 1
+passed=0
+failed=0
+ok() { passed=$((passed + 1)); }
+bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
+check() { local what=$1; shift; if "$@"; then ok; else bad "$what"; fi; }
+tune() { /usr/bin/python3 "$SRC/tools/tune.py" --exac "$EXAC" --config "$SRC/models/configs/baseline.toml" \
+  --set env.name=CartPole-v1 --set train.eval_every=40 --set train.stop_reward=0 --episodes 80 \
+  --eval-episodes 5 --quiet "$@"; }
+# states DB STUDY: "complete=N pruned=N fail=N" of a study
+states() { /usr/bin/python3 -c "
+import optuna, collections
+s = optuna.load_study(study_name='$2', storage='sqlite:///$1')
+c = collections.Counter(t.state.name.lower() for t in s.trials)
+print(' '.join(f'{k}={c[k]}' for k in ('complete', 'pruned', 'fail')))"; }
+expect_error() {
+  local code=$1 pattern=$2
+  shift 3
+  "$@" >out.txt 2>err.txt
+  local rc=$?
+  if [ "$rc" -ne "$code" ] || [ "$(wc -l <err.txt)" -ne 1 ] || ! grep -qi -- "$pattern" err.txt; then
+    bad "expected exit $code and one stderr line matching '$pattern' from: $* (got $rc: $(head -c 300 err.txt))"
+  else
+    ok
+  fi
+}
+
+printf '[train.lr]\ntype = "float"\nlow = 3e-4\nhigh = 3e-3\nlog = true\n[model.hidden]\ntype = "int"\nlow = 16\nhigh = 64\n' >space.toml
+
+# --- a tiny search; the best config round-trips into exac train ---------------------------------
+tune --space space.toml --n-trials 3 --study tiny --out out >tiny.out 2>tiny.err
+check "tiny search exit 0" test $? -eq 0
+check "tiny: 3 complete" test "$(states out/tiny.db tiny)" = "complete=3 pruned=0 fail=0"
+check "tiny: summary table" bash -c "grep -q '^| trial | state | reward | model.hidden | train.lr |' tiny.out && test \$(grep -c '| complete |' out/tiny/trials.md) -eq 3"
+check "tiny: best config written" bash -c "grep -q '^# Found by tools/tune.py' out/tiny/best.toml && grep -q '^episodes = 10000' out/tiny/best.toml"
+"$EXAC" train --config out/tiny/best.toml --episodes 10 --out roundtrip >rt.out 2>&1
+check "best config trains" test $? -eq 0
+best_lr=$(/usr/bin/python3 -c "
+import optuna; print(repr(optuna.load_study(study_name='tiny', storage='sqlite:///out/tiny.db').best_params['train.lr']))")
+check "best config holds the best parameters" /usr/bin/python3 -c "
+import tomllib; c = tomllib.load(open('roundtrip/config.toml', 'rb'))
+assert abs(c['train']['lr'] - $best_lr) < 1e-12 * $best_lr, (c['train']['lr'], $best_lr)"
+# Resuming a study adds trials to it.
+tune --space space.toml --n-trials 1 --study tiny --out out >/dev/null 2>&1
+check "a study resumes" test "$(states out/tiny.db tiny)" = "complete=4 pruned=0 fail=0"
+
+# --- two processes on one SQLite study complete distinct trials -----------------------------------
+tune --space space.toml --n-trials 2 --study shared --out out --seed 1 >p1.out 2>p1.err &
+p1=$!
+tune --space space.toml --n-trials 2 --study shared --out out --seed 2 >p2.out 2>p2.err &
+p2=$!
+wait $p1; r1=$?
+wait $p2; r2=$?
+check "both processes exit 0" test "$r1$r2" = 00
+check "two processes: 4 complete" test "$(states out/shared.db shared)" = "complete=4 pruned=0 fail=0"
+check "two processes: distinct trial numbers and run folders" /usr/bin/python3 -c "
+import optuna; s = optuna.load_study(study_name='shared', storage='sqlite:///out/shared.db')
+assert sorted(t.number for t in s.trials) == [0, 1, 2, 3]
+assert len({t.user_attrs['run_dir'] for t in s.trials}) == 4"
+
+# --- a trial far below the median is pruned (and its exac stopped) ---------------------------------
+# Trial 1 caps episodes at 10 steps: at the first evaluation it is below trial 0.
+printf '{"env.max_episode_steps": {"type": "categorical", "choices": [500, 10]}}\n' >space_prune.json
+printf '[{"env.max_episode_steps": 500}, {"env.max_episode_steps": 10}]\n' >enqueue.json
+tune --space space_prune.json --enqueue enqueue.json --n-trials 2 --study prune --out out \
+  --pruner-startup-trials 1 --episodes 2000 >prune.out 2>prune.err
+check "prune exit 0" test $? -eq 0
+check "one trial pruned" test "$(states out/prune.db prune)" = "complete=1 pruned=1 fail=0"
+check "the pruned trial's exac stopped early" /usr/bin/python3 -c "
+import json; s = json.load(open('out/prune/trial_0001/summary.json'))
+assert s['status'] == 'interrupted' and s['episodes'] < 2000, s"
+
+# --- crashed trials are marked failed and the search goes on -----------------------------------------
+printf '{"model.window": {"type": "int", "low": 0, "high": 0}}\n' >space_crash.json
+tune --space space_crash.json --n-trials 2 --study crash --out out >crash.out 2>crash.err
+check "no completed trial: exit 1" test $? -eq 1
+check "both crashed trials failed" test "$(states out/crash.db crash)" = "complete=0 pruned=0 fail=2"
+check "a failed trial's reason, one line each" test "$(grep -c '^tune.py: trial [01] failed: exac train exited with 2: exac: model.window must be in' crash.err)" -eq 2
+
+# --- bad input: one line, exit 2 -------------------------------------------------------------------
+printf '{"model.hiden": {"type": "int", "low": 1, "high": 2}}\n' >typo.json
+expect_error 2 "unknown parameter 'model.hiden'" -- tune --space typo.json --out bad
+printf '{"train.lr": {"type": "float", "low": 2, "high": 1}}\n' >inverted.json
+expect_error 2 "low' <= 'high'" -- tune --space inverted.json --out bad
+printf '[train.lr\n' >broken.toml
+expect_error 2 "not valid TOML" -- tune --space broken.toml --out bad
+expect_error 2 "cannot open storage" -- tune --storage "nosuchdb://x/y" --out bad
+expect_error 2 "cannot open storage" -- tune --storage "sqlite:///$TMP/space.toml/x.db" --out bad
+expect_error 2 "exac is not built" -- /usr/bin/python3 "$SRC/tools/tune.py" --exac ./no-exac --out bad
+expect_error 2 "--jobs must be" -- tune --jobs 0 --out bad
+
+echo "tune: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]

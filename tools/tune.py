@@ -1,0 +1,501 @@
+#!/usr/bin/python3
+"""Hyperparameter search for exac with Optuna (the paper's Model-2, eq. 19).
+
+Each trial runs `exac train` as a subprocess over a base config with the
+sampled values as flags, follows its periodic evaluations (`--report`) to
+prune it early (Optuna's MedianPruner), then evaluates its best.pt greedily
+on unseen episodes. The objective is that mean reward, maximised (eq. 19
+minimises its negative). Studies live in Optuna's storage, so several
+processes, on one machine or many, can work on one study.
+
+Run with Debian's Python: /usr/bin/python3 tools/tune.py --help
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import pathlib
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+DEFAULT_BASE = ROOT / "models" / "configs" / "model1.toml"
+
+# The paper's space (hidden 32-256, dropout 0-0.5) plus learning rate, window
+# length and entropy bonus.
+DEFAULT_SPACE = {
+    "model.hidden": {"type": "int", "low": 32, "high": 256, "log": True},
+    "model.dropout": {"type": "float", "low": 0.0, "high": 0.5},
+    "train.lr": {"type": "float", "low": 1e-4, "high": 3e-3, "log": True},
+    "model.window": {"type": "int", "low": 2, "high": 16},
+    "train.entropy_coef": {"type": "float", "low": 0.0, "high": 0.02},
+}
+
+
+class UsageError(Exception):
+    """Bad input: one line on stderr, exit status 2."""
+
+
+class TrialFailed(Exception):
+    """A trial's exac crashed or misbehaved: the trial is marked failed, the search goes on."""
+
+
+def fail(message: str, code: int = 2) -> None:
+    print(f"tune.py: {message}", file=sys.stderr)
+    sys.exit(code)
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog="tools/tune.py",
+        description=__doc__.split("\n\n")[1].replace("\n", " "),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        epilog="Several machines on one study: give each the same --study and a shared --storage, "
+        "e.g. postgresql://user:password@host/exac (see README, 'Hyperparameter search').",
+    )
+    p.add_argument("--config", default=str(DEFAULT_BASE), help="base config (TOML) that each trial starts from")
+    p.add_argument("--space", help="search space, TOML or JSON (replaces the default space; see README)")
+    p.add_argument("--study", default="model2", help="study name")
+    p.add_argument("--storage", help="Optuna storage URL (default: sqlite:///runs/tune/STUDY.db)")
+    p.add_argument("--n-trials", type=int, default=20, help="trials this process runs (0: until --timeout)")
+    p.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
+    p.add_argument("--jobs", type=int, default=1, help="trials run in parallel by this process")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sampler (TPE)")
+    p.add_argument("--train-seed", type=int, default=0, help="train.seed of every trial (the same for all)")
+    p.add_argument("--episodes", type=int, help="train.episodes per trial (default: the base config's)")
+    p.add_argument("--eval-episodes", type=int, default=100, help="greedy episodes that score a trial")
+    p.add_argument("--eval-seed", type=int, default=1000000, help="episode i of the scoring evaluation is seeded this + i")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="fixed config values for every trial (repeatable), e.g. --set train.eval_every=20")
+    p.add_argument("--enqueue", help="JSON file: a list of parameter sets to try first (e.g. known good values)")
+    p.add_argument("--pruner-startup-trials", type=int, default=5,
+                   help="MedianPruner: trials that run to the end before pruning starts")
+    p.add_argument("--pruner-warmup-steps", type=int, default=0,
+                   help="MedianPruner: periodic evaluations of a trial before it can be pruned")
+    p.add_argument("--no-prune", action="store_true", help="never prune")
+    p.add_argument("--out", default=str(ROOT / "runs" / "tune"), help="folder for the study's runs and results")
+    p.add_argument("--best-config", help="where to write the best trial's config (default: OUT/STUDY/best.toml)")
+    p.add_argument("--exac", default=str(ROOT / "build" / "exac"), help="the exac program")
+    p.add_argument("--quiet", action="store_true", help="no per-trial lines")
+    a = p.parse_args(argv)
+    if a.n_trials < 0:
+        raise UsageError(f"--n-trials must be >= 0, got {a.n_trials}")
+    if a.n_trials == 0 and a.timeout is None:
+        raise UsageError("--n-trials 0 needs --timeout (otherwise the search never ends)")
+    if a.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {a.jobs}")
+    if a.eval_episodes < 1:
+        raise UsageError(f"--eval-episodes must be >= 1, got {a.eval_episodes}")
+    if a.episodes is not None and a.episodes < 1:
+        raise UsageError(f"--episodes must be >= 1, got {a.episodes}")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", a.study):
+        raise UsageError(f"--study must be letters, digits, '_', '.' or '-', got '{a.study}'")
+    return a
+
+
+def config_keys(exac: str) -> set[str]:
+    """The config keys exac knows, as `exac train --help` lists them."""
+    try:
+        out = subprocess.run([exac, "train", "--help"], capture_output=True, text=True, timeout=60)
+    except OSError as e:
+        raise UsageError(f"cannot run exac at '{exac}': {e.strerror}; build it with: bash tools/setup.sh")
+    if out.returncode != 0:
+        raise UsageError(f"'{exac} train --help' failed: {out.stderr.strip()[:200]}")
+    return set(re.findall(r"--((?:env|model|train)\.[a-z_]+)", out.stdout))
+
+
+def load_space(path: str | None, known: set[str]) -> dict:
+    if path is None:
+        space = DEFAULT_SPACE
+    else:
+        try:
+            text = pathlib.Path(path).read_text()
+        except OSError as e:
+            raise UsageError(f"cannot read --space '{path}': {e.strerror}")
+        try:
+            if path.endswith(".json"):
+                space = json.loads(text)
+            else:
+                import tomllib
+
+                space = flatten(tomllib.loads(text))
+        except (ValueError, json.JSONDecodeError) as e:
+            raise UsageError(f"--space '{path}' is not valid {'JSON' if path.endswith('.json') else 'TOML'}: {e}")
+    if not isinstance(space, dict) or not space:
+        raise UsageError("the search space is empty")
+    for key, d in space.items():
+        where = f"space parameter '{key}'"
+        if key not in known:
+            raise UsageError(f"unknown parameter '{key}' in the search space (exac train --help lists the keys)")
+        if not isinstance(d, dict) or d.get("type") not in ("int", "float", "categorical"):
+            raise UsageError(f"{where}: 'type' must be int, float or categorical")
+        if d["type"] == "categorical":
+            if not isinstance(d.get("choices"), list) or not d["choices"]:
+                raise UsageError(f"{where}: categorical needs a non-empty 'choices' list")
+            extra = set(d) - {"type", "choices"}
+        else:
+            lo, hi = d.get("low"), d.get("high")
+            if not isinstance(lo, (int, float)) or not isinstance(hi, (int, float)) or lo > hi:
+                raise UsageError(f"{where}: needs numbers 'low' <= 'high'")
+            if d["type"] == "int" and (int(lo) != lo or int(hi) != hi):
+                raise UsageError(f"{where}: int bounds must be integers")
+            if d.get("log") and lo <= 0:
+                raise UsageError(f"{where}: a log scale needs 'low' > 0")
+            extra = set(d) - {"type", "low", "high", "log", "step"}
+        if extra:
+            raise UsageError(f"{where}: unknown field(s) {', '.join(sorted(extra))}")
+    return space
+
+
+def flatten(table: dict, prefix: str = "") -> dict:
+    """TOML [model.hidden] tables -> {"model.hidden": {...}}."""
+    out = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and "type" not in v:
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def suggest(trial, space: dict) -> dict:
+    values = {}
+    for key, d in space.items():
+        if d["type"] == "int":
+            values[key] = trial.suggest_int(key, int(d["low"]), int(d["high"]), log=bool(d.get("log")),
+                                            step=int(d.get("step", 1)))
+        elif d["type"] == "float":
+            values[key] = trial.suggest_float(key, float(d["low"]), float(d["high"]), log=bool(d.get("log")),
+                                              step=d.get("step"))
+        else:
+            values[key] = trial.suggest_categorical(key, d["choices"])
+    return values
+
+
+def shown(v) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else flag_value(v)
+
+
+def flag_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+class Objective:
+    def __init__(self, args: argparse.Namespace, space: dict, study_dir: pathlib.Path, fixed: list[str]):
+        self.args, self.space, self.study_dir, self.fixed = args, space, study_dir, fixed
+        self.lock = threading.Lock()
+        self.stopping = threading.Event()
+
+    def log(self, text: str) -> None:
+        if not self.args.quiet:
+            with self.lock:
+                print(text, flush=True)
+
+    def __call__(self, trial) -> float:
+        try:
+            return self.run(trial)
+        except TrialFailed as e:
+            trial.set_user_attr("fail_reason", str(e))
+            raise
+
+    def run(self, trial) -> float:
+        import optuna
+
+        a = self.args
+        values = suggest(trial, self.space)
+        run_dir = self.study_dir / f"trial_{trial.number:04d}"
+        if run_dir.exists():  # a trial number is never reused within a study; a stale folder is
+            shutil.rmtree(run_dir)
+        run_dir.parent.mkdir(parents=True, exist_ok=True)
+        report = self.study_dir / f"trial_{trial.number:04d}.report.jsonl"
+        report.unlink(missing_ok=True)
+        cmd = [a.exac, "train", "--config", a.config, "--out", str(run_dir), "--seed", str(a.train_seed),
+               "--report", str(report)]
+        if a.episodes is not None:
+            cmd += ["--episodes", str(a.episodes)]
+        cmd += self.fixed
+        for key, v in values.items():
+            cmd += [f"--{key}", flag_value(v)]
+        trial.set_user_attr("run_dir", str(run_dir))
+        trial.set_user_attr("host", socket.gethostname())
+        self.log(f"trial {trial.number}: " + ", ".join(f"{k}={shown(v)}" for k, v in values.items()))
+        start = time.monotonic()
+        log_path = self.study_dir / f"trial_{trial.number:04d}.log"
+        with open(log_path, "w") as log:
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        seen, pruned = 0, False
+        try:
+            while True:
+                done = proc.poll() is not None
+                seen, pruned = self.follow(trial, report, seen)
+                if pruned or self.stopping.is_set():
+                    proc.send_signal(signal.SIGTERM)  # exac writes its checkpoint and exits
+                    proc.wait(timeout=120)
+                    break
+                if done:
+                    break
+                time.sleep(0.2)
+        except BaseException:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+                proc.wait(timeout=120)
+            raise
+        wall = time.monotonic() - start
+        trial.set_user_attr("train_wall_s", round(wall, 2))
+        summary = run_dir / "summary.json"
+        if summary.exists():
+            s = json.loads(summary.read_text())
+            trial.set_user_attr("env_steps", s.get("env_steps"))
+            trial.set_user_attr("episodes", s.get("episodes"))
+        if pruned:
+            self.log(f"trial {trial.number}: pruned after {seen} evaluations ({wall:.1f} s)")
+            raise optuna.TrialPruned()
+        if self.stopping.is_set():
+            raise TrialFailed("interrupted")
+        if proc.returncode != 0:
+            raise TrialFailed(f"exac train exited with {proc.returncode}: {last_line(log_path)} (log: {log_path})")
+        config_toml = run_dir / "config.toml"
+        if config_toml.exists():
+            trial.set_user_attr("config_toml", config_toml.read_text())
+        best = run_dir / "best.pt"
+        if not best.exists():
+            best = run_dir / "latest.pt"
+        ev = subprocess.run([a.exac, "evaluate", "--checkpoint", str(best), "--episodes", str(a.eval_episodes),
+                             "--seed", str(a.eval_seed), "--json"], capture_output=True, text=True)
+        if ev.returncode != 0:
+            raise TrialFailed(f"exac evaluate exited with {ev.returncode}: {ev.stderr.strip()[:300]}")
+        result = json.loads(ev.stdout)
+        trial.set_user_attr("eval_std", result["std_reward"])
+        self.log(f"trial {trial.number}: mean reward {result['mean_reward']:.2f} +- {result['std_reward']:.2f} "
+                 f"over {a.eval_episodes} episodes ({wall:.1f} s of training)")
+        return float(result["mean_reward"])
+
+    def follow(self, trial, report: pathlib.Path, seen: int) -> tuple[int, bool]:
+        """Feeds new report lines to the pruner; returns (lines seen, prune?)."""
+        if not report.exists():
+            return seen, False
+        text = report.read_text()
+        lines = text.splitlines()
+        complete = lines if text.endswith("\n") else lines[:-1]  # a line being written waits
+        for line in complete[seen:]:
+            r = json.loads(line)
+            seen += 1
+            # Step k is the k-th periodic evaluation (every train.eval_every episodes), so that
+            # trials line up for the pruner: their episode counts at an evaluation differ.
+            trial.report(float(r["mean_reward"]), step=seen)
+            if not self.args.no_prune and trial.should_prune():
+                return seen, True
+        return seen, False
+
+
+def last_line(path: pathlib.Path) -> str:
+    lines = [l for l in path.read_text(errors="replace").splitlines() if l.strip()]
+    return lines[-1][:300] if lines else "no output"
+
+
+def open_storage(url: str):
+    import optuna
+    import sqlalchemy.exc
+
+    kwargs = {}
+    if url.startswith("sqlite:///"):
+        db = pathlib.Path(url[len("sqlite:///"):])
+        try:
+            db.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise UsageError(f"cannot open storage '{url}': cannot create {db.parent}: {e.strerror}")
+        kwargs["engine_kwargs"] = {"connect_args": {"timeout": 60}}  # several processes on one file
+    for attempt in range(10):
+        try:
+            return optuna.storages.RDBStorage(url, **kwargs)
+        except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.OperationalError) as e:
+            # Another process creating the same new database's tables at this moment: wait for it.
+            racing = isinstance(e, sqlalchemy.exc.IntegrityError) or any(
+                w in str(e) for w in ("already exists", "database is locked"))
+            if not racing:
+                raise UsageError(f"cannot open storage '{url}': {str(e).splitlines()[0][:200]}")
+            time.sleep(0.5 + 0.1 * attempt)
+        except (sqlalchemy.exc.ArgumentError, ImportError, ValueError,
+            ModuleNotFoundError) as e:
+            raise UsageError(f"cannot open storage '{url}': {str(e).splitlines()[0][:200]}")
+    raise UsageError(f"cannot open storage '{url}': its tables could not be created")
+
+
+def create_study(optuna, args: argparse.Namespace, storage, pruner):
+    import sqlalchemy.exc
+
+    for attempt in range(10):
+        try:
+            return optuna.create_study(study_name=args.study, storage=storage, direction="maximize",
+                                       sampler=optuna.samplers.TPESampler(seed=args.seed), pruner=pruner,
+                                       load_if_exists=True)
+        except (sqlalchemy.exc.IntegrityError, optuna.exceptions.DuplicatedStudyError):
+            time.sleep(0.5 + 0.1 * attempt)  # another process created it at the same moment: load it
+    raise UsageError(f"cannot create or load study '{args.study}'")
+
+
+def write_best(study, path: pathlib.Path, args: argparse.Namespace) -> None:
+    best = study.best_trial
+    text = best.user_attrs.get("config_toml")
+    if text is None:
+        raise TrialFailed(f"trial {best.number} stored no config")
+    header = [
+        f"# Found by tools/tune.py, study '{study.study_name}', trial {best.number} of "
+        f"{len(study.trials)} ({datetime.date.today().isoformat()}):",
+        f"# mean greedy reward {best.value:.2f} over {args.eval_episodes} unseen episodes.",
+        "# Parameters: " + ", ".join(f"{k} = {flag_value(v)}" for k, v in best.params.items()),
+        "",
+    ]
+    if args.episodes is not None:
+        # The trials' budget is not part of the result: train for the base config's episodes.
+        episodes = base_episodes(args)
+        text = re.sub(r"(?m)^episodes = .*$", f"episodes = {episodes}", text, count=1)
+        header.insert(-1, f"# Trials trained for {args.episodes} episodes; train.episodes is the base config's.")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + f".tmp.{os.getpid()}")
+    tmp.write_text("\n".join(header) + text)
+    os.replace(tmp, path)
+
+
+def base_episodes(args: argparse.Namespace) -> int:
+    import tomllib
+
+    with open(args.config, "rb") as f:
+        value = tomllib.load(f).get("train", {}).get("episodes")
+    if value is not None:
+        return int(value)
+    out = subprocess.run([args.exac, "train", "--help"], capture_output=True, text=True).stdout
+    return int(re.search(r"--train\.episodes INT=(\d+)", out).group(1))
+
+
+def summary_table(study) -> str:
+    keys = sorted({k for t in study.trials for k in t.params})
+    rows = ["| trial | state | reward | " + " | ".join(keys) + " |", "|" + " --- |" * (3 + len(keys))]
+    for t in study.trials:
+        value = "" if t.value is None else f"{t.value:.2f}"
+        params = [shown(t.params[k]) if k in t.params else "" for k in keys]
+        if t.state.name == "PRUNED" and t.intermediate_values:
+            step = max(t.intermediate_values)
+            value = f"({t.intermediate_values[step]:.1f} at evaluation {step})"
+        rows.append(f"| {t.number} | {t.state.name.lower()} | {value} | " + " | ".join(params) + " |")
+    return "\n".join(rows)
+
+
+def main(argv: list[str]) -> int:
+    try:
+        args = parse_args(argv)
+        if not os.access(args.exac, os.X_OK):
+            raise UsageError(f"exac is not built at '{args.exac}'; build it with: bash tools/setup.sh")
+        if not pathlib.Path(args.config).is_file():
+            raise UsageError(f"--config '{args.config}' does not exist")
+        known = config_keys(args.exac)
+        space = load_space(args.space, known)
+        fixed = []
+        for item in args.set:
+            key, sep, value = item.partition("=")
+            if not sep or key not in known:
+                raise UsageError(f"--set '{item}': expected KEY=VALUE with a known config key")
+            if key in space:
+                raise UsageError(f"--set '{key}' is also in the search space")
+            fixed += [f"--{key}", value]
+        enqueued = []
+        if args.enqueue:
+            try:
+                enqueued = json.loads(pathlib.Path(args.enqueue).read_text())
+            except (OSError, ValueError) as e:
+                raise UsageError(f"--enqueue '{args.enqueue}': {e}")
+            if not isinstance(enqueued, list) or not all(isinstance(x, dict) for x in enqueued):
+                raise UsageError(f"--enqueue '{args.enqueue}' must hold a JSON list of objects")
+            for params in enqueued:
+                unknown = set(params) - set(space)
+                if unknown:
+                    raise UsageError(f"--enqueue: {', '.join(sorted(unknown))} not in the search space")
+        try:
+            import optuna
+        except ImportError:
+            raise UsageError("Optuna is not installed: apt-get install python3-optuna (tools/setup.sh does)")
+
+        out = pathlib.Path(args.out)
+        study_dir = out / args.study
+        study_dir.mkdir(parents=True, exist_ok=True)
+        url = args.storage or f"sqlite:///{out / (args.study + '.db')}"
+        # Optuna would log each failed trial's traceback; report_failure prints one line instead.
+        optuna.logging.set_verbosity(optuna.logging.ERROR)
+        storage = open_storage(url)
+        pruner = (optuna.pruners.NopPruner() if args.no_prune else
+                  optuna.pruners.MedianPruner(n_startup_trials=args.pruner_startup_trials,
+                                              n_warmup_steps=args.pruner_warmup_steps))
+        study = create_study(optuna, args, storage, pruner)
+        for params in enqueued:
+            study.enqueue_trial(params, skip_if_exists=True)
+    except UsageError as e:
+        fail(str(e))
+
+    objective = Objective(args, space, study_dir, fixed)
+
+    def on_signal(signum, frame):
+        objective.stopping.set()
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_signal)
+    print(f"tune.py: study '{args.study}' in {url}: {len(study.trials)} trials so far; "
+          f"this process runs {args.n_trials or 'unlimited'} more"
+          + (f" (or stops after {args.timeout:.0f} s)" if args.timeout else ""), flush=True)
+    start = time.monotonic()
+    interrupted = False
+    try:
+        study.optimize(objective, n_trials=args.n_trials or None, timeout=args.timeout, n_jobs=args.jobs,
+                       catch=(TrialFailed,), callbacks=[report_failure(objective)])
+    except KeyboardInterrupt:
+        objective.stopping.set()
+        interrupted = True
+    elapsed = time.monotonic() - start
+
+    study = optuna.load_study(study_name=args.study, storage=storage)
+    table = summary_table(study)
+    print(table)
+    (study_dir / "trials.md").write_text(table + "\n")
+    complete = [t for t in study.trials if t.state.name == "COMPLETE"]
+    states = {}
+    for t in study.trials:
+        states[t.state.name.lower()] = states.get(t.state.name.lower(), 0) + 1
+    print(f"tune.py: {len(study.trials)} trials ({', '.join(f'{n} {s}' for s, n in sorted(states.items()))}); "
+          f"this process ran for {elapsed:.0f} s")
+    if not complete:
+        print("tune.py: no trial completed, so there is no best config", file=sys.stderr)
+        return 1
+    best_path = pathlib.Path(args.best_config) if args.best_config else study_dir / "best.toml"
+    try:
+        write_best(study, best_path, args)
+    except TrialFailed as e:
+        fail(str(e), 1)
+    best = study.best_trial
+    print(f"tune.py: best trial {best.number}: mean reward {best.value:.2f}; config: {best_path}\n"
+          f"  train it: {args.exac} train --config {best_path} --out runs/tuned")
+    return 130 if interrupted else 0
+
+
+def report_failure(objective: Objective):
+    def callback(study, trial):
+        if trial.state.name == "FAIL":
+            reason = trial.user_attrs.get("fail_reason") or "see its log"
+            with objective.lock:
+                print(f"tune.py: trial {trial.number} failed: {reason}", file=sys.stderr, flush=True)
+    return callback
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
