@@ -38,6 +38,12 @@ add_library(exac::stats ALIAS exac_stats)
 target_include_directories(exac_stats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_stats PUBLIC Boost::headers PRIVATE exac_warnings)
 
+# src/explain analyses: PCA, t-SNE, k-means (Eigen), no LibTorch.
+add_library(exac_analysis STATIC src/explain/analysis.cpp)
+add_library(exac::analysis ALIAS exac_analysis)
+target_include_directories(exac_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exac_analysis PUBLIC Eigen3::Eigen exac::envs PRIVATE Threads::Threads exac_warnings)
+
 # src/: training, evaluation, checkpoints.
 add_library(exac_core STATIC
   src/rl/returns.cpp src/rl/evaluate.cpp src/rl/checkpoint.cpp src/rl/trainer.cpp

@@ -6,3 +6,4 @@ find_package(CLI11 REQUIRED)          # libcli11-dev
 find_package(tomlplusplus REQUIRED)   # libtomlplusplus-dev
 find_package(Eigen3 REQUIRED NO_MODULE)  # libeigen3-dev
 find_package(Boost REQUIRED)          # libboost-math-dev (header-only)
+find_package(Threads REQUIRED)

@@ -39,3 +39,7 @@ set_tests_properties(export_python PROPERTIES FIXTURES_REQUIRED exports TIMEOUT 
 add_test(NAME tune COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune_test.sh $<TARGET_FILE:exac>
   ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/tune_tmp)
 set_tests_properties(tune PROPERTIES TIMEOUT 600)
+
+add_executable(analysis_test analysis_test.cpp)
+target_link_libraries(analysis_test PRIVATE exac::analysis GTest::gtest_main exac_warnings)
+gtest_discover_tests(analysis_test DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,76 @@
+#pragma once
+// Analyses of recorded states and hidden states (Eigen, no LibTorch): PCA
+// (eq. 26), t-SNE (eq. 27, exact and Barnes-Hut), k-means++ and per-cluster
+// statistics (the paper's tables 6-9), trustworthiness of an embedding.
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace exac::explain {
+
+// Rows are samples, columns variables (row-major, as LibTorch's [N, F]).
+using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct Pca {
+  std::vector<double> mean;                      // per variable
+  std::vector<double> scale;                     // per variable: its std if standardised, else 1
+  std::vector<double> explained_variance;        // per component, descending
+  std::vector<double> explained_variance_ratio;  // of the total variance
+  Matrix components;                             // [k, d]: row c is axis c's loadings per variable
+  Matrix projections;                            // [n, k]
+};
+
+// components <= d (0: all). standardize: PCA of z-scores (correlation
+// matrix), so that variables in different units compare. Sample variance
+// (n - 1), as scikit-learn. The sign of each axis is fixed so that its
+// largest loading is positive. Throws std::invalid_argument for n < 2.
+Pca pca(const Matrix& x, int components, bool standardize);
+
+struct TsneOptions {
+  double perplexity = 30.0;
+  int iterations = 1000;
+  std::string method = "auto";  // exact | barnes_hut | auto (exact up to exact_max points)
+  int exact_max = 2000;
+  double theta = 0.5;  // Barnes-Hut accuracy (0: exact forces)
+  double early_exaggeration = 12.0;
+  int exaggeration_iterations = 250;
+  double learning_rate = 0.0;  // 0: max(n / early_exaggeration / 4, 50), as scikit-learn's "auto"
+  uint64_t seed = 0;           // only breaks ties: the PCA initialisation is deterministic
+  int threads = 2;
+};
+
+struct Tsne {
+  Matrix embedding;  // [n, 2]
+  double kl = 0.0;   // final KL(P || Q)
+  std::string method;
+  int iterations = 0;
+  std::vector<std::pair<int, double>> kl_history;  // (iteration, KL) every 50 iterations
+};
+
+// Perplexity must be in (0, n - 1). Throws std::invalid_argument.
+Tsne tsne(const Matrix& x, const TsneOptions& options = {});
+
+struct KMeans {
+  std::vector<int> labels;  // per row, 0..k-1, ordered by cluster size (0 largest)
+  Matrix centers;           // [k, d]
+  double inertia = 0.0;     // sum of squared distances to the centres
+  int iterations = 0;
+};
+
+// k-means++ seeding, Lloyd's iterations, best of n_init runs. Throws
+// std::invalid_argument for k < 1 or k > n.
+KMeans kmeans(const Matrix& x, int k, uint64_t seed, int n_init = 10, int max_iterations = 300);
+
+struct ClusterStats {
+  int cluster = 0;
+  int64_t size = 0;
+  std::vector<double> mean, std;  // per variable (population std)
+};
+std::vector<ClusterStats> cluster_stats(const Matrix& values, const std::vector<int>& labels, int k);
+
+// Trustworthiness (Venna and Kaski; as scikit-learn) of embedding y of x
+// with k neighbours: 1 when y's neighbourhoods hold no intruders.
+double trustworthiness(const Matrix& x, const Matrix& y, int k);
+
+}  // namespace exac::explain
