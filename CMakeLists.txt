@@ -27,7 +27,7 @@ target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE exac_warning
 
 # src/io config and files: no LibTorch (toml++ stays private here, so that its
 # macros do not reach the targets that share exac_core's precompiled header).
-add_library(exac_io STATIC src/io/config.cpp src/io/files.cpp)
+add_library(exac_io STATIC src/io/config.cpp src/io/files.cpp src/io/figures.cpp)
 add_library(exac::io ALIAS exac_io)
 target_include_directories(exac_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_io PUBLIC exac::envs PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json exac_warnings)
@@ -63,11 +63,17 @@ add_library(exac::deploy ALIAS exac_deploy)
 target_include_directories(exac_deploy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_deploy PUBLIC exac::core PRIVATE exac_warnings)
 
+# src/explain: recording, saliency and the report (LibTorch in the recorder only).
+add_library(exac_explain STATIC src/explain/recorder.cpp src/explain/report.cpp)
+add_library(exac::explain ALIAS exac_explain)
+target_include_directories(exac_explain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exac_explain PUBLIC exac::core exac::analysis PRIVATE exac_warnings)
+
 # tools/: the exac program (no LibTorch headers: it compiles fast).
 add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
   tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp
-  tools/cmd_compare.cpp tools/stats_output.cpp tools/cmd_deploy.cpp)
-target_link_libraries(exac PRIVATE exac::deploy exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
+  tools/cmd_compare.cpp tools/stats_output.cpp tools/cmd_deploy.cpp tools/cmd_explain.cpp)
+target_link_libraries(exac PRIVATE exac::deploy exac::explain exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
 
 if(EXAC_BUILD_TESTS)
   enable_testing()

@@ -22,6 +22,7 @@
 
 #include "envs/rng.hpp"
 #include "src/io/config.hpp"
+#include "src/io/figures.hpp"
 #include "src/io/files.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
@@ -154,8 +155,6 @@ int64_t convergence_episode(const std::vector<double>& rewards) {
 double mean_of(const std::vector<double>& x) {
   return x.empty() ? NAN : std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
 }
-
-bool have_gnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") == 0; }
 
 }  // namespace
 
@@ -477,17 +476,8 @@ Command add_compare(CLI::App& app) {
     }
     io::write_file_atomic(o->out + "/learning_curves.gp", curves_plot + "\n");
     io::write_file_atomic(o->out + "/reward_distribution.gp", dist_plot + "\n");
-    if (have_gnuplot()) {
-      for (const char* gp : {"learning_curves.gp", "reward_distribution.gp"})
-        if (std::system(fmt::format("cd '{}' && gnuplot {} 2>/dev/null", o->out, gp).c_str()) != 0)
-          fmt::print(stderr, "exac: gnuplot could not render {}/{}\n", o->out, gp);
-    } else {
-      fmt::print(
-          "gnuplot is not installed: render the figures with `cd {} && gnuplot learning_curves.gp "
-          "reward_distribution.gp` "
-          "(Debian: apt-get install gnuplot-nox)\n",
-          o->out);
-    }
+    const auto failed = io::render_figures(o->out, {"learning_curves.gp", "reward_distribution.gp"});
+    if (!failed.empty()) fmt::print(stderr, "exac: {}\n", io::render_hint(o->out, failed));
     fmt::print("{}", md);
     fmt::print(
         "\nwritten: {0}/table.md, {0}/table.csv, {0}/results.json, {0}/learning_curves.png, "

@@ -22,6 +22,8 @@ Command add_stats(CLI::App& app);
 Command add_compare(CLI::App& app);
 Command add_export(CLI::App& app);
 Command add_act(CLI::App& app);
+Command add_explain(CLI::App& app);
+Command add_saliency(CLI::App& app);
 
 // Installs SIGINT/SIGTERM handlers that set the returned flag.
 const std::atomic<bool>& install_stop_handlers();

@@ -23,7 +23,8 @@ int main(int argc, char** argv) {
   const std::vector<exac::tools::Command> commands = {
       exac::tools::add_train(app), exac::tools::add_evaluate(app), exac::tools::add_rollout(app),
       exac::tools::add_envs(app), exac::tools::add_stats(app), exac::tools::add_compare(app),
-      exac::tools::add_export(app), exac::tools::add_act(app)};
+      exac::tools::add_export(app), exac::tools::add_act(app),
+      exac::tools::add_explain(app), exac::tools::add_saliency(app)};
 
   try {
     app.parse(argc, argv);

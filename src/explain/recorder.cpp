@@ -1,0 +1,238 @@
+#include "src/explain/recorder.hpp"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include "src/io/config.hpp"
+#include "src/rl/checkpoint.hpp"
+#include "src/rl/window.hpp"
+
+namespace exac::explain {
+namespace {
+
+void append(std::vector<float>& out, const torch::Tensor& t) {
+  const torch::Tensor c = t.detach().to(torch::kFloat).contiguous();
+  out.insert(out.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+}
+
+struct Targets {
+  torch::Tensor policy, value;  // [B] per row: log pi(chosen | window), V(window)
+};
+
+Targets targets(models::ActorCriticImpl& model, const torch::Tensor& x, const torch::Tensor& mask,
+                const torch::Tensor& chosen) {
+  const auto out = model.forward(x, mask);
+  return {torch::log_softmax(out.logits, -1).gather(1, chosen.unsqueeze(1)).squeeze(1), out.value};
+}
+
+// Saliency of rows [begin, end) into the [N, T, F] outputs.
+void saliency_rows(models::ActorCriticImpl& model, const torch::Tensor& windows, const torch::Tensor& masks,
+                   const torch::Tensor& chosen, int64_t begin, int64_t end, const RecordOptions& o,
+                   Recording& r) {
+  constexpr int64_t kChunk = 512;
+  const int64_t tf = r.window * r.features;
+  auto store = [&](std::vector<float>& out, int64_t row, const torch::Tensor& t) {
+    const torch::Tensor c = t.detach().to(torch::kFloat).contiguous();
+    std::copy(c.data_ptr<float>(), c.data_ptr<float>() + c.numel(), out.begin() + row * tf);
+  };
+  for (int64_t b = begin; b < end; b += kChunk) {
+    const int64_t e = std::min(end, b + kChunk);
+    const torch::Tensor x = windows.slice(0, b, e), m = masks.slice(0, b, e), a = chosen.slice(0, b, e);
+    if (o.gradients) {
+      const torch::Tensor xg = x.clone().requires_grad_(true);
+      const Targets t = targets(model, xg, m, a);
+      const auto gp = torch::autograd::grad({t.policy.sum()}, {xg}, {}, /*retain_graph=*/true)[0];
+      const auto gv = torch::autograd::grad({t.value.sum()}, {xg})[0];
+      store(r.grad_policy, b, gp.abs());
+      store(r.grad_value, b, gv.abs());
+    }
+    if (o.integrated) {
+      // Integrated gradients from the zero window (the normalised mean state),
+      // midpoint rule: x * mean_k grad f(alpha_k x), alpha_k = (k - 0.5) / m.
+      torch::Tensor sp = torch::zeros_like(x), sv = torch::zeros_like(x);
+      for (int k = 1; k <= o.ig_steps; ++k) {
+        const double alpha = (k - 0.5) / o.ig_steps;
+        const torch::Tensor xa = (x * alpha).requires_grad_(true);
+        const Targets t = targets(model, xa, m, a);
+        sp += torch::autograd::grad({t.policy.sum()}, {xa}, {}, /*retain_graph=*/true)[0];
+        sv += torch::autograd::grad({t.value.sum()}, {xa})[0];
+      }
+      store(r.ig_policy, b, x * sp / o.ig_steps);
+      store(r.ig_value, b, x * sv / o.ig_steps);
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<double> importance(const std::vector<float>& saliency, int64_t steps, int64_t window,
+                               int64_t features) {
+  std::vector<double> out(features, 0.0);
+  for (int64_t i = 0; i < steps; ++i)
+    for (int64_t t = 0; t < window; ++t)
+      for (int64_t f = 0; f < features; ++f)
+        out[f] += std::abs(saliency[(i * window + t) * features + f]);
+  double total = 0.0;
+  for (double v : out) total += v;
+  if (total > 0)
+    for (double& v : out) v /= total;
+  return out;
+}
+
+Recording record(const std::string& checkpoint, const RecordOptions& o) {
+  if (o.episodes <= 0 || o.episodes > 10000)
+    throw io::UsageError("--episodes must be in [1, 10000], got " + std::to_string(o.episodes));
+  if (o.integrated && o.ig_steps < 1)
+    throw io::UsageError("--ig-steps must be >= 1, got " + std::to_string(o.ig_steps));
+  rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
+  models::ActorCriticImpl& model = *ck.model;
+  model.eval();
+  at::set_num_threads(1);
+  Recording r;
+  r.checkpoint = checkpoint;
+  r.model_kind = model.spec().kind;
+  r.mode = model.mode();
+  r.env_name = ck.env.name;
+  r.variables = envs::CartPole::observation_names(ck.env.options);
+  r.window = model.window_length();
+  r.features = model.spec().observation_size;
+  r.actions = model.spec().num_actions;
+  const int b = static_cast<int>(o.episodes), t = static_cast<int>(r.window), f = static_cast<int>(r.features);
+  const envs::RunningNormalizer* norm = ck.env.normalize ? &ck.normalizer : nullptr;
+
+  // Greedy play of all episodes at once, recording every step of the episodes still running.
+  std::vector<envs::CartPole> pool;
+  pool.reserve(b);
+  std::vector<float> raw(static_cast<size_t>(b) * f), obs(raw.size());
+  for (int i = 0; i < b; ++i) {
+    pool.emplace_back(ck.env.options);
+    pool.back().reset(o.seed + static_cast<uint64_t>(i), raw.data() + static_cast<size_t>(i) * f);
+  }
+  rl::ObservationWindow window(b, t, f);
+  std::vector<uint8_t> done(b, 0);
+  std::vector<int64_t> length(b, 0);
+  r.episode_rewards.assign(b, 0.0);
+  std::vector<float> windows, masks;  // [N, T, F], [N, T] for saliency
+  int active = b;
+  {
+    torch::NoGradGuard no_grad;
+    while (active > 0) {
+      if (norm != nullptr)
+        norm->normalize(raw.data(), obs.data(), b);
+      else
+        obs = raw;
+      window.push_all(obs.data());
+      const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {b, t, f});
+      const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {b, t});
+      const auto out = model.forward(x, m);
+      const torch::Tensor probs = torch::softmax(out.logits, -1).contiguous();
+      const torch::Tensor best = out.logits.argmax(-1).to(torch::kInt32).contiguous();
+      std::vector<int64_t> rows;
+      for (int i = 0; i < b; ++i)
+        if (!done[i]) rows.push_back(i);
+      const torch::Tensor idx = torch::tensor(rows, torch::kLong);
+      for (int64_t i : rows) {
+        r.episode.push_back(i);
+        r.step.push_back(length[i]);
+        r.raw.insert(r.raw.end(), raw.begin() + i * f, raw.begin() + (i + 1) * f);
+        r.normalized.insert(r.normalized.end(), obs.begin() + i * f, obs.begin() + (i + 1) * f);
+        r.action.push_back(best.data_ptr<int>()[i]);
+        r.value.push_back(out.value[i].item<float>());
+      }
+      append(r.probs, probs.index_select(0, idx));
+      append(windows, x.index_select(0, idx));
+      append(masks, m.index_select(0, idx));
+      if (out.actor_attention.temporal.defined()) {
+        append(r.actor_temporal, out.actor_attention.temporal.index_select(0, idx));
+        append(r.actor_feature, out.actor_attention.feature.index_select(0, idx));
+        append(r.critic_temporal, out.critic_attention.temporal.index_select(0, idx));
+        append(r.critic_feature, out.critic_attention.feature.index_select(0, idx));
+      }
+      for (const auto& [path, h] : out.hidden) {
+        append(r.hidden[path], h.select(1, t - 1).index_select(0, idx));
+        r.hidden_size[path] = h.size(2);
+      }
+      for (int64_t i : rows) {
+        const auto s = pool[i].step(best.data_ptr<int>()[i], raw.data() + static_cast<size_t>(i) * f);
+        r.episode_rewards[i] += s.reward;
+        ++length[i];
+        if (s.terminated || s.truncated) {
+          done[i] = 1;
+          --active;
+        }
+      }
+    }
+  }
+  r.steps = static_cast<int64_t>(r.action.size());
+  // Recorded in play order (steps interleaved across episodes): sort by episode, then step.
+  {
+    std::vector<int64_t> order(r.steps);
+    for (int64_t i = 0; i < r.steps; ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t c) { return r.episode[a] < r.episode[c]; });
+    auto permute = [&](auto& v, int64_t width) {
+      auto copy = v;
+      for (int64_t i = 0; i < r.steps; ++i)
+        std::copy(copy.begin() + order[i] * width, copy.begin() + (order[i] + 1) * width, v.begin() + i * width);
+    };
+    permute(r.episode, 1);
+    permute(r.step, 1);
+    permute(r.raw, f);
+    permute(r.normalized, f);
+    permute(r.action, 1);
+    permute(r.probs, r.actions);
+    permute(r.value, 1);
+    permute(windows, t * f);
+    permute(masks, t);
+    if (!r.actor_temporal.empty()) {
+      permute(r.actor_temporal, t);
+      permute(r.critic_temporal, t);
+      permute(r.actor_feature, f);
+      permute(r.critic_feature, f);
+    }
+    for (auto& [path, h] : r.hidden) permute(h, r.hidden_size[path]);
+  }
+
+  // Saliency in batches over the recorded windows, on `threads` model copies.
+  if (o.gradients || o.integrated) {
+    const int64_t n = r.steps, tf = static_cast<int64_t>(t) * f;
+    if (o.gradients) r.grad_policy.assign(n * tf, 0.f), r.grad_value.assign(n * tf, 0.f);
+    if (o.integrated) r.ig_policy.assign(n * tf, 0.f), r.ig_value.assign(n * tf, 0.f);
+    const torch::Tensor all_windows = torch::from_blob(windows.data(), {n, t, f});
+    const torch::Tensor all_masks = torch::from_blob(masks.data(), {n, t});
+    std::vector<int64_t> chosen64(r.action.begin(), r.action.end());
+    const torch::Tensor chosen = torch::tensor(chosen64, torch::kLong);
+    const int threads = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(o.threads, n / 512 + 1)));
+    std::vector<std::shared_ptr<models::ActorCriticImpl>> copies;
+    for (int k = 1; k < threads; ++k) {
+      copies.push_back(models::copy_model(model));
+      copies.back()->eval();
+    }
+    const int64_t per = (n + threads - 1) / threads;
+    std::vector<std::thread> pool_threads;
+    std::vector<std::exception_ptr> errors(threads);
+    for (int k = 1; k < threads; ++k)
+      pool_threads.emplace_back([&, k] {
+        try {
+          at::set_num_threads(1);
+          saliency_rows(*copies[k - 1], all_windows, all_masks, chosen, std::min(n, k * per),
+                        std::min(n, (k + 1) * per), o, r);
+        } catch (...) {
+          errors[k] = std::current_exception();
+        }
+      });
+    try {
+      saliency_rows(model, all_windows, all_masks, chosen, 0, std::min(n, per), o, r);
+    } catch (...) {
+      errors[0] = std::current_exception();
+    }
+    for (auto& th : pool_threads) th.join();
+    for (auto& e : errors)
+      if (e) std::rethrow_exception(e);
+  }
+  return r;
+}
+
+}  // namespace exac::explain

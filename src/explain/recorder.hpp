@@ -1,0 +1,54 @@
+#pragma once
+// Recording a checkpoint's greedy play for explanation: per step the raw
+// and normalised state, action, probabilities, value, the actor's and the
+// critic's attention, the hidden state of each path that ran, and saliency
+// (eq. 25) by gradients and by integrated gradients. No LibTorch here.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace exac::explain {
+
+struct RecordOptions {
+  int64_t episodes = 10;
+  uint64_t seed = 2000000;  // episode i is seeded seed + i (unseen in training and evaluation)
+  bool gradients = true;    // saliency by the absolute gradient
+  bool integrated = true;   // saliency by integrated gradients
+  int ig_steps = 50;        // integrated gradients: midpoint Riemann steps from the zero baseline
+  int threads = 2;          // saliency batches run on this many model copies
+};
+
+// Row-major arrays; N = steps recorded, T = window, F = variables, A = actions.
+struct Recording {
+  std::string checkpoint, model_kind, mode, env_name;
+  std::vector<std::string> variables;  // F observation names
+  int64_t steps = 0, window = 1, features = 0, actions = 0;
+  std::vector<double> episode_rewards;
+  std::vector<int64_t> episode, step;  // [N]
+  std::vector<float> raw, normalized;  // [N, F]: as the env emitted it, as the model saw it
+  std::vector<int> action;             // [N] greedy
+  std::vector<float> probs;            // [N, A]
+  std::vector<float> value;            // [N]
+  // Attention (empty for the baseline): temporal [N, T] over window positions
+  // (0 oldest, T-1 newest), feature [N, F].
+  std::vector<float> actor_temporal, actor_feature, critic_temporal, critic_feature;
+  // Per path that ran: the encoder state at the newest window step, as the heads read it: [N, H].
+  std::map<std::string, std::vector<float>> hidden;
+  std::map<std::string, int64_t> hidden_size;
+  // Saliency over the window [N, T, F] with respect to the normalised input,
+  // for the chosen action's log-probability ("policy") and the value ("value").
+  // grad_*: |d target / d input|. ig_*: integrated gradients (signed; they sum
+  // to target(input) - target(zero window)). Empty when not computed.
+  std::vector<float> grad_policy, grad_value, ig_policy, ig_value;
+};
+
+// Throws std::runtime_error for a bad checkpoint, io::UsageError for bad options.
+Recording record(const std::string& checkpoint, const RecordOptions& options);
+
+// Per-variable importance: |saliency| summed over window steps, averaged over
+// steps, normalised to sum to 1. saliency: [N, T, F].
+std::vector<double> importance(const std::vector<float>& saliency, int64_t steps, int64_t window,
+                               int64_t features);
+
+}  // namespace exac::explain

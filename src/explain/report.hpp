@@ -1,0 +1,44 @@
+#pragma once
+// exac explain: a checkpoint -> recording -> analyses -> tables, figures and
+// one report.html. No LibTorch here.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "src/explain/recorder.hpp"
+
+namespace exac::explain {
+
+struct ExplainOptions {
+  RecordOptions record;
+  std::string out;           // output directory (created; files in it are replaced)
+  int clusters = 3;          // k of k-means
+  double perplexity = 30.0;  // t-SNE
+  std::string tsne_method = "auto";
+  int tsne_iterations = 1000;
+  uint64_t seed = 0;  // k-means and t-SNE
+};
+
+struct ExplainResult {
+  std::string report;                // report.html
+  std::vector<std::string> written;  // every file, relative to out
+  std::vector<std::string> unrendered;
+  std::string render_hint;  // how to render the figures, when some were not
+  std::vector<std::string> readings;  // the report's plain-language sentences
+  double seconds = 0.0;
+};
+
+// progress receives one line per stage. Throws std::runtime_error (bad
+// checkpoint, unwritable output) or io::UsageError (bad options).
+ExplainResult explain(const std::string& checkpoint, const ExplainOptions& options,
+                      const std::function<void(const std::string&)>& progress);
+
+// The per-variable saliency table of a recording: rows (variable, share of
+// the policy's and of the value's saliency for each method computed).
+struct SaliencyRow {
+  std::string variable;
+  double grad_policy = 0, grad_value = 0, ig_policy = 0, ig_value = 0;  // shares, each column sums to 1
+};
+std::vector<SaliencyRow> saliency_table(const Recording& r);
+
+}  // namespace exac::explain

@@ -1,0 +1,109 @@
+// exac explain and exac saliency: why a saved agent acts as it does.
+#include <fmt/format.h>
+
+#include <nlohmann/json.hpp>
+
+#include "src/explain/report.hpp"
+#include "src/io/config.hpp"
+#include "tools/commands.hpp"
+
+namespace exac::tools {
+namespace {
+
+void add_record_options(CLI::App& cmd, explain::RecordOptions& r) {
+  cmd.add_option("--episodes", r.episodes, "greedy episodes to play and record")->capture_default_str();
+  cmd.add_option("--seed", r.seed, "episode i is seeded seed + i (unseen in training and evaluation)")
+      ->capture_default_str();
+  cmd.add_option("--ig-steps", r.ig_steps, "integrated gradients: steps from the zero baseline")
+      ->capture_default_str();
+}
+
+}  // namespace
+
+Command add_explain(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "explain", "Explain a checkpoint: saliency, attention, hidden states, PCA, t-SNE, clusters -> report.html");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  auto o = std::make_shared<explain::ExplainOptions>();
+  auto checkpoint = std::make_shared<std::string>();
+  cmd->add_option("--checkpoint", *checkpoint, "checkpoint file (latest.pt or best.pt of a run, or weights/...)")
+      ->required();
+  cmd->add_option("--out", o->out, "output directory (created; its files are replaced)")->required();
+  add_record_options(*cmd, o->record);
+  cmd->add_option("--clusters", o->clusters, "k of k-means")->capture_default_str();
+  cmd->add_option("--perplexity", o->perplexity, "t-SNE perplexity")->capture_default_str();
+  cmd->add_option("--tsne-method", o->tsne_method, "exact | barnes_hut | auto (exact up to 2000 steps)")
+      ->capture_default_str();
+  cmd->add_option("--tsne-iterations", o->tsne_iterations, "t-SNE iterations (250 of early exaggeration)")
+      ->capture_default_str();
+  cmd->add_option("--analysis-seed", o->seed, "seed of k-means++")->capture_default_str();
+  cmd->footer(
+      "Writes steps.csv (every step: state, action, probabilities, value, attention, saliency, hidden units),\n"
+      "saliency/pca/hidden_pca/clusters as .json, .csv and .md, one PNG per figure beside its data and gnuplot\n"
+      "script, explain.json, and report.html (opens offline). Without gnuplot the data and scripts are written\n"
+      "and the command says how to render them.");
+  auto run = [o, checkpoint]() -> int {
+    const auto r = explain::explain(*checkpoint, *o, [](const std::string& line) {
+      fmt::print("explain: {}\n", line);
+      std::fflush(stdout);
+    });
+    for (const auto& reading : r.readings) fmt::print("  {}\n", reading);
+    if (!r.render_hint.empty()) fmt::print(stderr, "exac: {}\n", r.render_hint);
+    fmt::print("report: {} ({} files in {:.1f} s)\n", r.report, r.written.size(), r.seconds);
+    return 0;
+  };
+  return {cmd, run};
+}
+
+Command add_saliency(CLI::App& app) {
+  auto* cmd = app.add_subcommand("saliency", "Per-variable importance of a checkpoint's decisions (eq. 25)");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  struct Opts {
+    std::string checkpoint, method = "grad", target = "policy";
+    bool json = false;
+    explain::RecordOptions record;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("--checkpoint", o->checkpoint, "checkpoint file")->required();
+  cmd->add_option("--method", o->method, "grad (|gradient|) | ig (integrated gradients)")
+      ->check(CLI::IsMember({"grad", "ig"}))
+      ->capture_default_str();
+  cmd->add_option("--target", o->target, "policy (the chosen action's log-probability) | value")
+      ->check(CLI::IsMember({"policy", "value"}))
+      ->capture_default_str();
+  add_record_options(*cmd, o->record);
+  cmd->add_flag("--json", o->json, "print {\"variables\", \"importance\", \"method\", \"target\", ...}");
+  cmd->footer(
+      "Importance: |saliency| with respect to the normalised window, summed over window steps, averaged over\n"
+      "every recorded step and normalised to sum to 1.");
+  auto run = [o]() -> int {
+    o->record.gradients = o->method == "grad";
+    o->record.integrated = o->method == "ig";
+    const auto r = explain::record(o->checkpoint, o->record);
+    const auto& s = o->method == "grad" ? (o->target == "policy" ? r.grad_policy : r.grad_value)
+                                        : (o->target == "policy" ? r.ig_policy : r.ig_value);
+    const auto imp = explain::importance(s, r.steps, r.window, r.features);
+    if (o->json) {
+      fmt::print("{}\n", nlohmann::json{{"variables", r.variables},
+                                        {"importance", imp},
+                                        {"method", o->method},
+                                        {"target", o->target},
+                                        {"episodes", o->record.episodes},
+                                        {"steps", r.steps},
+                                        {"checkpoint", o->checkpoint}}
+                             .dump());
+      return 0;
+    }
+    fmt::print("{} saliency of the {} ({} over {} steps of {} episodes):\n",
+               o->method == "grad" ? "gradient" : "integrated-gradients",
+               o->target == "policy" ? "chosen action's log-probability" : "value", r.model_kind, r.steps,
+               o->record.episodes);
+    for (size_t j = 0; j < imp.size(); ++j)
+      fmt::print("  {:<24} {:6.1f}%  {}\n", r.variables[j], 100.0 * imp[j],
+                 std::string(static_cast<size_t>(std::lround(40.0 * imp[j])), '#'));
+    return 0;
+  };
+  return {cmd, run};
+}
+
+}  // namespace exac::tools
