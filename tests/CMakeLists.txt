@@ -43,3 +43,9 @@ set_tests_properties(tune PROPERTIES TIMEOUT 600)
 add_executable(analysis_test analysis_test.cpp)
 target_link_libraries(analysis_test PRIVATE exac::analysis GTest::gtest_main exac_warnings)
 gtest_discover_tests(analysis_test DISCOVERY_TIMEOUT 60)
+
+add_executable(explain_test explain_test.cpp)
+target_link_libraries(explain_test PRIVATE exac::explain GTest::gtest_main exac_warnings)
+target_compile_definitions(explain_test PRIVATE EXAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+gtest_discover_tests(explain_test DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "EXAC_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")

@@ -150,6 +150,34 @@ expect_error 2 "is the checkpoint itself" -- "$EXAC" export --checkpoint run1/la
 expect_error 2 "only model4 has modes" -- "$EXAC" export --checkpoint run1/latest.pt --out x.pt --mode bi
 expect_error 2 "excludes" -- "$EXAC" evaluate --model run1.ts.pt --checkpoint run1/latest.pt
 
+# --- explain, saliency ----------------------------------------------------------------------------
+"$EXAC" explain --checkpoint "$SRC/weights/model4-challenging.pt" --episodes 1 --ig-steps 4 --tsne-iterations 250 \
+  --out expl >expl.out 2>expl.err
+check "explain exit 0, report and readings" bash -c "test \$? -eq 0 && test -s expl/report.html && grep -q \"of the policy's saliency\" expl.out && grep -q '^report: expl/report.html' expl.out"
+for f in steps.csv saliency.json saliency.csv saliency.md pca.json pca.csv pca.md hidden_pca.json hidden_pca.md \
+  clusters.json clusters.csv clusters.md saliency_bars.png saliency_heatmap.png attention.png hidden_dynamics.png \
+  hidden_pca.png pca_clusters.png tsne_clusters.png; do
+  check "explain wrote $f" test -s "expl/$f"
+done
+"$EXAC" train --config "$CFG" --episodes 10 --train.num_envs 4 --out run_expl >/dev/null 2>&1
+PATH=/nonexistent "$EXAC" explain --checkpoint run_expl/latest.pt --episodes 1 --out expl_nognuplot >ng.out 2>ng.err
+rc=$?
+check "explain without gnuplot: data, scripts, a hint, exit 0" bash -c "test $rc -eq 0 && test -s expl_nognuplot/saliency_bars.gp && test -s expl_nognuplot/saliency_bars.dat && test ! -e expl_nognuplot/saliency_bars.png && grep -q 'gnuplot is not installed' ng.err && test \$(wc -l <ng.err) -eq 1 && grep -q 'Not rendered' expl_nognuplot/report.html"
+check "explain draws the run's learning curve" test -s expl_nognuplot/learning_curve.gp
+"$EXAC" saliency --checkpoint "$SRC/weights/baseline-challenging.pt" --episodes 2 --json >sal.json
+check "saliency --json" /usr/bin/python3 -c "
+import json; d=json.load(open('sal.json'))
+assert d['variables']==['cart_position','cart_velocity','pole_angle','pole_angular_velocity'], d
+assert abs(sum(d['importance'])-1)<1e-9 and d['method']=='grad' and d['target']=='policy', d"
+check "saliency table" bash -c "'$EXAC' saliency --checkpoint '$SRC/weights/baseline-challenging.pt' --episodes 1 --method ig --target value | grep -q '^  pole_angle .*%'"
+expect_error 2 "--method" -- "$EXAC" saliency --checkpoint run1/latest.pt --method shap
+expect_error 2 "--target" -- "$EXAC" saliency --checkpoint run1/latest.pt --target q
+expect_error 2 "episodes must be in" -- "$EXAC" saliency --checkpoint run1/latest.pt --episodes 0
+expect_error 1 "cannot read" -- "$EXAC" explain --checkpoint missing.pt --out expl_bad
+check "a failed explain leaves no folder" test ! -e expl_bad
+expect_error 2 "--tsne-method" -- "$EXAC" explain --checkpoint run1/latest.pt --tsne-method umap --out expl_bad
+expect_error 2 "required" -- "$EXAC" explain --checkpoint run1/latest.pt
+
 # --- stats -----------------------------------------------------------------------------------------
 "$EXAC" evaluate --checkpoint run1/latest.pt --episodes 30 --json >evA.json
 "$EXAC" evaluate --checkpoint run1/latest.pt --episodes 30 --seed 5 --sample --json >evB.json

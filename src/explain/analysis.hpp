@@ -12,6 +12,12 @@ namespace exac::explain {
 // Rows are samples, columns variables (row-major, as LibTorch's [N, F]).
 using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+// A copy of row-major float data [rows, cols] (a contiguous LibTorch tensor's layout).
+inline Matrix from_rows(const float* data, int64_t rows, int64_t cols) {
+  using FloatRows = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  return Eigen::Map<const FloatRows>(data, rows, cols).cast<double>();
+}
+
 struct Pca {
   std::vector<double> mean;                      // per variable
   std::vector<double> scale;                     // per variable: its std if standardised, else 1

@@ -109,12 +109,7 @@ std::string png_header(const std::string& name, int w = 900, int h = 500) {
   return fmt::format("set terminal pngcairo noenhanced size {},{} font ',10'\nset output '{}.png'\n", w, h, name);
 }
 
-Matrix matrix(const std::vector<float>& v, int64_t rows, int64_t cols) {
-  Matrix m(rows, cols);
-  for (int64_t i = 0; i < rows; ++i)
-    for (int64_t j = 0; j < cols; ++j) m(i, j) = v[i * cols + j];
-  return m;
-}
+Matrix matrix(const std::vector<float>& v, int64_t rows, int64_t cols) { return from_rows(v.data(), rows, cols); }
 
 double correlation(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
   const Eigen::VectorXd x = a.array() - a.mean(), y = b.array() - b.mean();
