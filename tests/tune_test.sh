@@ -68,16 +68,17 @@ assert sorted(t.number for t in s.trials) == [0, 1, 2, 3]
 assert len({t.user_attrs['run_dir'] for t in s.trials}) == 4"
 
 # --- a trial far below the median is pruned (and its exac stopped) ---------------------------------
-# Trial 1 caps episodes at 10 steps: at the first evaluation it is below trial 0.
+# Trial 1 caps episodes at 10 steps, so it is below trial 0 at every evaluation and can never
+# reach the stop reward: only the pruner can stop it before its 200000 episodes (2 M steps).
 printf '{"env.max_episode_steps": {"type": "categorical", "choices": [500, 10]}}\n' >space_prune.json
 printf '[{"env.max_episode_steps": 500}, {"env.max_episode_steps": 10}]\n' >enqueue.json
 tune --space space_prune.json --enqueue enqueue.json --n-trials 2 --study prune --out out \
-  --pruner-startup-trials 1 --episodes 2000 >prune.out 2>prune.err
+  --pruner-startup-trials 1 --episodes 200000 --set train.stop_reward=100 >prune.out 2>prune.err
 check "prune exit 0" test $? -eq 0
 check "one trial pruned" test "$(states out/prune.db prune)" = "complete=1 pruned=1 fail=0"
 check "the pruned trial's exac stopped early" /usr/bin/python3 -c "
 import json; s = json.load(open('out/prune/trial_0001/summary.json'))
-assert s['status'] == 'interrupted' and s['episodes'] < 2000, s"
+assert s['status'] == 'interrupted' and s['episodes'] < 200000, s"
 
 # --- crashed trials are marked failed and the search goes on -----------------------------------------
 printf '{"model.window": {"type": "int", "low": 0, "high": 0}}\n' >space_crash.json
