@@ -20,3 +20,6 @@ echo
 echo "checkpoint: $ckpt"
 echo "metrics:    $run/metrics.csv"
 echo "summary:    $run/summary.json"
+echo
+echo "next: explain it:    ./build/exac explain --checkpoint $ckpt --out $run/explain   (then open $run/explain/report.html)"
+echo "      export it:     ./build/exac export --checkpoint $ckpt --out $run/policy.torchscript.pt"
