@@ -1,6 +1,7 @@
 // exac explain and exac saliency: why a saved agent acts as it does.
 #include <fmt/format.h>
 
+#include <chrono>
 #include <nlohmann/json.hpp>
 
 #include "src/explain/report.hpp"
@@ -41,10 +42,13 @@ Command add_explain(CLI::App& app) {
       "Writes steps.csv (every step: state, action, probabilities, value, attention, saliency, hidden units),\n"
       "saliency/pca/hidden_pca/clusters as .json, .csv and .md, one PNG per figure beside its data and gnuplot\n"
       "script, explain.json, and report.html (opens offline). Without gnuplot the data and scripts are written\n"
-      "and the command says how to render them.");
+      "and the command says how to render them. Time grows with --episodes (steps): about 13 s for 10 episodes\n"
+      "of a 500-step model4 agent on 2 cores, about 60 s for 40.");
   auto run = [o, checkpoint]() -> int {
-    const auto r = explain::explain(*checkpoint, *o, [](const std::string& line) {
-      fmt::print("explain: {}\n", line);
+    const auto start = std::chrono::steady_clock::now();
+    const auto r = explain::explain(*checkpoint, *o, [start](const std::string& line) {
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      fmt::print("explain: [{:5.1f} s] {}\n", s, line);
       std::fflush(stdout);
     });
     for (const auto& reading : r.readings) fmt::print("  {}\n", reading);
