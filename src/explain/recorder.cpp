@@ -8,7 +8,7 @@
 
 #include "src/io/config.hpp"
 #include "src/rl/checkpoint.hpp"
-#include "src/rl/window.hpp"
+#include "src/rl/evaluate.hpp"
 
 namespace exac::explain {
 namespace {
@@ -100,71 +100,50 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   r.window = model.window_length();
   r.features = model.spec().observation_size;
   r.actions = model.spec().num_actions;
-  const int b = static_cast<int>(o.episodes), t = static_cast<int>(r.window), f = static_cast<int>(r.features);
-  const envs::RunningNormalizer* norm = ck.env.normalize ? &ck.normalizer : nullptr;
+  const int t = static_cast<int>(r.window), f = static_cast<int>(r.features);
 
-  // Greedy play of all episodes at once, recording every step of the episodes still running.
-  std::vector<envs::CartPole> pool;
-  pool.reserve(b);
-  std::vector<float> raw(static_cast<size_t>(b) * f), obs(raw.size());
-  for (int i = 0; i < b; ++i) {
-    pool.emplace_back(ck.env.options);
-    pool.back().reset(o.seed + static_cast<uint64_t>(i), raw.data() + static_cast<size_t>(i) * f);
-  }
-  rl::ObservationWindow window(b, t, f);
-  std::vector<uint8_t> done(b, 0);
-  std::vector<int64_t> length(b, 0);
-  r.episode_rewards.assign(b, 0.0);
+  // Greedy play as exac evaluate plays it, recording every step of the episodes still running.
+  models::PolicyOutput last;
+  auto policy = [&](const torch::Tensor& x, const torch::Tensor& m) {
+    last = model.forward(x, m);
+    return last.logits;
+  };
+  std::vector<int64_t> length(o.episodes, 0);
   std::vector<float> windows, masks;  // [N, T, F], [N, T] for saliency
-  int active = b;
+  auto on_step = [&](const rl::StepView& v) {
+    const int64_t b = static_cast<int64_t>(v.done.size());
+    std::vector<int64_t> rows;
+    for (int64_t i = 0; i < b; ++i)
+      if (!v.done[i]) rows.push_back(i);
+    const torch::Tensor idx = torch::tensor(rows, torch::kLong);
+    const torch::Tensor value = last.value.contiguous();
+    for (int64_t i : rows) {
+      r.episode.push_back(v.first_episode + i);
+      r.step.push_back(length[v.first_episode + i]++);
+      r.raw.insert(r.raw.end(), v.raw + i * f, v.raw + (i + 1) * f);
+      r.normalized.insert(r.normalized.end(), v.obs + i * f, v.obs + (i + 1) * f);
+      r.action.push_back(v.actions[i]);
+      r.value.push_back(value.data_ptr<float>()[i]);
+    }
+    append(r.probs, torch::softmax(last.logits, -1).index_select(0, idx));
+    append(windows, v.window.index_select(0, idx));
+    append(masks, v.mask.index_select(0, idx));
+    if (last.actor_attention.temporal.defined()) {
+      append(r.actor_temporal, last.actor_attention.temporal.index_select(0, idx));
+      append(r.actor_feature, last.actor_attention.feature.index_select(0, idx));
+      append(r.critic_temporal, last.critic_attention.temporal.index_select(0, idx));
+      append(r.critic_feature, last.critic_attention.feature.index_select(0, idx));
+    }
+    for (const auto& [path, h] : last.hidden) {
+      append(r.hidden[path], h.select(1, t - 1).index_select(0, idx));
+      r.hidden_size[path] = h.size(2);
+    }
+  };
   {
     torch::NoGradGuard no_grad;
-    while (active > 0) {
-      if (norm != nullptr)
-        norm->normalize(raw.data(), obs.data(), b);
-      else
-        obs = raw;
-      window.push_all(obs.data());
-      const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {b, t, f});
-      const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {b, t});
-      const auto out = model.forward(x, m);
-      const torch::Tensor probs = torch::softmax(out.logits, -1).contiguous();
-      const torch::Tensor best = out.logits.argmax(-1).to(torch::kInt32).contiguous();
-      std::vector<int64_t> rows;
-      for (int i = 0; i < b; ++i)
-        if (!done[i]) rows.push_back(i);
-      const torch::Tensor idx = torch::tensor(rows, torch::kLong);
-      for (int64_t i : rows) {
-        r.episode.push_back(i);
-        r.step.push_back(length[i]);
-        r.raw.insert(r.raw.end(), raw.begin() + i * f, raw.begin() + (i + 1) * f);
-        r.normalized.insert(r.normalized.end(), obs.begin() + i * f, obs.begin() + (i + 1) * f);
-        r.action.push_back(best.data_ptr<int>()[i]);
-        r.value.push_back(out.value[i].item<float>());
-      }
-      append(r.probs, probs.index_select(0, idx));
-      append(windows, x.index_select(0, idx));
-      append(masks, m.index_select(0, idx));
-      if (out.actor_attention.temporal.defined()) {
-        append(r.actor_temporal, out.actor_attention.temporal.index_select(0, idx));
-        append(r.actor_feature, out.actor_attention.feature.index_select(0, idx));
-        append(r.critic_temporal, out.critic_attention.temporal.index_select(0, idx));
-        append(r.critic_feature, out.critic_attention.feature.index_select(0, idx));
-      }
-      for (const auto& [path, h] : out.hidden) {
-        append(r.hidden[path], h.select(1, t - 1).index_select(0, idx));
-        r.hidden_size[path] = h.size(2);
-      }
-      for (int64_t i : rows) {
-        const auto s = pool[i].step(best.data_ptr<int>()[i], raw.data() + static_cast<size_t>(i) * f);
-        r.episode_rewards[i] += s.reward;
-        ++length[i];
-        if (s.terminated || s.truncated) {
-          done[i] = 1;
-          --active;
-        }
-      }
-    }
+    r.episode_rewards =
+        rl::play_episodes(policy, t, r.actions, ck.env.normalize ? &ck.normalizer : nullptr, ck.env, o.episodes,
+                          o.seed, /*sample=*/false, 0, torch::Device(torch::kCPU), on_step);
   }
   r.steps = static_cast<int64_t>(r.action.size());
   // Recorded in play order (steps interleaved across episodes): sort by episode, then step.

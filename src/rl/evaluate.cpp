@@ -64,7 +64,7 @@ envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationR
 std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
                                   int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
-                                  const torch::Device& device) {
+                                  const torch::Device& device, const StepFn& on_step) {
   constexpr int64_t kChunk = 256;
   std::vector<double> rewards(episodes, 0.0);
   envs::Rng rng(sample_seed);
@@ -99,6 +99,7 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
         const torch::Tensor best = logits.argmax(-1).to(torch::kCPU).to(torch::kInt32).contiguous();
         std::copy(best.data_ptr<int>(), best.data_ptr<int>() + b, actions.begin());
       }
+      if (on_step) on_step(StepView{first, done, raw.data(), obs.data(), x, m, actions.data()});
       for (int i = 0; i < b; ++i) {
         if (done[i]) continue;
         const auto r = pool[i].step(actions[i], raw.data() + static_cast<size_t>(i) * f);

@@ -16,13 +16,26 @@ namespace exac::rl {
 // Any policy: window [B, T, F], mask [B, T] -> logits [B, A].
 using LogitsFn = std::function<torch::Tensor(const torch::Tensor& window, const torch::Tensor& mask)>;
 
+// One step of play_episodes as an observer sees it (exac explain records it),
+// after the actions are chosen and before the environments step.
+struct StepView {
+  int64_t first_episode;             // the episode of row 0
+  const std::vector<uint8_t>& done;  // rows whose episode has ended (they are not stepped)
+  const float* raw;                  // [B, F] observations as the environments emitted them
+  const float* obs;                  // [B, F] as the policy saw them (normalised)
+  const torch::Tensor& window;       // [B, T, F] and [B, T]: the policy's input
+  const torch::Tensor& mask;
+  const int* actions;  // [B] chosen
+};
+using StepFn = std::function<void(const StepView&)>;
+
 // Episode i is seeded seed + i; normalizer (may be null) is applied frozen;
-// the policy sees windows of window_length observations.
-// Returns the reward of each episode, in order.
+// the policy sees windows of window_length observations. on_step (may be
+// empty) sees every step. Returns the reward of each episode, in order.
 std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
                                   int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
-                                  const torch::Device& device);
+                                  const torch::Device& device, const StepFn& on_step = {});
 
 // The same with a model, in eval mode and InferenceMode. Safe to call from
 // several threads on distinct models.
