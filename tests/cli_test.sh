@@ -5,29 +5,7 @@ set -u
 EXAC=$1
 SRC=$2
 TMP=$3
-rm -rf "$TMP" && mkdir -p "$TMP"
-cd "$TMP" || exit 1
-passed=0
-failed=0
-ok() { passed=$((passed + 1)); }
-bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
-check() { local what=$1; shift; if "$@"; then ok; else bad "$what"; fi; }
-json() { /usr/bin/python3 -c "import json,sys; d=json.load(open('$1')); print($2)"; }
-
-# expect_error CODE PATTERN -- command...: exit code, one stderr line naming the problem.
-expect_error() {
-  local code=$1 pattern=$2
-  shift 3
-  "$@" >out.txt 2>err.txt
-  local rc=$?
-  local lines
-  lines=$(wc -l <err.txt)
-  if [ "$rc" -ne "$code" ] || [ "$lines" -ne 1 ] || ! grep -qi -- "$pattern" err.txt; then
-    bad "expected exit $code and one stderr line matching '$pattern' from: $* (got $rc, $lines lines: $(head -c 300 err.txt))"
-  else
-    ok
-  fi
-}
+source "$SRC/tests/lib.sh"
 
 # --- version and help ---------------------------------------------------------
 check "--version" bash -c "'$EXAC' --version | grep -q '^exac [0-9]'"
@@ -288,5 +266,4 @@ check "SIGTERM metrics consistent" test "$(($(wc -l <sig/metrics.csv) - 1))" -eq
 "$EXAC" train --resume sig --episodes $((n + 20)) >/dev/null 2>&1
 check "resume after SIGTERM" test "$(json sig/summary.json "d['status']")" = finished
 
-echo "cli: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish cli

@@ -6,13 +6,7 @@ set -u
 EXAC=$1
 SRC=$2
 TMP=$3
-rm -rf "$TMP" && mkdir -p "$TMP"
-cd "$TMP" || exit 1
-passed=0
-failed=0
-ok() { passed=$((passed + 1)); }
-bad() { failed=$((failed + 1)); echo "FAIL: $*"; }
-check() { local what=$1; shift; if "$@"; then ok; else bad "$what"; fi; }
+source "$SRC/tests/lib.sh"
 tune() { /usr/bin/python3 "$SRC/tools/tune.py" --exac "$EXAC" --config "$SRC/models/configs/baseline.toml" \
   --set env.name=CartPole-v1 --set train.eval_every=40 --set train.stop_reward=0 --episodes 80 \
   --eval-episodes 5 --quiet "$@"; }
@@ -22,17 +16,6 @@ import optuna, collections
 s = optuna.load_study(study_name='$2', storage='sqlite:///$1')
 c = collections.Counter(t.state.name.lower() for t in s.trials)
 print(' '.join(f'{k}={c[k]}' for k in ('complete', 'pruned', 'fail')))"; }
-expect_error() {
-  local code=$1 pattern=$2
-  shift 3
-  "$@" >out.txt 2>err.txt
-  local rc=$?
-  if [ "$rc" -ne "$code" ] || [ "$(wc -l <err.txt)" -ne 1 ] || ! grep -qi -- "$pattern" err.txt; then
-    bad "expected exit $code and one stderr line matching '$pattern' from: $* (got $rc: $(head -c 300 err.txt))"
-  else
-    ok
-  fi
-}
 
 printf '[train.lr]\ntype = "float"\nlow = 3e-4\nhigh = 3e-3\nlog = true\n[model.hidden]\ntype = "int"\nlow = 16\nhigh = 64\n' >space.toml
 
@@ -99,5 +82,4 @@ expect_error 2 "cannot open storage" -- tune --storage "sqlite:///$TMP/space.tom
 expect_error 2 "exac is not built" -- /usr/bin/python3 "$SRC/tools/tune.py" --exac ./no-exac --out bad
 expect_error 2 "--jobs must be" -- tune --jobs 0 --out bad
 
-echo "tune: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish tune
