@@ -160,8 +160,6 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
 }
 
 rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::EvaluationRequest& request) {
-  if (request.episodes <= 0)
-    throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
   LoadedExport e = load_export(model_path);
   const envs::EnvSettings env = rl::evaluation_env(e.env, request, e.observation_size);
   at::set_num_threads(1);

@@ -82,11 +82,15 @@ std::vector<double> importance(const std::vector<float>& saliency, int64_t steps
   return out;
 }
 
-Recording record(const std::string& checkpoint, const RecordOptions& o) {
+void validate(const RecordOptions& o) {
   if (o.episodes <= 0 || o.episodes > 10000)
     throw io::UsageError("--episodes must be in [1, 10000], got " + std::to_string(o.episodes));
   if (o.integrated && o.ig_steps < 1)
     throw io::UsageError("--ig-steps must be >= 1, got " + std::to_string(o.ig_steps));
+}
+
+Recording record(const std::string& checkpoint, const RecordOptions& o) {
+  validate(o);
   rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
   models::ActorCriticImpl& model = *ck.model;
   model.eval();

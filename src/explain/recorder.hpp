@@ -43,6 +43,9 @@ struct Recording {
   std::vector<float> grad_policy, grad_value, ig_policy, ig_value;
 };
 
+// Throws io::UsageError naming the bad option.
+void validate(const RecordOptions& options);
+
 // Throws std::runtime_error for a bad checkpoint, io::UsageError for bad options.
 Recording record(const std::string& checkpoint, const RecordOptions& options);
 

@@ -213,9 +213,7 @@ ExplainResult explain(const std::string& checkpoint, const ExplainOptions& o,
     throw io::UsageError("--tsne-method must be auto, exact or barnes_hut, got '" + o.tsne_method + "'");
   if (o.tsne_iterations < 250)
     throw io::UsageError("--tsne-iterations must be >= 250, got " + std::to_string(o.tsne_iterations));
-  if (o.record.episodes <= 0 || o.record.episodes > 10000)
-    throw io::UsageError("--episodes must be in [1, 10000], got " + std::to_string(o.record.episodes));
-  if (o.record.ig_steps < 1) throw io::UsageError("--ig-steps must be >= 1, got " + std::to_string(o.record.ig_steps));
+  validate(o.record);  // before any progress line
 
   progress(fmt::format("recording {} greedy episodes of {} (seeds {}-{}) with saliency", o.record.episodes,
                        checkpoint, o.record.seed, o.record.seed + o.record.episodes - 1));

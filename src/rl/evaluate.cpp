@@ -40,6 +40,8 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
 
 envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
                                  int64_t observation_size) {
+  if (request.episodes <= 0)
+    throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
   envs::EnvSettings env = own;
   if (!request.env_name.empty() || !request.env_overrides.empty()) {
     // Options apply on top of the model's own environment, or of the

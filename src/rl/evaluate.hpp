@@ -47,7 +47,8 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
 inline constexpr uint64_t kSamplingStream = 0x5eed5a3b1e000000ULL;
 
 // The environment a request plays: its options on top of `own` (or of the
-// defaults of request.env_name). Throws io::UsageError for a bad request or
+// defaults of request.env_name). Throws io::UsageError for a bad request
+// (episodes <= 0, unknown environment or option) or
 // an environment whose observations do not have observation_size values.
 envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
                                  int64_t observation_size);

@@ -764,8 +764,6 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& checkpoint_path) {
 }
 
 EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const EvaluationRequest& request) {
-  if (request.episodes <= 0)
-    throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
   LoadedCheckpoint ck = load_checkpoint(checkpoint_path);
   const envs::EnvSettings env = evaluation_env(ck.env, request, ck.model->spec().observation_size);
   at::set_num_threads(1);
