@@ -49,3 +49,8 @@ target_link_libraries(explain_test PRIVATE exac::explain GTest::gtest_main exac_
 target_compile_definitions(explain_test PRIVATE EXAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(explain_test DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "EXAC_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
+
+# Fixed-seed fingerprints of short runs and evaluations (tools/crc_table.py):
+# a refactor that changes any result fails here.
+add_test(NAME crc_table COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/crc_table.py --exac $<TARGET_FILE:exac>)
+set_tests_properties(crc_table PROPERTIES TIMEOUT 600)

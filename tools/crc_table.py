@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""Fixed-seed regression table: proves that a refactor changed nothing.
+
+Each row is a short `exac train` run with a fixed seed (or an `exac evaluate`
+of a shipped checkpoint). Its fingerprint is the CRC-32 of the final
+parameters (`parameters_crc32` in summary.json), plus the episode and env-step
+counts; for evaluations, the CRC-32 of the reward list. The expected values
+live in tests/crc_table.tsv.
+
+    /usr/bin/python3 tools/crc_table.py                 # compare (exit 1 on any difference)
+    /usr/bin/python3 tools/crc_table.py --record        # rewrite tests/crc_table.tsv
+    /usr/bin/python3 tools/crc_table.py --only model4   # rows whose name contains "model4"
+
+Fingerprints are bit-exact for one machine kind, LibTorch build and BLAS
+kernel (the workplace pins OpenBLAS with OPENBLAS_CORETYPE=Haswell); on
+another processor, record a table first, then refactor.
+"""
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import zlib
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TABLE = os.path.join(ROOT, "tests", "crc_table.tsv")
+
+# name -> arguments. Training rows: every model and algorithm, model4's
+# switching with two update threads, and AMP. Short, but long enough to
+# cross periodic evaluations, mode comparisons and several updates.
+TRAIN = {
+    "baseline-episodic": "--config models/configs/baseline.toml --train.algorithm episodic --episodes 40 "
+                         "--train.eval_every 20",
+    "baseline-a2c": "--config models/configs/baseline.toml --episodes 150 --train.eval_every 50",
+    "model1-ppo": "--config models/configs/model1.toml --episodes 150 --train.n_steps 32 --train.eval_every 50",
+    "model3-ppo": "--config models/configs/model3.toml --episodes 150 --train.n_steps 32 --train.eval_every 50",
+    "model4-ppo-switching": "--config models/configs/model4.toml --episodes 150 --train.n_steps 32 "
+                            "--train.switch_every 20 --train.switch_episodes 3 --train.update_threads 2 "
+                            "--train.eval_every 50",
+    "model4-ppo-dual": "--config models/configs/model4.toml --episodes 100 --train.n_steps 32 --model.mode dual "
+                       "--train.update_threads 1 --train.clip_value true",
+    "model4-amp": "--config models/configs/model4.toml --episodes 100 --train.n_steps 32 --amp "
+                  "--train.switch_every 20 --train.switch_episodes 3",
+}
+EVALUATE = {
+    "eval-model4-shipped": "--checkpoint weights/model4-challenging.pt --episodes 30",
+    "eval-baseline-shipped": "--checkpoint weights/baseline-challenging.pt --episodes 30",
+    # Noisier observations than trained on, so that rewards differ per episode.
+    "eval-model4-noisy": "--checkpoint weights/model4-challenging.pt --episodes 30 --env.noise_std 0.3",
+    "eval-model4-noisy-sampled": "--checkpoint weights/model4-challenging.pt --episodes 20 --sample "
+                                 "--env.noise_std 0.3",
+    "eval-baseline-noisy-sampled": "--checkpoint weights/baseline-challenging.pt --episodes 20 --sample "
+                                   "--env.noise_std 0.3",
+}
+
+
+def run(cmd):
+    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    if p.returncode != 0:
+        sys.exit(f"crc_table: {' '.join(cmd)} failed ({p.returncode}):\n{p.stderr.strip()}")
+    return p.stdout
+
+
+def fingerprint(exac, name, tmp):
+    if name in TRAIN:
+        out = os.path.join(tmp, name)
+        run([exac, "train", *TRAIN[name].split(), "--train.checkpoint_every_s", "1000000", "--out", out])
+        s = json.load(open(os.path.join(out, "summary.json")))
+        return f"{s['parameters_crc32']} episodes={s['episodes']} env_steps={s['env_steps']}"
+    j = json.loads(run([exac, "evaluate", *EVALUATE[name].split(), "--json"]))
+    rewards = ",".join(repr(float(r)) for r in j["rewards"])
+    return f"{zlib.crc32(rewards.encode()):08x} mean={j['mean_reward']:.6f}"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--record", action="store_true", help="rewrite tests/crc_table.tsv")
+    ap.add_argument("--exac", default=os.path.join(ROOT, "build", "exac"), help="the exac binary")
+    ap.add_argument("--only", default="", help="only rows whose name contains this")
+    a = ap.parse_args()
+    if not os.access(a.exac, os.X_OK):
+        sys.exit(f"crc_table: no exac binary at {a.exac} (build first: bash tools/setup.sh)")
+    expected = {}
+    if os.path.exists(TABLE):
+        for line in open(TABLE):
+            if line.strip() and not line.startswith("#"):
+                k, v = line.rstrip("\n").split("\t", 1)
+                expected[k] = v
+    names = [n for n in [*TRAIN, *EVALUATE] if a.only in n]
+    got = {}
+    tmp = tempfile.mkdtemp(prefix="exac_crc_")
+    failed = 0
+    try:
+        for n in names:
+            got[n] = fingerprint(a.exac, n, tmp)
+            want = expected.get(n)
+            ok = a.record or want == got[n]
+            failed += not ok
+            print(f"{'ok  ' if ok else 'DIFF'} {n:24} {got[n]}" + ("" if ok else f"   expected {want}"),
+                  flush=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    if a.record:
+        expected.update(got)
+        with open(TABLE + ".tmp", "w") as f:
+            f.write("# Fixed-seed fingerprints (tools/crc_table.py); rewrite with --record only when a\n"
+                    "# change of results is intended, and say why in the commit.\n")
+            for n in [*TRAIN, *EVALUATE]:
+                if n in expected:
+                    f.write(f"{n}\t{expected[n]}\n")
+        os.replace(TABLE + ".tmp", TABLE)
+        print(f"recorded {len(got)} rows in {os.path.relpath(TABLE, ROOT)}")
+        return 0
+    print(f"{len(names) - failed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
