@@ -5,7 +5,7 @@ add_executable(envs_test envs_test.cpp)
 target_link_libraries(envs_test PRIVATE exac::envs GTest::gtest_main exac_warnings)
 gtest_discover_tests(envs_test DISCOVERY_TIMEOUT 60)
 
-add_executable(core_test core_test.cpp config_test.cpp checkpoint_test.cpp trainer_test.cpp
+add_executable(core_test core_test.cpp config_test.cpp checkpoint_test.cpp trainer_test.cpp learner_test.cpp
   models_test.cpp)
 target_link_libraries(core_test PRIVATE exac::core GTest::gtest_main exac_warnings)
 if(EXAC_PCH)

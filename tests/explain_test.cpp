@@ -13,6 +13,7 @@
 #include "src/explain/report.hpp"
 #include "src/io/files.hpp"
 #include "src/rl/checkpoint.hpp"
+#include "src/rl/evaluation.hpp"
 #include "src/rl/trainer.hpp"
 #include "tests/test_util.hpp"
 

@@ -1,4 +1,5 @@
 // Trainer: determinism, exact resume, evaluation, the model interface.
+#include "src/rl/evaluation.hpp"
 #include "src/rl/trainer.hpp"
 
 #include <gtest/gtest.h>

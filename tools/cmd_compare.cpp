@@ -24,6 +24,7 @@
 #include "src/io/config.hpp"
 #include "src/io/figures.hpp"
 #include "src/io/files.hpp"
+#include "src/rl/seeds.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
 #include "tools/stats_output.hpp"
@@ -34,7 +35,7 @@ namespace exac::tools {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr uint64_t kEvalSeed = 1000000;  // every config is evaluated on episodes seeded 1000000 + i
+constexpr uint64_t kEvalSeed = rl::kEvaluateSeed;  // every config is evaluated on the same episodes
 
 struct Run {
   std::string label, config;
@@ -179,7 +180,7 @@ Command add_compare(CLI::App& app) {
   cmd->add_option("--train-episodes", o->train_episodes, "training episodes per run (no early stop)")
       ->capture_default_str();
   cmd->add_option("--eval-episodes", o->eval_episodes,
-                  "greedy evaluation episodes per run, seeded 1000000 + i")
+                  "greedy evaluation episodes per run, seeded " + std::to_string(kEvalSeed) + " + i")
       ->capture_default_str();
   cmd->add_option("--jobs", o->jobs, "runs at a time (each one intra-op thread)")->capture_default_str();
   cmd->add_option("--bootstrap", o->bootstrap, "bootstrap resamples for the confidence interval")

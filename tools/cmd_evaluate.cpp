@@ -5,7 +5,7 @@
 
 #include "src/deploy/deploy.hpp"
 #include "src/io/config.hpp"
-#include "src/rl/trainer.hpp"
+#include "src/rl/evaluation.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
 

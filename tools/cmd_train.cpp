@@ -201,7 +201,7 @@ Command add_train(CLI::App& app) {
     fmt::print(
         "{} {} ({}) on {} with {}, seed {}: episodes {} -> {}; writing {}\n",
         resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
-        c.train.algorithm == "episodic" ? std::string("1 env") : fmt::format("{} envs", c.train.num_envs),
+        io::algorithm_of(c.train) == io::Algorithm::kEpisodic ? std::string("1 env") : fmt::format("{} envs", c.train.num_envs),
         c.train.seed, start.episodes, start.target_episodes, dir);
     std::fflush(stdout);
     const auto& stop = install_stop_handlers();

@@ -15,7 +15,8 @@
 #include "src/io/config.hpp"
 #include "src/io/files.hpp"
 #include "src/rl/checkpoint.hpp"
-#include "src/rl/evaluate.hpp"
+#include "src/rl/evaluation.hpp"
+#include "src/rl/play.hpp"
 #include "src/rl/window.hpp"
 
 namespace exac::deploy {

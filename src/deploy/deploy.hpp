@@ -5,7 +5,7 @@
 #include <iosfwd>
 #include <string>
 
-#include "src/rl/trainer.hpp"
+#include "src/rl/evaluation.hpp"
 
 namespace exac::deploy {
 

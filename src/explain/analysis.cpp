@@ -6,9 +6,9 @@
 #include <limits>
 #include <numeric>
 #include <stdexcept>
-#include <thread>
 
 #include "envs/rng.hpp"
+#include "src/common/parallel.hpp"
 
 namespace exac::explain {
 namespace {
@@ -23,12 +23,8 @@ void parallel_for(int64_t n, int threads, F&& f) {
     f(0, int64_t{0}, n);
     return;
   }
-  std::vector<std::thread> pool;
   const int64_t chunk = (n + threads - 1) / threads;
-  for (int t = 1; t < threads; ++t)
-    pool.emplace_back([&f, t, chunk, n] { f(t, std::min(n, t * chunk), std::min(n, (t + 1) * chunk)); });
-  f(0, int64_t{0}, std::min(n, chunk));
-  for (auto& th : pool) th.join();
+  run_parallel(threads, [&](int64_t t) { f(static_cast<int>(t), std::min(n, t * chunk), std::min(n, (t + 1) * chunk)); });
 }
 
 // Squared Euclidean distances of rows [begin, end) of x to every row: [end - begin, n].

@@ -4,11 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
+#include "src/common/parallel.hpp"
 #include "src/io/config.hpp"
 #include "src/rl/checkpoint.hpp"
-#include "src/rl/evaluate.hpp"
+#include "src/rl/evaluation.hpp"
+#include "src/rl/play.hpp"
 
 namespace exac::explain {
 namespace {
@@ -194,26 +195,11 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
       copies.back()->eval();
     }
     const int64_t per = (n + threads - 1) / threads;
-    std::vector<std::thread> pool_threads;
-    std::vector<std::exception_ptr> errors(threads);
-    for (int k = 1; k < threads; ++k)
-      pool_threads.emplace_back([&, k] {
-        try {
-          at::set_num_threads(1);
-          saliency_rows(*copies[k - 1], all_windows, all_masks, chosen, std::min(n, k * per),
-                        std::min(n, (k + 1) * per), o, r);
-        } catch (...) {
-          errors[k] = std::current_exception();
-        }
-      });
-    try {
-      saliency_rows(model, all_windows, all_masks, chosen, 0, std::min(n, per), o, r);
-    } catch (...) {
-      errors[0] = std::current_exception();
-    }
-    for (auto& th : pool_threads) th.join();
-    for (auto& e : errors)
-      if (e) std::rethrow_exception(e);
+    run_parallel(threads, [&](int64_t k) {
+      if (k > 0) at::set_num_threads(1);
+      models::ActorCriticImpl& net = k == 0 ? model : *copies[k - 1];
+      saliency_rows(net, all_windows, all_masks, chosen, std::min(n, k * per), std::min(n, (k + 1) * per), o, r);
+    });
   }
   return r;
 }

@@ -8,11 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "src/rl/seeds.hpp"
+
 namespace exac::explain {
 
 struct RecordOptions {
   int64_t episodes = 10;
-  uint64_t seed = 2000000;  // episode i is seeded seed + i (unseen in training and evaluation)
+  uint64_t seed = rl::kExplainSeed;  // episode i is seeded seed + i (unseen in training and evaluation)
   bool gradients = true;    // saliency by the absolute gradient
   bool integrated = true;   // saliency by integrated gradients
   int ig_steps = 50;        // integrated gradients: midpoint Riemann steps from the zero baseline

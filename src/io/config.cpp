@@ -29,9 +29,9 @@ std::vector<Field> fields(Config& c) {
       {"env.name", "environment name (see `exac envs`)", &c.env.name},
       {"model.kind",
        "baseline (MLP) | model1 (GRU) | model2 (tuned GRU) | model3 (BiGRU) | model4 (Dual-Path)", &m.kind},
-      {"model.hidden", "hidden units per layer", &m.hidden},
+      {"model.hidden", "hidden units per layer (recurrent models: GRU units per direction)", &m.hidden},
       {"model.layers", "hidden layers of the actor and of the critic", &m.layers},
-      {"model.activation", "baseline: tanh | relu", &m.activation},
+      {"model.activation", "baseline: tanh | relu (the hidden layers' nonlinearity)", &m.activation},
       {"model.window", "recurrent models: observations per window (newest last)", &m.window},
       {"model.dropout", "recurrent models: dropout on the attention context", &m.dropout},
       {"model.mode", "model4: initial path, bi | uni, or dual (both paths fused, no switching)", &m.mode},
@@ -39,10 +39,10 @@ std::vector<Field> fields(Config& c) {
        &t.algorithm},
       {"train.episodes", "stop at the first update after this many finished episodes", &t.episodes},
       {"train.seed", "seed: env i gets seed + i; LibTorch and action sampling derive from it", &t.seed},
-      {"train.num_envs", "a2c: parallel environments", &t.num_envs},
-      {"train.n_steps", "a2c: steps per environment per update", &t.n_steps},
+      {"train.num_envs", "a2c and ppo: parallel environments (episodic: always 1)", &t.num_envs},
+      {"train.n_steps", "a2c and ppo: steps per environment per update", &t.n_steps},
       {"train.gamma", "discount factor (eq. 21)", &t.gamma},
-      {"train.gae_lambda", "a2c: GAE lambda (1 = n-step Monte-Carlo)", &t.gae_lambda},
+      {"train.gae_lambda", "a2c and ppo: GAE lambda (1 = n-step Monte-Carlo; episodic: always 1)", &t.gae_lambda},
       {"train.lr", "Adam learning rate", &t.lr},
       {"train.entropy_coef", "entropy bonus weight", &t.entropy_coef},
       {"train.value_coef", "critic loss weight (eq. 24)", &t.value_coef},
@@ -155,6 +155,19 @@ void require(bool ok, const std::string& message) {
 
 }  // namespace
 
+Algorithm algorithm_of(const TrainConfig& t) {
+  if (t.algorithm == "episodic") return Algorithm::kEpisodic;
+  if (t.algorithm == "a2c") return Algorithm::kA2c;
+  if (t.algorithm == "ppo") return Algorithm::kPpo;
+  throw UsageError("train.algorithm must be episodic, a2c or ppo, got '" + t.algorithm + "'");
+}
+
+Device device_of(const TrainConfig& t) {
+  if (t.device == "cpu") return Device::kCpu;
+  if (t.device == "cuda") return Device::kCuda;
+  throw UsageError("train.device must be cpu or cuda, got '" + t.device + "'");
+}
+
 void Config::validate() const {
   try {
     (void)env.resolve();
@@ -166,8 +179,7 @@ void Config::validate() const {
   require(model.layers > 0, "model.layers must be > 0, got " + std::to_string(model.layers));
   require(model.activation == "tanh" || model.activation == "relu",
           "model.activation must be tanh or relu, got '" + model.activation + "'");
-  require(t.algorithm == "episodic" || t.algorithm == "a2c" || t.algorithm == "ppo",
-          "train.algorithm must be episodic, a2c or ppo, got '" + t.algorithm + "'");
+  (void)algorithm_of(t);
   require(model.window >= 1 && model.window <= 1024,
           "model.window must be in [1, 1024], got " + std::to_string(model.window));
   require(model.dropout >= 0 && model.dropout < 1,
@@ -204,8 +216,7 @@ void Config::validate() const {
           "train.threads must be in [1, 256], got " + std::to_string(t.threads));
   require(t.update_threads > 0 && t.update_threads <= 64,
           "train.update_threads must be in [1, 64], got " + std::to_string(t.update_threads));
-  require(t.device == "cpu" || t.device == "cuda",
-          "train.device must be cpu or cuda, got '" + t.device + "'");
+  (void)device_of(t);
   require(t.checkpoint_every_s >= 0,
           "train.checkpoint_every_s must be >= 0, got " + fmt_double(t.checkpoint_every_s));
 }

@@ -18,51 +18,62 @@ struct UsageError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+// The fields, with their defaults. What each one means (and its range) is
+// said once, in the field table of config.cpp: `exac train --help` prints it
+// and every resolved config.toml carries it as comments.
 struct EnvConfig {
-  std::string name = "ChallengingCartPole-v1";   // see `exac envs`
-  std::map<std::string, std::string> overrides;  // env option key -> value text
+  std::string name = "ChallengingCartPole-v1";
+  std::map<std::string, std::string> overrides;
   envs::EnvSettings resolve() const { return envs::resolve_env(name, overrides); }
 };
 
 struct ModelConfig {
-  std::string kind = "baseline";    // model family (baseline: MLP actor and critic)
-  int64_t hidden = 64;              // hidden units per layer
-  int64_t layers = 2;               // hidden layers of the actor and of the critic
-  std::string activation = "tanh";  // tanh | relu
-  int64_t window = 8;               // recurrent models: observations per window
-  double dropout = 0.0;             // recurrent models: dropout on the attention context
-  std::string mode = "bi";          // model4: initial path, bi | uni | dual (dual: fixed, both paths)
+  std::string kind = "baseline";
+  int64_t hidden = 64;
+  int64_t layers = 2;
+  std::string activation = "tanh";
+  int64_t window = 8;
+  double dropout = 0.0;
+  std::string mode = "bi";
 };
 
 struct TrainConfig {
-  std::string algorithm = "a2c";     // episodic (paper: Monte-Carlo, one env) | a2c (GAE, VectorEnv)
-  int64_t episodes = 10000;          // stop at the first update after this many finished episodes
-  int64_t seed = 0;                  // env i of the VectorEnv is seeded seed + i; LibTorch seed
-  int64_t num_envs = 32;             // a2c: parallel environments
-  int64_t n_steps = 16;              // a2c: steps per env per update
-  double gamma = 0.99;               // discount (eq. 21)
-  double gae_lambda = 0.95;          // a2c: GAE lambda (1 = Monte-Carlo n-step)
-  double lr = 1e-3;                  // Adam learning rate
-  double entropy_coef = 0.0;         // entropy bonus weight
-  double value_coef = 0.5;           // critic loss weight (eq. 24)
-  double max_grad_norm = 0.5;        // global gradient-norm clip (0 = off)
-  bool normalize_advantages = true;  // z-score advantages per update
-  int64_t ppo_epochs = 4;            // ppo: passes over each rollout
-  int64_t ppo_minibatches = 4;       // ppo: minibatches per pass
-  double clip_eps = 0.2;             // ppo: ratio clip (also clips the inactive path's importance weights)
-  bool clip_value = false;           // ppo: clip the value update to +-clip_eps of the rollout's value
-  bool amp = false;                  // mixed precision: bf16 autocast on CPU, fp16 + loss scaling on CUDA
-  int64_t switch_every = 20;         // model4: compare its two modes every this many episodes (0 = never)
-  int64_t switch_episodes = 5;       // model4: greedy episodes per mode per comparison (same seeds)
-  double switch_threshold = 0.05;    // model4: switch when the other mode earns this fraction more
-  int64_t eval_every = 50;           // evaluate greedily every this many episodes (0 = never)
-  int64_t eval_episodes = 20;        // episodes per periodic evaluation
-  double stop_reward = 500.0;        // stop once a periodic evaluation mean reaches this (0 = off)
-  int64_t threads = 1;               // LibTorch intra-op threads
-  int64_t update_threads = 1;        // threads that split every minibatch (data parallel, one replica each)
-  std::string device = "cpu";        // cpu | cuda
-  double checkpoint_every_s = 30;    // write latest.pt at most this often (seconds), and at the end
+  std::string algorithm = "a2c";
+  int64_t episodes = 10000;
+  int64_t seed = 0;
+  int64_t num_envs = 32;
+  int64_t n_steps = 16;
+  double gamma = 0.99;
+  double gae_lambda = 0.95;
+  double lr = 1e-3;
+  double entropy_coef = 0.0;
+  double value_coef = 0.5;
+  double max_grad_norm = 0.5;
+  bool normalize_advantages = true;
+  int64_t ppo_epochs = 4;
+  int64_t ppo_minibatches = 4;
+  double clip_eps = 0.2;
+  bool clip_value = false;
+  bool amp = false;
+  int64_t switch_every = 20;
+  int64_t switch_episodes = 5;
+  double switch_threshold = 0.05;
+  int64_t eval_every = 50;
+  int64_t eval_episodes = 20;
+  double stop_reward = 500.0;
+  int64_t threads = 1;
+  int64_t update_threads = 1;
+  std::string device = "cpu";
+  double checkpoint_every_s = 30;
 };
+
+// Typed views of the text fields, for code that branches on them. The text
+// is what the field table, TOML and checkpoints hold; validate() checks it
+// through these, so after validate() they cannot throw.
+enum class Algorithm { kEpisodic, kA2c, kPpo };
+enum class Device { kCpu, kCuda };
+Algorithm algorithm_of(const TrainConfig& train);  // throws UsageError naming the value
+Device device_of(const TrainConfig& train);        // throws UsageError naming the value
 
 struct Config {
   EnvConfig env;

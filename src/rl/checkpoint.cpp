@@ -31,7 +31,7 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   return s;
 }
 
-nlohmann::json describe_parameters(models::ActorCriticImpl& model) {
+nlohmann::json describe_parameters(const models::ActorCriticImpl& model) {
   nlohmann::json out = nlohmann::json::array();
   for (const auto& p : model.named_parameters())
     out.push_back({{"name", p.key()}, {"shape", p.value().sizes().vec()}});

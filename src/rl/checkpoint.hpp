@@ -18,7 +18,7 @@ namespace exac::rl {
 models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& env);
 
 // Names and shapes of every parameter, for the architecture check.
-nlohmann::json describe_parameters(models::ActorCriticImpl& model);
+nlohmann::json describe_parameters(const models::ActorCriticImpl& model);
 
 nlohmann::json normalizer_to_json(const envs::RunningNormalizer& norm);
 envs::RunningNormalizer normalizer_from_json(const nlohmann::json& j);

@@ -1,27 +1,17 @@
 #include "src/rl/mode_switcher.hpp"
 
-#include <exception>
-#include <thread>
+#include "src/common/parallel.hpp"
 
 namespace exac::rl {
 
 SwitchRecord ModeSwitcher::compare(int64_t episode, const std::string& current, const std::string& other,
                                    const Evaluator& evaluate) const {
   SwitchRecord r{episode, current, other, 0.0, 0.0, false};
-  std::exception_ptr errors[2];
-  auto run = [&](int k, const std::string& mode, double* out) {
-    try {
-      *out = evaluate(mode, first_seed_, episodes_);
-    } catch (...) {
-      errors[k] = std::current_exception();
-    }
-  };
-  std::thread a(run, 0, current, &r.current_mean);
-  std::thread b(run, 1, other, &r.other_mean);
-  a.join();
-  b.join();
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  // Both modes on threads of their own (not the caller's), with the same
+  // per-thread LibTorch settings.
+  run_parallel(
+      2, [&](int64_t k) { (k == 0 ? r.current_mean : r.other_mean) = evaluate(k == 0 ? current : other, first_seed_, episodes_); },
+      CallerThread::kWaits);
   r.switched = should_switch(r.current_mean, r.other_mean, threshold_);
   return r;
 }

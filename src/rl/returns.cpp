@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "src/rl/rollout.hpp"
+
 namespace exac::rl {
 
 std::vector<float> discounted_returns(const std::vector<float>& rewards, double gamma, double bootstrap) {
@@ -40,6 +42,33 @@ void zscore(float* x, int64_t n, double eps) {
   for (int64_t k = 0; k < n; ++k) var += (x[k] - mean) * (x[k] - mean);
   const double sd = std::sqrt(var / static_cast<double>(n));
   for (int64_t k = 0; k < n; ++k) x[k] = static_cast<float>((x[k] - mean) / (sd + eps));
+}
+
+double explained_variance(const float* returns, const float* values, int64_t n) {
+  double mean_r = 0, var_r = 0, mean_e = 0, var_e = 0;
+  for (int64_t k = 0; k < n; ++k) {
+    mean_r += returns[k];
+    mean_e += returns[k] - values[k];
+  }
+  mean_r /= n;
+  mean_e /= n;
+  for (int64_t k = 0; k < n; ++k) {
+    var_r += (returns[k] - mean_r) * (returns[k] - mean_r);
+    const double e = returns[k] - values[k] - mean_e;
+    var_e += e * e;
+  }
+  return var_r > 0 ? 1.0 - var_e / var_r : 0.0;
+}
+
+double compute_advantages(Rollout& r, double gamma, double lambda, bool normalize) {
+  const int64_t rows = r.rows();
+  r.advantages.resize(rows);
+  r.returns.resize(rows);
+  gae(r.steps, r.num_envs, gamma, lambda, r.rewards.data(), r.values.data(), r.next_values.data(),
+      r.terminated.data(), r.ended.data(), r.advantages.data(), r.returns.data());
+  const double explained = explained_variance(r.returns.data(), r.values.data(), rows);
+  if (normalize) zscore(r.advantages.data(), rows);
+  return explained;
 }
 
 }  // namespace exac::rl

@@ -1,5 +1,5 @@
 #pragma once
-// Returns and advantages as free functions on plain arrays, time-major
+// Returns and advantages as free functions on plain arrays (and a Rollout), time-major
 // [T, N] (index t * N + i), so that they can be checked against worked
 // examples without LibTorch.
 #include <cstdint>
@@ -22,6 +22,16 @@ std::vector<float> discounted_returns(const std::vector<float>& rewards, double 
 void gae(int64_t steps, int64_t envs, double gamma, double lambda, const float* rewards, const float* values,
          const float* next_values, const uint8_t* terminated, const uint8_t* ended, float* advantages,
          float* returns);
+
+// 1 - Var[R - V] / Var[R] over n rows (population variances); 0 when Var[R] = 0.
+double explained_variance(const float* returns, const float* values, int64_t n);
+
+struct Rollout;
+// Fills rollout.advantages and rollout.returns by GAE(lambda) over the
+// rollout, z-scores the advantages when normalize is set (the paper's
+// advantage normalisation), and returns the explained variance of the
+// rollout's values (measured before the z-score).
+double compute_advantages(Rollout& rollout, double gamma, double lambda, bool normalize);
 
 // z-score in place: (x - mean) / (std + eps), population std. A single
 // element or a constant vector becomes zeros.

@@ -1,10 +1,9 @@
-#include "src/rl/evaluate.hpp"
+#include "src/rl/play.hpp"
 
 #include <torch/torch.h>
 
 #include <algorithm>
 
-#include "src/io/config.hpp"
 #include "src/rl/window.hpp"
 
 namespace exac::rl {
@@ -36,31 +35,6 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
                                episodes, seed, sample, sample_seed, device);
   if (was_training) model.train();
   return rewards;
-}
-
-envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
-                                 int64_t observation_size) {
-  if (request.episodes <= 0)
-    throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
-  envs::EnvSettings env = own;
-  if (!request.env_name.empty() || !request.env_overrides.empty()) {
-    // Options apply on top of the model's own environment, or of the
-    // defaults of the environment named by --env.
-    std::map<std::string, std::string> overrides;
-    if (request.env_name.empty())
-      for (const auto& o : envs::option_specs()) overrides[o.key] = envs::option_value(own, o.key);
-    for (const auto& [key, value] : request.env_overrides) overrides[key] = value;
-    try {
-      env = envs::resolve_env(request.env_name.empty() ? own.name : request.env_name, overrides);
-    } catch (const std::invalid_argument& e) {
-      throw io::UsageError(e.what());
-    }
-  }
-  const int f = envs::CartPole(env.options).observation_size();
-  if (f != observation_size)
-    throw io::UsageError("environment " + env.name + " gives " + std::to_string(f) +
-                         " observations, the model expects " + std::to_string(observation_size));
-  return env;
 }
 
 std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length, int64_t num_actions,

@@ -1,5 +1,6 @@
 #pragma once
-// Internal: play whole episodes with a model (greedy or sampled), batched.
+// Internal: play whole episodes with a policy (greedy or sampled), batched.
+// Includes LibTorch.
 #include <torch/types.h>
 
 #include <cstdint>
@@ -9,7 +10,6 @@
 #include "envs/registry.hpp"
 #include "envs/vector_env.hpp"
 #include "models/actor_critic.hpp"
-#include "src/rl/trainer.hpp"
 
 namespace exac::rl {
 
@@ -42,16 +42,6 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
                                   uint64_t sample_seed, const torch::Device& device);
-
-// Action sampling in evaluations draws from seed ^ this.
-inline constexpr uint64_t kSamplingStream = 0x5eed5a3b1e000000ULL;
-
-// The environment a request plays: its options on top of `own` (or of the
-// defaults of request.env_name). Throws io::UsageError for a bad request
-// (episodes <= 0, unknown environment or option) or
-// an environment whose observations do not have observation_size values.
-envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
-                                 int64_t observation_size);
 
 // Samples one action per row of probs [B, A] (CPU, contiguous float) with u ~ U[0,1).
 void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out);

@@ -1,0 +1,47 @@
+#include "src/rl/evaluation.hpp"
+
+#include <torch/torch.h>
+
+#include "src/io/config.hpp"
+#include "src/rl/checkpoint.hpp"
+#include "src/rl/play.hpp"
+
+namespace exac::rl {
+
+envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
+                                 int64_t observation_size) {
+  if (request.episodes <= 0)
+    throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
+  envs::EnvSettings env = own;
+  if (!request.env_name.empty() || !request.env_overrides.empty()) {
+    // Options apply on top of the model's own environment, or of the
+    // defaults of the environment named by --env.
+    std::map<std::string, std::string> overrides;
+    if (request.env_name.empty())
+      for (const auto& o : envs::option_specs()) overrides[o.key] = envs::option_value(own, o.key);
+    for (const auto& [key, value] : request.env_overrides) overrides[key] = value;
+    try {
+      env = envs::resolve_env(request.env_name.empty() ? own.name : request.env_name, overrides);
+    } catch (const std::invalid_argument& e) {
+      throw io::UsageError(e.what());
+    }
+  }
+  const int f = envs::CartPole(env.options).observation_size();
+  if (f != observation_size)
+    throw io::UsageError("environment " + env.name + " gives " + std::to_string(f) +
+                         " observations, the model expects " + std::to_string(observation_size));
+  return env;
+}
+
+EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const EvaluationRequest& request) {
+  LoadedCheckpoint ck = load_checkpoint(checkpoint_path);
+  const envs::EnvSettings env = evaluation_env(ck.env, request, ck.model->spec().observation_size);
+  at::set_num_threads(1);
+  const torch::Device device(torch::kCPU);
+  const auto rewards =
+      play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env, request.episodes,
+                    request.seed, request.sample, request.seed ^ kSamplingStream, device);
+  return {env.name, rewards};
+}
+
+}  // namespace exac::rl

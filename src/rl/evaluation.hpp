@@ -1,0 +1,37 @@
+#pragma once
+// Evaluating a saved checkpoint on unseen episodes. No LibTorch in this
+// header, so that the command-line tools compile quickly.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "envs/registry.hpp"
+#include "src/rl/seeds.hpp"
+
+namespace exac::rl {
+
+struct EvaluationRequest {
+  std::string env_name;  // empty: the checkpoint's own environment
+  std::map<std::string, std::string> env_overrides;
+  int64_t episodes = 100;
+  uint64_t seed = kEvaluateSeed;  // episode i is seeded seed + i
+  bool sample = false;            // sample actions instead of the greedy argmax
+};
+
+struct EvaluationResult {
+  std::string env_name;
+  std::vector<double> rewards;
+};
+
+// Throws std::runtime_error for a bad checkpoint, io::UsageError for a bad request.
+EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const EvaluationRequest& request);
+
+// The environment a request plays: its options on top of `own` (or of the
+// defaults of request.env_name). Throws io::UsageError for a bad request
+// (episodes <= 0, unknown environment or option) or
+// an environment whose observations do not have observation_size values.
+envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
+                                 int64_t observation_size);
+
+}  // namespace exac::rl

@@ -1,0 +1,43 @@
+#pragma once
+// Internal: the actor-critic losses as plain functions on tensors, each
+// checked against a hand-worked example (tests/losses_test.cpp).
+// Shapes: logp [B, A] log-probabilities, logp_a / old_logp / advantages /
+// returns / value / old_value [B]. Each returns a scalar (the batch mean).
+#include <torch/types.h>
+
+#include "models/actor_critic.hpp"
+#include "src/rl/rollout.hpp"
+
+namespace exac::rl {
+
+// Mean entropy of the action distributions: -sum_a pi(a) log pi(a).
+torch::Tensor entropy(const torch::Tensor& logp);
+// eq. 23: -mean(log pi(a_t|s_t) * A_t).
+torch::Tensor policy_gradient_loss(const torch::Tensor& logp_a, const torch::Tensor& advantages);
+// PPO's clipped surrogate: -mean(min(r A, clip(r, 1 - eps, 1 + eps) A)), r = exp(logp_a - old_logp).
+torch::Tensor clipped_surrogate_loss(const torch::Tensor& logp_a, const torch::Tensor& old_logp,
+                                     const torch::Tensor& advantages, double eps);
+// eq. 24: mean((R_t - V(s_t))^2).
+torch::Tensor value_loss(const torch::Tensor& value, const torch::Tensor& returns);
+// PPO's value clipping: mean(max((R - V)^2, (R - V_clip)^2)), V_clip = V_old + clip(V - V_old, -eps, eps).
+torch::Tensor clipped_value_loss(const torch::Tensor& value, const torch::Tensor& old_value,
+                                 const torch::Tensor& returns, double eps);
+
+struct LossTerms {
+  torch::Tensor policy, value, entropy;  // scalars
+};
+
+struct LossSettings {
+  bool clipped = false;     // the clipped surrogate (ppo, and any path that did not act) instead of eq. 23
+  bool clip_value = false;  // with clipped: clip the value update too
+  double clip_eps = 0.2;
+};
+
+// The three terms of one forward pass on a minibatch (computed in float32
+// whatever autocast produced).
+LossTerms loss_terms(const models::PolicyOutput& out, const Minibatch& batch, const LossSettings& settings);
+
+// policy + value_coef * value - entropy_coef * entropy
+torch::Tensor weighted_loss(const LossTerms& terms, double value_coef, double entropy_coef);
+
+}  // namespace exac::rl

@@ -1,0 +1,204 @@
+#include "src/rl/rollout.hpp"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "src/rl/play.hpp"
+
+namespace exac::rl {
+
+Minibatch Minibatch::slice(int64_t start, int64_t length) const {
+  return {windows.narrow(0, start, length), masks.narrow(0, start, length),     actions.narrow(0, start, length),
+          advantages.narrow(0, start, length), returns.narrow(0, start, length), logp.narrow(0, start, length),
+          values.narrow(0, start, length)};
+}
+
+Minibatch Minibatch::select(const torch::Tensor& index) const {
+  return {windows.index_select(0, index),    masks.index_select(0, index),   actions.index_select(0, index),
+          advantages.index_select(0, index), returns.index_select(0, index), logp.index_select(0, index),
+          values.index_select(0, index)};
+}
+
+void Rollout::resize(int64_t max_steps) {
+  const auto rows = static_cast<size_t>(max_steps) * static_cast<size_t>(num_envs);
+  windows.resize(rows * static_cast<size_t>(window) * static_cast<size_t>(features));
+  masks.resize(rows * static_cast<size_t>(window));
+  for (auto* v : {&values, &next_values, &rewards, &logp}) v->resize(rows);
+  actions.resize(rows);
+  terminated.resize(rows);
+  ended.resize(rows);
+}
+
+Minibatch Rollout::tensors(const torch::Device& device) {
+  const int64_t n = rows();
+  return {torch::from_blob(windows.data(), {n, window, features}).to(device),
+          torch::from_blob(masks.data(), {n, window}).to(device),
+          torch::from_blob(actions.data(), {n, 1}, torch::kInt64).to(device),
+          torch::from_blob(advantages.data(), {n}).to(device),
+          torch::from_blob(returns.data(), {n}).to(device),
+          torch::from_blob(logp.data(), {n}).to(device),
+          torch::from_blob(values.data(), {n}).to(device)};
+}
+
+void shuffle_rows(std::vector<int64_t>& order, envs::Rng& rng) {
+  for (auto k = static_cast<int64_t>(order.size()) - 1; k > 0; --k)
+    std::swap(order[k], order[static_cast<int64_t>(rng.uniform() * static_cast<double>(k + 1))]);
+}
+
+RolloutCollector::RolloutCollector(const envs::EnvSettings& env, int num_envs, uint64_t seed, int window)
+    : normalize_(env.normalize),
+      num_envs_(num_envs),
+      window_(window),
+      venv_(env, num_envs, seed),
+      ep_return_(num_envs, 0.0),
+      ep_length_(num_envs, 0) {
+  features_ = venv_.observation_size();
+  obs_window_ = ObservationWindow(num_envs, window, features_);
+  normalizer_ = envs::RunningNormalizer(features_);
+  const size_t per_step = static_cast<size_t>(num_envs) * window * features_;
+  peek_w_.resize(per_step);
+  peek_m_.resize(static_cast<size_t>(num_envs) * window);
+}
+
+void RolloutCollector::reset() { venv_.reset(); }
+
+models::PolicyOutput RolloutCollector::forward(models::ActorCriticImpl& model, const torch::Device& device,
+                                               float* windows, float* masks, int64_t rows) const {
+  const torch::Tensor x = torch::from_blob(windows, {rows, window_, features_}).to(device);
+  const torch::Tensor m = torch::from_blob(masks, {rows, window_}).to(device);
+  return model.forward(x, m);
+}
+
+void RolloutCollector::prepare(const float* raw, float* out, int rows, bool update_stats) {
+  if (normalize_) {
+    if (update_stats) normalizer_.update(raw, rows);
+    normalizer_.normalize(raw, out, rows);
+  } else {
+    std::copy(raw, raw + static_cast<size_t>(rows) * features_, out);
+  }
+}
+
+void RolloutCollector::peek_values(models::ActorCriticImpl& model, const torch::Device& device,
+                                   const std::vector<int>& envs_to_peek,
+                                   const std::function<const float*(int)>& obs, float* values_out) {
+  const int m = static_cast<int>(envs_to_peek.size());
+  const size_t wf = static_cast<size_t>(window_) * features_;
+  std::vector<float> normalised(features_);
+  for (int j = 0; j < m; ++j) {
+    const int i = envs_to_peek[j];
+    prepare(obs(i), normalised.data(), 1, /*update_stats=*/false);
+    obs_window_.peek(i, normalised.data(), peek_w_.data() + j * wf, peek_m_.data() + static_cast<size_t>(j) * window_);
+  }
+  const torch::Tensor v = forward(model, device, peek_w_.data(), peek_m_.data(), m).value.to(torch::kCPU).contiguous();
+  std::copy(v.data_ptr<float>(), v.data_ptr<float>() + m, values_out);
+}
+
+void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Device& device, int64_t max_steps,
+                               bool until_first_env_ends, envs::Rng& rng, Rollout& out,
+                               const EpisodeEnd& on_episode_end) {
+  torch::NoGradGuard no_grad;
+  model.eval();  // act without dropout; updates run in training mode
+  const int n = num_envs_, f = features_, w = window_;
+  const int64_t num_actions = model.spec().num_actions;
+  const size_t per_step = static_cast<size_t>(n) * w * f;
+  out.num_envs = n;
+  out.window = w;
+  out.features = f;
+  out.resize(max_steps);
+  std::vector<int> act(n);
+  std::vector<float> norm(static_cast<size_t>(n) * f), boot(n);
+  std::vector<int> truncated_envs;
+  int64_t t = 0;
+  for (; t < max_steps; ++t) {
+    prepare(venv_.observations(), norm.data(), n, /*update_stats=*/true);
+    obs_window_.push_all(norm.data());
+    float* wslot = out.windows.data() + t * per_step;
+    float* mslot = out.masks.data() + static_cast<size_t>(t) * n * w;
+    std::copy(obs_window_.data(), obs_window_.data() + per_step, wslot);
+    std::copy(obs_window_.mask(), obs_window_.mask() + static_cast<size_t>(n) * w, mslot);
+    const auto policy = forward(model, device, wslot, mslot, n);
+    const torch::Tensor probs = torch::softmax(policy.logits, -1).to(torch::kCPU).contiguous();
+    const torch::Tensor v = policy.value.to(torch::kCPU).contiguous();
+    std::copy(v.data_ptr<float>(), v.data_ptr<float>() + n, out.values.begin() + t * n);
+    sample_actions(probs.data_ptr<float>(), n, num_actions, rng, act.data());
+    venv_.step(act.data());
+    env_steps_ += n;
+    truncated_envs.clear();
+    bool first_env_ended = false;
+    const float* p = probs.data_ptr<float>();
+    for (int i = 0; i < n; ++i) {
+      const int64_t k = t * n + i;
+      out.actions[k] = act[i];
+      out.logp[k] = std::log(std::max(p[i * num_actions + act[i]], 1e-30f));
+      out.rewards[k] = venv_.rewards()[i];
+      out.terminated[k] = venv_.terminated(i);
+      out.ended[k] = venv_.ended(i);
+      out.next_values[k] = 0.0f;
+      ep_return_[i] += out.rewards[k];
+      ep_length_[i] += 1;
+      if (out.ended[k]) {
+        if (venv_.truncated(i) && !venv_.terminated(i)) truncated_envs.push_back(i);
+        if (i == 0) first_env_ended = true;
+        const double reward = ep_return_[i];
+        const int64_t length = ep_length_[i];
+        ep_return_[i] = 0.0;
+        ep_length_[i] = 0;
+        on_episode_end(reward, length);
+      }
+    }
+    if (!truncated_envs.empty()) {
+      // Bootstrap truncated episodes from V(final observation), never terminated ones.
+      peek_values(model, device, truncated_envs, [this](int i) { return venv_.final_observation(i); }, boot.data());
+      for (size_t j = 0; j < truncated_envs.size(); ++j) out.next_values[t * n + truncated_envs[j]] = boot[j];
+    }
+    for (int i = 0; i < n; ++i)
+      if (venv_.ended(i)) obs_window_.reset(i);  // the next push is the new episode's first observation
+    if (until_first_env_ends && first_env_ended) {
+      ++t;
+      break;
+    }
+  }
+  out.steps = t;
+  for (int64_t s = 0; s + 1 < t; ++s)
+    for (int i = 0; i < n; ++i)
+      if (!out.ended[s * n + i]) out.next_values[s * n + i] = out.values[(s + 1) * n + i];
+  // The last step bootstraps from V of the window each env sees next.
+  std::vector<int> all(n);
+  for (int i = 0; i < n; ++i) all[i] = i;
+  const float* obs = venv_.observations();
+  peek_values(model, device, all, [obs, f](int i) { return obs + static_cast<size_t>(i) * f; }, boot.data());
+  for (int i = 0; i < n; ++i)
+    if (!out.ended[(t - 1) * n + i]) out.next_values[(t - 1) * n + i] = boot[i];
+  model.train();
+}
+
+RolloutCollector::State RolloutCollector::state() const {
+  State s;
+  s.env_steps = env_steps_;
+  s.normalizer = normalizer_;
+  s.window_data = obs_window_.data_vector();
+  s.window_mask = obs_window_.mask_vector();
+  s.envs = venv_.states();
+  const float* o = venv_.observations();
+  s.observations.assign(o, o + static_cast<size_t>(num_envs_) * features_);
+  s.episode_returns = ep_return_;
+  s.episode_lengths = ep_length_;
+  return s;
+}
+
+void RolloutCollector::set_state(const State& s) {
+  if (static_cast<int>(s.episode_returns.size()) != num_envs_ ||
+      static_cast<int>(s.episode_lengths.size()) != num_envs_)
+    throw std::invalid_argument("episode accumulators do not match the number of envs");
+  env_steps_ = s.env_steps;
+  normalizer_ = s.normalizer;
+  obs_window_.set(s.window_data, s.window_mask);
+  venv_.set_states(s.envs, s.observations);
+  ep_return_ = s.episode_returns;
+  ep_length_ = s.episode_lengths;
+}
+
+}  // namespace exac::rl

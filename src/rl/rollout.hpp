@@ -1,0 +1,109 @@
+#pragma once
+// Internal: one rollout of every env (time-major storage and minibatches)
+// and the collector that fills it (CleanRL's storage tensors,
+// Stable-Baselines3's collect_rollouts). Includes LibTorch.
+#include <torch/types.h>
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "envs/registry.hpp"
+#include "envs/rng.hpp"
+#include "envs/vector_env.hpp"
+#include "models/actor_critic.hpp"
+#include "src/rl/window.hpp"
+
+namespace exac::rl {
+
+// A minibatch (or the whole rollout) as tensors, rows = transitions.
+struct Minibatch {
+  torch::Tensor windows;     // [B, T, F] what the policy saw
+  torch::Tensor masks;       // [B, T]
+  torch::Tensor actions;     // [B, 1] int64
+  torch::Tensor advantages;  // [B]
+  torch::Tensor returns;     // [B]
+  torch::Tensor logp;        // [B] log-probability of the action when it was taken
+  torch::Tensor values;      // [B] V(s) when the action was taken
+  int64_t rows() const { return windows.size(0); }
+  Minibatch slice(int64_t start, int64_t length) const;
+  Minibatch select(const torch::Tensor& index) const;  // index_select on every tensor
+};
+
+// Time-major [steps, N] storage: index t * N + i is env i's step t.
+struct Rollout {
+  int64_t steps = 0;  // steps filled
+  int num_envs = 0, window = 1, features = 0;
+  std::vector<float> windows;  // [steps, N, T, F]
+  std::vector<float> masks;    // [steps, N, T]
+  std::vector<float> values, next_values, rewards, logp;
+  std::vector<int64_t> actions;
+  std::vector<uint8_t> terminated, ended;  // ended = terminated or truncated
+  std::vector<float> advantages, returns;  // compute_advantages fills them
+
+  int64_t rows() const { return steps * num_envs; }
+  void resize(int64_t max_steps);  // storage for up to max_steps steps
+  // Every row as tensors on device (CPU: views of this storage, no copy).
+  Minibatch tensors(const torch::Device& device);
+};
+
+// Fisher-Yates with the given generator (saved in checkpoints).
+void shuffle_rows(std::vector<int64_t>& order, envs::Rng& rng);
+
+// Steps a VectorEnv with a policy: normalises (updating the running
+// statistics), windows, samples actions, keeps episode returns, and
+// bootstraps truncated episodes from V(final observation), never terminated
+// ones. Owns the envs, the window and the normaliser.
+class RolloutCollector {
+ public:
+  // reward and length of a finished episode; called once per episode, in env order.
+  using EpisodeEnd = std::function<void(double reward, int64_t length)>;
+
+  RolloutCollector(const envs::EnvSettings& env, int num_envs, uint64_t seed, int window);
+  void reset();  // every env's first reset (env i seeded seed + i)
+
+  // Fills `out` with up to max_steps steps of every env (until_first_env_ends:
+  // stops after the step that ends env 0's episode, the paper's episodic
+  // update). The model acts in eval mode without gradients and is put back in
+  // training mode.
+  void collect(models::ActorCriticImpl& model, const torch::Device& device, int64_t max_steps,
+               bool until_first_env_ends, envs::Rng& rng, Rollout& out, const EpisodeEnd& on_episode_end);
+
+  int num_envs() const { return num_envs_; }
+  int64_t env_steps() const { return env_steps_; }  // all envs, since the run started
+  const envs::RunningNormalizer* normalizer() const { return normalize_ ? &normalizer_ : nullptr; }
+
+  // Training state (checkpoints).
+  struct State {
+    int64_t env_steps = 0;
+    envs::RunningNormalizer normalizer;
+    std::vector<float> window_data, window_mask;
+    std::vector<envs::CartPole::State> envs;
+    std::vector<float> observations;  // [N, F]
+    std::vector<double> episode_returns;
+    std::vector<int64_t> episode_lengths;
+  };
+  State state() const;
+  void set_state(const State& state);  // throws std::invalid_argument on a size mismatch
+
+ private:
+  // windows [rows, T, F], masks [rows, T] (host memory, not copied on CPU)
+  models::PolicyOutput forward(models::ActorCriticImpl& model, const torch::Device& device, float* windows,
+                               float* masks, int64_t rows) const;
+  void prepare(const float* raw, float* out, int rows, bool update_stats);
+  // V of the window each env would see after `obs`, for the rows in envs_to_peek.
+  void peek_values(models::ActorCriticImpl& model, const torch::Device& device, const std::vector<int>& envs_to_peek,
+                   const std::function<const float*(int)>& obs, float* values_out);
+
+  bool normalize_;
+  int num_envs_, window_, features_;
+  envs::VectorEnv venv_;
+  ObservationWindow obs_window_;
+  envs::RunningNormalizer normalizer_;
+  std::vector<double> ep_return_;
+  std::vector<int64_t> ep_length_;
+  int64_t env_steps_ = 0;
+  std::vector<float> peek_w_, peek_m_;  // scratch
+};
+
+}  // namespace exac::rl

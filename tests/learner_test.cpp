@@ -1,0 +1,195 @@
+// The pieces the trainer is made of: losses against hand-worked examples,
+// the loss scale, the collector's bootstrap rule, data-parallel gradients.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "envs/registry.hpp"
+#include "models/actor_critic.hpp"
+#include "src/io/config.hpp"
+#include "src/rl/amp.hpp"
+#include "src/rl/data_parallel.hpp"
+#include "src/rl/losses.hpp"
+#include "src/rl/rollout.hpp"
+#include "src/rl/training_state.hpp"
+
+namespace exac::rl {
+namespace {
+
+torch::Tensor t(std::vector<float> v) { return torch::tensor(v); }
+double scalar(const torch::Tensor& x) { return x.item<double>(); }
+
+TEST(Losses, EntropyOfTwoDistributions) {
+  // H(0.5, 0.5) = ln 2; H(0.9, 0.1) = -(0.9 ln 0.9 + 0.1 ln 0.1) = 0.325083
+  const torch::Tensor logp = torch::log(torch::tensor({{0.5f, 0.5f}, {0.9f, 0.1f}}));
+  EXPECT_NEAR(scalar(entropy(logp)), (std::log(2.0) + 0.3250830) / 2, 1e-6);
+}
+
+TEST(Losses, PolicyGradientIsMinusMeanLogProbTimesAdvantage) {
+  // eq. 23: -mean([ln 0.5 * 1, ln 0.25 * -2]) = -(−0.693147 + 2.772589) / 2
+  EXPECT_NEAR(scalar(policy_gradient_loss(torch::log(t({0.5f, 0.25f})), t({1, -2}))), -1.0397208, 1e-6);
+}
+
+TEST(Losses, ClippedSurrogateClipsTheRatioOnTheSideThatWouldGain) {
+  const torch::Tensor old_logp = torch::log(t({0.5f, 0.5f}));
+  const torch::Tensor logp_a = torch::log(t({0.75f, 0.25f}));  // ratios 1.5 and 0.5
+  // A = +1: min(1.5, 1.2) = 1.2 and min(0.5, 0.8) = 0.5 -> -(1.2 + 0.5) / 2
+  EXPECT_NEAR(scalar(clipped_surrogate_loss(logp_a, old_logp, t({1, 1}), 0.2)), -0.85, 1e-6);
+  // A = -1: min(-1.5, -1.2) = -1.5 and min(-0.5, -0.8) = -0.8 -> (1.5 + 0.8) / 2
+  EXPECT_NEAR(scalar(clipped_surrogate_loss(logp_a, old_logp, t({-1, -1}), 0.2)), 1.15, 1e-6);
+  // Inside the clip range it is the importance-weighted policy gradient.
+  EXPECT_NEAR(scalar(clipped_surrogate_loss(torch::log(t({0.55f})), torch::log(t({0.5f})), t({2}), 0.2)), -2.2,
+              1e-6);
+}
+
+TEST(Losses, ValueLossAndItsClippedForm) {
+  // eq. 24: ((2 - 1)^2 + (0 - 2)^2) / 2
+  EXPECT_NEAR(scalar(value_loss(t({1, 2}), t({2, 0}))), 2.5, 1e-6);
+  // V_clip = [1.2, 0.8]; max([1, 0.25], [3.24, 0.64]) -> (3.24 + 0.64) / 2
+  EXPECT_NEAR(scalar(clipped_value_loss(t({2, 0.5f}), t({1, 1}), t({3, 0}), 0.2)), 1.94, 1e-5);
+}
+
+TEST(Losses, LossTermsPickTheFormsTheSettingsName) {
+  models::PolicyOutput out;
+  out.logits = torch::log(torch::tensor({{0.75f, 0.25f}, {0.5f, 0.5f}}));
+  out.value = t({2, 0.5f});
+  Minibatch b;
+  b.actions = torch::tensor({0, 1}, torch::kInt64).unsqueeze(1);
+  b.logp = torch::log(t({0.5f, 0.5f}));
+  b.advantages = t({1, 1});
+  b.returns = t({3, 0});
+  b.values = t({1, 1});
+  const LossTerms plain = loss_terms(out, b, {false, true, 0.2});
+  EXPECT_NEAR(scalar(plain.policy), -(std::log(0.75) + std::log(0.5)) / 2, 1e-6);
+  EXPECT_NEAR(scalar(plain.value), (1 + 0.25) / 2.0, 1e-6);  // clip_value only with the clipped surrogate
+  const LossTerms clipped = loss_terms(out, b, {true, true, 0.2});
+  EXPECT_NEAR(scalar(clipped.policy), -(1.2 + 1.0) / 2, 1e-6);  // ratios 1.5 (clipped) and 1
+  EXPECT_NEAR(scalar(clipped.value), 1.94, 1e-5);
+  EXPECT_NEAR(scalar(weighted_loss(clipped, 0.5, 0.1)),
+              scalar(clipped.policy) + 0.5 * scalar(clipped.value) - 0.1 * scalar(clipped.entropy), 1e-6);
+}
+
+TEST(LossScaler, HalvesAndSkipsOnInfAndDoublesAfterItsInterval) {
+  LossScaler s(true);
+  torch::Tensor p = torch::zeros({2}, torch::requires_grad());
+  p.mutable_grad() = torch::full({2}, 4.0 * s.scale());
+  EXPECT_TRUE(s.unscale({p}));
+  EXPECT_FLOAT_EQ(p.grad()[0].item<float>(), 4.0f);
+  EXPECT_EQ(s.scale(), LossScaler::kInitialScale);
+
+  p.mutable_grad() = torch::tensor({1.0f, std::numeric_limits<float>::infinity()});
+  EXPECT_FALSE(s.unscale({p}));
+  EXPECT_EQ(s.scale(), LossScaler::kInitialScale / 2);
+  EXPECT_EQ(s.good_steps(), 0);
+
+  for (int64_t k = 1; k < LossScaler::kGrowthInterval; ++k) {
+    p.mutable_grad() = torch::ones({2});
+    ASSERT_TRUE(s.unscale({p}));
+    ASSERT_EQ(s.scale(), LossScaler::kInitialScale / 2);
+  }
+  p.mutable_grad() = torch::ones({2});
+  EXPECT_TRUE(s.unscale({p}));
+  EXPECT_EQ(s.scale(), LossScaler::kInitialScale);  // doubled after kGrowthInterval good steps
+
+  LossScaler floor(true);
+  floor.set_state(1.0, 0);
+  p.mutable_grad() = torch::full({2}, std::nan(""));
+  EXPECT_FALSE(floor.unscale({p}));
+  EXPECT_EQ(floor.scale(), 1.0);  // never below 1
+  EXPECT_FALSE(LossScaler(false).enabled());
+}
+
+TEST(EverySchedule, FiresOncePerPeriodAndSkipsWhatWasJumped) {
+  EverySchedule e(20);
+  EXPECT_FALSE(e.due(19));
+  EXPECT_TRUE(e.due(20));
+  EXPECT_FALSE(e.due(21));
+  EXPECT_TRUE(e.due(65));  // 40 and 60 were passed in one iteration: one firing
+  EXPECT_EQ(e.next, 80);
+  EverySchedule never(0);
+  EXPECT_FALSE(never.due(1000));
+}
+
+// A baseline whose critic is the constant c: V(s) = c for every state.
+std::shared_ptr<models::ActorCriticImpl> constant_critic(float c) {
+  models::ModelSpec spec;
+  spec.kind = "baseline";
+  spec.hidden = 8;
+  auto model = models::make_model(spec);
+  torch::NoGradGuard no_grad;
+  for (auto& p : model->named_parameters()) {
+    if (p.key().rfind("critic", 0) != 0) continue;
+    p.value().zero_();
+  }
+  // The critic's last bias is the only one whose zeroing leaves an output of 0.
+  auto params = model->named_parameters();
+  std::string last_bias;
+  for (const auto& p : params)
+    if (p.key().rfind("critic", 0) == 0 && p.key().find("bias") != std::string::npos) last_bias = p.key();
+  params[last_bias].fill_(c);
+  return model;
+}
+
+TEST(RolloutCollector, BootstrapsOnTruncationAndNeverOnTermination) {
+  torch::manual_seed(0);
+  const float c = 7.5f;
+  auto model = constant_critic(c);
+  const envs::EnvSettings env = envs::resolve_env("CartPole-v1", {{"max_episode_steps", "30"}});
+  RolloutCollector collector(env, /*num_envs=*/3, /*seed=*/11, /*window=*/1);
+  collector.reset();
+  envs::Rng rng(5);
+  Rollout r;
+  int episodes = 0;
+  collector.collect(*model, torch::Device(torch::kCPU), 200, false, rng, r, [&](double, int64_t) { ++episodes; });
+  ASSERT_EQ(r.steps, 200);
+  int terminations = 0, truncations = 0;
+  for (int64_t k = 0; k < r.rows(); ++k) {
+    EXPECT_FLOAT_EQ(r.values[k], c);
+    if (r.terminated[k]) {
+      ++terminations;
+      EXPECT_EQ(r.next_values[k], 0.0f) << "row " << k;  // no bootstrap past a termination
+    } else if (r.ended[k]) {
+      ++truncations;
+      EXPECT_FLOAT_EQ(r.next_values[k], c) << "row " << k;  // V(final observation)
+    } else {
+      EXPECT_FLOAT_EQ(r.next_values[k], c) << "row " << k;  // V(s_{t+1})
+    }
+  }
+  EXPECT_GT(terminations, 0);
+  EXPECT_GT(truncations, 0);
+  EXPECT_EQ(episodes, terminations + truncations);
+  EXPECT_EQ(collector.env_steps(), 600);
+}
+
+TEST(Replicas, TwoSlicesGiveTheGradientOfTheWholeMinibatch) {
+  torch::manual_seed(1);
+  models::ModelSpec spec;
+  spec.kind = "model1";
+  spec.hidden = 8;
+  spec.window = 4;
+  auto model = models::make_model(spec);
+  auto reference = models::copy_model(*model);
+  Replicas replicas;
+  replicas.build(*model, 1, 3, torch::Device(torch::kCPU));
+  const int64_t rows = 10;
+  const torch::Tensor x = torch::randn({rows, 4, 4});
+  const torch::Tensor m = torch::ones({rows, 4});
+  auto loss_of = [&](models::ActorCriticImpl& net, int64_t from, int64_t to) {
+    const auto out = net.forward(x.narrow(0, from, to - from), m.narrow(0, from, to - from));
+    return (out.logits.pow(2).sum(-1) + out.value).sum() / static_cast<double>(rows);
+  };
+  replicas.run(*model, 2, rows, 1, [&](int64_t, models::ActorCriticImpl& net, int64_t from, int64_t to) {
+    loss_of(net, from, to).backward();
+  });
+  loss_of(*reference, 0, rows).backward();
+  const auto mine = model->parameters(), want = reference->parameters();
+  ASSERT_EQ(mine.size(), want.size());
+  for (size_t j = 0; j < mine.size(); ++j)
+    EXPECT_TRUE(torch::allclose(mine[j].grad(), want[j].grad(), 1e-5, 1e-6)) << "parameter " << j;
+  replicas.sync_from(*model);
+  EXPECT_FALSE(replicas[0].parameters()[0].grad().defined());
+}
+
+}  // namespace
+}  // namespace exac::rl
