@@ -27,10 +27,12 @@ target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE exac_warning
 
 # src/io config and files: no LibTorch (toml++ stays private here, so that its
 # macros do not reach the targets that share exac_core's precompiled header).
-add_library(exac_io STATIC src/io/config.cpp src/io/files.cpp src/io/figures.cpp)
+add_library(exac_io STATIC src/io/config.cpp src/io/files.cpp src/io/figures.cpp src/io/figure_scripts.cpp
+  src/io/csv.cpp src/io/suggest.cpp)
 add_library(exac::io ALIAS exac_io)
 target_include_directories(exac_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(exac_io PUBLIC exac::envs PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json exac_warnings)
+target_link_libraries(exac_io PUBLIC exac::envs PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt
+  exac_warnings)
 
 # src/stats: descriptive statistics and tests (Boost.Math), no LibTorch.
 add_library(exac_stats STATIC src/stats/stats.cpp)
@@ -39,7 +41,7 @@ target_include_directories(exac_stats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_stats PUBLIC Boost::headers PRIVATE exac_warnings)
 
 # src/explain analyses: PCA, t-SNE, k-means (Eigen), no LibTorch.
-add_library(exac_analysis STATIC src/explain/analysis.cpp)
+add_library(exac_analysis STATIC src/explain/analysis.cpp src/explain/tsne.cpp)
 add_library(exac::analysis ALIAS exac_analysis)
 target_include_directories(exac_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_analysis PUBLIC Eigen3::Eigen exac::envs PRIVATE Threads::Threads exac_warnings)
@@ -65,7 +67,10 @@ target_include_directories(exac_deploy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_deploy PUBLIC exac::core PRIVATE exac_warnings)
 
 # src/explain: recording, saliency and the report (LibTorch in the recorder only).
-add_library(exac_explain STATIC src/explain/recorder.cpp src/explain/report.cpp)
+add_library(exac_explain STATIC src/explain/recorder.cpp src/explain/report.cpp src/explain/report_parts.cpp
+  src/explain/report_page.cpp src/explain/section_saliency.cpp src/explain/section_attention.cpp
+  src/explain/section_pca.cpp src/explain/section_hidden.cpp src/explain/section_clusters.cpp
+  src/explain/section_learning.cpp)
 add_library(exac::explain ALIAS exac_explain)
 target_include_directories(exac_explain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_explain PUBLIC exac::core exac::analysis PRIVATE exac_warnings)
@@ -73,7 +78,7 @@ target_link_libraries(exac_explain PUBLIC exac::core exac::analysis PRIVATE exac
 # tools/: the exac program (no LibTorch headers: it compiles fast).
 add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
   tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp
-  tools/cmd_compare.cpp tools/stats_output.cpp tools/cmd_deploy.cpp tools/cmd_explain.cpp)
+  tools/cmd_compare.cpp tools/compare_jobs.cpp tools/compare_report.cpp tools/stats_output.cpp tools/cmd_deploy.cpp tools/cmd_explain.cpp)
 target_link_libraries(exac PRIVATE exac::deploy exac::explain exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
 
 if(EXAC_BUILD_TESTS)

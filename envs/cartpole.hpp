@@ -3,7 +3,7 @@
 // paper's modifications (observation noise, periodic perturbations, non-linear
 // drag) and two of exac's own (velocity masking, a regime schedule).
 // Reference: gymnasium/envs/classic_control/cartpole.py; equations and order
-// of operations in shared/DESIGN.md section 1.
+// of operations in docs/cartpole.md.
 #include <array>
 #include <cstdint>
 #include <string>

@@ -135,6 +135,12 @@ const OptionSpec* find_option(const std::string& key) {
   return nullptr;
 }
 
+int observation_size(const EnvSettings& env) { return static_cast<int>(observation_names(env).size()); }
+
+std::vector<std::string> observation_names(const EnvSettings& env) {
+  return CartPole::observation_names(env.options);
+}
+
 EnvSettings resolve_env(const std::string& name, const std::map<std::string, std::string>& overrides) {
   const EnvSpec& spec = find_env(name);
   EnvSettings env{spec.name, spec.defaults, spec.normalize};

@@ -46,6 +46,9 @@ struct EnvSettings {
 // overrides: option key -> value as text. Throws std::invalid_argument
 // naming the unknown key or the bad value.
 EnvSettings resolve_env(const std::string& name, const std::map<std::string, std::string>& overrides);
+// Observations per step and their names, from the environment's options.
+int observation_size(const EnvSettings& env);
+std::vector<std::string> observation_names(const EnvSettings& env);
 // The value of one option as text (parseable by resolve_env).
 std::string option_value(const EnvSettings& env, const std::string& key);
 

@@ -54,3 +54,13 @@ gtest_discover_tests(explain_test DISCOVERY_TIMEOUT 60
 # a refactor that changes any result fails here.
 add_test(NAME crc_table COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/crc_table.py --exac $<TARGET_FILE:exac>)
 set_tests_properties(crc_table PROPERTIES TIMEOUT 600)
+
+# Nothing a user saved is lost (tests/data_loss_test.sh).
+add_test(NAME data_loss COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/data_loss_test.sh $<TARGET_FILE:exac>
+  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/data_loss_tmp)
+set_tests_properties(data_loss PROPERTIES TIMEOUT 300)
+
+# report.html in headless Chromium: console, images, overflow, links (tests/browser_test.sh).
+add_test(NAME browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.sh $<TARGET_FILE:exac>
+  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/browser_tmp)
+set_tests_properties(browser PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

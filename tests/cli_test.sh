@@ -65,7 +65,7 @@ assert all(set(r) == {'episode','env_steps','mean_reward','std_reward'} for r in
 assert [r['episode'] for r in rows] == sorted(r['episode'] for r in rows)"
 expect_error 1 "cannot write report file" -- "$EXAC" train --episodes 5 --report /nonexistent/dir/r.jsonl --out run_report2
 check "a bad --report leaves no run directory" test ! -e run_report2
-check "plain progress lines when not a terminal" grep -q "episode .*/30 | mean reward" train.out
+check "plain progress lines when not a terminal" grep -q "episode .*/30 | sampled reward (mean of last 20)" train.out
 
 # --- model4: switching files ----------------------------------------------------------------
 "$EXAC" train --config "$SRC/models/configs/model4.toml" --episodes 30 --train.num_envs 4 --train.n_steps 32 \
@@ -113,7 +113,7 @@ done
 printf '0.01,0.02,0.03,0.04\n[0.01, 0.1, -0.02, 0.3]\n\n0.0 0.0 0.05 0.0\n' >obs.txt
 "$EXAC" act --model "$SRC/weights/model4-challenging.torchscript.pt" <obs.txt >act.out 2>act.err
 rc=$?
-check "act: one action per observation, exit 0" bash -c "test $rc -eq 0 && test \$(wc -l <act.out) -eq 3 && test \$(grep -cx '[01]' act.out) -eq 3 && test ! -s act.err"
+check "act: one output line per input line, exit 0" bash -c "test $rc -eq 0 && test \$(wc -l <act.out) -eq 4 && test \$(grep -cx '[01]' act.out) -eq 3 && sed -n 3p act.out | grep -qx '' && test ! -s act.err"
 "$EXAC" act --model "$SRC/weights/model4-challenging.torchscript.pt" --probs <obs.txt >probs.out
 check "act --probs: action,p0,p1,value" /usr/bin/python3 -c "
 rows=[l.split(',') for l in open('probs.out').read().split()]
@@ -121,10 +121,12 @@ assert len(rows)==3 and all(len(r)==4 for r in rows), rows
 assert all(abs(float(r[1])+float(r[2])-1)<1e-5 and int(r[0])==(float(r[2])>float(r[1])) for r in rows), rows"
 printf '0.01,0.02,0.03,0.04\n1,2,3\nabc,1,2,3\n0,0,0,0\n' | "$EXAC" act --model run1.ts.pt >act2.out 2>act2.err
 rc=$?
-check "act: bad lines are named and skipped, the stream goes on" bash -c "test $rc -eq 1 && test \$(wc -l <act2.out) -eq 2 && grep -q 'line 2: expected 4 numbers, got 3' act2.err && grep -q \"line 3: 'abc' is not a number\" act2.err"
+check "act: bad lines are named and marked, the stream goes on aligned" bash -c "test $rc -eq 1 && test \$(wc -l <act2.out) -eq 4 && test \"\$(sed -n 2,3p act2.out | paste -sd,)\" = error,error && grep -q 'line 2: expected 4 numbers, got 3' act2.err && grep -q \"line 3: 'abc' is not a number\" act2.err"
+printf '1,2,3\n' | "$EXAC" act --model run1.ts.pt --json >act3.out 2>/dev/null
+check "act --json: a bad line is an error object" /usr/bin/python3 -c "import json; d=json.loads(open('act3.out').read()); assert d['line']==1 and 'expected 4 numbers' in d['error'], d"
 expect_error 1 "is an exac checkpoint" -- "$EXAC" act --model run1/latest.pt
 expect_error 1 "as a TorchScript module" -- "$EXAC" evaluate --model "$CFG"
-expect_error 2 "is the checkpoint itself" -- "$EXAC" export --checkpoint run1/latest.pt --out run1/latest.pt
+expect_error 2 "is an exac checkpoint" -- "$EXAC" export --checkpoint run1/latest.pt --out run1/latest.pt
 expect_error 2 "only model4 has modes" -- "$EXAC" export --checkpoint run1/latest.pt --out x.pt --mode bi
 expect_error 2 "excludes" -- "$EXAC" evaluate --model run1.ts.pt --checkpoint run1/latest.pt
 
@@ -265,5 +267,22 @@ n=$(json sig/summary.json "d['episodes']")
 check "SIGTERM metrics consistent" test "$(($(wc -l <sig/metrics.csv) - 1))" -eq "$n"
 "$EXAC" train --resume sig --episodes $((n + 20)) >/dev/null 2>&1
 check "resume after SIGTERM" test "$(json sig/summary.json "d['status']")" = finished
+
+# --- errors name the real problem ------------------------------------------------------------
+expect_error 2 "unknown command 'trian'; did you mean 'train'" -- "$EXAC" trian --episodes 5
+expect_error 2 "unknown option '--bogus'" -- "$EXAC" --bogus
+expect_error 2 "train.num_envs must be in" -- "$EXAC" train --config "$CFG" --train.num_envs 0 --out never
+expect_error 2 "--config was given 2 times" -- "$EXAC" train --config "$CFG" --config "$CFG" --out never
+printf '[train]\nlrr = 0.1\n' >typo.toml
+expect_error 2 "unknown config key 'train.lrr'; did you mean 'train.lr'" -- "$EXAC" train --config typo.toml --out never
+expect_error 2 "train.seed must be in" -- "$EXAC" train --config "$CFG" --seed -5 --out never
+expect_error 2 "--seed must be an integer in \[0," -- "$EXAC" evaluate --checkpoint run1/latest.pt --seed -5
+expect_error 2 "--seed must be an integer in \[0," -- "$EXAC" evaluate --checkpoint run1/latest.pt --seed 99999999999999999999999
+expect_error 2 "--seed must be an integer in \[0," -- "$EXAC" saliency --checkpoint run1/latest.pt --seed -1
+check "no run directory was made by a refused command" test ! -e never
+"$EXAC" train --config "$CFG" --model.window 4 --episodes 3 --train.num_envs 2 --out warned >/dev/null 2>warn.err
+check "an option the model ignores is warned about" grep -q "warning: --model.window has no effect: the baseline reads only the newest observation" warn.err
+printf '{"rewards": [1e999, 2]}' >overflow.json
+expect_error 1 "overflow.json' holds a number too large" -- "$EXAC" stats overflow.json overflow.json
 
 finish cli

@@ -17,7 +17,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 TEST(CartPole, FirstStepFromRestMatchesHandComputation) {
-  // From (0, 0, 0, 0) with action 1 (F = +10), by hand (DESIGN.md equations):
+  // From (0, 0, 0, 0) with action 1 (F = +10), by hand (docs/cartpole.md equations):
   // temp = 10 / 1.1 = 9.09090909; thetaacc = -temp / (0.5 (4/3 - 0.1/1.1)) = -14.6341463;
   // xacc = temp - 0.05 thetaacc / 1.1 = 9.75609756.
   CartPole env;

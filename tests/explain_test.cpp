@@ -62,7 +62,9 @@ TEST(Recorder, RecordsWhatEvaluationPlays) {
   EXPECT_TRUE(r.hidden.empty());
   EXPECT_EQ(static_cast<int64_t>(r.grad_policy.size()), r.steps * r.window * r.features);
   EXPECT_TRUE(r.ig_policy.empty());
-  EXPECT_THROW(record(kBaseline, RecordOptions{0}), std::invalid_argument);
+  RecordOptions none;
+  none.episodes = 0;
+  EXPECT_THROW(record(kBaseline, none), std::invalid_argument);
 }
 
 TEST(Saliency, MatchesFiniteDifferencesAndIntegratedGradientsAreComplete) {
@@ -129,7 +131,8 @@ TEST(Report, WritesEveryFileItReferences) {
   const std::string html = io::read_file(o.out + "/report.html");
   const std::regex ref("(src|href)='([^']+)'");
   int refs = 0;
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator(); ++it, ++refs)
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator();
+       ++it, ++refs)
     EXPECT_TRUE(std::filesystem::exists(o.out + "/" + (*it)[2].str())) << (*it)[2].str();
   EXPECT_GE(refs, 8);
   EXPECT_NE(html.find("of the policy's saliency"), std::string::npos);

@@ -39,8 +39,8 @@ TEST(Losses, ClippedSurrogateClipsTheRatioOnTheSideThatWouldGain) {
   // A = -1: min(-1.5, -1.2) = -1.5 and min(-0.5, -0.8) = -0.8 -> (1.5 + 0.8) / 2
   EXPECT_NEAR(scalar(clipped_surrogate_loss(logp_a, old_logp, t({-1, -1}), 0.2)), 1.15, 1e-6);
   // Inside the clip range it is the importance-weighted policy gradient.
-  EXPECT_NEAR(scalar(clipped_surrogate_loss(torch::log(t({0.55f})), torch::log(t({0.5f})), t({2}), 0.2)), -2.2,
-              1e-6);
+  EXPECT_NEAR(scalar(clipped_surrogate_loss(torch::log(t({0.55f})), torch::log(t({0.5f})), t({2}), 0.2)),
+              -2.2, 1e-6);
 }
 
 TEST(Losses, ValueLossAndItsClippedForm) {
@@ -141,7 +141,8 @@ TEST(RolloutCollector, BootstrapsOnTruncationAndNeverOnTermination) {
   envs::Rng rng(5);
   Rollout r;
   int episodes = 0;
-  collector.collect(*model, torch::Device(torch::kCPU), 200, false, rng, r, [&](double, int64_t) { ++episodes; });
+  collector.collect(*model, torch::Device(torch::kCPU), 200, false, rng, r,
+                    [&](double, int64_t) { ++episodes; });
   ASSERT_EQ(r.steps, 200);
   int terminations = 0, truncations = 0;
   for (int64_t k = 0; k < r.rows(); ++k) {

@@ -1,11 +1,11 @@
 // Trainer: determinism, exact resume, evaluation, the model interface.
-#include "src/rl/evaluation.hpp"
 #include "src/rl/trainer.hpp"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include "models/actor_critic.hpp"
+#include "src/rl/evaluation.hpp"
 #include "tests/test_util.hpp"
 
 namespace exac::rl {

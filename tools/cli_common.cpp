@@ -1,6 +1,14 @@
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <csignal>
 
 #include "src/io/config.hpp"
+#include "src/rl/seeds.hpp"
 #include "tools/commands.hpp"
 
 namespace exac::tools {
@@ -23,6 +31,60 @@ const std::atomic<bool>& install_stop_handlers() {
 }
 
 int stop_signal() { return g_signal.load(); }
+
+namespace {
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+ProgressLine::ProgressLine(std::string what)
+    : what_(std::move(what)), tty_(::isatty(STDERR_FILENO) != 0), started_(now_s()), last_(started_) {}
+
+ProgressLine::~ProgressLine() {
+  if (live_) std::fputc('\n', stderr);
+}
+
+void ProgressLine::update(int64_t done, int64_t total) {
+  const double t = now_s(), elapsed = t - started_;
+  const bool last = done >= total;
+  // The first line is due after one interval: work that ends sooner says nothing.
+  if (!printed_ && t - started_ < (tty_ ? 0.2 : 5.0)) return;
+  if (printed_ && t - last_ < (tty_ ? 0.2 : 5.0) && !last) return;
+  printed_ = true;
+  last_ = t;
+  const double eta = done > 0 ? elapsed * static_cast<double>(total - done) / static_cast<double>(done) : -1;
+  const std::string text =
+      fmt::format("{}: {}/{} ({:.0f}%), {:.1f} s elapsed{}", what_, done, total, 100.0 * done / std::max<int64_t>(total, 1),
+                  elapsed, eta >= 0 && !last ? fmt::format(", about {:.0f} s left", eta) : std::string());
+  if (tty_) {
+    fmt::print(stderr, "\r{}\x1b[K", text);
+    live_ = !last;
+    if (last) std::fputc('\n', stderr);
+  } else {
+    fmt::print(stderr, "{}\n", text);
+  }
+  std::fflush(stderr);
+}
+
+CLI::Option* add_seed_option(CLI::App& cmd, uint64_t& seed, const std::string& help) {
+  return cmd
+      .add_option_function<std::string>(
+          "--seed",
+          [&seed](const std::string& text) {
+            errno = 0;
+            char* end = nullptr;
+            const long long v = std::strtoll(text.c_str(), &end, 10);
+            if (text.empty() || *end != '\0' || errno == ERANGE || v < 0 ||
+                static_cast<unsigned long long>(v) > rl::kMaxEpisodeSeed)
+              throw CLI::ValidationError("--seed must be an integer in [0, " + std::to_string(rl::kMaxEpisodeSeed) +
+                                         "], got '" + text + "'");
+            seed = static_cast<uint64_t>(v);
+          },
+          help)
+      ->type_name("INT")
+      ->default_str(std::to_string(seed));
+}
 
 void add_env_option_flags(CLI::App& cmd, std::map<std::string, std::string>& out) {
   for (const auto& f : io::config_fields()) {

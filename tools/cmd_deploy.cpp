@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "src/deploy/deploy.hpp"
+#include "src/io/files.hpp"
 #include "tools/commands.hpp"
 
 namespace exac::tools {
@@ -14,11 +15,16 @@ Command add_export(CLI::App& app) {
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   struct Opts {
     std::string checkpoint, out, mode;
+    bool force = false;
   };
   auto o = std::make_shared<Opts>();
-  cmd->add_option("--checkpoint", o->checkpoint, "checkpoint file (latest.pt or best.pt of a run)")->required();
+  cmd->add_option("--checkpoint", o->checkpoint, "checkpoint file (latest.pt or best.pt of a run)")
+      ->required();
   cmd->add_option("--out", o->out, "TorchScript file to write (written atomically)")->required();
-  cmd->add_option("--mode", o->mode, "model4: the path to export, bi, uni or dual (default: the checkpoint's)");
+  cmd->add_option("--mode", o->mode,
+                  "model4: the path to export, bi, uni or dual (default: the checkpoint's)");
+  cmd->add_flag("--force", o->force,
+                "overwrite an existing --out file (never an exac checkpoint or a file of a run directory)");
   cmd->footer(
       "The module takes raw observations (the normaliser is baked in): windows [B, T, F] oldest to newest,\n"
       "newest at T-1, padding at the front, mask [B, T] with 1 for real steps. Methods: forward -> (logits,\n"
@@ -26,18 +32,21 @@ Command add_export(CLI::App& app) {
       "|d log pi(a*|window) / d window|. Attributes: model_kind, mode, window_length, observation_names,\n"
       "exac_version, env_name, env_options. Before writing, the export is checked against the native model.");
   auto run = [o]() -> int {
+    io::check_output_file(o->out, "--out", o->force);
     const auto r = deploy::export_checkpoint(o->checkpoint, o->out, o->mode);
-    fmt::print("exported {}{} (window {}) to {} ({:.0f} KB); matches the native model on {} windows (max "
-               "difference {:.1e})\n",
-               r.model_kind, r.mode.empty() ? "" : " mode " + r.mode, r.window_length, r.path,
-               static_cast<double>(r.bytes) / 1024.0, r.checked_windows, r.max_difference);
+    fmt::print(
+        "exported {}{} (window {}) to {} ({:.0f} KB); matches the native model on {} windows (max "
+        "difference {:.1e})\n",
+        r.model_kind, r.mode.empty() ? "" : " mode " + r.mode, r.window_length, r.path,
+        static_cast<double>(r.bytes) / 1024.0, r.checked_windows, r.max_difference);
     return 0;
   };
   return {cmd, run};
 }
 
 Command add_act(CLI::App& app) {
-  auto* cmd = app.add_subcommand("act", "Read raw observations from stdin, write the exported model's actions");
+  auto* cmd =
+      app.add_subcommand("act", "Read raw observations from stdin, write the exported model's actions");
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   struct Opts {
     std::string model;
@@ -50,8 +59,9 @@ Command add_act(CLI::App& app) {
   cmd->footer(
       "Input: one observation per line, numbers separated by commas or spaces, or a JSON array.\n"
       "The window of the last observations is kept across lines; a blank line starts a new episode.\n"
-      "Output: one line per observation: the action (with --probs: action,p0,p1,value).\n"
-      "A bad line gets a message on stderr naming its number and is skipped; the exit status is then 1.");
+      "Output: exactly one line per input line: the action (with --probs: action,p0,p1,value), an empty line\n"
+      "for an empty one, and for a bad line 'error' (with --json: {\"error\": ..., \"line\": N}) while stderr\n"
+      "names the line and the problem. The window is unchanged by a bad line; the exit status is then 1.");
   auto run = [o]() -> int {
     const int64_t bad = deploy::act_stream(o->model, std::cin, std::cout, std::cerr, o->act);
     return bad > 0 ? 1 : 0;

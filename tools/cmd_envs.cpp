@@ -20,7 +20,7 @@ Command add_envs(CLI::App& app) {
       nlohmann::json options = nlohmann::json::object();
       if (!*json)
         fmt::print("{}\n  {}\n  observation: {} floats, actions: 2\n", spec.name, spec.summary,
-                   s.options.mask_velocity ? 2 : 4);
+                   envs::observation_size(s));
       for (const auto& o : envs::option_specs()) {
         const std::string value = envs::option_value(s, o.key);
         options[o.key] = value;

@@ -28,7 +28,7 @@ Command add_evaluate(CLI::App& app) {
   cmd->add_option("--env", o->request.env_name,
                   "evaluate on another environment with the same observation space (default: the "
                   "checkpoint's own)");
-  cmd->add_option("--seed", o->request.seed, "episode i is seeded seed + i")->capture_default_str();
+  add_seed_option(*cmd, o->request.seed, "episode i is seeded seed + i");
   cmd->add_flag("--sample", o->request.sample, "sample actions from the policy instead of the greedy argmax");
   cmd->add_flag("--json", o->json, "print one JSON object");
   add_env_option_flags(*cmd, o->request.env_overrides);
@@ -37,23 +37,25 @@ Command add_evaluate(CLI::App& app) {
   auto run = [o]() -> int {
     if (o->checkpoint.empty() && o->model.empty())
       throw io::UsageError("evaluate needs --checkpoint FILE or --model FILE");
+    ProgressLine line("evaluating");
+    o->request.progress = [&line](int64_t done, int64_t total) { line.update(done, total); };
     const rl::EvaluationResult r = o->model.empty() ? rl::evaluate_checkpoint(o->checkpoint, o->request)
                                                     : deploy::evaluate_export(o->model, o->request);
     const auto& x = r.rewards;
     const stats::Summary sum = stats::summarize(x);  // population std, as numpy
     const double mean = sum.mean, sd = sum.std, lo = sum.min, hi = sum.max;
     if (o->json) {
-      nlohmann::json j = {{"env", r.env_name},
-                          {"episodes", x.size()},
-                          {"mean_reward", mean},
-                          {"std_reward", sd},
-                          {"min_reward", lo},
-                          {"max_reward", hi},
-                          {"rewards", x},
-                          {"greedy", !o->request.sample},
-                          {"seed", o->request.seed},
-                          {o->model.empty() ? "checkpoint" : "model",
-                           o->model.empty() ? o->checkpoint : o->model}};
+      nlohmann::json j = {
+          {"env", r.env_name},
+          {"episodes", x.size()},
+          {"mean_reward", mean},
+          {"std_reward", sd},
+          {"min_reward", lo},
+          {"max_reward", hi},
+          {"rewards", x},
+          {"greedy", !o->request.sample},
+          {"seed", o->request.seed},
+          {o->model.empty() ? "checkpoint" : "model", o->model.empty() ? o->checkpoint : o->model}};
       fmt::print("{}\n", j.dump());
     } else {
       fmt::print("{} over {} episodes ({}): mean reward {:.2f} +- {:.2f} (min {:.0f}, max {:.0f})\n",

@@ -13,8 +13,7 @@ namespace {
 
 void add_record_options(CLI::App& cmd, explain::RecordOptions& r) {
   cmd.add_option("--episodes", r.episodes, "greedy episodes to play and record")->capture_default_str();
-  cmd.add_option("--seed", r.seed, "episode i is seeded seed + i (unseen in training and evaluation)")
-      ->capture_default_str();
+  add_seed_option(cmd, r.seed, "episode i is seeded seed + i (unseen in training and evaluation)");
   cmd.add_option("--ig-steps", r.ig_steps, "integrated gradients: steps from the zero baseline")
       ->capture_default_str();
 }
@@ -46,6 +45,8 @@ Command add_explain(CLI::App& app) {
       "of a 500-step model4 agent on 2 cores, about 60 s for 40.");
   auto run = [o, checkpoint]() -> int {
     const auto start = std::chrono::steady_clock::now();
+    ProgressLine line("recording episodes");
+    o->record.progress = [&line](int64_t done, int64_t total) { line.update(done, total); };
     const auto r = explain::explain(*checkpoint, *o, [start](const std::string& line) {
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       fmt::print("explain: [{:5.1f} s] {}\n", s, line);
@@ -83,6 +84,8 @@ Command add_saliency(CLI::App& app) {
   auto run = [o]() -> int {
     o->record.gradients = o->method == "grad";
     o->record.integrated = o->method == "ig";
+    ProgressLine line("recording episodes");
+    o->record.progress = [&line](int64_t done, int64_t total) { line.update(done, total); };
     const auto r = explain::record(o->checkpoint, o->record);
     const auto& s = o->method == "grad" ? (o->target == "policy" ? r.grad_policy : r.grad_value)
                                         : (o->target == "policy" ? r.ig_policy : r.ig_value);

@@ -3,12 +3,14 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <deque>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "src/io/files.hpp"
 #include "src/rl/run_directory.hpp"
 #include "src/rl/trainer.hpp"
 #include "tools/commands.hpp"
@@ -31,7 +33,7 @@ class ProgressSink : public rl::TrainerSink {
   }
   void on_eval(const rl::EvalRecord& r, const rl::Trainer& /*trainer*/) override {
     end_line();
-    fmt::print("eval at episode {}: mean reward {:.1f} +- {:.1f}{}\n", r.episode, r.mean_reward, r.std_reward,
+    fmt::print("greedy eval at episode {}: mean reward {:.1f} +- {:.1f}{}\n", r.episode, r.mean_reward, r.std_reward,
                r.improved ? " (best so far, saved best.pt)" : "");
     std::fflush(stdout);
   }
@@ -44,6 +46,8 @@ class ProgressSink : public rl::TrainerSink {
   }
   void on_iteration(const rl::Trainer& trainer) override {
     const auto p = trainer.progress();
+    samples_.push_back({p.wall_s, p.episodes});
+    while (samples_.size() > 2 && p.wall_s - samples_[1].first > kEtaWindowS) samples_.pop_front();
     const auto now = std::chrono::steady_clock::now();
     if (tty_) {
       if (now - last_ < std::chrono::milliseconds(200)) return;
@@ -63,13 +67,19 @@ class ProgressSink : public rl::TrainerSink {
   }
 
  private:
+  // ETA from the episode rate of the last kEtaWindowS seconds: episodes
+  // lengthen as the agent learns, so the rate since the start overestimates it.
   std::string line(const rl::Progress& p) const {
     const double rate = p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0;
-    const double eta = p.episodes > 0 ? p.wall_s * (p.target_episodes - p.episodes) / p.episodes : -1;
+    const auto& [t0, e0] = samples_.front();
+    const double episodes_per_s = p.wall_s > t0 && p.episodes > e0 ? (p.episodes - e0) / (p.wall_s - t0) : 0.0;
+    const double eta = episodes_per_s > 0 ? (p.target_episodes - p.episodes) / episodes_per_s : -1;
     return fmt::format(
-        "episode {}/{} | mean reward (last 20) {:.1f} | {:.0f} env steps/s | {} elapsed | ETA {}", p.episodes,
-        p.target_episodes, p.recent_mean, rate, clock_text(p.wall_s), clock_text(eta));
+        "episode {}/{} | sampled reward (mean of last 20) {:.1f} | {:.0f} env steps/s | {} elapsed | ETA {}",
+        p.episodes, p.target_episodes, p.recent_mean, rate, clock_text(p.wall_s), clock_text(eta));
   }
+  static constexpr double kEtaWindowS = 30.0;
+  std::deque<std::pair<double, int64_t>> samples_;  // (wall_s, episodes) at each iteration
   bool tty_;
   int64_t target_, every_, next_ = 0;
   bool live_ = false;
@@ -98,18 +108,84 @@ class ReportSink : public rl::TrainerSink {
   std::ofstream out_;
 };
 
+struct TrainOpts {
+  std::vector<std::string> configs;  // given once; more is refused
+  std::string out, resume, report;
+  std::map<std::string, std::string> given;
+  std::map<std::string, std::string> env_options;
+};
+
+// --resume DIR: the run's own config; only --episodes may change.
+std::unique_ptr<rl::Trainer> resume_trainer(const TrainOpts& o) {
+  if (!o.out.empty()) throw io::UsageError("give either --out or --resume, not both");
+  if (!o.configs.empty()) throw io::UsageError("--resume uses the run's saved config; drop --config");
+  for (const auto& [key, v] : o.given)
+    if (key != "train.episodes")
+      throw io::UsageError("--resume uses the run's saved config; only --episodes may be given, not " + key);
+  if (!o.env_options.empty())
+    throw io::UsageError("--resume uses the run's saved config; environment options cannot change");
+  const std::string latest = o.resume + "/latest.pt";
+  if (!std::filesystem::exists(latest))
+    throw std::runtime_error("run directory '" + o.resume + "' has no latest.pt to resume from");
+  auto trainer = rl::Trainer::resume(latest);
+  if (o.given.count("train.episodes")) {
+    io::Config probe;
+    io::set_field(probe, "train.episodes", o.given.at("train.episodes"));
+    trainer->set_target_episodes(probe.train.episodes);
+  }
+  return trainer;
+}
+
+// --out DIR: defaults < --config file < flags.
+std::unique_ptr<rl::Trainer> new_trainer(const TrainOpts& o) {
+  if (o.out.empty()) throw io::UsageError("--out RUN_DIR is required (or --resume RUN_DIR)");
+  if (o.configs.size() > 1)
+    throw io::UsageError("--config was given " + std::to_string(o.configs.size()) +
+                         " times; give one file (later flags override its keys)");
+  io::Config config = o.configs.empty() ? io::Config{} : io::load_config_file(o.configs[0]);
+  for (const auto& [key, v] : o.given) io::set_field(config, key, v);
+  for (const auto& [key, v] : o.env_options) io::set_field(config, "env." + key, v);
+  config.validate();
+  for (const auto& [key, v] : o.given) {
+    const std::string why = io::unused_reason(config, key);
+    if (!why.empty()) fmt::print(stderr, "exac: warning: --{} has no effect: {}\n", key, why);
+  }
+  return std::make_unique<rl::Trainer>(config);
+}
+
+// The closing lines: what was done and where it is; the exit code.
+int report_outcome(const rl::Trainer& trainer, rl::Trainer::Outcome outcome, const rl::RunDirectory& run_dir,
+                   const std::string& dir) {
+  const auto p = trainer.progress();
+  if (outcome == rl::Trainer::Outcome::kInterrupted) {
+    const int sig = stop_signal();
+    fmt::print(stderr,
+               "exac: interrupted by {} at episode {}; checkpoint {} written; continue with: exac train "
+               "--resume {}\n",
+               sig == SIGTERM ? "SIGTERM" : "SIGINT", p.episodes, run_dir.path("latest.pt"), dir);
+    return 128 + (sig ? sig : SIGINT);
+  }
+  fmt::print("{} after {} episodes, {} env steps, {:.1f} s ({:.0f} env steps/s)\n",
+             outcome == rl::Trainer::Outcome::kReachedStopReward ? "reached train.stop_reward" : "finished",
+             p.episodes, p.env_steps, p.wall_s, p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0);
+  if (p.evals > 0) fmt::print("evaluation: best mean reward {:.1f}, last {:.1f}\n", p.best_eval, p.last_eval);
+  if (p.comparisons > 0)
+    fmt::print("modes: {} comparisons, {} switches, now {}\n", p.comparisons, p.switches, p.mode);
+  fmt::print("checkpoint: {}\n", run_dir.path("latest.pt"));
+  if (std::filesystem::exists(run_dir.path("best.pt")))
+    fmt::print("best:       {}\n", run_dir.path("best.pt"));
+  fmt::print("metrics:    {}\nsummary:    {}\n", run_dir.path("metrics.csv"), run_dir.path("summary.json"));
+  return 0;
+}
+
 }  // namespace
 
 Command add_train(CLI::App& app) {
   auto* cmd = app.add_subcommand("train", "Train an agent; writes a run directory");
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
-  struct Opts {
-    std::string config, out, resume, report;
-    std::map<std::string, std::string> given;
-    std::map<std::string, std::string> env_options;
-  };
-  auto o = std::make_shared<Opts>();
-  cmd->add_option("--config", o->config, "TOML config ([env], [model], [train]); see models/configs/")
+  auto o = std::make_shared<TrainOpts>();
+  cmd->add_option("--config", o->configs, "TOML config ([env], [model], [train]); see models/configs/")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out, "run directory to create (must not hold a run already)");
   cmd->add_option("--resume", o->resume, "continue the run in this directory from its latest.pt")
@@ -158,39 +234,24 @@ Command add_train(CLI::App& app) {
 
   auto run = [o]() -> int {
     std::unique_ptr<rl::Trainer> trainer;
+    std::unique_ptr<io::DirectoryLock> lock;  // one exac train per run directory, held to the end
     std::string dir;
     const bool resuming = !o->resume.empty();
     if (resuming) {
-      if (!o->out.empty()) throw io::UsageError("give either --out or --resume, not both");
-      if (!o->config.empty()) throw io::UsageError("--resume uses the run's saved config; drop --config");
-      for (const auto& [key, v] : o->given)
-        if (key != "train.episodes")
-          throw io::UsageError("--resume uses the run's saved config; only --episodes may be given, not " +
-                               key);
-      if (!o->env_options.empty())
-        throw io::UsageError("--resume uses the run's saved config; environment options cannot change");
       dir = o->resume;
-      const std::string latest = dir + "/latest.pt";
-      if (!std::filesystem::exists(latest))
-        throw std::runtime_error("run directory '" + dir + "' has no latest.pt to resume from");
-      trainer = rl::Trainer::resume(latest);
-      if (o->given.count("train.episodes")) {
-        io::Config probe;
-        io::set_field(probe, "train.episodes", o->given["train.episodes"]);
-        trainer->set_target_episodes(probe.train.episodes);
-      }
+      lock = std::make_unique<io::DirectoryLock>(dir);  // before reading latest.pt
+      trainer = resume_trainer(*o);
     } else {
-      if (o->out.empty()) throw io::UsageError("--out RUN_DIR is required (or --resume RUN_DIR)");
       dir = o->out;
-      io::Config config = o->config.empty() ? io::Config{} : io::load_config_file(o->config);
-      for (const auto& [key, v] : o->given) io::set_field(config, key, v);
-      for (const auto& [key, v] : o->env_options) io::set_field(config, "env." + key, v);
-      config.validate();
-      trainer = std::make_unique<rl::Trainer>(config);
+      trainer = new_trainer(*o);
     }
     // Opened before the run directory, so that a bad path leaves nothing behind.
     std::unique_ptr<ReportSink> report;
-    if (!o->report.empty()) report = std::make_unique<ReportSink>(o->report);
+    if (!o->report.empty()) {
+      io::check_append_file(o->report, "--report");
+      report = std::make_unique<ReportSink>(o->report);
+    }
+    if (!lock) lock = std::make_unique<io::DirectoryLock>(dir);
     rl::RunDirectory run_dir(dir, *trainer, resuming);
     ProgressSink progress(trainer->progress().target_episodes);
     trainer->add_sink(&run_dir);
@@ -198,37 +259,18 @@ Command add_train(CLI::App& app) {
     if (report) trainer->add_sink(report.get());
     const auto& c = trainer->config();
     const auto start = trainer->progress();
-    fmt::print(
-        "{} {} ({}) on {} with {}, seed {}: episodes {} -> {}; writing {}\n",
-        resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
-        io::algorithm_of(c.train) == io::Algorithm::kEpisodic ? std::string("1 env") : fmt::format("{} envs", c.train.num_envs),
-        c.train.seed, start.episodes, start.target_episodes, dir);
+    fmt::print("{} {} ({}) on {} with {}, seed {}: episodes {} -> {}; writing {}\n",
+               resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
+               io::algorithm_of(c.train) == io::Algorithm::kEpisodic
+                   ? std::string("1 env")
+                   : fmt::format("{} envs", c.train.num_envs),
+               c.train.seed, start.episodes, start.target_episodes, dir);
     std::fflush(stdout);
     const auto& stop = install_stop_handlers();
     const auto outcome = trainer->run(&stop);
     progress.end_line();
     run_dir.finish(*trainer, outcome);
-    const auto p = trainer->progress();
-    if (outcome == rl::Trainer::Outcome::kInterrupted) {
-      const int sig = stop_signal();
-      fmt::print(stderr,
-                 "exac: interrupted by {} at episode {}; checkpoint {} written; continue with: exac train "
-                 "--resume {}\n",
-                 sig == SIGTERM ? "SIGTERM" : "SIGINT", p.episodes, run_dir.path("latest.pt"), dir);
-      return 128 + (sig ? sig : SIGINT);
-    }
-    fmt::print("{} after {} episodes, {} env steps, {:.1f} s ({:.0f} env steps/s)\n",
-               outcome == rl::Trainer::Outcome::kReachedStopReward ? "reached train.stop_reward" : "finished",
-               p.episodes, p.env_steps, p.wall_s, p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0);
-    if (p.evals > 0)
-      fmt::print("evaluation: best mean reward {:.1f}, last {:.1f}\n", p.best_eval, p.last_eval);
-    if (p.comparisons > 0)
-      fmt::print("modes: {} comparisons, {} switches, now {}\n", p.comparisons, p.switches, p.mode);
-    fmt::print("checkpoint: {}\n", run_dir.path("latest.pt"));
-    if (std::filesystem::exists(run_dir.path("best.pt")))
-      fmt::print("best:       {}\n", run_dir.path("best.pt"));
-    fmt::print("metrics:    {}\nsummary:    {}\n", run_dir.path("metrics.csv"), run_dir.path("summary.json"));
-    return 0;
+    return report_outcome(*trainer, outcome, run_dir, dir);
   };
   return {cmd, run};
 }

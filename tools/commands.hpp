@@ -6,6 +6,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <cstdint>
 
 namespace exac::tools {
 
@@ -28,6 +29,25 @@ Command add_saliency(CLI::App& app);
 // Installs SIGINT/SIGTERM handlers that set the returned flag.
 const std::atomic<bool>& install_stop_handlers();
 int stop_signal();  // the signal that set the flag (0: none)
+
+// Progress of long work on stderr: on a terminal a live line redrawn at most
+// every 0.2 s, otherwise a plain line at most every 5 s (and the last one).
+class ProgressLine {
+ public:
+  explicit ProgressLine(std::string what);
+  ~ProgressLine();
+  void update(int64_t done, int64_t total);  // "WHAT: done/total (pct) elapsed, ETA"
+
+ private:
+  std::string what_;
+  bool tty_;
+  bool live_ = false, printed_ = false;
+  double started_, last_;
+};
+
+// Adds --seed: an integer in [0, rl::kMaxEpisodeSeed]; a negative or larger
+// value is a usage error naming it (CLI11 alone would wrap -5 to 2^64 - 5).
+CLI::Option* add_seed_option(CLI::App& cmd, uint64_t& seed, const std::string& help);
 
 // Adds --env.KEY for every environment option; given values land in `out`.
 void add_env_option_flags(CLI::App& cmd, std::map<std::string, std::string>& out);

@@ -2,17 +2,19 @@
 #include <malloc.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <exception>
 #include <string>
 #include <vector>
 
 #include "src/io/config.hpp"
+#include "src/io/suggest.hpp"
 #include "src/version.hpp"
 #include "tools/commands.hpp"
 
 int main(int argc, char** argv) {
-  // glibc's default mmap threshold makes batch timings swing 2-6x (PLATFORM.md).
+  // glibc's default mmap threshold makes batch timings swing 2-6x (docs/platform.md).
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
 
@@ -21,11 +23,27 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.get_formatter()->column_width(34);
   const std::vector<exac::tools::Command> commands = {
-      exac::tools::add_train(app), exac::tools::add_evaluate(app), exac::tools::add_rollout(app),
-      exac::tools::add_envs(app), exac::tools::add_stats(app), exac::tools::add_compare(app),
-      exac::tools::add_export(app), exac::tools::add_act(app),
-      exac::tools::add_explain(app), exac::tools::add_saliency(app)};
+      exac::tools::add_train(app),   exac::tools::add_evaluate(app), exac::tools::add_rollout(app),
+      exac::tools::add_envs(app),    exac::tools::add_stats(app),    exac::tools::add_compare(app),
+      exac::tools::add_export(app),  exac::tools::add_act(app),      exac::tools::add_explain(app),
+      exac::tools::add_saliency(app)};
 
+  // The first word must be a command: name the word and the nearest command,
+  // where CLI11 alone would say only that a subcommand is required.
+  if (argc >= 2) {
+    const std::string first = argv[1];
+    std::vector<std::string> names;
+    for (const auto& c : commands) names.push_back(c.app->get_name());
+    const bool is_command = std::find(names.begin(), names.end(), first) != names.end();
+    if (!is_command && first != "--help" && first != "-h" && first != "--version") {
+      if (first.rfind('-', 0) == 0)
+        std::fprintf(stderr, "exac: unknown option '%s' before the command (see exac --help)\n", first.c_str());
+      else
+        std::fprintf(stderr, "exac: unknown command '%s'%s (see exac --help)\n", first.c_str(),
+                     exac::io::did_you_mean(first, names).c_str());
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

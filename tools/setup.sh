@@ -13,7 +13,9 @@ packages=(
   gnuplot-nox
   python3-torch   # the tests load exports with torch.jit.load (PyTorch 1.13, the same as LibTorch)
   python3-optuna  # tools/tune.py
+  chromium        # tests/browser: report.html in a real browser (headless)
 )
+command -v node >/dev/null 2>&1 || packages+=(nodejs npm)  # tests/browser drives Chromium with playwright-core
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -28,6 +30,12 @@ if [ ${#missing[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   "${sudo[@]}" apt-get update -qq
   "${sudo[@]}" apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+# playwright-core (no browser download: it drives Debian's chromium), pinned by tests/browser/package-lock.json.
+if [ ! -d tests/browser/node_modules/playwright-core ]; then
+  (cd tests/browser && npm ci --no-audit --no-fund --loglevel=error) ||
+    echo "setup: npm could not install playwright-core; the browser test will be skipped" >&2
 fi
 
 if [ ! -f build/build.ninja ]; then

@@ -18,6 +18,8 @@ std::vector<double> read_rewards(const std::string& path) {
     j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error&) {
     throw std::runtime_error("'" + path + "' is not JSON (expected the output of exac evaluate --json)");
+  } catch (const nlohmann::json::out_of_range&) {
+    throw std::runtime_error("'" + path + "' holds a number too large for a double");
   }
   if (!j.is_object() || !j.contains("rewards") || !j["rewards"].is_array())
     throw std::runtime_error("'" + path +
@@ -25,6 +27,7 @@ std::vector<double> read_rewards(const std::string& path) {
   std::vector<double> out;
   for (const auto& v : j["rewards"]) {
     if (!v.is_number()) throw std::runtime_error("'" + path + "': \"rewards\" must hold numbers only");
+    if (!std::isfinite(v.get<double>())) throw std::runtime_error("'" + path + "': \"rewards\" holds a non-finite number");
     out.push_back(v.get<double>());
   }
   if (out.empty()) throw std::runtime_error("'" + path + "': \"rewards\" is empty");

@@ -118,7 +118,8 @@ bool parse_observation(const std::string& line, int64_t size, std::vector<float>
 
 }  // namespace
 
-ExportResult export_checkpoint(const std::string& checkpoint, const std::string& out, const std::string& mode) {
+ExportResult export_checkpoint(const std::string& checkpoint, const std::string& out,
+                               const std::string& mode) {
   if (out.empty()) throw io::UsageError("--out must name a file");
   std::error_code ec;
   if (fs::exists(out, ec) && fs::equivalent(out, checkpoint, ec))
@@ -147,7 +148,8 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
                                (result->elements()[1].toTensor() - value).abs().max().item<double>());
   if (!(diff <= 1e-6))
     throw std::runtime_error(fmt::format(
-        "export check failed: the TorchScript module differs from the native model by {} (not written)", diff));
+        "export check failed: the TorchScript module differs from the native model by {} (not written)",
+        diff));
   io::write_file_atomic(out, data);
   ExportResult r;
   r.path = out;
@@ -170,7 +172,9 @@ rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::Ev
   };
   const auto rewards =
       rl::play_episodes(policy, e.window_length, e.num_actions, nullptr, env, request.episodes, request.seed,
-                        request.sample, request.seed ^ rl::kSamplingStream, torch::Device(torch::kCPU));
+                        request.sample, request.seed ^ rl::kSamplingStream, torch::Device(torch::kCPU),
+                        rl::progress_observer(request));
+  if (request.progress) request.progress(request.episodes, request.episodes);
   return {env.name, rewards};
 }
 
@@ -187,12 +191,17 @@ int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream
   while (std::getline(in, line)) {
     ++number;
     line = trim(line);
+    // One output line per input line, so that outputs stay aligned with inputs.
     if (line.empty()) {
       window.reset_all();  // a new episode
+      out << '\n' << std::flush;
       continue;
     }
     if (!parse_observation(line, f, obs, error)) {
       err << "exac act: line " << number << ": " << error << " (skipped)\n" << std::flush;
+      out << (options.json ? nlohmann::json{{"error", error}, {"line", number}}.dump() : std::string("error"))
+          << '\n'
+          << std::flush;
       ++bad;
       continue;
     }

@@ -21,7 +21,8 @@ struct ExportResult {
 // checkpoint's own) atomically, after checking on random windows that the
 // export reproduces the native model. Throws std::runtime_error (bad
 // checkpoint, failed check) or io::UsageError (bad mode, out == checkpoint).
-ExportResult export_checkpoint(const std::string& checkpoint, const std::string& out, const std::string& mode);
+ExportResult export_checkpoint(const std::string& checkpoint, const std::string& out,
+                               const std::string& mode);
 
 // Plays an exported model as evaluate_checkpoint plays a checkpoint: same
 // environment (the export's own unless the request says otherwise), same

@@ -114,7 +114,8 @@ std::string head_args(const std::string& name) {
 // The statements of encode() for one path of a recurrent model.
 std::string path_source(const std::string& path, bool bidirectional, bool norm, bool project,
                         const std::string& out) {
-  std::string s = fmt::format("    {} = self.window_gru(x, mask, {})\n", out, gru_args(path + "_gru_forward"));
+  std::string s =
+      fmt::format("    {} = self.window_gru(x, mask, {})\n", out, gru_args(path + "_gru_forward"));
   if (bidirectional)
     s += fmt::format("    {0} = torch.cat([{0}, self.gru(x.flip([1]), {1}).flip([1])], -1)\n", out,
                      gru_args(path + "_gru_backward"));
@@ -123,7 +124,8 @@ std::string path_source(const std::string& path, bool bidirectional, bool norm, 
         "    {0} = torch.layer_norm({0}, [{0}.size(-1)], self.{1}_norm_weight, self.{1}_norm_bias, 1e-05)\n",
         out, path);
   if (project)
-    s += fmt::format("    {0} = torch.linear({0}, self.{1}_project_weight, self.{1}_project_bias)\n", out, path);
+    s += fmt::format("    {0} = torch.linear({0}, self.{1}_project_weight, self.{1}_project_bias)\n", out,
+                     path);
   return s;
 }
 
@@ -179,7 +181,7 @@ bool used(const std::string& parameter, const models::ModelSpec& spec, const std
 }
 
 // CRC-32 over every parameter's and buffer's name and bytes: a zip archive
-// with flipped bytes in a tensor loads silently otherwise (PLATFORM.md).
+// with flipped bytes in a tensor loads silently otherwise (docs/platform.md).
 int64_t tensor_checksum(const torch::jit::Module& m) {
   uint32_t crc = 0;
   auto add = [&crc](const std::string& name, const torch::Tensor& t) {
@@ -210,7 +212,8 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
     if (mode != "bi" && mode != "uni" && mode != "dual")
       throw std::invalid_argument("--mode must be bi, uni or dual for model4, got '" + mode + "'");
   } else if (!mode_in.empty() && mode_in != model.mode()) {
-    throw std::invalid_argument("model " + spec.kind + " has no mode '" + mode_in + "' (only model4 has modes)");
+    throw std::invalid_argument("model " + spec.kind + " has no mode '" + mode_in +
+                                "' (only model4 has modes)");
   }
 
   torch::jit::Module m("exac.ExportedPolicy");
@@ -237,7 +240,7 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   m.register_attribute("normalize_inputs", c10::BoolType::get(), normalize);
 
   c10::List<std::string> names;
-  for (const auto& n : envs::CartPole::observation_names(env.options)) names.push_back(n);
+  for (const auto& n : envs::observation_names(env)) names.push_back(n);
   nlohmann::json options = nlohmann::json::object();
   for (const auto& o : envs::option_specs()) options[o.key] = envs::option_value(env, o.key);
   m.register_attribute("exac_version", c10::StringType::get(), std::string(kVersion));
@@ -257,7 +260,8 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
     m.define(source);
   } catch (const std::exception& e) {
     // An exac bug, not a user error: keep the compiler's whole message.
-    throw std::logic_error(std::string("internal error: the export's TorchScript does not compile: ") + e.what());
+    throw std::logic_error(std::string("internal error: the export's TorchScript does not compile: ") +
+                           e.what());
   }
   m.eval();
   return m;
@@ -300,7 +304,8 @@ LoadedExport load_export(const std::string& path) {
   try {
     std::map<std::string, std::string> overrides;
     const auto options = nlohmann::json::parse(env_options);
-    for (auto it = options.begin(); it != options.end(); ++it) overrides[it.key()] = it.value().get<std::string>();
+    for (auto it = options.begin(); it != options.end(); ++it)
+      overrides[it.key()] = it.value().get<std::string>();
     e.env = envs::resolve_env(env_name, overrides);
   } catch (const std::exception& ex) {
     throw std::runtime_error("'" + path + "': invalid environment in the export: " + ex.what());

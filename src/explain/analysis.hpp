@@ -12,6 +12,9 @@ namespace exac::explain {
 // Rows are samples, columns variables (row-major, as LibTorch's [N, F]).
 using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+// Squared Euclidean distances of rows [begin, end) of x to every row: [end - begin, n].
+Matrix squared_distances(const Matrix& x, int64_t begin, int64_t end);
+
 // A copy of row-major float data [rows, cols] (a contiguous LibTorch tensor's layout).
 inline Matrix from_rows(const float* data, int64_t rows, int64_t cols) {
   using FloatRows = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;

@@ -74,8 +74,7 @@ std::vector<double> importance(const std::vector<float>& saliency, int64_t steps
   std::vector<double> out(features, 0.0);
   for (int64_t i = 0; i < steps; ++i)
     for (int64_t t = 0; t < window; ++t)
-      for (int64_t f = 0; f < features; ++f)
-        out[f] += std::abs(saliency[(i * window + t) * features + f]);
+      for (int64_t f = 0; f < features; ++f) out[f] += std::abs(saliency[(i * window + t) * features + f]);
   double total = 0.0;
   for (double v : out) total += v;
   if (total > 0)
@@ -86,9 +85,73 @@ std::vector<double> importance(const std::vector<float>& saliency, int64_t steps
 void validate(const RecordOptions& o) {
   if (o.episodes <= 0 || o.episodes > 10000)
     throw io::UsageError("--episodes must be in [1, 10000], got " + std::to_string(o.episodes));
+  if (o.seed > rl::kMaxEpisodeSeed - static_cast<uint64_t>(o.episodes))
+    throw io::UsageError("--seed + --episodes must stay within " + std::to_string(rl::kMaxEpisodeSeed));
   if (o.integrated && o.ig_steps < 1)
     throw io::UsageError("--ig-steps must be >= 1, got " + std::to_string(o.ig_steps));
 }
+
+namespace {
+
+// Steps are recorded in play order (interleaved across episodes): sort them
+// by episode, then step, with the windows and masks kept for saliency.
+void sort_by_episode(Recording& r, std::vector<float>& windows, std::vector<float>& masks) {
+  const int64_t t = r.window, f = r.features;
+  std::vector<int64_t> order(r.steps);
+  for (int64_t i = 0; i < r.steps; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int64_t a, int64_t c) { return r.episode[a] < r.episode[c]; });
+  auto permute = [&](auto& v, int64_t width) {
+    auto copy = v;
+    for (int64_t i = 0; i < r.steps; ++i)
+      std::copy(copy.begin() + order[i] * width, copy.begin() + (order[i] + 1) * width,
+                v.begin() + i * width);
+  };
+  permute(r.episode, 1);
+  permute(r.step, 1);
+  permute(r.raw, f);
+  permute(r.normalized, f);
+  permute(r.action, 1);
+  permute(r.probs, r.actions);
+  permute(r.value, 1);
+  permute(windows, t * f);
+  permute(masks, t);
+  if (!r.actor_temporal.empty()) {
+    permute(r.actor_temporal, t);
+    permute(r.critic_temporal, t);
+    permute(r.actor_feature, f);
+    permute(r.critic_feature, f);
+  }
+  for (auto& [path, h] : r.hidden) permute(h, r.hidden_size[path]);
+}
+
+// Saliency in batches over the recorded windows [N, T, F], on o.threads model copies.
+void compute_saliency(models::ActorCriticImpl& model, std::vector<float>& windows, std::vector<float>& masks,
+                      const RecordOptions& o, Recording& r) {
+  const int64_t t = r.window, f = r.features;
+  const int64_t n = r.steps, tf = static_cast<int64_t>(t) * f;
+  if (o.gradients) r.grad_policy.assign(n * tf, 0.f), r.grad_value.assign(n * tf, 0.f);
+  if (o.integrated) r.ig_policy.assign(n * tf, 0.f), r.ig_value.assign(n * tf, 0.f);
+  const torch::Tensor all_windows = torch::from_blob(windows.data(), {n, t, f});
+  const torch::Tensor all_masks = torch::from_blob(masks.data(), {n, t});
+  std::vector<int64_t> chosen64(r.action.begin(), r.action.end());
+  const torch::Tensor chosen = torch::tensor(chosen64, torch::kLong);
+  const int threads = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(o.threads, n / 512 + 1)));
+  std::vector<std::shared_ptr<models::ActorCriticImpl>> copies;
+  for (int k = 1; k < threads; ++k) {
+    copies.push_back(models::copy_model(model));
+    copies.back()->eval();
+  }
+  const int64_t per = (n + threads - 1) / threads;
+  run_parallel(threads, [&](int64_t k) {
+    if (k > 0) at::set_num_threads(1);
+    models::ActorCriticImpl& net = k == 0 ? model : *copies[k - 1];
+    saliency_rows(net, all_windows, all_masks, chosen, std::min(n, k * per), std::min(n, (k + 1) * per), o,
+                  r);
+  });
+}
+
+}  // namespace
 
 Recording record(const std::string& checkpoint, const RecordOptions& o) {
   validate(o);
@@ -101,7 +164,7 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   r.model_kind = model.spec().kind;
   r.mode = model.mode();
   r.env_name = ck.env.name;
-  r.variables = envs::CartPole::observation_names(ck.env.options);
+  r.variables = envs::observation_names(ck.env);
   r.window = model.window_length();
   r.features = model.spec().observation_size;
   r.actions = model.spec().num_actions;
@@ -143,64 +206,18 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
       append(r.hidden[path], h.select(1, t - 1).index_select(0, idx));
       r.hidden_size[path] = h.size(2);
     }
+    if (o.progress) o.progress(v.first_episode + (b - static_cast<int64_t>(rows.size())), o.episodes);
   };
   {
     torch::NoGradGuard no_grad;
     r.episode_rewards =
-        rl::play_episodes(policy, t, r.actions, ck.env.normalize ? &ck.normalizer : nullptr, ck.env, o.episodes,
-                          o.seed, /*sample=*/false, 0, torch::Device(torch::kCPU), on_step);
+        rl::play_episodes(policy, t, r.actions, ck.env.normalize ? &ck.normalizer : nullptr, ck.env,
+                          o.episodes, o.seed, /*sample=*/false, 0, torch::Device(torch::kCPU), on_step);
   }
   r.steps = static_cast<int64_t>(r.action.size());
-  // Recorded in play order (steps interleaved across episodes): sort by episode, then step.
-  {
-    std::vector<int64_t> order(r.steps);
-    for (int64_t i = 0; i < r.steps; ++i) order[i] = i;
-    std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t c) { return r.episode[a] < r.episode[c]; });
-    auto permute = [&](auto& v, int64_t width) {
-      auto copy = v;
-      for (int64_t i = 0; i < r.steps; ++i)
-        std::copy(copy.begin() + order[i] * width, copy.begin() + (order[i] + 1) * width, v.begin() + i * width);
-    };
-    permute(r.episode, 1);
-    permute(r.step, 1);
-    permute(r.raw, f);
-    permute(r.normalized, f);
-    permute(r.action, 1);
-    permute(r.probs, r.actions);
-    permute(r.value, 1);
-    permute(windows, t * f);
-    permute(masks, t);
-    if (!r.actor_temporal.empty()) {
-      permute(r.actor_temporal, t);
-      permute(r.critic_temporal, t);
-      permute(r.actor_feature, f);
-      permute(r.critic_feature, f);
-    }
-    for (auto& [path, h] : r.hidden) permute(h, r.hidden_size[path]);
-  }
-
-  // Saliency in batches over the recorded windows, on `threads` model copies.
-  if (o.gradients || o.integrated) {
-    const int64_t n = r.steps, tf = static_cast<int64_t>(t) * f;
-    if (o.gradients) r.grad_policy.assign(n * tf, 0.f), r.grad_value.assign(n * tf, 0.f);
-    if (o.integrated) r.ig_policy.assign(n * tf, 0.f), r.ig_value.assign(n * tf, 0.f);
-    const torch::Tensor all_windows = torch::from_blob(windows.data(), {n, t, f});
-    const torch::Tensor all_masks = torch::from_blob(masks.data(), {n, t});
-    std::vector<int64_t> chosen64(r.action.begin(), r.action.end());
-    const torch::Tensor chosen = torch::tensor(chosen64, torch::kLong);
-    const int threads = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(o.threads, n / 512 + 1)));
-    std::vector<std::shared_ptr<models::ActorCriticImpl>> copies;
-    for (int k = 1; k < threads; ++k) {
-      copies.push_back(models::copy_model(model));
-      copies.back()->eval();
-    }
-    const int64_t per = (n + threads - 1) / threads;
-    run_parallel(threads, [&](int64_t k) {
-      if (k > 0) at::set_num_threads(1);
-      models::ActorCriticImpl& net = k == 0 ? model : *copies[k - 1];
-      saliency_rows(net, all_windows, all_masks, chosen, std::min(n, k * per), std::min(n, (k + 1) * per), o, r);
-    });
-  }
+  if (o.progress) o.progress(o.episodes, o.episodes);
+  sort_by_episode(r, windows, masks);
+  if (o.gradients || o.integrated) compute_saliency(model, windows, masks, o, r);
   return r;
 }
 

@@ -4,6 +4,7 @@
 // critic's attention, the hidden state of each path that ran, and saliency
 // (eq. 25) by gradients and by integrated gradients. No LibTorch here.
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -15,10 +16,12 @@ namespace exac::explain {
 struct RecordOptions {
   int64_t episodes = 10;
   uint64_t seed = rl::kExplainSeed;  // episode i is seeded seed + i (unseen in training and evaluation)
-  bool gradients = true;    // saliency by the absolute gradient
-  bool integrated = true;   // saliency by integrated gradients
-  int ig_steps = 50;        // integrated gradients: midpoint Riemann steps from the zero baseline
-  int threads = 2;          // saliency batches run on this many model copies
+  bool gradients = true;             // saliency by the absolute gradient
+  bool integrated = true;            // saliency by integrated gradients
+  int ig_steps = 50;                 // integrated gradients: midpoint Riemann steps from the zero baseline
+  int threads = 2;                   // saliency batches run on this many model copies
+  // Called as episodes finish while playing (often: throttle it): finished so far, of episodes.
+  std::function<void(int64_t finished, int64_t episodes)> progress;
 };
 
 // Row-major arrays; N = steps recorded, T = window, F = variables, A = actions.

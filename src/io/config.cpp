@@ -1,11 +1,14 @@
 #include "src/io/config.hpp"
 
+#include "src/io/suggest.hpp"
+
 #include <toml++/toml.h>
 
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -42,7 +45,8 @@ std::vector<Field> fields(Config& c) {
       {"train.num_envs", "a2c and ppo: parallel environments (episodic: always 1)", &t.num_envs},
       {"train.n_steps", "a2c and ppo: steps per environment per update", &t.n_steps},
       {"train.gamma", "discount factor (eq. 21)", &t.gamma},
-      {"train.gae_lambda", "a2c and ppo: GAE lambda (1 = n-step Monte-Carlo; episodic: always 1)", &t.gae_lambda},
+      {"train.gae_lambda", "a2c and ppo: GAE lambda (1 = n-step Monte-Carlo; episodic: always 1)",
+       &t.gae_lambda},
       {"train.lr", "Adam learning rate", &t.lr},
       {"train.entropy_coef", "entropy bonus weight", &t.entropy_coef},
       {"train.value_coef", "critic loss weight (eq. 24)", &t.value_coef},
@@ -187,9 +191,6 @@ void Config::validate() const {
   require(model.mode == "bi" || model.mode == "uni" || model.mode == "dual",
           "model.mode must be bi, uni or dual, got '" + model.mode + "'");
   require(t.ppo_epochs > 0, "train.ppo_epochs must be > 0, got " + std::to_string(t.ppo_epochs));
-  require(
-      t.ppo_minibatches > 0 && t.ppo_minibatches <= t.num_envs * t.n_steps,
-      "train.ppo_minibatches must be in [1, num_envs * n_steps], got " + std::to_string(t.ppo_minibatches));
   require(t.clip_eps > 0 && t.clip_eps < 1,
           "train.clip_eps must be in (0, 1), got " + fmt_double(t.clip_eps));
   require(t.switch_every >= 0, "train.switch_every must be >= 0, got " + std::to_string(t.switch_every));
@@ -198,10 +199,14 @@ void Config::validate() const {
   require(t.switch_threshold >= 0,
           "train.switch_threshold must be >= 0, got " + fmt_double(t.switch_threshold));
   require(t.episodes > 0, "train.episodes must be > 0, got " + std::to_string(t.episodes));
-  require(t.seed >= 0, "train.seed must be >= 0, got " + std::to_string(t.seed));
+  require(t.seed >= 0 && t.seed <= 2147483647,
+          "train.seed must be in [0, 2147483647], got " + std::to_string(t.seed));
   require(t.num_envs > 0 && t.num_envs <= 4096,
           "train.num_envs must be in [1, 4096], got " + std::to_string(t.num_envs));
   require(t.n_steps > 0, "train.n_steps must be > 0, got " + std::to_string(t.n_steps));
+  require(
+      t.ppo_minibatches > 0 && t.ppo_minibatches <= t.num_envs * t.n_steps,
+      "train.ppo_minibatches must be in [1, num_envs * n_steps], got " + std::to_string(t.ppo_minibatches));
   require(t.gamma > 0 && t.gamma <= 1, "train.gamma must be in (0, 1], got " + fmt_double(t.gamma));
   require(t.gae_lambda >= 0 && t.gae_lambda <= 1,
           "train.gae_lambda must be in [0, 1], got " + fmt_double(t.gae_lambda));
@@ -219,6 +224,27 @@ void Config::validate() const {
   (void)device_of(t);
   require(t.checkpoint_every_s >= 0,
           "train.checkpoint_every_s must be >= 0, got " + fmt_double(t.checkpoint_every_s));
+}
+
+std::string unused_reason(const Config& c, const std::string& key) {
+  const std::string& kind = c.model.kind;
+  const Algorithm algorithm = algorithm_of(c.train);
+  auto in = [&](std::initializer_list<const char*> keys) {
+    return std::any_of(keys.begin(), keys.end(), [&](const char* k) { return key == k; });
+  };
+  if (in({"model.activation", "model.layers"}) && kind != "baseline")
+    return "it applies to the baseline MLP, not to " + kind;
+  if (in({"model.window", "model.dropout"}) && kind == "baseline")
+    return "the baseline reads only the newest observation";
+  if (in({"model.mode", "train.switch_every", "train.switch_episodes", "train.switch_threshold"}) &&
+      kind != "model4")
+    return "it applies to model4, not to " + kind;
+  if (in({"train.ppo_epochs", "train.ppo_minibatches", "train.clip_eps", "train.clip_value"}) &&
+      algorithm != Algorithm::kPpo && !(kind == "model4" && in({"train.clip_eps", "train.clip_value"})))
+    return "it applies to train.algorithm = ppo, not " + c.train.algorithm;
+  if (in({"train.num_envs", "train.n_steps", "train.gae_lambda"}) && algorithm == Algorithm::kEpisodic)
+    return "train.algorithm = episodic plays one env to the end of each episode";
+  return "";
 }
 
 std::vector<FieldInfo> config_fields() {
@@ -246,7 +272,9 @@ void set_field(Config& config, const std::string& key, const std::string& text) 
       return;
     }
   }
-  throw UsageError("unknown config key '" + key + "'");
+  std::vector<std::string> keys;
+  for (const auto& f : config_fields()) keys.push_back(f.key);
+  throw UsageError("unknown config key '" + key + "'" + did_you_mean(key, keys));
 }
 
 std::string get_field(const Config& config, const std::string& key) {

@@ -99,6 +99,10 @@ std::vector<FieldInfo> config_fields();
 void set_field(Config& config, const std::string& key, const std::string& text);
 std::string get_field(const Config& config, const std::string& key);
 
+// Why `key` has no effect in `config` (for example model.activation on a
+// recurrent model), or "" when it is used.
+std::string unused_reason(const Config& config, const std::string& key);
+
 // Reads a TOML file ([env], [model], [train] tables); throws UsageError with
 // the path, and line and column for a syntax error.
 Config load_config_file(const std::string& path, Config base = {});

@@ -1,15 +1,19 @@
 #include "src/io/files.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <array>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+
+#include "src/io/config.hpp"
 
 namespace exac::io {
 namespace {
@@ -57,12 +61,110 @@ void write_file_atomic(const std::string& path, const std::string& data) {
 }
 
 std::string read_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw std::runtime_error("cannot read '" + path + "': it is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read '" + path + "': " + std::strerror(errno));
   std::ostringstream buffer;
   buffer << in.rdbuf();
   if (in.bad()) throw std::runtime_error("cannot read '" + path + "'");
   return buffer.str();
+}
+
+bool is_exac_checkpoint(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return false;
+  std::ifstream in(path, std::ios::binary);
+  char head[sizeof(kMagic)] = {};
+  in.read(head, sizeof(head));
+  return in.gcount() == static_cast<std::streamsize>(sizeof(head)) &&
+         std::memcmp(head, kMagic, sizeof(kMagic)) == 0;
+}
+
+bool is_run_file_name(const std::string& name) {
+  for (const char* f : {"config.toml", "metrics.csv", "updates.csv", "evals.csv", "switches.csv",
+                        "summary.json", "latest.pt", "best.pt"})
+    if (name == f) return true;
+  return false;
+}
+
+namespace {
+// Throws for a directory, an exac checkpoint or a file of a run directory.
+void check_not_protected(const std::string& path, const std::string& flag) {
+  namespace fs = std::filesystem;
+  if (path.empty()) throw UsageError(flag + " must name a file");
+  std::error_code ec;
+  const fs::path p(path);
+  if (fs::is_directory(p, ec)) throw UsageError(flag + " '" + path + "' is a directory; give a file name");
+  if (!fs::exists(p, ec)) return;
+  if (is_exac_checkpoint(path))
+    throw UsageError(flag + " '" + path +
+                     "' is an exac checkpoint; it is never overwritten, choose another file");
+  const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+  const bool in_run = fs::exists(dir / "config.toml", ec) && fs::exists(dir / "metrics.csv", ec);
+  if (p.filename() == "config.toml" || (in_run && is_run_file_name(p.filename().string())))
+    throw UsageError(flag + " '" + path +
+                     "' belongs to a run directory; it is never overwritten, choose another file");
+}
+}  // namespace
+
+void check_output_file(const std::string& path, const std::string& flag, bool force) {
+  check_not_protected(path, flag);
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !force)
+    throw UsageError(flag + " '" + path + "' exists; pass --force to overwrite it");
+}
+
+void check_append_file(const std::string& path, const std::string& flag) { check_not_protected(path, flag); }
+
+DirectoryLock::DirectoryLock(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw std::runtime_error("'" + dir + "' exists and is not a directory");
+  created_ = fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("cannot create directory '" + dir + "': " + ec.message());
+  const std::string path = dir + "/.exac.lock";
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error("cannot lock '" + dir + "': " + std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    char pid[32] = {};
+    const ssize_t n = ::pread(fd_, pid, sizeof(pid) - 1, 0);
+    ::close(fd_);
+    fd_ = -1;
+    if (err == EWOULDBLOCK)
+      throw std::runtime_error(
+          "'" + dir + "' is in use by another exac process" +
+          (n > 0 ? " (pid " + std::string(pid, static_cast<size_t>(n)) + ")" : std::string()) +
+          "; wait for it to finish or choose another directory");
+    throw std::runtime_error("cannot lock '" + dir + "': " + std::strerror(err));
+  }
+  const std::string me = std::to_string(::getpid());
+  if (::ftruncate(fd_, 0) == 0) (void)!::pwrite(fd_, me.data(), me.size(), 0);
+}
+
+DirectoryLock::~DirectoryLock() {
+  if (fd_ >= 0) ::close(fd_);  // releases the lock
+}
+
+void replace_directory(const std::string& staged, const std::string& target) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const std::string aside = target + ".old." + std::to_string(::getpid());
+  const bool had = fs::exists(target, ec);
+  if (had) {
+    fs::rename(target, aside, ec);
+    if (ec) throw std::runtime_error("cannot replace '" + target + "': " + ec.message());
+  }
+  fs::rename(staged, target, ec);
+  if (ec) {
+    const std::string why = ec.message();
+    if (had) fs::rename(aside, target, ec);  // put the earlier one back
+    throw std::runtime_error("cannot replace '" + target + "': " + why);
+  }
+  if (had) fs::remove_all(aside, ec);
 }
 
 uint32_t crc32(const void* data, size_t size, uint32_t crc) {
@@ -97,6 +199,8 @@ CheckpointBlob decode_checkpoint(const std::string& bytes, const std::string& pa
     throw std::runtime_error("checkpoint '" + path + "': " + what);
   };
   if (bytes.empty()) fail("file is empty");
+  if (bytes.size() >= 4 && std::memcmp(bytes.data(), "PK\x03\x04", 4) == 0)
+    fail("this is a TorchScript export, not a checkpoint (give it as --model to exac evaluate or exac act)");
   if (bytes.size() < sizeof(kMagic) || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
     fail("not an exac checkpoint (bad magic bytes)");
   constexpr size_t kFixed = sizeof(kMagic) + 4 + 8;

@@ -13,6 +13,42 @@ std::string read_file(const std::string& path);
 
 uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
 
+// ---- Output paths never destroy what a user saved (docs/reliability.md) ----
+
+// True when path is a regular file that starts with the checkpoint magic.
+bool is_exac_checkpoint(const std::string& path);
+// The files of a run directory (config.toml, metrics.csv, ..., latest.pt).
+bool is_run_file_name(const std::string& name);
+// Checks an output file given by `flag` (for example "--out") before a
+// command writes it. Throws io::UsageError when path is a directory, an exac
+// checkpoint, a config.toml, a file of a run directory, or any other
+// existing file unless force is set.
+void check_output_file(const std::string& path, const std::string& flag, bool force);
+// The same for a file a command appends to: any file but a directory, an
+// exac checkpoint or a file of a run directory.
+void check_append_file(const std::string& path, const std::string& flag);
+
+// An exclusive advisory lock (flock) on DIR/.exac.lock, held while the object
+// lives and released by the kernel if the process dies. Creates DIR if it
+// does not exist. Throws std::runtime_error naming DIR and the holder's pid
+// when another process holds it.
+class DirectoryLock {
+ public:
+  explicit DirectoryLock(const std::string& dir);
+  ~DirectoryLock();
+  DirectoryLock(const DirectoryLock&) = delete;
+  DirectoryLock& operator=(const DirectoryLock&) = delete;
+  bool created_directory() const { return created_; }
+
+ private:
+  int fd_ = -1;
+  bool created_ = false;
+};
+
+// Moves the finished directory `staged` to `target`, replacing an earlier
+// `target` whole (renamed aside first, removed only after the swap).
+void replace_directory(const std::string& staged, const std::string& target);
+
 inline constexpr uint32_t kCheckpointFormatVersion = 1;
 
 // Checkpoint container, all integers little-endian:

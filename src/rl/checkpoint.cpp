@@ -20,7 +20,7 @@ std::string shape_text(const std::vector<int64_t>& shape) {
 models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& env) {
   models::ModelSpec s;
   s.kind = config.model.kind;
-  s.observation_size = env.options.mask_velocity ? 2 : 4;
+  s.observation_size = envs::observation_size(env);
   s.num_actions = envs::kNumActions;
   s.hidden = config.model.hidden;
   s.layers = config.model.layers;

@@ -20,7 +20,8 @@ class Replicas {
  public:
   // count replicas of model (update_threads - 1), replica k's dropout seeded
   // dropout_seed + 7919 k (CPU only: CUDA dropout uses CUDA's generator).
-  void build(models::ActorCriticImpl& model, int64_t count, uint64_t dropout_seed, const torch::Device& device);
+  void build(models::ActorCriticImpl& model, int64_t count, uint64_t dropout_seed,
+             const torch::Device& device);
   size_t size() const { return replicas_.size(); }
   bool empty() const { return replicas_.empty(); }
   models::ActorCriticImpl& operator[](size_t k) { return *replicas_[k]; }

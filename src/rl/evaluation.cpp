@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+
 #include "src/io/config.hpp"
 #include "src/rl/checkpoint.hpp"
 #include "src/rl/play.hpp"
@@ -12,6 +14,8 @@ envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationR
                                  int64_t observation_size) {
   if (request.episodes <= 0)
     throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
+  if (request.seed > kMaxEpisodeSeed - static_cast<uint64_t>(request.episodes))
+    throw io::UsageError("--seed + --episodes must stay within " + std::to_string(kMaxEpisodeSeed));
   envs::EnvSettings env = own;
   if (!request.env_name.empty() || !request.env_overrides.empty()) {
     // Options apply on top of the model's own environment, or of the
@@ -26,11 +30,19 @@ envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationR
       throw io::UsageError(e.what());
     }
   }
-  const int f = envs::CartPole(env.options).observation_size();
+  const int f = envs::observation_size(env);
   if (f != observation_size)
     throw io::UsageError("environment " + env.name + " gives " + std::to_string(f) +
                          " observations, the model expects " + std::to_string(observation_size));
   return env;
+}
+
+std::function<void(const StepView&)> progress_observer(const EvaluationRequest& request) {
+  if (!request.progress) return {};
+  return [&request](const StepView& v) {
+    const auto done = std::count(v.done.begin(), v.done.end(), uint8_t{1});
+    request.progress(v.first_episode + done, request.episodes);
+  };
 }
 
 EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const EvaluationRequest& request) {
@@ -40,7 +52,8 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
   const torch::Device device(torch::kCPU);
   const auto rewards =
       play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env, request.episodes,
-                    request.seed, request.sample, request.seed ^ kSamplingStream, device);
+                    request.seed, request.sample, request.seed ^ kSamplingStream, device, progress_observer(request));
+  if (request.progress) request.progress(request.episodes, request.episodes);
   return {env.name, rewards};
 }
 

@@ -2,6 +2,7 @@
 // Evaluating a saved checkpoint on unseen episodes. No LibTorch in this
 // header, so that the command-line tools compile quickly.
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -17,7 +18,13 @@ struct EvaluationRequest {
   int64_t episodes = 100;
   uint64_t seed = kEvaluateSeed;  // episode i is seeded seed + i
   bool sample = false;            // sample actions instead of the greedy argmax
+  // Called as episodes finish (often: throttle it): finished so far, of episodes.
+  std::function<void(int64_t finished, int64_t episodes)> progress;
 };
+
+// The step observer that turns play_episodes' steps into progress calls.
+struct StepView;
+std::function<void(const StepView&)> progress_observer(const EvaluationRequest& request);
 
 struct EvaluationResult {
   std::string env_name;

@@ -21,7 +21,8 @@ Learner::Learner(const io::Config& config, const models::ModelSpec& spec, const 
   model_->train();
   dropout_generator_ = at::detail::createCPUGenerator(dropout_seed_);
   if (!device_.is_cuda()) model_->set_generator(dropout_generator_);  // CUDA dropout uses CUDA's generator
-  optimizer_ = std::make_unique<torch::optim::Adam>(model_->parameters(), torch::optim::AdamOptions(cfg_.train.lr));
+  optimizer_ =
+      std::make_unique<torch::optim::Adam>(model_->parameters(), torch::optim::AdamOptions(cfg_.train.lr));
   rebuild_replicas();
 }
 
@@ -29,7 +30,8 @@ void Learner::adopt(std::shared_ptr<models::ActorCriticImpl> model) {
   model_ = std::move(model);
   model_->to(device_);
   model_->train();
-  optimizer_ = std::make_unique<torch::optim::Adam>(model_->parameters(), torch::optim::AdamOptions(cfg_.train.lr));
+  optimizer_ =
+      std::make_unique<torch::optim::Adam>(model_->parameters(), torch::optim::AdamOptions(cfg_.train.lr));
 }
 
 void Learner::rebuild_replicas() {
@@ -50,7 +52,8 @@ LossTerms Learner::backward_part(models::ActorCriticImpl& net, const Minibatch& 
   LossTerms active;
   {
     AutocastScope autocast(cfg_.train.amp, device_);
-    const LossSettings settings{algorithm_ == io::Algorithm::kPpo, cfg_.train.clip_value, cfg_.train.clip_eps};
+    const LossSettings settings{algorithm_ == io::Algorithm::kPpo, cfg_.train.clip_value,
+                                cfg_.train.clip_eps};
     active = loss_terms(net.forward(batch.windows, batch.masks), batch, settings);
     loss = weighted_loss(active, vc, ec);
     // The inactive path learns from every rollout too, off-policy: one pass
@@ -58,7 +61,8 @@ LossTerms Learner::backward_part(models::ActorCriticImpl& net, const Minibatch& 
     // probabilities, i.e. clipped importance weights, so switching to it can help.
     if (with_inactive) {
       const LossSettings off_policy{true, cfg_.train.clip_value, cfg_.train.clip_eps};
-      const LossTerms t = loss_terms(net.forward_mode(batch.windows, batch.masks, inactive), batch, off_policy);
+      const LossTerms t =
+          loss_terms(net.forward_mode(batch.windows, batch.masks, inactive), batch, off_policy);
       loss = loss + t.policy + vc * t.value - ec * t.entropy;
     }
   }
@@ -96,7 +100,8 @@ UpdateRecord Learner::update(Rollout& rollout, envs::Rng& rng) {
     for (int64_t b = 0; b < batches; ++b) {
       const int64_t lo = b * rows / batches, hi = (b + 1) * rows / batches;
       const Minibatch batch =
-          batches > 1 ? all.select(torch::from_blob(order.data() + lo, {hi - lo}, torch::kInt64).to(device_)) : all;
+          batches > 1 ? all.select(torch::from_blob(order.data() + lo, {hi - lo}, torch::kInt64).to(device_))
+                      : all;
       const bool with_inactive = train_inactive && epoch == 0;
       const int64_t parts = std::min<int64_t>(1 + static_cast<int64_t>(replicas_.size()), hi - lo);
       optimizer_->zero_grad();

@@ -26,13 +26,15 @@ void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng
 
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
-                                  uint64_t sample_seed, const torch::Device& device) {
+                                  uint64_t sample_seed, const torch::Device& device, const StepFn& on_step) {
   const bool was_training = model.is_training();
   model.eval();
   c10::InferenceMode inference;
-  auto policy = [&model](const torch::Tensor& x, const torch::Tensor& m) { return model.forward(x, m).logits; };
+  auto policy = [&model](const torch::Tensor& x, const torch::Tensor& m) {
+    return model.forward(x, m).logits;
+  };
   auto rewards = play_episodes(policy, model.window_length(), model.spec().num_actions, normalizer, env,
-                               episodes, seed, sample, sample_seed, device);
+                               episodes, seed, sample, sample_seed, device, on_step);
   if (was_training) model.train();
   return rewards;
 }
@@ -45,7 +47,7 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
   std::vector<double> rewards(episodes, 0.0);
   envs::Rng rng(sample_seed);
   const int t = static_cast<int>(window_length);
-  const int f = envs::CartPole(env.options).observation_size();
+  const int f = envs::observation_size(env);
   for (int64_t first = 0; first < episodes; first += kChunk) {
     const int b = static_cast<int>(std::min(kChunk, episodes - first));
     std::vector<envs::CartPole> pool;

@@ -41,7 +41,7 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
 // several threads on distinct models.
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
-                                  uint64_t sample_seed, const torch::Device& device);
+                                  uint64_t sample_seed, const torch::Device& device, const StepFn& on_step = {});
 
 // Samples one action per row of probs [B, A] (CPU, contiguous float) with u ~ U[0,1).
 void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out);

@@ -11,8 +11,9 @@
 namespace exac::rl {
 
 Minibatch Minibatch::slice(int64_t start, int64_t length) const {
-  return {windows.narrow(0, start, length), masks.narrow(0, start, length),     actions.narrow(0, start, length),
-          advantages.narrow(0, start, length), returns.narrow(0, start, length), logp.narrow(0, start, length),
+  return {windows.narrow(0, start, length), masks.narrow(0, start, length),
+          actions.narrow(0, start, length), advantages.narrow(0, start, length),
+          returns.narrow(0, start, length), logp.narrow(0, start, length),
           values.narrow(0, start, length)};
 }
 
@@ -90,9 +91,11 @@ void RolloutCollector::peek_values(models::ActorCriticImpl& model, const torch::
   for (int j = 0; j < m; ++j) {
     const int i = envs_to_peek[j];
     prepare(obs(i), normalised.data(), 1, /*update_stats=*/false);
-    obs_window_.peek(i, normalised.data(), peek_w_.data() + j * wf, peek_m_.data() + static_cast<size_t>(j) * window_);
+    obs_window_.peek(i, normalised.data(), peek_w_.data() + j * wf,
+                     peek_m_.data() + static_cast<size_t>(j) * window_);
   }
-  const torch::Tensor v = forward(model, device, peek_w_.data(), peek_m_.data(), m).value.to(torch::kCPU).contiguous();
+  const torch::Tensor v =
+      forward(model, device, peek_w_.data(), peek_m_.data(), m).value.to(torch::kCPU).contiguous();
   std::copy(v.data_ptr<float>(), v.data_ptr<float>() + m, values_out);
 }
 
@@ -151,7 +154,8 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
     }
     if (!truncated_envs.empty()) {
       // Bootstrap truncated episodes from V(final observation), never terminated ones.
-      peek_values(model, device, truncated_envs, [this](int i) { return venv_.final_observation(i); }, boot.data());
+      peek_values(
+          model, device, truncated_envs, [this](int i) { return venv_.final_observation(i); }, boot.data());
       for (size_t j = 0; j < truncated_envs.size(); ++j) out.next_values[t * n + truncated_envs[j]] = boot[j];
     }
     for (int i = 0; i < n; ++i)
@@ -169,7 +173,8 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
   std::vector<int> all(n);
   for (int i = 0; i < n; ++i) all[i] = i;
   const float* obs = venv_.observations();
-  peek_values(model, device, all, [obs, f](int i) { return obs + static_cast<size_t>(i) * f; }, boot.data());
+  peek_values(
+      model, device, all, [obs, f](int i) { return obs + static_cast<size_t>(i) * f; }, boot.data());
   for (int i = 0; i < n; ++i)
     if (!out.ended[(t - 1) * n + i]) out.next_values[(t - 1) * n + i] = boot[i];
   model.train();

@@ -92,8 +92,9 @@ class RolloutCollector {
                                float* masks, int64_t rows) const;
   void prepare(const float* raw, float* out, int rows, bool update_stats);
   // V of the window each env would see after `obs`, for the rows in envs_to_peek.
-  void peek_values(models::ActorCriticImpl& model, const torch::Device& device, const std::vector<int>& envs_to_peek,
-                   const std::function<const float*(int)>& obs, float* values_out);
+  void peek_values(models::ActorCriticImpl& model, const torch::Device& device,
+                   const std::vector<int>& envs_to_peek, const std::function<const float*(int)>& obs,
+                   float* values_out);
 
   bool normalize_;
   int num_envs_, window_, features_;

@@ -49,8 +49,14 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
                            dir_ + " or choose another --out");
     fs::create_directories(dir_, ec);
     if (ec) throw std::runtime_error("cannot create run directory '" + dir_ + "': " + ec.message());
-    io::write_file_atomic(path("config.toml"), io::to_toml(trainer.config()));
   }
+  // Temporary files of a process that died while writing (write_file_atomic's
+  // NAME.tmp.PID): the caller holds the directory's lock, so none is live.
+  if (resuming)
+    for (const auto& entry : fs::directory_iterator(dir_, ec))
+      if (entry.path().filename().string().find(".tmp.") != std::string::npos) fs::remove(entry.path(), ec);
+  // A resumed run may have a new target (--episodes): config.toml says it.
+  io::write_file_atomic(path("config.toml"), io::to_toml(trainer.config()));
   const Progress p = trainer.progress();
   with_mode_ = !p.mode.empty() && trainer.config().model.kind == "model4";
   const std::string metrics_header = std::string(kMetricsHeader) + (with_mode_ ? ",mode" : "");

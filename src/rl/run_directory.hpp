@@ -12,7 +12,9 @@ namespace exac::rl {
 class RunDirectory : public TrainerSink {
  public:
   // Fresh run: creates dir; refuses one that already holds a run.
-  // Resumed run: cuts the CSV files back to what the checkpoint counted.
+  // Resumed run: cuts the CSV files back to what the checkpoint counted and
+  // removes temporary files a killed process left. The caller holds the
+  // directory's lock (io::DirectoryLock).
   RunDirectory(std::string dir, const Trainer& trainer, bool resuming);
 
   void on_episode(const EpisodeRecord& r) override;

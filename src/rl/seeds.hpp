@@ -16,6 +16,10 @@ inline constexpr uint64_t kEvaluateSeed = 1000000;
 // `exac explain` and `exac saliency`: kExplainSeed + i.
 inline constexpr uint64_t kExplainSeed = 2000000;
 
+// Episode seeds a user gives (exac evaluate, explain) are at most this, so
+// that seed + i never wraps around onto training seeds.
+inline constexpr uint64_t kMaxEpisodeSeed = uint64_t{1} << 48;
+
 // Generators derived from a seed by xor, so that they never share a stream.
 inline constexpr uint64_t kSamplingStream = 0x5eed5a3b1e000000ULL;  // action sampling and shuffling
 inline constexpr uint64_t kDropoutStream = 0xd20b0a7ULL;            // dropout masks

@@ -75,7 +75,8 @@ struct Trainer::Impl {
   void finish_episode(double reward, int64_t length) {
     auto& p = counters.progress;
     ++p.episodes;
-    const EpisodeRecord rec{p.episodes, collector.env_steps(), reward, length, wall(), learner.model().mode()};
+    const EpisodeRecord rec{p.episodes, collector.env_steps(), reward, length,
+                            wall(),     learner.model().mode()};
     counters.recent.push_back(reward);
     if (counters.recent.size() > kRecentEpisodes) counters.recent.pop_front();
     for (auto* s : sinks) s->on_episode(rec);
@@ -84,10 +85,11 @@ struct Trainer::Impl {
   UpdateRecord iterate() {
     const bool episodic = algorithm == io::Algorithm::kEpisodic;
     const int64_t max_steps = episodic ? env.options.max_episode_steps : cfg.train.n_steps;
-    collector.collect(learner.model(), learner.device(), max_steps, /*until_first_env_ends=*/episodic, rng, rollout,
-                      [this](double reward, int64_t length) { finish_episode(reward, length); });
+    collector.collect(learner.model(), learner.device(), max_steps, /*until_first_env_ends=*/episodic, rng,
+                      rollout, [this](double reward, int64_t length) { finish_episode(reward, length); });
     const double lambda = episodic ? 1.0 : cfg.train.gae_lambda;  // episodic: eq. 22, R_t - V(s_t)
-    const double explained = compute_advantages(rollout, cfg.train.gamma, lambda, cfg.train.normalize_advantages);
+    const double explained =
+        compute_advantages(rollout, cfg.train.gamma, lambda, cfg.train.normalize_advantages);
     UpdateRecord rec = learner.update(rollout, rng);
     rec.update = ++counters.progress.updates;
     rec.env_steps = collector.env_steps();
@@ -124,12 +126,13 @@ struct Trainer::Impl {
     const envs::RunningNormalizer frozen = live ? *live : envs::RunningNormalizer();
     const ModeSwitcher switcher(cfg.train.switch_threshold, cfg.train.switch_episodes,
                                 kSwitchSeedBase + static_cast<uint64_t>(cfg.train.seed) * 1000);
-    const SwitchRecord rec = switcher.compare(
-        counters.progress.episodes, current, other, [&](const std::string& mode, uint64_t first, int64_t count) {
-          const auto r = play_episodes(*copies.at(mode), live ? &frozen : nullptr, env, count, first, false, 0,
-                                       torch::Device(torch::kCPU));
-          return std::accumulate(r.begin(), r.end(), 0.0) / static_cast<double>(r.size());
-        });
+    const SwitchRecord rec =
+        switcher.compare(counters.progress.episodes, current, other,
+                         [&](const std::string& mode, uint64_t first, int64_t count) {
+                           const auto r = play_episodes(*copies.at(mode), live ? &frozen : nullptr, env,
+                                                        count, first, false, 0, torch::Device(torch::kCPU));
+                           return std::accumulate(r.begin(), r.end(), 0.0) / static_cast<double>(r.size());
+                         });
     ++counters.progress.comparisons;
     if (rec.switched) {
       model.set_mode(other);

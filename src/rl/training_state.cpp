@@ -12,7 +12,8 @@ namespace exac::rl {
 namespace {
 
 nlohmann::json rng_to_json(const envs::Rng::State& s) {
-  return {{"s", std::vector<uint64_t>(s.s.begin(), s.s.end())}, {"has_spare", s.has_spare}, {"spare", s.spare}};
+  return {
+      {"s", std::vector<uint64_t>(s.s.begin(), s.s.end())}, {"has_spare", s.has_spare}, {"spare", s.spare}};
 }
 
 envs::Rng::State rng_from_json(const nlohmann::json& j) {
@@ -68,7 +69,8 @@ RolloutCollector::State collector_from_json(const nlohmann::json& h, const Loade
   for (const auto& e : h.at("envs")) {
     envs::CartPole::State st;
     const auto phys = e.at("physical").get<std::vector<double>>();
-    if (phys.size() != st.physical.size()) throw std::invalid_argument("env state must have 4 physical values");
+    if (phys.size() != st.physical.size())
+      throw std::invalid_argument("env state must have 4 physical values");
     std::copy(phys.begin(), phys.end(), st.physical.begin());
     st.steps = e.at("steps");
     st.episodes = e.at("episodes");
@@ -126,7 +128,8 @@ void save_training_state(const std::string& path, const TrainingParts& parts) {
   archive.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
   archive.write("dropout_rng", learner.dropout_generator().get_state());
   const auto& gens = learner.replicas().generators();
-  for (size_t k = 0; k < gens.size(); ++k) archive.write("dropout_rng_" + std::to_string(k + 1), gens[k].get_state());
+  for (size_t k = 0; k < gens.size(); ++k)
+    archive.write("dropout_rng_" + std::to_string(k + 1), gens[k].get_state());
   std::ostringstream payload;
   archive.save_to(payload);
   io::write_file_atomic(path, io::encode_checkpoint({h.dump(), payload.str()}));
@@ -134,7 +137,9 @@ void save_training_state(const std::string& path, const TrainingParts& parts) {
 
 void restore_training_state(LoadedCheckpoint& ck, Learner& learner, RolloutCollector& collector,
                             TrainerCounters& counters, envs::Rng& rng) {
-  auto fail = [&](const std::string& what) { throw std::runtime_error("checkpoint '" + ck.path + "': " + what); };
+  auto fail = [&](const std::string& what) {
+    throw std::runtime_error("checkpoint '" + ck.path + "': " + what);
+  };
   // The order matters for an exact resume: replicas are copied (which draws
   // from the global generator) after that generator is restored.
   try {

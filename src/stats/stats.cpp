@@ -8,6 +8,8 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "envs/rng.hpp"
+
 namespace exac::stats {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -126,6 +128,40 @@ Comparison compare(const std::vector<double>& a, const std::vector<double>& b) {
   c.welch_t = welch_t_test(a, b);
   c.mann_whitney = mann_whitney_u(a, b);
   return c;
+}
+
+std::vector<double> moving_average(const std::vector<double>& x, size_t w) {
+  std::vector<double> out(x.size());
+  double sum = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    sum += x[i];
+    if (i >= w) sum -= x[i - w];
+    out[i] = sum / static_cast<double>(std::min(i + 1, w));
+  }
+  return out;
+}
+
+int64_t convergence_episode(const std::vector<double>& rewards) {
+  const auto ma = moving_average(rewards, 20);
+  if (ma.empty()) return 0;
+  const double final = ma.back();
+  size_t k = ma.size();
+  while (k > 0 && std::abs(ma[k - 1] - final) <= 0.05 * std::abs(final)) --k;
+  return static_cast<int64_t>(k + 1);
+}
+
+Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, envs::Rng& rng) {
+  if (x.empty() || resamples <= 0) throw std::invalid_argument("bootstrap of an empty sample");
+  std::vector<double> means(static_cast<size_t>(resamples));
+  for (auto& m : means) {
+    double sum = 0;
+    for (size_t k = 0; k < x.size(); ++k)
+      sum += x[static_cast<size_t>(rng.uniform() * static_cast<double>(x.size()))];
+    m = sum / static_cast<double>(x.size());
+  }
+  std::sort(means.begin(), means.end());
+  return {means[static_cast<size_t>(0.025 * (means.size() - 1))],
+          means[static_cast<size_t>(0.975 * (means.size() - 1))]};
 }
 
 }  // namespace exac::stats

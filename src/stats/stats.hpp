@@ -12,7 +12,12 @@
 //                (scipy.stats.mannwhitneyu(a, b, method="asymptotic"))
 // Distribution functions come from Boost.Math.
 #include <cstddef>
+#include <cstdint>
 #include <vector>
+
+namespace exac::envs {
+class Rng;
+}
 
 namespace exac::stats {
 
@@ -46,5 +51,19 @@ struct Comparison {
   TestResult welch_t, mann_whitney;
 };
 Comparison compare(const std::vector<double>& a, const std::vector<double>& b);
+
+// ---- learning curves ----
+// Trailing moving average over up to w values: out[i] = mean(x[max(0, i-w+1) .. i]).
+std::vector<double> moving_average(const std::vector<double>& x, size_t w);
+// The first episode (1-based) after which the 20-episode moving average of
+// rewards stays within 5% of its final value (0 for no episodes).
+int64_t convergence_episode(const std::vector<double>& rewards);
+
+// Percentile bootstrap of the mean: `resamples` means of x resampled with
+// replacement by rng (uniform draws), and their 2.5th and 97.5th percentiles.
+struct Interval {
+  double low = 0, high = 0;
+};
+Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, envs::Rng& rng);
 
 }  // namespace exac::stats

@@ -1,0 +1,169 @@
+#include "src/explain/report_parts.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "src/io/files.hpp"
+
+namespace exac::explain {
+
+std::string num(double v, int digits) {
+  if (!std::isfinite(v)) return "nan";
+  return fmt::format("{:.{}g}", v, digits);
+}
+
+std::string pct(double share) { return fmt::format("{:.0f}%", 100.0 * share); }
+
+std::string html_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '<')
+      o += "&lt;";
+    else if (c == '>')
+      o += "&gt;";
+    else if (c == '&')
+      o += "&amp;";
+    else if (c == '"')
+      o += "&quot;";
+    else
+      o += c;
+  }
+  return o;
+}
+
+std::string html_attribute(const std::string& s) {
+  std::string o;
+  for (char c : html_escape(s)) o += c == '\'' ? std::string("&#39;") : std::string(1, c);
+  return o;
+}
+
+std::string argmax_name(const std::vector<std::string>& names, const std::vector<double>& v) {
+  return names[std::max_element(v.begin(), v.end()) - v.begin()];
+}
+
+double correlation(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  const Eigen::VectorXd x = a.array() - a.mean(), y = b.array() - b.mean();
+  const double d = std::sqrt(x.squaredNorm() * y.squaredNorm());
+  return d > 0 ? x.dot(y) / d : 0.0;
+}
+
+Matrix matrix(const std::vector<float>& v, int64_t rows, int64_t cols) {
+  return from_rows(v.data(), rows, cols);
+}
+
+std::pair<int64_t, int64_t> first_episode(const Recording& r) {
+  int64_t end = 0;
+  while (end < r.steps && r.episode[end] == r.episode[0]) ++end;
+  return {0, end};
+}
+
+std::string Table::csv() const {
+  auto line = [](const std::vector<std::string>& r) {
+    std::string s;
+    for (size_t i = 0; i < r.size(); ++i) s += (i ? "," : "") + r[i];
+    return s + "\n";
+  };
+  std::string s = line(header);
+  for (const auto& r : rows) s += line(r);
+  return s;
+}
+
+std::string Table::md() const {
+  auto line = [](const std::vector<std::string>& r) {
+    std::string s = "|";
+    for (const auto& c : r) s += " " + c + " |";
+    return s + "\n";
+  };
+  std::string s = line(header) + "|";
+  for (size_t i = 0; i < header.size(); ++i) s += " --- |";
+  s += "\n";
+  for (const auto& r : rows) s += line(r);
+  return s;
+}
+
+std::string Table::html() const {
+  std::string s = "<div class='table'><table><tr>";
+  for (const auto& h : header) s += "<th>" + html_escape(h) + "</th>";
+  s += "</tr>\n";
+  for (const auto& r : rows) {
+    s += "<tr>";
+    for (const auto& c : r) s += "<td>" + html_escape(c) + "</td>";
+    s += "</tr>\n";
+  }
+  return s + "</table></div>\n";
+}
+
+void Output::write(const std::string& name, const std::string& text) {
+  io::write_file_atomic(dir_ + "/" + name, text);
+  written.push_back(name);
+}
+
+void Output::tables(const std::string& stem, const Table& t, const nlohmann::json& j) {
+  write(stem + ".json", j.dump(1) + "\n");
+  write(stem + ".csv", t.csv());
+  write(stem + ".md", t.md());
+}
+
+std::string steps_csv(const Recording& r) {
+  const int64_t f = r.features, t = r.window, a = r.actions;
+  std::string h = "episode,step";
+  for (const auto& v : r.variables) h += ",obs_" + v;
+  for (const auto& v : r.variables) h += ",norm_" + v;
+  h += ",action";
+  for (int64_t k = 0; k < a; ++k) h += fmt::format(",prob_{}", k);
+  h += ",value";
+  const bool att = !r.actor_temporal.empty();
+  if (att) {
+    for (const char* who : {"actor", "critic"}) {
+      for (int64_t k = 0; k < t; ++k) h += fmt::format(",{}_temporal_{}", who, k);
+      for (const auto& v : r.variables) h += fmt::format(",{}_feature_{}", who, v);
+    }
+  }
+  const std::vector<std::pair<std::string, const std::vector<float>*>> sal = {
+      {"saliency_grad_policy", &r.grad_policy},
+      {"saliency_grad_value", &r.grad_value},
+      {"saliency_ig_policy", &r.ig_policy},
+      {"saliency_ig_value", &r.ig_value}};
+  for (const auto& [name, v] : sal)
+    if (!v->empty())
+      for (const auto& var : r.variables) h += "," + name + "_" + var;
+  for (const auto& [path, hs] : r.hidden)
+    for (int64_t k = 0; k < r.hidden_size.at(path); ++k) h += fmt::format(",hidden_{}_{}", path, k);
+  std::string s = h + "\n";
+  s.reserve(static_cast<size_t>(r.steps) * 800);
+  for (int64_t i = 0; i < r.steps; ++i) {
+    s += fmt::format("{},{}", r.episode[i], r.step[i]);
+    for (int64_t j = 0; j < f; ++j) s += fmt::format(",{:.9g}", r.raw[i * f + j]);
+    for (int64_t j = 0; j < f; ++j) s += fmt::format(",{:.7g}", r.normalized[i * f + j]);
+    s += fmt::format(",{}", r.action[i]);
+    for (int64_t k = 0; k < a; ++k) s += fmt::format(",{:.6g}", r.probs[i * a + k]);
+    s += fmt::format(",{:.6g}", r.value[i]);
+    if (att) {
+      auto add = [&](const std::vector<float>& v, int64_t w) {
+        for (int64_t k = 0; k < w; ++k) s += fmt::format(",{:.5g}", v[i * w + k]);
+      };
+      add(r.actor_temporal, t);
+      add(r.actor_feature, f);
+      add(r.critic_temporal, t);
+      add(r.critic_feature, f);
+    }
+    for (const auto& [name, v] : sal) {
+      if (v->empty()) continue;
+      for (int64_t j = 0; j < f; ++j) {
+        double sum = 0;  // over the window steps
+        for (int64_t k = 0; k < t; ++k) sum += std::abs((*v)[(i * t + k) * f + j]);
+        s += fmt::format(",{:.5g}", sum);
+      }
+    }
+    for (const auto& [path, hs] : r.hidden) {
+      const int64_t w = r.hidden_size.at(path);
+      for (int64_t k = 0; k < w; ++k) s += fmt::format(",{:.5g}", hs[i * w + k]);
+    }
+    s += "\n";
+  }
+  return s;
+}
+
+}  // namespace exac::explain

@@ -1,0 +1,90 @@
+#pragma once
+// Internal to exac explain: the pieces every report section is built from
+// (tables, the output folder, figures, plain-language readings) and the
+// section functions. No LibTorch.
+#include <cstdint>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "src/explain/analysis.hpp"
+#include "src/explain/recorder.hpp"
+#include "src/explain/report.hpp"
+
+namespace exac::explain {
+
+std::string num(double v, int digits = 4);      // %g with `digits` significant digits; "nan" when not finite
+std::string pct(double share);                  // 0.25 -> "25%"
+std::string html_escape(const std::string& s);  // text: < > & "
+std::string html_attribute(const std::string& s);  // a value inside single quotes: also '
+std::string argmax_name(const std::vector<std::string>& names, const std::vector<double>& v);
+double correlation(const Eigen::VectorXd& a, const Eigen::VectorXd& b);  // Pearson's r (0 for a constant)
+Matrix matrix(const std::vector<float>& v, int64_t rows, int64_t cols);  // row-major floats -> Matrix
+std::pair<int64_t, int64_t> first_episode(const Recording& r);           // rows [begin, end) of episode 0
+
+// A table written as CSV, Markdown and HTML.
+struct Table {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::string csv() const;
+  std::string md() const;
+  std::string html() const;
+};
+
+// The output folder: every file written goes through here and is listed.
+class Output {
+ public:
+  explicit Output(std::string dir) : dir_(std::move(dir)) {}
+  void write(const std::string& name, const std::string& text);
+  void tables(const std::string& stem, const Table& t, const nlohmann::json& j);  // stem.json, .csv, .md
+  const std::string& dir() const { return dir_; }
+  std::vector<std::string> written;
+
+ private:
+  std::string dir_;
+};
+
+// One figure: name.gp (and its data) written by a section, name.png rendered at the end.
+struct Figure {
+  std::string name, title, caption;
+  std::vector<std::string> data;  // the data files the script reads
+};
+
+// A section of the report: its heading, plain-language reading, and body in
+// page order (figure names, or "#table" for its table).
+struct Section {
+  std::string key, heading;  // heading empty: shown above the first section
+  std::string reading;
+  std::vector<Figure> figures;
+  std::string table_html;
+  std::vector<std::string> body;
+};
+
+// Every step of the recording, one row each (steps.csv).
+std::string steps_csv(const Recording& r);
+
+// The states' PCA, shared by the PCA, hidden-state and cluster sections.
+struct StatesPca {
+  Matrix states;  // [steps, F] raw observations
+  Pca pca;        // standardised
+};
+
+Section saliency_section(const Recording& r, const ExplainOptions& o, Output& out);
+Section attention_section(const Recording& r, Output& out);  // empty key: the model has no attention
+Section pca_section(const Recording& r, const StatesPca& s, Output& out);
+Section hidden_section(const Recording& r, const StatesPca& s, Output& out);  // empty key: no hidden states
+Section clusters_section(const Recording& r, const StatesPca& s, const ExplainOptions& o, Output& out,
+                         const std::function<void(const std::string&)>& progress);
+// From the run's metrics.csv beside the checkpoint; empty key when there is none.
+Section learning_section(const std::string& checkpoint, Output& out);
+
+struct PageInfo {
+  std::string checkpoint, model_kind, mode, env_name;
+};
+// report.html: the page and its style sheet, from the sections in order.
+std::string report_page(const PageInfo& info, const std::vector<Section>& sections,
+                        const std::vector<std::string>& unrendered);
+
+}  // namespace exac::explain

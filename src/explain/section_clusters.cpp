@@ -1,0 +1,147 @@
+// Report section "Kinds of situations": t-SNE (eq. 27) and k-means cluster
+// statistics (the paper's tables 6 and 8).
+#include <fmt/format.h>
+
+#include <tuple>
+
+#include "src/explain/report_parts.hpp"
+#include "src/io/figure_scripts.hpp"
+
+namespace exac::explain {
+namespace {
+
+using nlohmann::json;
+
+struct ClusterView {
+  std::string name;  // pca | tsne
+  const Matrix* embedding;
+  const KMeans* km;
+};
+
+// Table rows, JSON and (for t-SNE) the sentences of one clustering.
+json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, int k, Table& tab,
+                  std::string& sentences) {
+  const int64_t n = r.steps, f = r.features;
+  const Pca& sp = s.pca;
+  json arr = json::array();
+  for (const auto& c : cluster_stats(s.states, v.km->labels, k)) {
+    double right = 0, value = 0;
+    for (int64_t i = 0; i < n; ++i)
+      if (v.km->labels[i] == c.cluster) {
+        right += r.action[i] == 1;
+        value += r.value[i];
+      }
+    const double size = std::max<double>(1.0, static_cast<double>(c.size));
+    std::vector<std::string> row = {
+        v.name == "pca" ? "PCA" : "t-SNE",       std::to_string(c.cluster), std::to_string(c.size),
+        num(c.size / static_cast<double>(n), 3), num(right / size, 3),      num(value / size, 4)};
+    for (double m : c.mean) row.push_back(num(m, 3));
+    for (double sdv : c.std) row.push_back(num(sdv, 3));
+    tab.rows.push_back(row);
+    arr.push_back({{"cluster", c.cluster},
+                   {"steps", c.size},
+                   {"share", c.size / static_cast<double>(n)},
+                   {"action1_share", right / size},
+                   {"mean_value", value / size},
+                   {"mean", c.mean},
+                   {"std", c.std}});
+    if (v.name != "tsne") continue;
+    // The variable that most sets this cluster apart, in units of the overall spread.
+    int64_t best = 0;
+    double dev = -1;
+    for (int64_t j = 0; j < f; ++j) {
+      const double d = std::abs(c.mean[j] - sp.mean[j]) / sp.scale[j];
+      if (d > dev) dev = d, best = j;
+    }
+    sentences += fmt::format(
+        "cluster {} ({} of steps) stands out by {} {} (mean {:.3g} against {:.3g} overall) and pushes right "
+        "in {} of "
+        "its steps; ",
+        c.cluster, pct(c.size / static_cast<double>(n)), c.mean[best] > sp.mean[best] ? "higher" : "lower",
+        r.variables[best], c.mean[best], sp.mean[best], pct(right / size));
+  }
+  return {{"clusters", arr}, {"inertia", v.km->inertia}};
+}
+
+Figure cluster_figure(const Recording& r, const StatesPca& s, const ClusterView& v, int k, double kl,
+                      Output& out) {
+  const int64_t n = r.steps;
+  const Matrix& emb = *v.embedding;
+  std::string dat = "# x y cluster episode step\n";
+  for (int64_t i = 0; i < n; ++i)
+    dat += fmt::format("{} {} {} {} {}\n", emb(i, 0), emb.cols() > 1 ? emb(i, 1) : 0.0, v.km->labels[i],
+                       r.episode[i], r.step[i]);
+  out.write(v.name + "_clusters.dat", dat);
+  std::string plots;
+  for (int c = 0; c < k; ++c)
+    plots += fmt::format(
+        "{}'{}_clusters.dat' using ($3=={} ? $1 : 1/0):2 with points pt 7 ps 0.4 lc {} title 'cluster {}'",
+        c ? ", " : "", v.name, c, c + 1, c);
+  const bool is_pca = v.name == "pca";
+  const auto& ratio = s.pca.explained_variance_ratio;
+  const std::string labels =
+      is_pca ? fmt::format(
+                   "set xlabel 'PC1 ({})'\nset ylabel 'PC2 ({})'\nset title 'States on their first two "
+                   "principal components, coloured by k-means cluster'\n",
+                   pct(ratio[0]), r.features > 1 ? pct(ratio[1]) : "")
+             : fmt::format(
+                   "set xlabel 't-SNE 1'\nset ylabel 't-SNE 2'\nset title 't-SNE of the states (KL {:.3f}), "
+                   "coloured by k-means cluster'\n",
+                   kl);
+  out.write(v.name + "_clusters.gp", io::figure_script("clusters", v.name + "_clusters", 800, 650,
+                                                       {{"labels", labels}, {"plots", plots}}));
+  return {v.name + "_clusters",
+          is_pca ? "PCA of states" : "t-SNE of states",
+          is_pca
+              ? "Every recorded state on the first two principal components, coloured by its k-means cluster "
+                "(table: clusters, PCA rows)."
+              : "A t-SNE map of the states, coloured by k-means cluster (table: clusters, t-SNE rows).",
+          {v.name + "_clusters.dat"}};
+}
+
+}  // namespace
+
+Section clusters_section(const Recording& r, const StatesPca& s, const ExplainOptions& o, Output& out,
+                         const std::function<void(const std::string&)>& progress) {
+  Section sec{"clusters", "Kinds of situations: t-SNE and clusters", "", {}, "", {"tsne_clusters", "#table"}};
+  const int64_t n = r.steps, f = r.features;
+  progress(fmt::format("t-SNE of {} states ({})", n,
+                       o.tsne_method == "auto" ? (n <= 2000 ? "exact" : "Barnes-Hut") : o.tsne_method));
+  TsneOptions to;
+  to.perplexity = std::min(o.perplexity, (n - 1) / 3.0);
+  to.method = o.tsne_method;
+  to.iterations = o.tsne_iterations;
+  to.seed = o.seed;
+  Matrix z = s.states;  // t-SNE of the standardised states (as the PCA)
+  for (int64_t j = 0; j < f; ++j) z.col(j) = (z.col(j).array() - s.pca.mean[j]) / s.pca.scale[j];
+  const Tsne ts = tsne(z, to);
+  progress("k-means clusters");
+  const int k = static_cast<int>(std::min<int64_t>(o.clusters, n));
+  const Matrix pc2 = s.pca.projections.leftCols(std::min<int64_t>(2, f));
+  const KMeans kp = kmeans(pc2, k, o.seed), kt = kmeans(ts.embedding, k, o.seed);
+  Table tab{{"embedding", "cluster", "steps", "share", "action 1 share", "mean value"}, {}};
+  for (const auto& v : r.variables) tab.header.push_back(v + " mean");
+  for (const auto& v : r.variables) tab.header.push_back(v + " std");
+  json j = {{"variables", r.variables},
+            {"k", k},
+            {"tsne",
+             {{"method", ts.method},
+              {"perplexity", to.perplexity},
+              {"iterations", ts.iterations},
+              {"kl_divergence", ts.kl}}}};
+  std::string sentences;
+  const std::vector<ClusterView> views = {{"pca", &pc2, &kp}, {"tsne", &ts.embedding, &kt}};
+  for (const auto& v : views) j[v.name] = cluster_rows(r, s, v, k, tab, sentences);
+  out.tables("clusters", tab, j);
+  sec.table_html = tab.html();
+  if (sentences.size() > 2) sentences.resize(sentences.size() - 2);
+  sec.reading = fmt::format(
+      "t-SNE ({}, perplexity {:.0f}, {} iterations) reached a KL divergence of {:.3f}. k-means with k = {} "
+      "on the "
+      "t-SNE map: {}.",
+      ts.method == "exact" ? "exact" : "Barnes-Hut", to.perplexity, ts.iterations, ts.kl, k, sentences);
+  for (const auto& v : views) sec.figures.push_back(cluster_figure(r, s, v, k, ts.kl, out));
+  return sec;
+}
+
+}  // namespace exac::explain

@@ -1,0 +1,104 @@
+// Report section "Which inputs matter": saliency per variable (eq. 25) and over the window.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "src/explain/report_parts.hpp"
+#include "src/io/figure_scripts.hpp"
+
+namespace exac::explain {
+namespace {
+
+using nlohmann::json;
+
+// Mean |gradient| of the policy per window step and variable: [T * F], row k = step k.
+std::vector<double> window_heat(const Recording& r) {
+  const int64_t n = r.steps, tf = r.window * r.features;
+  std::vector<double> heat(tf, 0.0);
+  for (int64_t i = 0; i < n; ++i)
+    for (int64_t k = 0; k < tf; ++k) heat[k] += std::abs(r.grad_policy[i * tf + k]) / n;
+  return heat;
+}
+
+void heatmap_figure(const Recording& r, Section& s, Output& out) {
+  const int64_t t = r.window, f = r.features;
+  const auto heat = window_heat(r);
+  std::string hm = "# rows: window step (0 oldest), columns: variables; mean |d log pi(a*) / d input|\n";
+  double newest = 0, total = 0;
+  for (int64_t k = 0; k < t; ++k) {
+    for (int64_t j = 0; j < f; ++j) {
+      hm += fmt::format("{}{}", j ? " " : "", heat[k * f + j]);
+      total += heat[k * f + j];
+      if (k == t - 1) newest += heat[k * f + j];
+    }
+    hm += "\n";
+  }
+  out.write("saliency_heatmap.dat", hm);
+  std::string xt;
+  for (int64_t j = 0; j < f; ++j) xt += fmt::format("{}'{}' {}", j ? ", " : "", r.variables[j], j);
+  out.write("saliency_heatmap.gp", io::figure_script("saliency_heatmap", "saliency_heatmap", 800, 520,
+                                                     {{"xtics", xt},
+                                                      {"newest", std::to_string(t - 1)},
+                                                      {"xmax", fmt::format("{}", f - 0.5)},
+                                                      {"ymax", fmt::format("{}", t - 0.5)}}));
+  s.figures.push_back(
+      {"saliency_heatmap",
+       "Saliency over the window",
+       "Mean absolute gradient of the chosen action's log-probability with respect to each input "
+       "of the window: which past steps and which variables the decision reads.",
+       {"saliency_heatmap.dat"}});
+  if (t > 1)
+    s.reading += fmt::format(
+        " {} of the policy's gradient falls on the newest observation, {} on the {} earlier ones.",
+        pct(newest / std::max(total, 1e-300)), pct(1 - newest / std::max(total, 1e-300)), t - 1);
+}
+
+}  // namespace
+
+Section saliency_section(const Recording& r, const ExplainOptions& o, Output& out) {
+  Section s{"saliency", "Which inputs matter: saliency",
+            "",         {},
+            "",         {"saliency_bars", "#table", "saliency_heatmap"}};
+  const auto& vars = r.variables;
+  const auto sal = saliency_table(r);
+  Table tab{{"variable", "policy (gradient)", "value (gradient)", "policy (integrated gradients)",
+             "value (integrated gradients)"},
+            {}};
+  std::vector<double> gp, gv, ip, iv;
+  std::string dat = "# variable policy_grad value_grad policy_ig value_ig (shares)\n";
+  for (const auto& row : sal) {
+    tab.rows.push_back({row.variable, num(row.grad_policy, 3), num(row.grad_value, 3), num(row.ig_policy, 3),
+                        num(row.ig_value, 3)});
+    gp.push_back(row.grad_policy);
+    gv.push_back(row.grad_value);
+    ip.push_back(row.ig_policy);
+    iv.push_back(row.ig_value);
+    dat += fmt::format("{} {} {} {} {}\n", row.variable, row.grad_policy, row.grad_value, row.ig_policy,
+                       row.ig_value);
+  }
+  json j = {{"variables", vars},
+            {"method_notes",
+             "shares of |saliency| summed over window steps, averaged over steps; each column sums to 1"},
+            {"gradient", {{"policy", gp}, {"value", gv}}},
+            {"integrated_gradients",
+             {{"policy", ip}, {"value", iv}, {"steps", o.record.ig_steps}, {"baseline", "zero window"}}}};
+  out.tables("saliency", tab, j);
+  s.table_html = tab.html();
+  out.write("saliency_bars.dat", dat);
+  out.write("saliency_bars.gp", io::figure_script("saliency_bars", "saliency_bars", 900, 500));
+  s.figures.push_back({"saliency_bars",
+                       "Saliency per variable",
+                       "Share of each state variable in the saliency of the chosen action's log-probability "
+                       "(policy) and of the value, by the absolute gradient and by integrated gradients.",
+                       {"saliency_bars.dat"}});
+  const auto top = std::max_element(gp.begin(), gp.end()) - gp.begin();
+  s.reading = fmt::format(
+      "{} carries {} of the policy's saliency (integrated gradients: {}); the value depends most on {} ({}).",
+      vars[top], pct(gp[top]), pct(ip[top]), argmax_name(vars, gv),
+      pct(*std::max_element(gv.begin(), gv.end())));
+  heatmap_figure(r, s, out);
+  return s;
+}
+
+}  // namespace exac::explain

@@ -1,0 +1,382 @@
+// t-SNE (eq. 27): exact and Barnes-Hut, on scikit-learn's schedule.
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+
+#include "envs/rng.hpp"
+#include "src/common/parallel.hpp"
+#include "src/explain/analysis.hpp"
+
+namespace exac::explain {
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+
+// Runs f(thread, begin, end) over [0, n) on up to `threads` threads (thread < threads).
+template <typename F>
+void parallel_for(int64_t n, int threads, F&& f) {
+  threads = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(threads, n / 256)));
+  if (threads <= 1) {
+    f(0, int64_t{0}, n);
+    return;
+  }
+  const int64_t chunk = (n + threads - 1) / threads;
+  run_parallel(threads, [&](int64_t t) {
+    f(static_cast<int>(t), std::min(n, t * chunk), std::min(n, (t + 1) * chunk));
+  });
+}
+
+// Conditional P_{j|i} for one point from squared distances to its candidates:
+// the Gaussian precision is found by bisection so that the perplexity matches
+// (as scikit-learn's _binary_search_perplexity).
+void conditional_row(const double* d, int64_t m, double perplexity, double* p) {
+  const double target = std::log(perplexity);
+  double beta = 1.0, lo = -std::numeric_limits<double>::infinity(),
+         hi = std::numeric_limits<double>::infinity();
+  for (int step = 0; step < 100; ++step) {
+    double sum = 0.0;
+    for (int64_t j = 0; j < m; ++j) sum += p[j] = std::exp(-d[j] * beta);
+    if (sum == 0.0) sum = 1e-8;
+    double sum_dp = 0.0;
+    for (int64_t j = 0; j < m; ++j) {
+      p[j] /= sum;
+      sum_dp += d[j] * p[j];
+    }
+    const double entropy = std::log(sum) + beta * sum_dp;
+    const double diff = entropy - target;
+    if (std::abs(diff) <= 1e-5) break;
+    if (diff > 0) {
+      lo = beta;
+      beta = hi == std::numeric_limits<double>::infinity() ? beta * 2.0 : (beta + hi) / 2.0;
+    } else {
+      hi = beta;
+      beta = lo == -std::numeric_limits<double>::infinity() ? beta / 2.0 : (beta + lo) / 2.0;
+    }
+  }
+}
+
+// Symmetric joint probabilities in compressed rows (Barnes-Hut: k nearest neighbours).
+struct SparseP {
+  std::vector<int64_t> row;  // n + 1 offsets
+  std::vector<int32_t> col;
+  std::vector<double> val;
+};
+
+SparseP sparse_affinities(const Matrix& x, double perplexity, int threads) {
+  const int64_t n = x.rows();
+  const int64_t k = std::min<int64_t>(n - 1, static_cast<int64_t>(3.0 * perplexity + 1.0));
+  std::vector<int32_t> nn(n * k);
+  std::vector<double> cond(n * k);
+  parallel_for(n, threads, [&](int, int64_t begin, int64_t end) {
+    constexpr int64_t kBlock = 512;
+    std::vector<int32_t> order(n);
+    std::vector<double> dk(k);
+    for (int64_t b = begin; b < end; b += kBlock) {
+      const int64_t e = std::min(end, b + kBlock);
+      const Matrix d = squared_distances(x, b, e);
+      for (int64_t i = b; i < e; ++i) {
+        const double* di = d.row(i - b).data();
+        std::iota(order.begin(), order.end(), 0);
+        order.erase(order.begin() + i);  // not itself
+        std::nth_element(order.begin(), order.begin() + (k - 1), order.end(),
+                         [di](int32_t a, int32_t c) { return di[a] < di[c] || (di[a] == di[c] && a < c); });
+        std::sort(order.begin(), order.begin() + k,
+                  [di](int32_t a, int32_t c) { return di[a] < di[c] || (di[a] == di[c] && a < c); });
+        for (int64_t j = 0; j < k; ++j) {
+          nn[i * k + j] = order[j];
+          dk[j] = di[order[j]];
+        }
+        conditional_row(dk.data(), k, perplexity, cond.data() + i * k);
+        order.resize(n);
+      }
+    }
+  });
+  // P = (P + P^T) / sum, merged per row.
+  std::vector<std::vector<std::pair<int32_t, double>>> rows(n);
+  for (int64_t i = 0; i < n; ++i)
+    for (int64_t j = 0; j < k; ++j) {
+      rows[i].push_back({nn[i * k + j], cond[i * k + j]});
+      rows[nn[i * k + j]].push_back({static_cast<int32_t>(i), cond[i * k + j]});
+    }
+  SparseP p;
+  p.row.assign(n + 1, 0);
+  double total = 0.0;
+  for (int64_t i = 0; i < n; ++i) {
+    auto& r = rows[i];
+    std::sort(r.begin(), r.end());
+    for (size_t a = 0; a < r.size();) {
+      size_t b = a;
+      double v = 0.0;
+      while (b < r.size() && r[b].first == r[a].first) v += r[b++].second;
+      p.col.push_back(r[a].first);
+      p.val.push_back(v);
+      total += v;
+      a = b;
+    }
+    p.row[i + 1] = static_cast<int64_t>(p.col.size());
+  }
+  total = std::max(total, kEps);
+  for (double& v : p.val) v /= total;
+  return p;
+}
+
+Matrix dense_affinities(const Matrix& x, double perplexity, int threads) {
+  const int64_t n = x.rows();
+  const Matrix d = squared_distances(x, 0, n);
+  Matrix cond = Matrix::Zero(n, n);
+  parallel_for(n, threads, [&](int, int64_t begin, int64_t end) {
+    std::vector<double> di(n - 1), pi(n - 1);
+    for (int64_t i = begin; i < end; ++i) {
+      for (int64_t j = 0, c = 0; j < n; ++j)
+        if (j != i) di[c++] = d(i, j);
+      conditional_row(di.data(), n - 1, perplexity, pi.data());
+      for (int64_t j = 0, c = 0; j < n; ++j)
+        if (j != i) cond(i, j) = pi[c++];
+    }
+  });
+  Matrix p = cond + cond.transpose();
+  p /= std::max(p.sum(), kEps);
+  return p.cwiseMax(kEps);
+}
+
+// A quadtree over the embedding for the Barnes-Hut repulsive forces.
+class QuadTree {
+ public:
+  explicit QuadTree(const Matrix& y) : y_(y) {
+    const int64_t n = y.rows();
+    double minx = y(0, 0), maxx = minx, miny = y(0, 1), maxy = miny;
+    for (int64_t i = 1; i < n; ++i) {
+      minx = std::min(minx, y(i, 0));
+      maxx = std::max(maxx, y(i, 0));
+      miny = std::min(miny, y(i, 1));
+      maxy = std::max(maxy, y(i, 1));
+    }
+    const double half = std::max({maxx - minx, maxy - miny, 1e-12}) / 2.0 * (1.0 + 1e-6);
+    nodes_.reserve(static_cast<size_t>(4 * n));
+    nodes_.push_back(Node{(minx + maxx) / 2, (miny + maxy) / 2, half});
+    for (int64_t i = 0; i < n; ++i) insert(0, static_cast<int32_t>(i), 0);
+  }
+
+  // Unnormalised repulsion on point i: sum_j q_ij^2 (y_i - y_j) with q = 1 / (1 + d^2), and sum_j q_ij.
+  void repulsion(int32_t i, double theta2, double& fx, double& fy, double& sum_q) const {
+    const double yx = y_(i, 0), yy = y_(i, 1);
+    int32_t stack[256];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& node = nodes_[stack[--top]];
+      if (node.count == 0) continue;
+      const double dx = yx - node.mx, dy = yy - node.my, d2 = dx * dx + dy * dy;
+      const bool leaf = node.child[0] < 0;
+      if (leaf || (4.0 * node.half * node.half) < theta2 * d2) {
+        int64_t count = node.count;
+        // Not itself (points that coincide with it count, at distance 0).
+        if (leaf && (node.point == i ||
+                     (node.first_extra >= 0 && y_(node.point, 0) == yx && y_(node.point, 1) == yy)))
+          --count;
+        if (count == 0) continue;
+        const double q = 1.0 / (1.0 + d2), cq = static_cast<double>(count) * q;
+        sum_q += cq;
+        fx += cq * q * dx;
+        fy += cq * q * dy;
+      } else {
+        for (int c = 0; c < 4; ++c)
+          if (nodes_[node.child[c]].count > 0) stack[top++] = node.child[c];
+      }
+    }
+  }
+
+ private:
+  struct Node {
+    double cx, cy, half;
+    double mx = 0, my = 0;  // centre of mass
+    int64_t count = 0;
+    int32_t child[4] = {-1, -1, -1, -1};
+    int32_t point = -1;        // a leaf's first point; duplicates share it
+    int32_t first_extra = -1;  // >= 0: the leaf holds several coinciding points
+  };
+
+  void insert(int32_t at, int32_t i, int depth) {
+    const double px = y_(i, 0), py = y_(i, 1);
+    for (;;) {
+      Node& node = nodes_[at];
+      node.mx = (node.mx * static_cast<double>(node.count) + px) / static_cast<double>(node.count + 1);
+      node.my = (node.my * static_cast<double>(node.count) + py) / static_cast<double>(node.count + 1);
+      ++node.count;
+      if (node.child[0] < 0) {
+        if (node.count == 1) {
+          node.point = i;
+          return;
+        }
+        // A leaf that held one point: split it, unless the points coincide (or we are very deep).
+        const int32_t other = node.point;
+        if (depth > 60 || (y_(other, 0) == px && y_(other, 1) == py)) {
+          node.first_extra = i;  // duplicates stay together in this leaf
+          return;
+        }
+        split(at);
+        Node& n2 = nodes_[at];
+        const int32_t c = quadrant(n2, y_(other, 0), y_(other, 1));
+        Node& child = nodes_[n2.child[c]];
+        child.count = 1;
+        child.mx = y_(other, 0);
+        child.my = y_(other, 1);
+        child.point = other;
+        nodes_[at].point = -1;
+      }
+      at = nodes_[at].child[quadrant(nodes_[at], px, py)];
+      ++depth;
+    }
+  }
+
+  void split(int32_t at) {
+    const double h = nodes_[at].half / 2.0, cx = nodes_[at].cx, cy = nodes_[at].cy;
+    for (int c = 0; c < 4; ++c) {
+      nodes_[at].child[c] = static_cast<int32_t>(nodes_.size());
+      nodes_.push_back(Node{cx + ((c & 1) ? h : -h), cy + ((c & 2) ? h : -h), h});
+    }
+  }
+
+  static int32_t quadrant(const Node& n, double x, double y) {
+    return (x > n.cx ? 1 : 0) + (y > n.cy ? 2 : 0);
+  }
+
+  const Matrix& y_;
+  std::vector<Node> nodes_;
+};
+
+// Gradient of KL(P || Q) (factor 4, one degree of freedom) and, when asked, the KL itself.
+double exact_gradient(const Matrix& p, double exaggeration, const Matrix& y, Matrix& grad, bool want_kl,
+                      int threads) {
+  const int64_t n = y.rows();
+  Matrix num(n, n);
+  parallel_for(n, threads, [&](int, int64_t b, int64_t e) {
+    for (int64_t i = b; i < e; ++i)
+      for (int64_t j = 0; j < n; ++j) {
+        const double dx = y(i, 0) - y(j, 0), dy = y(i, 1) - y(j, 1);
+        num(i, j) = i == j ? 0.0 : 1.0 / (1.0 + dx * dx + dy * dy);
+      }
+  });
+  const double z = std::max(num.sum(), kEps);
+  std::vector<double> kl(std::max(1, threads), 0.0);
+  parallel_for(n, threads, [&](int t, int64_t b, int64_t e) {
+    double local = 0.0;
+    for (int64_t i = b; i < e; ++i) {
+      double gx = 0, gy = 0;
+      for (int64_t j = 0; j < n; ++j) {
+        if (j == i) continue;
+        const double q = std::max(num(i, j) / z, kEps), pij = exaggeration * p(i, j);
+        const double m = (pij - q) * num(i, j);
+        gx += m * (y(i, 0) - y(j, 0));
+        gy += m * (y(i, 1) - y(j, 1));
+        if (want_kl) local += pij * std::log(std::max(pij, kEps) / q);
+      }
+      grad(i, 0) = 4.0 * gx;
+      grad(i, 1) = 4.0 * gy;
+    }
+    kl[t] = local;
+  });
+  return std::accumulate(kl.begin(), kl.end(), 0.0);
+}
+
+double barnes_hut_gradient(const SparseP& p, double exaggeration, const Matrix& y, double theta, Matrix& grad,
+                           bool want_kl, int threads) {
+  const int64_t n = y.rows();
+  const QuadTree tree(y);
+  Matrix neg(n, 2);
+  std::vector<double> sum_q(n, 0.0);
+  parallel_for(n, threads, [&](int, int64_t b, int64_t e) {
+    for (int64_t i = b; i < e; ++i) {
+      double fx = 0, fy = 0, s = 0;
+      tree.repulsion(static_cast<int32_t>(i), theta * theta, fx, fy, s);
+      neg(i, 0) = fx;
+      neg(i, 1) = fy;
+      sum_q[i] = s;
+    }
+  });
+  const double z = std::max(std::accumulate(sum_q.begin(), sum_q.end(), 0.0), kEps);
+  std::vector<double> kl(std::max(1, threads), 0.0);
+  parallel_for(n, threads, [&](int t, int64_t b, int64_t e) {
+    double local = 0.0;
+    for (int64_t i = b; i < e; ++i) {
+      double gx = 0, gy = 0;
+      for (int64_t a = p.row[i]; a < p.row[i + 1]; ++a) {
+        const int32_t j = p.col[a];
+        const double dx = y(i, 0) - y(j, 0), dy = y(i, 1) - y(j, 1);
+        const double q = 1.0 / (1.0 + dx * dx + dy * dy), pij = exaggeration * p.val[a];
+        gx += pij * q * dx;
+        gy += pij * q * dy;
+        if (want_kl) local += pij * std::log(std::max(pij, 1e-30) / std::max(q / z, 1e-30));
+      }
+      grad(i, 0) = 4.0 * (gx - neg(i, 0) / z);
+      grad(i, 1) = 4.0 * (gy - neg(i, 1) / z);
+    }
+    kl[t] = local;
+  });
+  return std::accumulate(kl.begin(), kl.end(), 0.0);
+}
+
+}  // namespace
+
+Tsne tsne(const Matrix& x, const TsneOptions& o) {
+  const int64_t n = x.rows();
+  if (n < 4) throw std::invalid_argument("t-SNE needs at least 4 points, got " + std::to_string(n));
+  if (!(o.perplexity > 0) || o.perplexity >= static_cast<double>(n - 1))
+    throw std::invalid_argument("t-SNE perplexity must be in (0, n - 1) = (0, " + std::to_string(n - 1) +
+                                "), got " + std::to_string(o.perplexity));
+  if (o.method != "auto" && o.method != "exact" && o.method != "barnes_hut")
+    throw std::invalid_argument("t-SNE method must be exact, barnes_hut or auto, got '" + o.method + "'");
+  if (o.iterations < 1) throw std::invalid_argument("t-SNE iterations must be >= 1");
+  Tsne out;
+  out.method = o.method == "auto" ? (n <= o.exact_max ? "exact" : "barnes_hut") : o.method;
+  const bool exact = out.method == "exact";
+  const int threads = std::max(1, o.threads);
+  Matrix pd;
+  SparseP ps;
+  if (exact)
+    pd = dense_affinities(x, o.perplexity, threads);
+  else
+    ps = sparse_affinities(x, o.perplexity, threads);
+
+  // PCA initialisation scaled to a standard deviation of 1e-4 (as scikit-learn's init="pca").
+  Matrix y;
+  if (x.cols() >= 2) {
+    y = pca(x, 2, false).projections;
+  } else {
+    envs::Rng rng(o.seed);
+    y.resize(n, 2);
+    for (int64_t i = 0; i < n; ++i) y.row(i) << x(i, 0), rng.normal();
+  }
+  const double sd = std::sqrt((y.col(0).array() - y.col(0).mean()).square().sum() / static_cast<double>(n));
+  y *= 1e-4 / std::max(sd, 1e-300);
+
+  const double lr = o.learning_rate > 0 ? o.learning_rate : std::max(n / o.early_exaggeration / 4.0, 50.0);
+  Matrix update = Matrix::Zero(n, 2), gains = Matrix::Ones(n, 2), grad(n, 2);
+  for (int it = 0; it < o.iterations; ++it) {
+    const bool exploring = it < o.exaggeration_iterations;
+    const double exaggeration = exploring ? o.early_exaggeration : 1.0;
+    const double momentum = exploring ? 0.5 : 0.8;
+    const bool want_kl = (it + 1) % 50 == 0 || it + 1 == o.iterations;
+    const double kl = exact ? exact_gradient(pd, exaggeration, y, grad, want_kl, threads)
+                            : barnes_hut_gradient(ps, exaggeration, y, o.theta, grad, want_kl, threads);
+    if (want_kl) out.kl_history.emplace_back(it + 1, kl);
+    // Delta-bar-delta gains and momentum (as scikit-learn's _gradient_descent).
+    for (int64_t i = 0; i < n; ++i)
+      for (int c = 0; c < 2; ++c) {
+        double& g = gains(i, c);
+        g = update(i, c) * grad(i, c) < 0.0 ? g + 0.2 : g * 0.8;
+        g = std::max(g, 0.01);
+        update(i, c) = momentum * update(i, c) - lr * g * grad(i, c);
+        y(i, c) += update(i, c);
+      }
+  }
+  out.iterations = o.iterations;
+  out.kl = out.kl_history.back().second;
+  out.embedding = y;
+  return out;
+}
+
+}  // namespace exac::explain

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Two builds side by side on one machine, alternating, so that the machine's
+# drift (25% or more between hours) falls on both alike: bench_train and the
+# training benchmarks of bench_models, ROUNDS rounds of A then B (then B then
+# A, in turn), and the median of each benchmark over the rounds.
+# usage: tools/bench_ab.sh BUILD_A BUILD_B [ROUNDS] [FILTER]
+#   e.g. tools/bench_ab.sh /path/to/old/build build 5
+set -euo pipefail
+a=$1 b=$2 rounds=${3:-5} filter=${4:-train}
+out=$(mktemp -d)
+run() {  # build tag round
+  for bench in bench_train bench_models; do
+    "$1/tests/bench/$bench" --benchmark_filter="$filter" --benchmark_min_time=0.5 --benchmark_format=json \
+      >"$out/$2-$bench-$3.json" 2>/dev/null
+  done
+}
+for r in $(seq "$rounds"); do
+  if [ $((r % 2)) -eq 1 ]; then run "$a" A "$r"; run "$b" B "$r"; else run "$b" B "$r"; run "$a" A "$r"; fi
+  echo "round $r of $rounds done" >&2
+done
+/usr/bin/python3 - "$out" <<'PY'
+import glob, json, statistics, sys
+out = sys.argv[1]
+times = {}
+for f in glob.glob(f"{out}/*.json"):
+    tag = f.split("/")[-1].split("-")[0]
+    for b in json.load(open(f))["benchmarks"]:
+        times.setdefault(b["name"], {}).setdefault(tag, []).append((b["real_time"], b["time_unit"]))
+print(f"| benchmark | A (median) | B (median) | B / A |")
+print("| --- | --- | --- | --- |")
+for name in sorted(times):
+    t = times[name]
+    if "A" not in t or "B" not in t:
+        continue
+    ma, mb = statistics.median(x for x, _ in t["A"]), statistics.median(x for x, _ in t["B"])
+    unit = t["A"][0][1]
+    print(f"| {name} | {ma:.2f} {unit} | {mb:.2f} {unit} | {mb / ma:.3f} |")
+PY
+rm -rf "$out"
