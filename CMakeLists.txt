@@ -4,6 +4,7 @@ project(exac VERSION 0.1.0 LANGUAGES CXX)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(Defaults)      # build type, C++17, ccache
 include(Warnings)      # exac_warnings INTERFACE target
+include(Sanitizers)    # -DEXAC_SANITIZE=ON: ASan + UBSan
 include(Dependencies)  # LibTorch, Eigen, CLI11, fmt, nlohmann_json, toml++, Boost.Math
 
 option(EXAC_BUILD_TESTS "Build the GoogleTest suites and CLI tests" ON)

@@ -64,3 +64,20 @@ set_tests_properties(data_loss PROPERTIES TIMEOUT 300)
 add_test(NAME browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.sh $<TARGET_FILE:exac>
   ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/browser_tmp)
 set_tests_properties(browser PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# Fuzz corpora and every kept crasher, replayed through each libFuzzer harness
+# with the ordinary compiler (tools/fuzz.sh does the fuzzing, with clang).
+set(FUZZ_LIBS_config exac::io)
+set(FUZZ_LIBS_checkpoint exac::io nlohmann_json::nlohmann_json)
+set(FUZZ_LIBS_regimes exac::envs)
+set(FUZZ_LIBS_rewards exac::io exac::stats fmt::fmt nlohmann_json::nlohmann_json)
+foreach(name config checkpoint regimes rewards)
+  set(extra)
+  if(name STREQUAL "rewards")
+    set(extra ${CMAKE_SOURCE_DIR}/tools/stats_output.cpp)
+  endif()
+  add_executable(fuzz_replay_${name} fuzz/fuzz_${name}.cpp fuzz/replay_main.cpp ${extra})
+  target_link_libraries(fuzz_replay_${name} PRIVATE ${FUZZ_LIBS_${name}} exac_warnings)
+  add_test(NAME fuzz_replay_${name} COMMAND fuzz_replay_${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${name}
+    ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/crashes/${name})
+endforeach()

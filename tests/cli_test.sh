@@ -275,6 +275,8 @@ expect_error 2 "train.num_envs must be in" -- "$EXAC" train --config "$CFG" --tr
 expect_error 2 "--config was given 2 times" -- "$EXAC" train --config "$CFG" --config "$CFG" --out never
 printf '[train]\nlrr = 0.1\n' >typo.toml
 expect_error 2 "unknown config key 'train.lrr'; did you mean 'train.lr'" -- "$EXAC" train --config typo.toml --out never
+printf '[train]\nlr = 0.1  # \xd8\xa8\n' >utf8.toml
+expect_error 2 "utf8.toml' line 2: byte 216 is not ASCII" -- "$EXAC" train --config utf8.toml --out never
 expect_error 2 "train.seed must be in" -- "$EXAC" train --config "$CFG" --seed -5 --out never
 expect_error 2 "--seed must be an integer in \[0," -- "$EXAC" evaluate --checkpoint run1/latest.pt --seed -5
 expect_error 2 "--seed must be an integer in \[0," -- "$EXAC" evaluate --checkpoint run1/latest.pt --seed 99999999999999999999999

@@ -38,6 +38,9 @@ if [ ! -d tests/browser/node_modules/playwright-core ]; then
     echo "setup: npm could not install playwright-core; the browser test will be skipped" >&2
 fi
 
+# EXAC_SETUP_PACKAGES_ONLY=1: stop here (tools/sanitize.sh builds its own folder).
+[ "${EXAC_SETUP_PACKAGES_ONLY:-0}" = 1 ] && exit 0
+
 if [ ! -f build/build.ninja ]; then
   cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release "$@"
 elif [ $# -gt 0 ]; then

@@ -9,8 +9,9 @@
 
 namespace exac::tools {
 
-std::vector<double> read_rewards(const std::string& path) {
-  const std::string text = io::read_file(path);
+std::vector<double> read_rewards(const std::string& path) { return parse_rewards(io::read_file(path), path); }
+
+std::vector<double> parse_rewards(const std::string& text, const std::string& path) {
   if (text.find_first_not_of(" \t\r\n") == std::string::npos)
     throw std::runtime_error("'" + path + "' is empty");
   nlohmann::json j;

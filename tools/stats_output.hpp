@@ -12,6 +12,8 @@ namespace exac::tools {
 // The "rewards" array of an `exac evaluate --json` file. Throws
 // std::runtime_error with one line naming the path and the problem.
 std::vector<double> read_rewards(const std::string& path);
+// The same from the file's text; path only names it in messages.
+std::vector<double> parse_rewards(const std::string& text, const std::string& path);
 
 nlohmann::json json_number(double v);                  // null where not finite (JSON has no NaN)
 nlohmann::json summary_json(const stats::Summary& s);  // n, mean, std, min, max, skewness, kurtosis

@@ -290,9 +290,25 @@ Config load_config_file(const std::string& path, Config base) {
   if (!in) throw UsageError("cannot read config file '" + path + "'");
   std::stringstream buffer;
   buffer << in.rdbuf();
+  return parse_config_text(buffer.str(), path, std::move(base));
+}
+
+Config parse_config_text(const std::string& text, const std::string& path, Config base) {
+  // ASCII only: Debian's toml++ 3.3 reaches TOML_UNREACHABLE (undefined
+  // behaviour) on some non-ASCII characters, valid UTF-8 included ("[\uFEBF",
+  // found by tools/fuzz.sh; crashers kept in tests/fuzz/crashes/config). Every
+  // key and value exac reads is ASCII.
+  for (size_t i = 0; i < text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c == 0 || c >= 0x80) {
+      const auto line = 1 + std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(i), '\n');
+      throw UsageError("config file '" + path + "' line " + std::to_string(line) + ": byte " +
+                       std::to_string(c) + " is not ASCII text (exac configs are ASCII)");
+    }
+  }
   toml::table table;
   try {
-    table = toml::parse(buffer.str(), path);
+    table = toml::parse(text, path);
   } catch (const toml::parse_error& e) {
     const auto& where = e.source().begin;
     throw UsageError("config file '" + path + "' line " + std::to_string(where.line) + ", column " +

@@ -106,6 +106,8 @@ std::string unused_reason(const Config& config, const std::string& key);
 // Reads a TOML file ([env], [model], [train] tables); throws UsageError with
 // the path, and line and column for a syntax error.
 Config load_config_file(const std::string& path, Config base = {});
+// The same from TOML text; path only names it in messages.
+Config parse_config_text(const std::string& text, const std::string& path, Config base = {});
 // The resolved config as TOML, every key written (env options resolved), commented.
 std::string to_toml(const Config& config);
 std::string to_json(const Config& config);

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# libFuzzer on exac's parsers of user input (clang-14, ASan + UBSan), into
+# build-fuzz/. Each harness runs SECONDS on its corpus tests/fuzz/corpus/NAME;
+# new inputs are merged back minimised, crashers land in tests/fuzz/crashes/NAME/
+# (keep them: the ctest fuzz_replay_NAME replays corpus and crashers with GCC).
+# usage: tools/fuzz.sh [SECONDS=600] [NAME...]   (NAME: config checkpoint regimes rewards)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds=${1:-600}
+shift || true
+names=("$@")
+[ ${#names[@]} -gt 0 ] || names=(config checkpoint regimes rewards)
+command -v clang++-14 >/dev/null || { echo "fuzz: clang++-14 is needed (apt-get install clang-14 libclang-rt-14-dev)" >&2; exit 1; }
+mkdir -p build-fuzz
+# -DNDEBUG as exac's own builds: toml++ 3.3's debug assertions fire on invalid table headers ("[#", "[\0")
+# that its release parser reports as parse errors (the two kept crashers in tests/fuzz/crashes/config).
+flags=(-std=c++17 -O1 -g -DNDEBUG -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -I.
+  -I/usr/include/eigen3)
+envs=(envs/cartpole.cpp envs/registry.cpp envs/vector_env.cpp)
+io=(src/io/config.cpp src/io/suggest.cpp src/io/files.cpp "${envs[@]}")
+declare -A sources=(
+  [config]="tests/fuzz/fuzz_config.cpp ${io[*]}"
+  [checkpoint]="tests/fuzz/fuzz_checkpoint.cpp ${io[*]}"
+  [regimes]="tests/fuzz/fuzz_regimes.cpp ${envs[*]}"
+  [rewards]="tests/fuzz/fuzz_rewards.cpp tools/stats_output.cpp src/stats/stats.cpp ${io[*]} -lfmt"
+)
+for n in "${names[@]}"; do
+  [ -n "${sources[$n]:-}" ] || { echo "fuzz: no harness '$n'" >&2; exit 2; }
+  # shellcheck disable=SC2086
+  clang++-14 "${flags[@]}" ${sources[$n]} -o build-fuzz/fuzz_$n
+done
+for n in "${names[@]}"; do
+  corpus=tests/fuzz/corpus/$n crashes=tests/fuzz/crashes/$n
+  mkdir -p "$corpus" "$crashes" build-fuzz/new_$n
+  echo "fuzz: $n for ${seconds}s"
+  build-fuzz/fuzz_$n build-fuzz/new_$n "$corpus" -max_total_time="$seconds" -artifact_prefix="$crashes/" \
+    -print_final_stats=1 -max_len=4096 2>build-fuzz/$n.log || echo "fuzz: $n stopped (see build-fuzz/$n.log)"
+  grep -E "stat::number_of_executed_units|stat::new_units_added|SUMMARY" build-fuzz/$n.log || true
+  rm -rf build-fuzz/min_$n && mkdir -p build-fuzz/min_$n
+  build-fuzz/fuzz_$n -merge=1 build-fuzz/min_$n "$corpus" build-fuzz/new_$n >/dev/null 2>&1
+  rm -rf "$corpus" && mv build-fuzz/min_$n "$corpus" && rm -rf build-fuzz/new_$n
+  echo "fuzz: $n corpus $(ls "$corpus" | wc -l) files, crashers $(ls "$crashes" | wc -l)"
+done
