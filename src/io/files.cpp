@@ -123,7 +123,7 @@ DirectoryLock::DirectoryLock(const std::string& dir) {
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
     throw std::runtime_error("'" + dir + "' exists and is not a directory");
-  created_ = fs::create_directories(dir, ec);
+  fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("cannot create directory '" + dir + "': " + ec.message());
   const std::string path = dir + "/.exac.lock";
   fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);

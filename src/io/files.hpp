@@ -38,11 +38,9 @@ class DirectoryLock {
   ~DirectoryLock();
   DirectoryLock(const DirectoryLock&) = delete;
   DirectoryLock& operator=(const DirectoryLock&) = delete;
-  bool created_directory() const { return created_; }
 
  private:
   int fd_ = -1;
-  bool created_ = false;
 };
 
 // Moves the finished directory `staged` to `target`, replacing an earlier

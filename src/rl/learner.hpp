@@ -32,7 +32,6 @@ class Learner {
 
   models::ActorCriticImpl& model() { return *model_; }
   const models::ActorCriticImpl& model() const { return *model_; }
-  std::shared_ptr<models::ActorCriticImpl> model_ptr() const { return model_; }
   torch::optim::Adam& optimizer() { return *optimizer_; }
   const torch::optim::Adam& optimizer() const { return *optimizer_; }
   at::Generator& dropout_generator() { return dropout_generator_; }

@@ -25,7 +25,6 @@ struct Minibatch {
   torch::Tensor returns;     // [B]
   torch::Tensor logp;        // [B] log-probability of the action when it was taken
   torch::Tensor values;      // [B] V(s) when the action was taken
-  int64_t rows() const { return windows.size(0); }
   Minibatch slice(int64_t start, int64_t length) const;
   Minibatch select(const torch::Tensor& index) const;  // index_select on every tensor
 };

@@ -109,13 +109,14 @@ void counters_from_json(const nlohmann::json& h, TrainerCounters& t, LossScaler&
 
 void save_training_state(const std::string& path, const TrainingParts& parts) {
   const Learner& learner = parts.learner;
-  nlohmann::json h = collector_to_json(parts.collector.state());
+  const RolloutCollector::State collector = parts.collector.state();  // one copy: windows and env states
+  nlohmann::json h = collector_to_json(collector);
   h["exac_version"] = kVersion;
   h["config"] = nlohmann::json::parse(io::to_json(parts.config));
   h["model"] = {{"kind", parts.config.model.kind},
                 {"mode", learner.model().mode()},
                 {"parameters", describe_parameters(learner.model())}};
-  h["normalizer"] = normalizer_to_json(parts.collector.state().normalizer);
+  h["normalizer"] = normalizer_to_json(collector.normalizer);
   h["counters"] = counters_to_json(parts.counters, parts.progress, learner.loss_scaler());
   h["recent_rewards"] = std::vector<double>(parts.counters.recent.begin(), parts.counters.recent.end());
   h["sampling_rng"] = rng_to_json(parts.rng.state());
