@@ -15,7 +15,11 @@ option(EXAC_BUILD_BENCHMARKS "Build the Google Benchmark programs under tests/be
 option(EXAC_PCH "Precompile the LibTorch headers" OFF)
 
 # envs/: plain C++, no LibTorch.
-add_library(exac_envs STATIC envs/cartpole.cpp envs/registry.cpp envs/vector_env.cpp)
+add_library(exac_envs STATIC envs/env.cpp envs/cartpole.cpp envs/acrobot.cpp envs/mountain_car.cpp
+  envs/registry.cpp envs/vector_env.cpp)
+# Gymnasium computes in plain float64: no fused multiply-adds, so that
+# trajectories match it step for step (docs/environments.md).
+target_compile_options(exac_envs PRIVATE -ffp-contract=off)
 add_library(exac::envs ALIAS exac_envs)
 target_include_directories(exac_envs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_envs PRIVATE exac_warnings)

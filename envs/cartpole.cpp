@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <algorithm>
 #include <cstdlib>
 #include <sstream>
 #include <stdexcept>
@@ -71,6 +72,38 @@ void CartPoleOptions::validate() const {
   require(max_episode_steps > 0, "max_episode_steps must be > 0, got " + std::to_string(max_episode_steps));
 }
 
+CartPoleOptions CartPoleOptions::from(const EnvSettings& settings) {
+  const CommonOptions common = CommonOptions::from(settings);
+  CartPoleOptions o;
+  o.noise_std = common.noise_std;
+  o.mask_velocity = common.mask_velocity;
+  o.max_episode_steps = common.max_episode_steps;
+  o.perturb_pos_amp = settings.number("perturb_pos_amp");
+  o.perturb_vel_amp = settings.number("perturb_vel_amp");
+  o.perturb_freq_min = settings.number("perturb_freq_min");
+  o.perturb_freq_max = settings.number("perturb_freq_max");
+  o.drag_coef = settings.number("drag_coef");
+  try {
+    o.regimes = parse_regimes(settings.text("regimes"));
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("regimes: ") + e.what());
+  }
+  return o;
+}
+
+std::vector<OptionSpec> CartPole::options() {
+  using T = OptionType;
+  return {
+      {"perturb_pos_amp", T::kDouble, "amplitude A (m) of P(t) = A sin(2 pi f t) on cart position", "0"},
+      {"perturb_vel_amp", T::kDouble, "amplitude A (m/s) of P(t) on cart velocity", "0"},
+      {"perturb_freq_min", T::kDouble, "lower bound (Hz) of f ~ U[min, max], per episode", "0.1"},
+      {"perturb_freq_max", T::kDouble, "upper bound (Hz) of f ~ U[min, max], per episode", "1"},
+      {"drag_coef", T::kDouble, "C_d of the drag force F_d = -C_d v |v| added to F", "0"},
+      {"regimes", T::kString, "parameter schedule 'EPISODE:PARAM=VALUE;...' (PARAM: masspole, length, force_mag)",
+       ""},
+  };
+}
+
 CartPole::CartPole(CartPoleOptions options, uint64_t seed) : options_(std::move(options)), rng_(seed) {
   options_.validate();
 }
@@ -117,21 +150,20 @@ void CartPole::reset(float* observation) {
   observe(observation);
 }
 
-void CartPole::reset_to(const std::array<double, 4>& physical, float* observation) {
-  for (double v : physical)
-    require(std::isfinite(v), "initial state must be finite, got " + std::to_string(v));
-  state_.physical = physical;
+void CartPole::reset_to(const std::vector<double>& physical, float* observation) {
+  check_initial_state(physical, state_.physical.size());
+  std::copy(physical.begin(), physical.end(), state_.physical.begin());
   begin_episode();
   observe(observation);
 }
 
 StepResult CartPole::step(int action, float* observation) {
-  if (state_.needs_reset)
-    throw std::logic_error(state_.episodes == 0
-                               ? "CartPole: step() called before reset()"
-                               : "CartPole: step() called after the episode ended; call reset()");
-  if (action != 0 && action != 1)
-    throw std::invalid_argument("CartPole: action must be 0 or 1, got " + std::to_string(action));
+  if (state_.needs_reset || action < 0 || action > 1) {
+    EnvState st;
+    st.needs_reset = state_.needs_reset;
+    st.episodes = state_.episodes;
+    check_step("CartPole", st, action, 2);
+  }
 
   auto& [x, x_dot, theta, theta_dot] = state_.physical;
   double force = action == 1 ? force_mag_ : -force_mag_;
@@ -167,8 +199,8 @@ StepResult CartPole::step(int action, float* observation) {
   return r;
 }
 
-std::vector<std::string> CartPole::observation_names(const CartPoleOptions& options) {
-  if (options.mask_velocity) return {"cart_position", "pole_angle"};
+std::vector<std::string> CartPole::observation_names() const {
+  if (options_.mask_velocity) return {"cart_position", "pole_angle"};
   return {"cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"};
 }
 
@@ -184,14 +216,27 @@ void CartPole::observe(float* observation) {
   }
 }
 
-CartPole::State CartPole::state() const {
-  State st = state_;
+EnvState CartPole::state() const {
+  EnvState st;
+  st.physical.assign(state_.physical.begin(), state_.physical.end());
+  st.extra = {state_.frequency};
+  st.steps = state_.steps;
+  st.episodes = state_.episodes;
+  st.needs_reset = state_.needs_reset;
   st.rng = rng_.state();
   return st;
 }
 
-void CartPole::set_state(const State& state) {
-  state_ = state;
+void CartPole::set_state(const EnvState& state) {
+  if (state.physical.size() != state_.physical.size() || state.extra.size() != 1)
+    throw std::invalid_argument("CartPole: saved state must have 4 physical values and 1 extra, got " +
+                                std::to_string(state.physical.size()) + " and " +
+                                std::to_string(state.extra.size()));
+  std::copy(state.physical.begin(), state.physical.end(), state_.physical.begin());
+  state_.frequency = state.extra[0];
+  state_.steps = state.steps;
+  state_.episodes = state.episodes;
+  state_.needs_reset = state.needs_reset;
   rng_.set_state(state.rng);
   offset_now_ = offset(state_.steps);
   if (state_.episodes > 0) {

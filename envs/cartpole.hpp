@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "envs/env.hpp"
 #include "envs/rng.hpp"
 
 namespace exac::envs {
@@ -22,7 +23,6 @@ inline constexpr double kForceMag = 10.0;
 inline constexpr double kTau = 0.02;  // seconds between state updates
 inline constexpr double kThetaThreshold = 12.0 * 2.0 * 3.14159265358979323846 / 360.0;
 inline constexpr double kXThreshold = 2.4;
-inline constexpr int kNumActions = 2;
 
 // A parameter change that takes effect from a given episode on (counting the
 // resets of one env, 0-based). Non-stationarity across episodes.
@@ -48,47 +48,41 @@ struct CartPoleOptions {
   int64_t max_episode_steps = 500;
   std::vector<Regime> regimes;
   void validate() const;  // throws std::invalid_argument naming the option
+  // From resolved settings (the common options and those of options() below).
+  static CartPoleOptions from(const EnvSettings& settings);
 };
 
-struct StepResult {
-  double reward = 0.0;
-  bool terminated = false;
-  bool truncated = false;
-};
-
-class CartPole {
+class CartPole final : public Env {
  public:
-  // Everything needed to continue an episode exactly (checkpoints).
-  struct State {
-    std::array<double, 4> physical{};  // x, x_dot, theta, theta_dot (perturbation included)
-    int64_t steps = 0;                 // steps taken in the current episode
-    int64_t episodes = 0;              // resets so far
-    double frequency = 0.0;            // perturbation frequency of this episode (Hz)
-    bool needs_reset = true;
-    Rng::State rng;
-  };
+  static constexpr const char* kFamily = "CartPole";
+  // CartPole's own options, beyond CommonOptions, with Gymnasium's defaults.
+  static std::vector<OptionSpec> options();
 
   explicit CartPole(CartPoleOptions options = {}, uint64_t seed = 0);
+  CartPole(const EnvSettings& settings, uint64_t seed) : CartPole(CartPoleOptions::from(settings), seed) {}
 
-  int observation_size() const { return options_.mask_velocity ? 2 : 4; }
-  // One name per observed variable, in observation order (figures, exports, tables).
-  static std::vector<std::string> observation_names(const CartPoleOptions& options);
-  const CartPoleOptions& options() const { return options_; }
+  int observation_size() const override { return options_.mask_velocity ? 2 : 4; }
+  std::vector<std::string> observation_names() const override;
+  std::vector<std::string> action_names() const override { return {"push_left", "push_right"}; }
+  std::vector<std::string> state_names() const override {
+    return {"cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"};
+  }
+  const CartPoleOptions& cartpole_options() const { return options_; }
 
-  // Reseeds the generator (as Gymnasium's reset(seed=...)), then resets.
-  void reset(uint64_t seed, float* observation);
-  // Resets with the generator as it is: x, x_dot, theta, theta_dot ~ U(-0.05, 0.05).
-  void reset(float* observation);
-  // Resets with the physical state given instead of drawn (the rest as reset()).
-  void reset_to(const std::array<double, 4>& physical, float* observation);
+  void reset(uint64_t seed, float* observation) override;
+  // x, x_dot, theta, theta_dot ~ U(-0.05, 0.05).
+  void reset(float* observation) override;
+  // physical: x, x_dot, theta, theta_dot.
+  void reset_to(const std::vector<double>& physical, float* observation) override;
+  // action in {0, 1}.
+  StepResult step(int action, float* observation) override;
 
-  // action in {0, 1}; writes observation_size() floats.
-  // Throws std::logic_error before reset or after the episode ended.
-  StepResult step(int action, float* observation);
-
-  const std::array<double, 4>& physical_state() const { return state_.physical; }
-  State state() const;
-  void set_state(const State& state);
+  std::vector<double> physical_state() const override {
+    return {state_.physical.begin(), state_.physical.end()};
+  }
+  // extra: [perturbation frequency of this episode (Hz)].
+  EnvState state() const override;
+  void set_state(const EnvState& state) override;
 
   // Current (possibly regime-changed) physical parameters.
   double masspole() const { return masspole_; }
@@ -102,6 +96,13 @@ class CartPole {
   // Bounded perturbation offset at step k of the episode: [position, velocity].
   std::array<double, 2> offset(int64_t k) const;
 
+  struct State {
+    std::array<double, 4> physical{};  // x, x_dot, theta, theta_dot (perturbation included)
+    int64_t steps = 0;
+    int64_t episodes = 0;
+    double frequency = 0.0;  // perturbation frequency of this episode (Hz)
+    bool needs_reset = true;
+  };
   CartPoleOptions options_;
   State state_;
   Rng rng_;

@@ -4,48 +4,48 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
-#include <sstream>
 #include <stdexcept>
+
+#include "envs/acrobot.hpp"
+#include "envs/cartpole.hpp"
+#include "envs/mountain_car.hpp"
 
 namespace exac::envs {
 namespace {
 
-EnvSpec challenging() {
+std::vector<OptionSpec> common_options(int64_t max_episode_steps, bool normalize) {
+  using T = OptionType;
+  return {
+      {"noise_std", T::kDouble, "sigma of Gaussian noise on every observation", "0"},
+      {"mask_velocity", T::kBool, "observe no velocities (the partially observed variant)", "false"},
+      {"max_episode_steps", T::kInt, "truncation limit in steps", std::to_string(max_episode_steps)},
+      {"normalize", T::kBool,
+       "normalise observations with a running mean/variance (agent side, saved in checkpoints)",
+       normalize ? "true" : "false"},
+  };
+}
+
+// One registry entry: the class E provides kFamily, options() and a
+// constructor E(const EnvSettings&, uint64_t seed). `defaults` overrides
+// option defaults (a preset of the same dynamics).
+template <typename E>
+EnvSpec entry(const char* name, const char* summary, double reward_threshold, int64_t max_episode_steps,
+              std::map<std::string, std::string> defaults = {}) {
   EnvSpec s;
-  s.name = "ChallengingCartPole-v1";
-  s.summary =
-      "CartPole-v1 with the eXActor-Critic paper's observation noise, periodic perturbations, "
-      "non-linear drag and state normalisation";
-  s.defaults.noise_std = 0.01;
-  s.defaults.perturb_pos_amp = 0.1;
-  s.defaults.perturb_vel_amp = 0.05;
-  s.defaults.drag_coef = 0.01;
-  s.normalize = true;
+  s.name = name;
+  s.summary = summary;
+  s.family = E::kFamily;
+  s.reward_threshold = reward_threshold;
+  const auto n = defaults.find("normalize");
+  s.normalize = n != defaults.end() && n->second == "true";
+  s.options = common_options(max_episode_steps, s.normalize);
+  for (auto& o : E::options()) s.options.push_back(o);
+  for (auto& o : s.options)
+    if (const auto it = defaults.find(o.key); it != defaults.end()) o.default_value = it->second;
+  s.make = [](const EnvSettings& settings, uint64_t seed) -> std::unique_ptr<Env> {
+    return std::make_unique<E>(settings, seed);
+  };
   return s;
-}
-
-double parse_double(const std::string& key, const std::string& text) {
-  errno = 0;
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
-    throw std::invalid_argument("env." + key + ": expected a number, got '" + text + "'");
-  return v;
-}
-
-int64_t parse_int(const std::string& key, const std::string& text) {
-  errno = 0;
-  char* end = nullptr;
-  const long long v = std::strtoll(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || errno == ERANGE)
-    throw std::invalid_argument("env." + key + ": expected an integer, got '" + text + "'");
-  return v;
-}
-
-bool parse_bool(const std::string& key, const std::string& text) {
-  if (text == "true" || text == "1") return true;
-  if (text == "false" || text == "0") return false;
-  throw std::invalid_argument("env." + key + ": expected true or false, got '" + text + "'");
 }
 
 std::string fmt_double(double v) {
@@ -55,67 +55,56 @@ std::string fmt_double(double v) {
   return std::string(buf, res.ptr);
 }
 
-template <typename T>
-OptionSpec member(const char* key, const char* help, T CartPoleOptions::*m) {
-  OptionSpec spec;
-  spec.key = key;
-  spec.help = help;
-  if constexpr (std::is_same_v<T, double>) {
-    spec.type = OptionType::kDouble;
-    spec.set = [m, k = std::string(key)](EnvSettings& e, const std::string& t) {
-      e.options.*m = parse_double(k, t);
-    };
-    spec.get = [m](const EnvSettings& e) { return fmt_double(e.options.*m); };
-  } else if constexpr (std::is_same_v<T, int64_t>) {
-    spec.type = OptionType::kInt;
-    spec.set = [m, k = std::string(key)](EnvSettings& e, const std::string& t) {
-      e.options.*m = parse_int(k, t);
-    };
-    spec.get = [m](const EnvSettings& e) { return std::to_string(e.options.*m); };
-  } else {
-    static_assert(std::is_same_v<T, bool>);
-    spec.type = OptionType::kBool;
-    spec.set = [m, k = std::string(key)](EnvSettings& e, const std::string& t) {
-      e.options.*m = parse_bool(k, t);
-    };
-    spec.get = [m](const EnvSettings& e) { return std::string(e.options.*m ? "true" : "false"); };
+// The value's canonical text for its type; throws naming the option.
+std::string canonical(const OptionSpec& o, const std::string& text) {
+  const std::string& key = o.key;
+  errno = 0;
+  char* end = nullptr;
+  switch (o.type) {
+    case OptionType::kDouble: {
+      const double v = std::strtod(text.c_str(), &end);
+      if (text.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
+        throw std::invalid_argument("env." + key + ": expected a number, got '" + text + "'");
+      return fmt_double(v);
+    }
+    case OptionType::kInt: {
+      const long long v = std::strtoll(text.c_str(), &end, 10);
+      if (text.empty() || *end != '\0' || errno == ERANGE)
+        throw std::invalid_argument("env." + key + ": expected an integer, got '" + text + "'");
+      return std::to_string(v);
+    }
+    case OptionType::kBool:
+      if (text == "true" || text == "1") return "true";
+      if (text == "false" || text == "0") return "false";
+      throw std::invalid_argument("env." + key + ": expected true or false, got '" + text + "'");
+    case OptionType::kString:
+      return text;
   }
-  return spec;
+  return text;
+}
+
+const OptionSpec* find_option(const EnvSpec& spec, const std::string& key) {
+  for (const auto& o : spec.options)
+    if (o.key == key) return &o;
+  return nullptr;
 }
 
 }  // namespace
 
-const std::vector<OptionSpec>& option_specs() {
-  static const std::vector<OptionSpec> specs = [] {
-    using O = CartPoleOptions;
-    std::vector<OptionSpec> v = {
-        member("noise_std", "sigma of Gaussian noise on every observation", &O::noise_std),
-        member("perturb_pos_amp", "amplitude A (m) of P(t) = A sin(2 pi f t) on cart position",
-               &O::perturb_pos_amp),
-        member("perturb_vel_amp", "amplitude A (m/s) of P(t) on cart velocity", &O::perturb_vel_amp),
-        member("perturb_freq_min", "lower bound (Hz) of f ~ U[min, max], per episode", &O::perturb_freq_min),
-        member("perturb_freq_max", "upper bound (Hz) of f ~ U[min, max], per episode", &O::perturb_freq_max),
-        member("drag_coef", "C_d of the drag force F_d = -C_d v |v| added to F", &O::drag_coef),
-        member("mask_velocity", "observe only cart position and pole angle", &O::mask_velocity),
-        member("max_episode_steps", "truncation limit in steps", &O::max_episode_steps),
-    };
-    v.push_back({"regimes", OptionType::kString,
-                 "parameter schedule 'EPISODE:PARAM=VALUE;...' (PARAM: masspole, length, force_mag)",
-                 [](EnvSettings& e, const std::string& t) { e.options.regimes = parse_regimes(t); },
-                 [](const EnvSettings& e) { return format_regimes(e.options.regimes); }});
-    v.push_back({"normalize", OptionType::kBool,
-                 "normalise observations with a running mean/variance (agent side, saved in checkpoints)",
-                 [](EnvSettings& e, const std::string& t) { e.normalize = parse_bool("normalize", t); },
-                 [](const EnvSettings& e) { return std::string(e.normalize ? "true" : "false"); }});
-    return v;
-  }();
-  return specs;
-}
-
 const std::vector<EnvSpec>& env_specs() {
   static const std::vector<EnvSpec> specs = {
-      {"CartPole-v1", "Gymnasium's CartPole-v1, exactly", CartPoleOptions{}, false},
-      challenging(),
+      entry<CartPole>("CartPole-v1", "Gymnasium's CartPole-v1, exactly", 475.0, 500),
+      entry<CartPole>("ChallengingCartPole-v1",
+                      "CartPole-v1 with the eXActor-Critic paper's observation noise, periodic "
+                      "perturbations, non-linear drag and state normalisation",
+                      475.0, 500,
+                      {{"noise_std", "0.01"},
+                       {"perturb_pos_amp", "0.1"},
+                       {"perturb_vel_amp", "0.05"},
+                       {"drag_coef", "0.01"},
+                       {"normalize", "true"}}),
+      entry<Acrobot>("Acrobot-v1", "Gymnasium's Acrobot-v1 (book dynamics), exactly", -100.0, 500),
+      entry<MountainCar>("MountainCar-v0", "Gymnasium's MountainCar-v0, exactly (sparse reward)", -110.0, 200),
   };
   return specs;
 }
@@ -129,38 +118,67 @@ const EnvSpec& find_env(const std::string& name) {
   throw std::invalid_argument("unknown environment '" + name + "' (known: " + known + ")");
 }
 
-const OptionSpec* find_option(const std::string& key) {
-  for (const auto& o : option_specs())
-    if (o.key == key) return &o;
-  return nullptr;
+const std::vector<OptionSpec>& all_options() {
+  static const std::vector<OptionSpec> all = [] {
+    std::vector<OptionSpec> out;
+    for (const auto& spec : env_specs())
+      for (const auto& o : spec.options) {
+        bool seen = false;
+        for (const auto& known : out) seen = seen || known.key == o.key;
+        if (!seen) out.push_back(o);
+      }
+    return out;
+  }();
+  return all;
 }
 
-int observation_size(const EnvSettings& env) { return static_cast<int>(observation_names(env).size()); }
-
-std::vector<std::string> observation_names(const EnvSettings& env) {
-  return CartPole::observation_names(env.options);
-}
+const EnvSpec& spec_of(const EnvSettings& settings) { return find_env(settings.name); }
 
 EnvSettings resolve_env(const std::string& name, const std::map<std::string, std::string>& overrides) {
   const EnvSpec& spec = find_env(name);
-  EnvSettings env{spec.name, spec.defaults, spec.normalize};
+  EnvSettings env;
+  env.name = spec.name;
+  for (const auto& o : spec.options) env.options[o.key] = o.default_value;
   for (const auto& [key, text] : overrides) {
-    const OptionSpec* option = find_option(key);
-    if (option == nullptr) throw std::invalid_argument("unknown environment option 'env." + key + "'");
-    option->set(env, text);
+    const OptionSpec* option = find_option(spec, key);
+    if (option == nullptr) {
+      bool elsewhere = false;
+      for (const auto& o : all_options()) elsewhere = elsewhere || o.key == key;
+      throw std::invalid_argument("unknown environment option 'env." + key + "'" +
+                                  (elsewhere ? " for " + spec.name + " (see exac envs)" : std::string()));
+    }
+    env.options[key] = canonical(*option, text);
   }
+  env.normalize = env.options.at("normalize") == "true";
   try {
-    env.options.validate();
+    (void)spec.make(env, 0);  // the environment validates its options
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("env.") + e.what());
   }
   return env;
 }
 
+std::unique_ptr<Env> make_env(const EnvSettings& settings, uint64_t seed) {
+  return spec_of(settings).make(settings, seed);
+}
+
+int observation_size(const EnvSettings& env) { return make_env(env)->observation_size(); }
+std::vector<std::string> observation_names(const EnvSettings& env) { return make_env(env)->observation_names(); }
+int num_actions(const EnvSettings& env) { return make_env(env)->num_actions(); }
+std::vector<std::string> action_names(const EnvSettings& env) { return make_env(env)->action_names(); }
+std::vector<std::string> state_names(const EnvSettings& env) { return make_env(env)->state_names(); }
+
 std::string option_value(const EnvSettings& env, const std::string& key) {
-  const OptionSpec* option = find_option(key);
-  if (option == nullptr) throw std::invalid_argument("unknown environment option 'env." + key + "'");
-  return option->get(env);
+  const auto it = env.options.find(key);
+  if (it == env.options.end())
+    throw std::invalid_argument("unknown environment option 'env." + key + "' for " + env.name);
+  return it->second;
+}
+
+std::vector<std::string> option_keys(const EnvSettings& env) {
+  std::vector<std::string> keys;
+  for (const auto& o : spec_of(env).options) keys.push_back(o.key);
+  return keys;
 }
 
 }  // namespace exac::envs

@@ -10,8 +10,8 @@ namespace exac::envs {
 VectorEnv::VectorEnv(const EnvSettings& settings, int num_envs, uint64_t seed) : seed_(seed) {
   if (num_envs <= 0) throw std::invalid_argument("num_envs must be > 0, got " + std::to_string(num_envs));
   envs_.reserve(num_envs);
-  for (int i = 0; i < num_envs; ++i) envs_.emplace_back(settings.options, seed + i);
-  obs_size_ = envs_.front().observation_size();
+  for (int i = 0; i < num_envs; ++i) envs_.push_back(make_env(settings, seed + i));
+  obs_size_ = envs_.front()->observation_size();
   obs_.assign(static_cast<size_t>(num_envs) * obs_size_, 0.0f);
   final_obs_ = obs_;
   rewards_.assign(num_envs, 0.0f);
@@ -21,7 +21,7 @@ VectorEnv::VectorEnv(const EnvSettings& settings, int num_envs, uint64_t seed) :
 
 void VectorEnv::reset() {
   for (int i = 0; i < num_envs(); ++i) {
-    envs_[i].reset(seed_ + static_cast<uint64_t>(i), obs_.data() + i * obs_size_);
+    envs_[i]->reset(seed_ + static_cast<uint64_t>(i), obs_.data() + i * obs_size_);
     terminated_[i] = truncated_[i] = 0;
     rewards_[i] = 0.0f;
   }
@@ -31,30 +31,30 @@ void VectorEnv::step(const int* actions) {
   const int n = num_envs();
   for (int i = 0; i < n; ++i) {
     float* obs = obs_.data() + i * obs_size_;
-    const StepResult r = envs_[i].step(actions[i], obs);
+    const StepResult r = envs_[i]->step(actions[i], obs);
     rewards_[i] = static_cast<float>(r.reward);
     terminated_[i] = r.terminated;
     truncated_[i] = r.truncated;
     if (r.terminated || r.truncated) {
       std::copy(obs, obs + obs_size_, final_obs_.data() + i * obs_size_);
-      envs_[i].reset(obs);
+      envs_[i]->reset(obs);
     }
   }
 }
 
-std::vector<CartPole::State> VectorEnv::states() const {
-  std::vector<CartPole::State> out;
+std::vector<EnvState> VectorEnv::states() const {
+  std::vector<EnvState> out;
   out.reserve(envs_.size());
-  for (const auto& e : envs_) out.push_back(e.state());
+  for (const auto& e : envs_) out.push_back(e->state());
   return out;
 }
 
-void VectorEnv::set_states(const std::vector<CartPole::State>& states,
+void VectorEnv::set_states(const std::vector<EnvState>& states,
                            const std::vector<float>& observations) {
   if (states.size() != envs_.size() || observations.size() != obs_.size())
     throw std::invalid_argument("VectorEnv: saved state is for " + std::to_string(states.size()) +
                                 " envs, this VectorEnv has " + std::to_string(envs_.size()));
-  for (size_t i = 0; i < envs_.size(); ++i) envs_[i].set_state(states[i]);
+  for (size_t i = 0; i < envs_.size(); ++i) envs_[i]->set_state(states[i]);
   obs_ = observations;
 }
 

@@ -5,9 +5,10 @@
 // Gymnasium's SAME_STEP autoreset mode); the last observation of the ended
 // episode is kept in final_observation(i).
 #include <cstdint>
+#include <memory>
 #include <vector>
 
-#include "envs/cartpole.hpp"
+#include "envs/env.hpp"
 #include "envs/registry.hpp"
 
 namespace exac::envs {
@@ -18,6 +19,7 @@ class VectorEnv {
 
   int num_envs() const { return static_cast<int>(envs_.size()); }
   int observation_size() const { return obs_size_; }
+  int num_actions() const { return envs_.front()->num_actions(); }
 
   void reset();                   // env i: reset(seed + i)
   void step(const int* actions);  // actions: [N]
@@ -29,13 +31,13 @@ class VectorEnv {
   bool truncated(int i) const { return truncated_[i] != 0; }
   bool ended(int i) const { return terminated_[i] != 0 || truncated_[i] != 0; }
 
-  CartPole& env(int i) { return envs_[i]; }
-  std::vector<CartPole::State> states() const;
+  Env& env(int i) { return *envs_[i]; }
+  std::vector<EnvState> states() const;
   // Restores env states and the current observations.
-  void set_states(const std::vector<CartPole::State>& states, const std::vector<float>& observations);
+  void set_states(const std::vector<EnvState>& states, const std::vector<float>& observations);
 
  private:
-  std::vector<CartPole> envs_;
+  std::vector<std::unique_ptr<Env>> envs_;
   int obs_size_;
   uint64_t seed_;
   std::vector<float> obs_, final_obs_, rewards_;

@@ -1,7 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_executable(envs_test envs_test.cpp)
+add_executable(envs_test envs_test.cpp classic_control_test.cpp)
 target_link_libraries(envs_test PRIVATE exac::envs GTest::gtest_main exac_warnings)
 gtest_discover_tests(envs_test DISCOVERY_TIMEOUT 60)
 
@@ -17,6 +17,9 @@ gtest_discover_tests(core_test DISCOVERY_TIMEOUT 60
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:exac>
   ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_tmp)
 set_tests_properties(cli PROPERTIES TIMEOUT 600)
+add_test(NAME cli_envs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_envs_test.sh $<TARGET_FILE:exac>
+  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_envs_tmp)
+set_tests_properties(cli_envs PROPERTIES TIMEOUT 600)
 
 add_executable(stats_test stats_test.cpp)
 target_link_libraries(stats_test PRIVATE exac::stats GTest::gtest_main exac_warnings)
@@ -52,6 +55,8 @@ gtest_discover_tests(explain_test DISCOVERY_TIMEOUT 60
 
 # Fixed-seed fingerprints of short runs and evaluations (tools/crc_table.py):
 # a refactor that changes any result fails here.
+add_test(NAME gym_reference COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/gym_reference.py --exac $<TARGET_FILE:exac>
+  --episodes 10)
 add_test(NAME crc_table COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tools/crc_table.py --exac $<TARGET_FILE:exac>)
 set_tests_properties(crc_table PROPERTIES TIMEOUT 600)
 

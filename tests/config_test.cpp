@@ -23,7 +23,7 @@ TEST(Config, LoadsTomlAndFlagsOverride) {
                           "[train]\nlr = 3e-4\nepisodes = 10\nnormalize_advantages = false\n");
   Config c = load_config_file(path);
   EXPECT_EQ(c.env.name, "CartPole-v1");
-  EXPECT_DOUBLE_EQ(c.env.resolve().options.noise_std, 0.02);
+  EXPECT_DOUBLE_EQ(c.env.resolve().number("noise_std"), 0.02);
   EXPECT_EQ(c.model.hidden, 32);
   EXPECT_DOUBLE_EQ(c.train.lr, 3e-4);
   EXPECT_FALSE(c.train.normalize_advantages);

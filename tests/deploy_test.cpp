@@ -143,9 +143,9 @@ TEST_P(EveryExport, CarriesItsMetadataAndWritesFixtures) {
   EXPECT_EQ(e.window_length, b.model->window_length());
   EXPECT_EQ(e.observation_size, 4);
   EXPECT_EQ(e.num_actions, 2);
-  EXPECT_EQ(e.observation_names, envs::CartPole::observation_names(b.env.options));
+  EXPECT_EQ(e.observation_names, envs::observation_names(b.env));
   EXPECT_EQ(e.env.name, "ChallengingCartPole-v1");
-  EXPECT_EQ(e.env.options.noise_std, b.env.options.noise_std);
+  EXPECT_EQ(e.env.options, b.env.options);
 
   const char* fixtures = std::getenv("EXAC_EXPORT_FIXTURES");
   if (fixtures == nullptr) return;

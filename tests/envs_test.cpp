@@ -118,17 +118,17 @@ TEST(CartPole, ResetIsUniformInRangeAndSeeded) {
 
 TEST(ChallengingCartPole, RegistryDefaultsAreThePapers) {
   const auto s = resolve_env("ChallengingCartPole-v1", {});
-  EXPECT_DOUBLE_EQ(s.options.noise_std, 0.01);
-  EXPECT_DOUBLE_EQ(s.options.perturb_pos_amp, 0.1);
-  EXPECT_DOUBLE_EQ(s.options.perturb_vel_amp, 0.05);
-  EXPECT_DOUBLE_EQ(s.options.perturb_freq_min, 0.1);
-  EXPECT_DOUBLE_EQ(s.options.perturb_freq_max, 1.0);
-  EXPECT_DOUBLE_EQ(s.options.drag_coef, 0.01);
+  EXPECT_DOUBLE_EQ(s.number("noise_std"), 0.01);
+  EXPECT_DOUBLE_EQ(s.number("perturb_pos_amp"), 0.1);
+  EXPECT_DOUBLE_EQ(s.number("perturb_vel_amp"), 0.05);
+  EXPECT_DOUBLE_EQ(s.number("perturb_freq_min"), 0.1);
+  EXPECT_DOUBLE_EQ(s.number("perturb_freq_max"), 1.0);
+  EXPECT_DOUBLE_EQ(s.number("drag_coef"), 0.01);
   EXPECT_TRUE(s.normalize);
   const auto plain = resolve_env("CartPole-v1", {});
-  EXPECT_EQ(plain.options.noise_std, 0.0);
+  EXPECT_EQ(plain.number("noise_std"), 0.0);
   EXPECT_FALSE(plain.normalize);
-  EXPECT_THROW(resolve_env("MountainCar-v0", {}), std::invalid_argument);
+  EXPECT_THROW(resolve_env("Pendulum-v1", {}), std::invalid_argument);
   EXPECT_THROW(resolve_env("CartPole-v1", {{"noise_std", "-0.1"}}), std::invalid_argument);
   EXPECT_THROW(resolve_env("CartPole-v1", {{"nosie_std", "0.1"}}), std::invalid_argument);
   EXPECT_THROW(resolve_env("CartPole-v1", {{"noise_std", "abc"}}), std::invalid_argument);
@@ -164,7 +164,7 @@ TEST(ChallengingCartPole, PerturbationIsABoundedOffsetThatDoesNotAccumulate) {
   float obs[4];
   pert.reset_to({0, 0, 0, 0}, obs);
   clean.reset_to({0, 0, 0, 0}, obs);
-  const double f = pert.state().frequency;
+  const double f = pert.state().extra[0];
   EXPECT_GE(f, 0.1);
   EXPECT_LE(f, 1.0);
   pert.step(1, obs);
@@ -180,7 +180,7 @@ TEST(ChallengingCartPole, PerturbationIsABoundedOffsetThatDoesNotAccumulate) {
   CartPole pos_only(still, 5), base(CartPoleOptions{}, 5);
   pos_only.reset_to({0, 0, 0, 0}, obs);
   base.reset_to({0, 0, 0, 0}, obs);
-  const double g = pos_only.state().frequency;
+  const double g = pos_only.state().extra[0];
   for (int k = 1; k <= 20; ++k) {
     pos_only.step(k % 2, obs);
     base.step(k % 2, obs);
@@ -199,7 +199,7 @@ TEST(ChallengingCartPole, FrequencyIsDrawnPerEpisodeFromTheRange) {
   const int n = 2000;
   for (int ep = 0; ep < n; ++ep) {
     env.reset(obs);
-    const double f = env.state().frequency;
+    const double f = env.state().extra[0];
     sum += f;
     lo = std::min(lo, f);
     hi = std::max(hi, f);
@@ -262,11 +262,11 @@ TEST(ChallengingCartPole, RegimeScheduleChangesParametersAcrossEpisodes) {
 
 TEST(CartPole, SavedStateContinuesExactly) {
   const auto s = resolve_env("ChallengingCartPole-v1", {});
-  CartPole a(s.options, 9);
+  CartPole a(s, 9);
   float oa[4], ob[4];
   a.reset(oa);
   for (int k = 0; k < 10; ++k) a.step(k % 2, oa);
-  CartPole b(s.options, 123);
+  CartPole b(s, 123);
   b.set_state(a.state());
   for (int k = 0; k < 30; ++k) {
     const auto ra = a.step(k % 2, oa);
@@ -280,7 +280,7 @@ TEST(VectorEnv, AutoresetKeepsFinalObservationAndFlags) {
   const auto s = resolve_env("CartPole-v1", {});
   VectorEnv venv(s, 3, 100);
   venv.reset();
-  CartPole ref(s.options, 0);
+  CartPole ref(s, 0);
   float obs[4];
   ref.reset(101, obs);  // env 1 is seeded 100 + 1
   for (int i = 0; i < 4; ++i) EXPECT_EQ(venv.observations()[4 + i], obs[i]);

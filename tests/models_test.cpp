@@ -158,6 +158,10 @@ TEST(ModeSwitcher, SwitchesAtFivePercentAndNotBelow) {
   EXPECT_FALSE(rl::ModeSwitcher::should_switch(100.0, 104.9, 0.05));
   EXPECT_TRUE(rl::ModeSwitcher::should_switch(100.0, 105.1, 0.05));
   EXPECT_FALSE(rl::ModeSwitcher::should_switch(100.0, 90.0, 0.05));
+  // Negative rewards (-1 per step): 5% more is 5% of |current| above it.
+  EXPECT_TRUE(rl::ModeSwitcher::should_switch(-200.0, -189.0, 0.05));
+  EXPECT_FALSE(rl::ModeSwitcher::should_switch(-200.0, -191.0, 0.05));
+  EXPECT_FALSE(rl::ModeSwitcher::should_switch(-200.0, -205.0, 0.05));  // worse: (1.05) * -200 = -210 would pass it
   for (double other : {104.9, 105.1}) {
     std::mutex mu;
     std::vector<std::tuple<std::string, uint64_t, int64_t>> calls;

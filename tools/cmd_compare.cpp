@@ -23,7 +23,7 @@ constexpr uint64_t kEvalSeed = rl::kEvaluateSeed;  // every config is evaluated 
 
 struct Opts {
   std::vector<std::string> configs;
-  std::string env = "ChallengingCartPole-v1", out;
+  std::string env = envs::kDefaultEnv, out;
   int64_t seeds = 3, train_episodes = 300, eval_episodes = 1000, jobs = 2, bootstrap = 10000;
 };
 

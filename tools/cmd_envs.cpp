@@ -1,4 +1,4 @@
-// exac envs: list environments and their options.
+// exac envs: list environments, their variables, actions and options.
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
@@ -7,9 +7,18 @@
 #include "tools/commands.hpp"
 
 namespace exac::tools {
+namespace {
+
+std::string joined(const std::vector<std::string>& items) {
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) out += (i ? ", " : "") + items[i];
+  return out;
+}
+
+}  // namespace
 
 Command add_envs(CLI::App& app) {
-  auto* cmd = app.add_subcommand("envs", "List environments and their options with defaults");
+  auto* cmd = app.add_subcommand("envs", "List environments: observations, actions, limits and options");
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
   auto json = std::make_shared<bool>(false);
   cmd->add_flag("--json", *json, "print JSON");
@@ -17,16 +26,33 @@ Command add_envs(CLI::App& app) {
     nlohmann::json all = nlohmann::json::array();
     for (const auto& spec : envs::env_specs()) {
       const envs::EnvSettings s = envs::resolve_env(spec.name, {});
+      const auto env = envs::make_env(s);
+      const auto observations = env->observation_names();
+      const auto actions = env->action_names();
+      const auto state = env->state_names();
+      const std::string limit = envs::option_value(s, "max_episode_steps");
+      if (!*json) {
+        fmt::print("{}  ({} dynamics)\n  {}\n", spec.name, spec.family, spec.summary);
+        fmt::print("  observation ({}): {}\n", observations.size(), joined(observations));
+        fmt::print("  actions ({}): {}\n", actions.size(), joined(actions));
+        fmt::print("  state (rollout --init): {}\n", joined(state));
+        fmt::print("  reward threshold: {}, truncated at {} steps\n", spec.reward_threshold, limit);
+      }
       nlohmann::json options = nlohmann::json::object();
-      if (!*json)
-        fmt::print("{}\n  {}\n  observation: {} floats, actions: 2\n", spec.name, spec.summary,
-                   envs::observation_size(s));
-      for (const auto& o : envs::option_specs()) {
+      for (const auto& o : spec.options) {
         const std::string value = envs::option_value(s, o.key);
         options[o.key] = value;
         if (!*json) fmt::print("    --env.{:<20} {:<8} {}\n", o.key, value.empty() ? "\"\"" : value, o.help);
       }
-      all.push_back({{"name", spec.name}, {"summary", spec.summary}, {"options", options}});
+      all.push_back({{"name", spec.name},
+                     {"family", spec.family},
+                     {"summary", spec.summary},
+                     {"observation_names", observations},
+                     {"action_names", actions},
+                     {"state_names", state},
+                     {"reward_threshold", spec.reward_threshold},
+                     {"max_episode_steps", std::stoll(limit)},
+                     {"options", options}});
       if (!*json) fmt::print("\n");
     }
     if (*json) fmt::print("{}\n", all.dump(2));

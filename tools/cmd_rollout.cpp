@@ -5,7 +5,6 @@
 #include <filesystem>
 #include <sstream>
 
-#include "envs/cartpole.hpp"
 #include "envs/registry.hpp"
 #include "src/io/config.hpp"
 #include "src/io/files.hpp"
@@ -29,17 +28,19 @@ std::vector<std::string> split_list(const std::string& text) {
   return out;
 }
 
-std::vector<int> parse_actions(const std::string& spec) {
+std::vector<int> parse_actions(const std::string& spec, int num_actions) {
   std::error_code ec;  // a long action list is no valid path: not an error
   const bool is_file = std::filesystem::is_regular_file(spec, ec);
   const std::string text = is_file ? io::read_file(spec) : spec;
   std::vector<int> actions;
   const auto items = split_list(text);
   for (size_t k = 0; k < items.size(); ++k) {
-    if (items[k] != "0" && items[k] != "1")
-      throw io::UsageError(fmt::format("--actions: action {} is '{}', expected 0 or 1{}", k + 1, items[k],
-                                       is_file ? " (in file " + spec + ")" : ""));
-    actions.push_back(items[k] == "1");
+    const std::string& item = items[k];
+    const bool digit = item.size() == 1 && item[0] >= '0' && item[0] < '0' + num_actions;
+    if (!digit)
+      throw io::UsageError(fmt::format("--actions: action {} is '{}', expected an integer in [0, {}]{}", k + 1,
+                                       item, num_actions - 1, is_file ? " (in file " + spec + ")" : ""));
+    actions.push_back(item[0] - '0');
   }
   if (actions.empty())
     throw io::UsageError("--actions: no actions given" +
@@ -53,7 +54,7 @@ Command add_rollout(CLI::App& app) {
   auto* cmd = app.add_subcommand("rollout", "Play a fixed action sequence and print the trajectory as CSV");
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
   struct Opts {
-    std::string env = "CartPole-v1";
+    std::string env = envs::env_specs().front().name;  // the plain first entry
     uint64_t seed = 0;
     std::string init, actions, format = "csv";
     std::map<std::string, std::string> env_options;
@@ -64,8 +65,10 @@ Command add_rollout(CLI::App& app) {
                                "seed of the env's generator (initial state, noise, perturbation frequency)")
                    ->capture_default_str();
   auto* init = cmd->add_option("--init", o->init,
-                               "initial physical state x,x_dot,theta,theta_dot (instead of a random reset)");
-  cmd->add_option("--actions", o->actions, "actions (0 or 1) as a comma-separated list, or a file of them")
+                               "initial physical state, comma-separated, in Gymnasium's `state` order (exac envs "
+                               "lists it; CartPole: x,x_dot,theta,theta_dot), instead of a random reset");
+  cmd->add_option("--actions", o->actions,
+                  "actions (integers from 0, see exac envs) as a comma-separated list, or a file of them")
       ->required();
   cmd->add_option("--format", o->format, "output format")
       ->check(CLI::IsMember({"csv"}))
@@ -85,26 +88,29 @@ Command add_rollout(CLI::App& app) {
     } catch (const std::invalid_argument& e) {
       throw io::UsageError(e.what());
     }
-    const std::vector<int> actions = parse_actions(o->actions);
-    envs::CartPole env(settings.options, o->seed);
-    const int f = env.observation_size();
+    const auto env = envs::make_env(settings, o->seed);
+    const std::vector<int> actions = parse_actions(o->actions, env->num_actions());
+    const int f = env->observation_size();
     std::vector<float> obs(f);
     if (init->count() > 0) {
       const auto items = split_list(o->init);
-      if (items.size() != 4)
-        throw io::UsageError(
-            fmt::format("--init: expected 4 values x,x_dot,theta,theta_dot, got {}", items.size()));
-      std::array<double, 4> state{};
-      for (int k = 0; k < 4; ++k) {
+      const auto names = env->state_names();
+      std::string expected;
+      for (size_t k = 0; k < names.size(); ++k) expected += (k ? "," : "") + names[k];
+      if (items.size() != names.size())
+        throw io::UsageError(fmt::format("--init: expected {} values {} for {}, got {}", names.size(), expected,
+                                         settings.name, items.size()));
+      std::vector<double> state(names.size());
+      for (size_t k = 0; k < names.size(); ++k) {
         char* end = nullptr;
         state[k] = std::strtod(items[k].c_str(), &end);
         if (*end != '\0' || !std::isfinite(state[k]))
           throw io::UsageError(
               fmt::format("--init: value {} is '{}', expected a finite number", k + 1, items[k]));
       }
-      env.reset_to(state, obs.data());
+      env->reset_to(state, obs.data());
     } else {
-      env.reset(o->seed, obs.data());
+      env->reset(o->seed, obs.data());
     }
     std::string out = "step";
     for (int k = 0; k < f; ++k) out += fmt::format(",obs_{}", k);
@@ -117,7 +123,7 @@ Command add_rollout(CLI::App& app) {
     row(0, 0.0, false, false);
     size_t played = 0;
     for (; played < actions.size(); ++played) {
-      const auto r = env.step(actions[played], obs.data());
+      const auto r = env->step(actions[played], obs.data());
       row(played + 1, r.reward, r.terminated, r.truncated);
       if (r.terminated || r.truncated) {
         ++played;

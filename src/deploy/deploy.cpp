@@ -164,7 +164,7 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
 
 rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::EvaluationRequest& request) {
   LoadedExport e = load_export(model_path);
-  const envs::EnvSettings env = rl::evaluation_env(e.env, request, e.observation_size);
+  const envs::EnvSettings env = rl::evaluation_env(e.env, request, e.observation_size, e.num_actions);
   at::set_num_threads(1);
   torch::NoGradGuard no_grad;
   auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m) {

@@ -242,7 +242,7 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   c10::List<std::string> names;
   for (const auto& n : envs::observation_names(env)) names.push_back(n);
   nlohmann::json options = nlohmann::json::object();
-  for (const auto& o : envs::option_specs()) options[o.key] = envs::option_value(env, o.key);
+  for (const auto& [key, value] : env.options) options[key] = value;
   m.register_attribute("exac_version", c10::StringType::get(), std::string(kVersion));
   m.register_attribute("model_kind", c10::StringType::get(), spec.kind);
   m.register_attribute("mode", c10::StringType::get(), spec.kind == "baseline" ? std::string() : mode);

@@ -165,6 +165,7 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   r.mode = model.mode();
   r.env_name = ck.env.name;
   r.variables = envs::observation_names(ck.env);
+  r.action_names = envs::action_names(ck.env);
   r.window = model.window_length();
   r.features = model.spec().observation_size;
   r.actions = model.spec().num_actions;

@@ -28,6 +28,7 @@ struct RecordOptions {
 struct Recording {
   std::string checkpoint, model_kind, mode, env_name;
   std::vector<std::string> variables;  // F observation names
+  std::vector<std::string> action_names;  // A, the environment's
   int64_t steps = 0, window = 1, features = 0, actions = 0;
   std::vector<double> episode_rewards;
   std::vector<int64_t> episode, step;  // [N]

@@ -2,6 +2,7 @@
 // statistics (the paper's tables 6 and 8).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <tuple>
 
 #include "src/explain/report_parts.hpp"
@@ -25,23 +26,32 @@ json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, 
   const Pca& sp = s.pca;
   json arr = json::array();
   for (const auto& c : cluster_stats(s.states, v.km->labels, k)) {
-    double right = 0, value = 0;
+    std::vector<double> chosen(static_cast<size_t>(std::max<int64_t>(r.actions, 1)), 0.0);
+    double value = 0;
     for (int64_t i = 0; i < n; ++i)
       if (v.km->labels[i] == c.cluster) {
-        right += r.action[i] == 1;
+        chosen[static_cast<size_t>(r.action[i])] += 1;
         value += r.value[i];
       }
     const double size = std::max<double>(1.0, static_cast<double>(c.size));
-    std::vector<std::string> row = {
-        v.name == "pca" ? "PCA" : "t-SNE",       std::to_string(c.cluster), std::to_string(c.size),
-        num(c.size / static_cast<double>(n), 3), num(right / size, 3),      num(value / size, 4)};
+    const auto top = static_cast<size_t>(std::max_element(chosen.begin(), chosen.end()) - chosen.begin());
+    std::vector<double> shares;
+    for (double k_chosen : chosen) shares.push_back(k_chosen / size);
+    const std::string top_name = top < r.action_names.size() ? r.action_names[top] : std::to_string(top);
+    std::vector<std::string> row = {v.name == "pca" ? "PCA" : "t-SNE",
+                                    std::to_string(c.cluster),
+                                    std::to_string(c.size),
+                                    num(c.size / static_cast<double>(n), 3),
+                                    top_name + " " + num(shares[top], 3),
+                                    num(value / size, 4)};
     for (double m : c.mean) row.push_back(num(m, 3));
     for (double sdv : c.std) row.push_back(num(sdv, 3));
     tab.rows.push_back(row);
     arr.push_back({{"cluster", c.cluster},
                    {"steps", c.size},
                    {"share", c.size / static_cast<double>(n)},
-                   {"action1_share", right / size},
+                   {"action_shares", shares},
+                   {"top_action", top_name},
                    {"mean_value", value / size},
                    {"mean", c.mean},
                    {"std", c.std}});
@@ -54,11 +64,10 @@ json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, 
       if (d > dev) dev = d, best = j;
     }
     sentences += fmt::format(
-        "cluster {} ({} of steps) stands out by {} {} (mean {:.3g} against {:.3g} overall) and pushes right "
-        "in {} of "
-        "its steps; ",
+        "cluster {} ({} of steps) stands out by {} {} (mean {:.3g} against {:.3g} overall) and chooses {} in {} "
+        "of its steps; ",
         c.cluster, pct(c.size / static_cast<double>(n)), c.mean[best] > sp.mean[best] ? "higher" : "lower",
-        r.variables[best], c.mean[best], sp.mean[best], pct(right / size));
+        r.variables[best], c.mean[best], sp.mean[best], top_name, pct(shares[top]));
   }
   return {{"clusters", arr}, {"inertia", v.km->inertia}};
 }
@@ -119,7 +128,7 @@ Section clusters_section(const Recording& r, const StatesPca& s, const ExplainOp
   const int k = static_cast<int>(std::min<int64_t>(o.clusters, n));
   const Matrix pc2 = s.pca.projections.leftCols(std::min<int64_t>(2, f));
   const KMeans kp = kmeans(pc2, k, o.seed), kt = kmeans(ts.embedding, k, o.seed);
-  Table tab{{"embedding", "cluster", "steps", "share", "action 1 share", "mean value"}, {}};
+  Table tab{{"embedding", "cluster", "steps", "share", "most chosen action (share)", "mean value"}, {}};
   for (const auto& v : r.variables) tab.header.push_back(v + " mean");
   for (const auto& v : r.variables) tab.header.push_back(v + " std");
   json j = {{"variables", r.variables},

@@ -52,6 +52,10 @@ std::vector<Field> fields(Config& c) {
       {"train.value_coef", "critic loss weight (eq. 24)", &t.value_coef},
       {"train.max_grad_norm", "global gradient-norm clip (0 = off)", &t.max_grad_norm},
       {"train.normalize_advantages", "z-score advantages in each update", &t.normalize_advantages},
+      {"train.normalize_rewards",
+       "scale training rewards by the running std of the discounted return (as "
+       "Stable-Baselines3's VecNormalize; evaluations report raw rewards)",
+       &t.normalize_rewards},
       {"train.ppo_epochs", "ppo: passes over each rollout", &t.ppo_epochs},
       {"train.ppo_minibatches", "ppo: minibatches per pass", &t.ppo_minibatches},
       {"train.clip_eps", "ppo: ratio clip; also clips the inactive path's importance weights", &t.clip_eps},
@@ -66,7 +70,9 @@ std::vector<Field> fields(Config& c) {
        &t.switch_threshold},
       {"train.eval_every", "greedy evaluation every this many episodes (0 = never)", &t.eval_every},
       {"train.eval_episodes", "episodes per periodic evaluation", &t.eval_episodes},
-      {"train.stop_reward", "stop once an evaluation mean reaches this (0 = off)", &t.stop_reward},
+      {"train.stop_reward",
+       "stop once an evaluation mean reaches this (0 = off; negative for -1-per-step tasks, e.g. -100)",
+       &t.stop_reward},
       {"train.threads", "LibTorch intra-op threads", &t.threads},
       {"train.update_threads", "threads that split each minibatch, one model replica each (data parallel)",
        &t.update_threads},
@@ -148,7 +154,7 @@ void parse_into(const FieldPtr& p, const std::string& key, const std::string& te
 bool is_env_option(const std::string& key) {
   if (key.rfind("env.", 0) != 0) return false;
   const std::string name = key.substr(4);
-  for (const auto& o : envs::option_specs())
+  for (const auto& o : envs::all_options())
     if (o.key == name) return true;
   return false;
 }
@@ -216,7 +222,7 @@ void Config::validate() const {
   require(t.max_grad_norm >= 0, "train.max_grad_norm must be >= 0, got " + fmt_double(t.max_grad_norm));
   require(t.eval_every >= 0, "train.eval_every must be >= 0, got " + std::to_string(t.eval_every));
   require(t.eval_episodes > 0, "train.eval_episodes must be > 0, got " + std::to_string(t.eval_episodes));
-  require(t.stop_reward >= 0, "train.stop_reward must be >= 0, got " + fmt_double(t.stop_reward));
+  require(std::isfinite(t.stop_reward), "train.stop_reward must be a finite number, got " + fmt_double(t.stop_reward));
   require(t.threads > 0 && t.threads <= 256,
           "train.threads must be in [1, 256], got " + std::to_string(t.threads));
   require(t.update_threads > 0 && t.update_threads <= 64,
@@ -251,12 +257,18 @@ std::vector<FieldInfo> config_fields() {
   Config defaults;
   std::vector<FieldInfo> out;
   for (const auto& f : fields(defaults)) out.push_back({f.key, type_of(f.ptr), f.help, to_text(f.ptr)});
-  for (const auto& o : envs::option_specs()) {
+  for (const auto& o : envs::all_options()) {
     FieldType t = o.type == envs::OptionType::kDouble ? FieldType::kDouble
                   : o.type == envs::OptionType::kInt  ? FieldType::kInt
                   : o.type == envs::OptionType::kBool ? FieldType::kBool
                                                       : FieldType::kString;
-    out.push_back({"env." + o.key, t, o.help + " (default: per environment)", ""});
+    std::vector<std::string> having;
+    for (const auto& spec : envs::env_specs())
+      for (const auto& own : spec.options)
+        if (own.key == o.key) having.push_back(spec.name);
+    std::string where = having.size() == envs::env_specs().size() ? "" : " of";
+    for (size_t k = 0; k < having.size() && !where.empty(); ++k) where += (k ? ", " : " ") + having[k];
+    out.push_back({"env." + o.key, t, o.help + " (default: per environment" + where + ")", ""});
   }
   return out;
 }
@@ -350,17 +362,33 @@ std::string toml_value(FieldType type, const std::string& text) {
   nlohmann::json j = text;  // JSON string escaping is valid TOML basic-string escaping
   return j.dump();
 }
+
+// The config's keys with their values: every [model] and [train] key, and
+// of the env options those the chosen environment has.
+std::vector<std::pair<FieldInfo, std::string>> resolved_fields(const Config& config) {
+  const envs::EnvSettings env = config.env.resolve();
+  std::vector<std::pair<FieldInfo, std::string>> out;
+  for (const auto& f : config_fields()) {
+    if (is_env_option(f.key)) {
+      const auto it = env.options.find(f.key.substr(4));
+      if (it != env.options.end()) out.emplace_back(f, it->second);
+    } else {
+      out.emplace_back(f, get_field(config, f.key));
+    }
+  }
+  return out;
+}
 }  // namespace
 
 std::string to_toml(const Config& config) {
   std::ostringstream out;
+  const auto fields = resolved_fields(config);
   out << "# exac resolved configuration: every key, as the run used it.\n";
   for (const std::string sec : {"env", "model", "train"}) {
     out << (sec == "env" ? "" : "\n") << '[' << sec << "]\n";
-    for (const auto& f : config_fields()) {
+    for (const auto& [f, value] : fields) {
       if (f.key.compare(0, sec.size() + 1, sec + ".") != 0) continue;
-      out << "# " << f.help << '\n'
-          << f.key.substr(sec.size() + 1) << " = " << toml_value(f.type, get_field(config, f.key)) << '\n';
+      out << "# " << f.help << '\n' << f.key.substr(sec.size() + 1) << " = " << toml_value(f.type, value) << '\n';
     }
   }
   return out.str();
@@ -368,10 +396,10 @@ std::string to_toml(const Config& config) {
 
 std::string to_json(const Config& config) {
   nlohmann::json j = nlohmann::json::object();
-  for (const auto& f : config_fields()) {
+  for (const auto& [f, value] : resolved_fields(config)) {
     const std::string sec = f.key.substr(0, f.key.find('.'));
     const std::string name = f.key.substr(f.key.find('.') + 1);
-    j[sec][name] = get_field(config, f.key);
+    j[sec][name] = value;
   }
   return j.dump();
 }

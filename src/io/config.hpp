@@ -22,7 +22,7 @@ struct UsageError : std::invalid_argument {
 // said once, in the field table of config.cpp: `exac train --help` prints it
 // and every resolved config.toml carries it as comments.
 struct EnvConfig {
-  std::string name = "ChallengingCartPole-v1";
+  std::string name = envs::kDefaultEnv;
   std::map<std::string, std::string> overrides;
   envs::EnvSettings resolve() const { return envs::resolve_env(name, overrides); }
 };
@@ -50,6 +50,7 @@ struct TrainConfig {
   double value_coef = 0.5;
   double max_grad_norm = 0.5;
   bool normalize_advantages = true;
+  bool normalize_rewards = false;
   int64_t ppo_epochs = 4;
   int64_t ppo_minibatches = 4;
   double clip_eps = 0.2;

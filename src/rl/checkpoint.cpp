@@ -21,7 +21,7 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   models::ModelSpec s;
   s.kind = config.model.kind;
   s.observation_size = envs::observation_size(env);
-  s.num_actions = envs::kNumActions;
+  s.num_actions = envs::num_actions(env);
   s.hidden = config.model.hidden;
   s.layers = config.model.layers;
   s.activation = config.model.activation;

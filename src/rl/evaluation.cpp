@@ -11,7 +11,7 @@
 namespace exac::rl {
 
 envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
-                                 int64_t observation_size) {
+                                 int64_t observation_size, int64_t num_actions) {
   if (request.episodes <= 0)
     throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
   if (request.seed > kMaxEpisodeSeed - static_cast<uint64_t>(request.episodes))
@@ -22,7 +22,7 @@ envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationR
     // defaults of the environment named by --env.
     std::map<std::string, std::string> overrides;
     if (request.env_name.empty())
-      for (const auto& o : envs::option_specs()) overrides[o.key] = envs::option_value(own, o.key);
+      overrides = own.options;
     for (const auto& [key, value] : request.env_overrides) overrides[key] = value;
     try {
       env = envs::resolve_env(request.env_name.empty() ? own.name : request.env_name, overrides);
@@ -30,7 +30,15 @@ envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationR
       throw io::UsageError(e.what());
     }
   }
+  const std::string& family = envs::spec_of(env).family;
+  if (family != envs::spec_of(own).family)
+    throw io::UsageError("the model was trained on " + own.name + "; " + env.name + " has other dynamics (" +
+                         family + ", not " + envs::spec_of(own).family + ")");
   const int f = envs::observation_size(env);
+  const int a = envs::num_actions(env);
+  if (a != num_actions)
+    throw io::UsageError("environment " + env.name + " has " + std::to_string(a) + " actions, the model has " +
+                         std::to_string(num_actions));
   if (f != observation_size)
     throw io::UsageError("environment " + env.name + " gives " + std::to_string(f) +
                          " observations, the model expects " + std::to_string(observation_size));
@@ -47,7 +55,8 @@ std::function<void(const StepView&)> progress_observer(const EvaluationRequest& 
 
 EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const EvaluationRequest& request) {
   LoadedCheckpoint ck = load_checkpoint(checkpoint_path);
-  const envs::EnvSettings env = evaluation_env(ck.env, request, ck.model->spec().observation_size);
+  const envs::EnvSettings env = evaluation_env(ck.env, request, ck.model->spec().observation_size,
+                                                ck.model->spec().num_actions);
   at::set_num_threads(1);
   const torch::Device device(torch::kCPU);
   const auto rewards =

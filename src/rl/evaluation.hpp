@@ -36,9 +36,10 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
 
 // The environment a request plays: its options on top of `own` (or of the
 // defaults of request.env_name). Throws io::UsageError for a bad request
-// (episodes <= 0, unknown environment or option) or
-// an environment whose observations do not have observation_size values.
+// (episodes <= 0, unknown environment or option), an environment of another
+// family than `own` (other dynamics: the model's inputs would mean something
+// else) or one whose observations or actions do not fit the model.
 envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationRequest& request,
-                                 int64_t observation_size);
+                                 int64_t observation_size, int64_t num_actions);
 
 }  // namespace exac::rl

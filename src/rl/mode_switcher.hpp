@@ -24,7 +24,11 @@ class ModeSwitcher {
       : threshold_(threshold), episodes_(episodes), first_seed_(first_seed) {}
 
   // other >= (1 + threshold) * current
+  // "At least threshold more" relative to |current|, so that it also holds
+  // for negative rewards (Acrobot, MountainCar: -1 per step), where
+  // (1 + threshold) * current would lie below current.
   static bool should_switch(double current_mean, double other_mean, double threshold) {
+    if (current_mean < 0) return other_mean >= current_mean - threshold * current_mean;
     return other_mean >= (1.0 + threshold) * current_mean;
   }
 

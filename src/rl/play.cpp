@@ -50,13 +50,13 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
   const int f = envs::observation_size(env);
   for (int64_t first = 0; first < episodes; first += kChunk) {
     const int b = static_cast<int>(std::min(kChunk, episodes - first));
-    std::vector<envs::CartPole> pool;
+    std::vector<std::unique_ptr<envs::Env>> pool;
     pool.reserve(b);
     std::vector<float> raw(static_cast<size_t>(b) * f), obs(raw.size());
     std::vector<uint8_t> done(b, 0);
     for (int i = 0; i < b; ++i) {
-      pool.emplace_back(env.options);
-      pool.back().reset(seed + static_cast<uint64_t>(first + i), raw.data() + static_cast<size_t>(i) * f);
+      pool.push_back(envs::make_env(env));
+      pool.back()->reset(seed + static_cast<uint64_t>(first + i), raw.data() + static_cast<size_t>(i) * f);
     }
     ObservationWindow window(b, t, f);
     std::vector<int> actions(b, 0);
@@ -80,7 +80,7 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
       if (on_step) on_step(StepView{first, done, raw.data(), obs.data(), x, m, actions.data()});
       for (int i = 0; i < b; ++i) {
         if (done[i]) continue;
-        const auto r = pool[i].step(actions[i], raw.data() + static_cast<size_t>(i) * f);
+        const auto r = pool[i]->step(actions[i], raw.data() + static_cast<size_t>(i) * f);
         rewards[first + i] += r.reward;
         if (r.terminated || r.truncated) {
           done[i] = 1;

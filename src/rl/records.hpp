@@ -36,7 +36,7 @@ struct Progress {
   int64_t episodes = 0, env_steps = 0, updates = 0, evals = 0;
   int64_t target_episodes = 0;
   double wall_s = 0.0;
-  double best_eval = -1.0;  // -1: none yet
+  double best_eval = -1.0;  // meaningful once evals > 0 (rewards may be negative)
   double last_eval = -1.0;
   double recent_mean = 0.0;  // mean reward of the last (up to) 20 training episodes
   int64_t switches = 0;      // model4: mode switches so far

@@ -66,6 +66,13 @@ RolloutCollector::RolloutCollector(const envs::EnvSettings& env, int num_envs, u
 
 void RolloutCollector::reset() { venv_.reset(); }
 
+void RolloutCollector::enable_reward_scaling(double gamma) {
+  reward_scaling_ = true;
+  reward_gamma_ = gamma;
+  discounted_.assign(num_envs_, 0.0);
+  scratch_g_.assign(num_envs_, 0.0f);
+}
+
 models::PolicyOutput RolloutCollector::forward(models::ActorCriticImpl& model, const torch::Device& device,
                                                float* windows, float* masks, int64_t rows) const {
   const torch::Tensor x = torch::from_blob(windows, {rows, window_, features_}).to(device);
@@ -132,15 +139,24 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
     truncated_envs.clear();
     bool first_env_ended = false;
     const float* p = probs.data_ptr<float>();
+    if (reward_scaling_) {
+      for (int i = 0; i < n; ++i) {
+        discounted_[i] = discounted_[i] * reward_gamma_ + venv_.rewards()[i];
+        scratch_g_[i] = static_cast<float>(discounted_[i]);
+      }
+      return_stats_.update(scratch_g_.data(), n);
+    }
+    const double reward_scale = reward_scaling_ ? 1.0 / std::sqrt(return_stats_.var()[0] + 1e-8) : 1.0;
     for (int i = 0; i < n; ++i) {
       const int64_t k = t * n + i;
       out.actions[k] = act[i];
       out.logp[k] = std::log(std::max(p[i * num_actions + act[i]], 1e-30f));
-      out.rewards[k] = venv_.rewards()[i];
+      const float raw = venv_.rewards()[i];
+      out.rewards[k] = reward_scaling_ ? static_cast<float>(std::clamp(raw * reward_scale, -10.0, 10.0)) : raw;
       out.terminated[k] = venv_.terminated(i);
       out.ended[k] = venv_.ended(i);
       out.next_values[k] = 0.0f;
-      ep_return_[i] += out.rewards[k];
+      ep_return_[i] += raw;
       ep_length_[i] += 1;
       if (out.ended[k]) {
         if (venv_.truncated(i) && !venv_.terminated(i)) truncated_envs.push_back(i);
@@ -149,6 +165,7 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
         const int64_t length = ep_length_[i];
         ep_return_[i] = 0.0;
         ep_length_[i] = 0;
+        if (reward_scaling_) discounted_[i] = 0.0;
         on_episode_end(reward, length);
       }
     }
@@ -191,6 +208,9 @@ RolloutCollector::State RolloutCollector::state() const {
   s.observations.assign(o, o + static_cast<size_t>(num_envs_) * features_);
   s.episode_returns = ep_return_;
   s.episode_lengths = ep_length_;
+  s.reward_scaling = reward_scaling_;
+  s.return_stats = return_stats_;
+  s.discounted_returns = discounted_;
   return s;
 }
 
@@ -204,6 +224,15 @@ void RolloutCollector::set_state(const State& s) {
   venv_.set_states(s.envs, s.observations);
   ep_return_ = s.episode_returns;
   ep_length_ = s.episode_lengths;
+  if (s.reward_scaling != reward_scaling_)
+    throw std::invalid_argument(std::string("the checkpoint was saved ") + (s.reward_scaling ? "with" : "without") +
+                                " reward scaling, the run is configured " + (reward_scaling_ ? "with" : "without"));
+  if (reward_scaling_) {
+    if (static_cast<int>(s.discounted_returns.size()) != num_envs_ || s.return_stats.size() != 1)
+      throw std::invalid_argument("reward scaling state does not match the number of envs");
+    return_stats_ = s.return_stats;
+    discounted_ = s.discounted_returns;
+  }
 }
 
 }  // namespace exac::rl

@@ -68,6 +68,15 @@ class RolloutCollector {
   void collect(models::ActorCriticImpl& model, const torch::Device& device, int64_t max_steps,
                bool until_first_env_ends, envs::Rng& rng, Rollout& out, const EpisodeEnd& on_episode_end);
 
+  // Rewards stored in rollouts become r / sqrt(var(G) + 1e-8), clipped to
+  // +-10, where G = gamma G + r is each env's running discounted return and
+  // var its running variance over all envs (Stable-Baselines3's VecNormalize
+  // with norm_reward). Episode returns reported to the caller stay raw.
+  // Without it a shared encoder sees value gradients of returns near
+  // -1 / (1 - gamma) that the gradient clip scales the policy's gradient
+  // down under (Acrobot, MountainCar: -1 per step).
+  void enable_reward_scaling(double gamma);
+
   int num_envs() const { return num_envs_; }
   int64_t env_steps() const { return env_steps_; }  // all envs, since the run started
   const envs::RunningNormalizer* normalizer() const { return normalize_ ? &normalizer_ : nullptr; }
@@ -77,10 +86,13 @@ class RolloutCollector {
     int64_t env_steps = 0;
     envs::RunningNormalizer normalizer;
     std::vector<float> window_data, window_mask;
-    std::vector<envs::CartPole::State> envs;
+    std::vector<envs::EnvState> envs;
     std::vector<float> observations;  // [N, F]
     std::vector<double> episode_returns;
     std::vector<int64_t> episode_lengths;
+    bool reward_scaling = false;
+    envs::RunningNormalizer return_stats;  // of G, size 1
+    std::vector<double> discounted_returns;  // G per env
   };
   State state() const;
   void set_state(const State& state);  // throws std::invalid_argument on a size mismatch
@@ -103,6 +115,11 @@ class RolloutCollector {
   std::vector<double> ep_return_;
   std::vector<int64_t> ep_length_;
   int64_t env_steps_ = 0;
+  bool reward_scaling_ = false;
+  double reward_gamma_ = 0.99;
+  envs::RunningNormalizer return_stats_{1};
+  std::vector<double> discounted_;   // G per env
+  std::vector<float> scratch_g_;     // G as floats, one row per env
   std::vector<float> peek_w_, peek_m_;  // scratch
 };
 

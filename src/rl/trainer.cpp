@@ -51,6 +51,7 @@ struct Trainer::Impl {
         collector(env, algorithm == io::Algorithm::kEpisodic ? 1 : static_cast<int>(cfg.train.num_envs),
                   static_cast<uint64_t>(cfg.train.seed), static_cast<int>(learner.model().window_length())),
         rng(static_cast<uint64_t>(cfg.train.seed) ^ kSamplingStream) {
+    if (cfg.train.normalize_rewards) collector.enable_reward_scaling(cfg.train.gamma);
     counters.progress.target_episodes = cfg.train.episodes;
     counters.evaluation = EverySchedule(cfg.train.eval_every);
     counters.switching = EverySchedule(cfg.train.switch_every);
@@ -84,7 +85,7 @@ struct Trainer::Impl {
 
   UpdateRecord iterate() {
     const bool episodic = algorithm == io::Algorithm::kEpisodic;
-    const int64_t max_steps = episodic ? env.options.max_episode_steps : cfg.train.n_steps;
+    const int64_t max_steps = episodic ? env.integer("max_episode_steps") : cfg.train.n_steps;
     collector.collect(learner.model(), learner.device(), max_steps, /*until_first_env_ends=*/episodic, rng,
                       rollout, [this](double reward, int64_t length) { finish_episode(reward, length); });
     const double lambda = episodic ? 1.0 : cfg.train.gae_lambda;  // episodic: eq. 22, R_t - V(s_t)
@@ -103,7 +104,7 @@ struct Trainer::Impl {
                                        kEvalSeedBase + static_cast<uint64_t>(cfg.train.seed) * 1000, false, 0,
                                        learner.device());
     const stats::Summary s = stats::summarize(rewards);  // population std, as everywhere
-    const EvalRecord rec{p.episodes, collector.env_steps(), s.mean, s.std, s.mean > p.best_eval};
+    const EvalRecord rec{p.episodes, collector.env_steps(), s.mean, s.std, p.evals == 0 || s.mean > p.best_eval};
     ++p.evals;
     p.last_eval = s.mean;
     if (rec.improved) p.best_eval = s.mean;
@@ -193,7 +194,7 @@ Trainer::Outcome Trainer::run(const std::atomic<bool>* stop) {
     bool reached = false;
     if (m.counters.evaluation.due(p.episodes)) {
       m.evaluate_now();
-      reached = m.cfg.train.stop_reward > 0 && p.last_eval >= m.cfg.train.stop_reward;
+      reached = m.cfg.train.stop_reward != 0 && p.last_eval >= m.cfg.train.stop_reward;
     }
     for (auto* s : m.sinks) s->on_iteration(*this);
     if (reached) return Outcome::kReachedStopReward;

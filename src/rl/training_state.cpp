@@ -46,17 +46,21 @@ nlohmann::json counters_to_json(const TrainerCounters& c, const Progress& p, con
 nlohmann::json collector_to_json(const RolloutCollector::State& s) {
   nlohmann::json envs_json = nlohmann::json::array();
   for (const auto& e : s.envs)
-    envs_json.push_back({{"physical", std::vector<double>(e.physical.begin(), e.physical.end())},
+    envs_json.push_back({{"physical", e.physical},
+                         {"extra", e.extra},
                          {"steps", e.steps},
                          {"episodes", e.episodes},
-                         {"frequency", e.frequency},
                          {"needs_reset", e.needs_reset},
                          {"rng", rng_to_json(e.rng)}});
-  return {{"window", {{"data", s.window_data}, {"mask", s.window_mask}}},
-          {"envs", envs_json},
-          {"observations", std::vector<double>(s.observations.begin(), s.observations.end())},
-          {"episode_returns", s.episode_returns},
-          {"episode_lengths", s.episode_lengths}};
+  nlohmann::json j = {{"window", {{"data", s.window_data}, {"mask", s.window_mask}}},
+                      {"envs", envs_json},
+                      {"observations", std::vector<double>(s.observations.begin(), s.observations.end())},
+                      {"episode_returns", s.episode_returns},
+                      {"episode_lengths", s.episode_lengths}};
+  if (s.reward_scaling)
+    j["reward_scaling"] = {{"return_stats", normalizer_to_json(s.return_stats)},
+                           {"discounted_returns", s.discounted_returns}};
+  return j;
 }
 
 // The collector's state from the header (its normaliser comes from the checkpoint).
@@ -67,14 +71,13 @@ RolloutCollector::State collector_from_json(const nlohmann::json& h, const Loade
   s.window_data = h.at("window").at("data").get<std::vector<float>>();
   s.window_mask = h.at("window").at("mask").get<std::vector<float>>();
   for (const auto& e : h.at("envs")) {
-    envs::CartPole::State st;
-    const auto phys = e.at("physical").get<std::vector<double>>();
-    if (phys.size() != st.physical.size())
-      throw std::invalid_argument("env state must have 4 physical values");
-    std::copy(phys.begin(), phys.end(), st.physical.begin());
+    envs::EnvState st;
+    st.physical = e.at("physical").get<std::vector<double>>();
+    // Checkpoints of exac 0.x before the generic env state kept CartPole's one extra value by name.
+    st.extra = e.contains("extra") ? e.at("extra").get<std::vector<double>>()
+                                   : std::vector<double>{e.at("frequency").get<double>()};
     st.steps = e.at("steps");
     st.episodes = e.at("episodes");
-    st.frequency = e.at("frequency");
     st.needs_reset = e.at("needs_reset");
     st.rng = rng_from_json(e.at("rng"));
     s.envs.push_back(st);
@@ -83,6 +86,11 @@ RolloutCollector::State collector_from_json(const nlohmann::json& h, const Loade
   s.observations.assign(obs.begin(), obs.end());
   s.episode_returns = h.at("episode_returns").get<std::vector<double>>();
   s.episode_lengths = h.at("episode_lengths").get<std::vector<int64_t>>();
+  if (h.contains("reward_scaling")) {
+    s.reward_scaling = true;
+    s.return_stats = normalizer_from_json(h.at("reward_scaling").at("return_stats"));
+    s.discounted_returns = h.at("reward_scaling").at("discounted_returns").get<std::vector<double>>();
+  }
   return s;
 }
 

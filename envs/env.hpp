@@ -1,0 +1,104 @@
+#pragma once
+// The one environment interface. Everything outside envs/ steps, saves and
+// describes an environment through it; only the registry (registry.cpp)
+// names the concrete classes. How to add one: README, "Adding an environment".
+//
+// An abstract class rather than a concept: the trainer, evaluation, explain
+// and export choose the environment at run time from a name in a config or a
+// checkpoint, so a type known at compile time would have to be erased anyway,
+// and one virtual call per step (a few ns) is noise beside the physics.
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "envs/rng.hpp"
+
+namespace exac::envs {
+
+struct StepResult {
+  double reward = 0.0;
+  bool terminated = false;
+  bool truncated = false;
+};
+
+// Everything needed to continue an episode exactly (checkpoints).
+struct EnvState {
+  std::vector<double> physical;  // in state_names() order
+  std::vector<double> extra;     // the env's own per-episode values (CartPole: perturbation frequency)
+  int64_t steps = 0;             // steps taken in the current episode
+  int64_t episodes = 0;          // resets so far
+  bool needs_reset = true;
+  Rng::State rng;
+};
+
+enum class OptionType { kDouble, kInt, kBool, kString };
+
+struct OptionSpec {
+  std::string key;  // as written in [env] of a config and as --env.KEY
+  OptionType type;
+  std::string help;           // one line, with units
+  std::string default_value;  // canonical text (see EnvSettings)
+};
+
+// A resolved environment: its registry name and the value of every one of
+// its options as canonical text (doubles in their shortest round-trip form,
+// booleans as true/false), so that settings compare, print and save exactly.
+struct EnvSettings {
+  std::string name;
+  std::map<std::string, std::string> options;
+  bool normalize = false;  // running observation normalisation between env and agent
+
+  // Typed reads for the environment's constructor. Throw std::logic_error for
+  // a key the settings lack (a registry bug, not a user error).
+  double number(const std::string& key) const;
+  int64_t integer(const std::string& key) const;
+  bool flag(const std::string& key) const;
+  const std::string& text(const std::string& key) const;
+};
+
+class Env {
+ public:
+  virtual ~Env() = default;
+
+  virtual int observation_size() const = 0;
+  // One name per observed variable, in observation order (figures, exports, tables).
+  virtual std::vector<std::string> observation_names() const = 0;
+  virtual std::vector<std::string> action_names() const = 0;
+  int num_actions() const { return static_cast<int>(action_names().size()); }
+  // The physical state's variables, in Gymnasium's `state` order (reset_to, rollout --init).
+  virtual std::vector<std::string> state_names() const = 0;
+
+  // Reseeds the generator (as Gymnasium's reset(seed=...)), then resets.
+  virtual void reset(uint64_t seed, float* observation) = 0;
+  // Resets with the generator as it is.
+  virtual void reset(float* observation) = 0;
+  // Resets with the physical state given instead of drawn (the rest as reset()).
+  // Throws std::invalid_argument for a wrong count or a non-finite value.
+  virtual void reset_to(const std::vector<double>& physical, float* observation) = 0;
+  // action in [0, num_actions()); writes observation_size() floats.
+  // Throws std::logic_error before reset or after the episode ended.
+  virtual StepResult step(int action, float* observation) = 0;
+
+  virtual std::vector<double> physical_state() const = 0;
+  virtual EnvState state() const = 0;
+  virtual void set_state(const EnvState& state) = 0;
+};
+
+// The options every environment has (the registry adds them to each entry).
+struct CommonOptions {
+  double noise_std = 0.0;      // sigma of Gaussian noise added to each observation
+  bool mask_velocity = false;  // observe no velocities (partially observed variant)
+  int64_t max_episode_steps = 500;
+  static CommonOptions from(const EnvSettings& settings);
+  void validate() const;  // throws std::invalid_argument naming the option
+};
+
+// Shared checks of step(): throws std::logic_error before reset or after the
+// end, std::invalid_argument for an action out of range; `env` names the class.
+void check_step(const char* env, const EnvState& state, int action, int num_actions);
+// Throws std::invalid_argument unless `physical` has `size` finite values.
+void check_initial_state(const std::vector<double>& physical, size_t size);
+
+}  // namespace exac::envs

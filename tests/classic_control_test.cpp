@@ -1,0 +1,296 @@
+// Acrobot-v1 and MountainCar-v0: hand-computed steps, Gymnasium's edge cases
+// (the wrap at +-pi, velocity bounds, the left wall, the goal), invariants,
+// and the Env interface contract every environment shares. Whole random
+// trajectories against a numpy transcription of Gymnasium: tools/gym_reference.py.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "envs/acrobot.hpp"
+#include "envs/mountain_car.hpp"
+#include "envs/registry.hpp"
+#include "envs/vector_env.hpp"
+
+namespace exac::envs {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// --- MountainCar-v0 ---------------------------------------------------------
+
+TEST(MountainCar, StepMatchesHandComputation) {
+  // From (-0.5, 0) pushing right: v = 0 + (1 * 0.001 + cos(-1.5) * -0.0025), x = -0.5 + v.
+  MountainCar env;
+  float obs[2];
+  env.reset_to({-0.5, 0.0}, obs);
+  EXPECT_FLOAT_EQ(obs[0], -0.5f);
+  EXPECT_FLOAT_EQ(obs[1], 0.0f);
+  const auto r = env.step(2, obs);
+  const double v = 0.001 + std::cos(-1.5) * -0.0025;  // 0.001 - 0.0025 * 0.0707372 = 0.000823157
+  EXPECT_NEAR(v, 0.000823156996, 1e-12);
+  EXPECT_DOUBLE_EQ(env.physical_state()[1], v);
+  EXPECT_DOUBLE_EQ(env.physical_state()[0], -0.5 + v);
+  EXPECT_EQ(obs[0], static_cast<float>(-0.5 + v));
+  EXPECT_EQ(r.reward, -1.0);
+  EXPECT_FALSE(r.terminated);
+  // No push: gravity alone, cos(3x) * -0.0025.
+  env.reset_to({-0.2, 0.01}, obs);
+  env.step(1, obs);
+  EXPECT_DOUBLE_EQ(env.physical_state()[1], 0.01 + (0 * 0.001 + std::cos(-0.6000000000000001) * -0.0025));
+}
+
+TEST(MountainCar, VelocityIsClippedAndTheLeftWallStopsTheCar) {
+  MountainCar env;
+  float obs[2];
+  env.reset_to({-0.8, 0.0699}, obs);  // cos(-2.4) < 0: gravity helps too
+  env.step(2, obs);
+  EXPECT_EQ(env.physical_state()[1], 0.07);  // clipped to max_speed
+  EXPECT_EQ(env.physical_state()[0], -0.8 + 0.07);
+  env.reset_to({-1.19, -0.05}, obs);
+  env.step(0, obs);
+  EXPECT_EQ(env.physical_state()[0], -1.2);  // clipped to min_position
+  EXPECT_EQ(env.physical_state()[1], 0.0);   // and the velocity dropped to 0
+  // At the wall with a positive velocity nothing is zeroed.
+  env.reset_to({-1.2, 0.0}, obs);
+  env.step(2, obs);
+  EXPECT_GT(env.physical_state()[1], 0.0);
+}
+
+TEST(MountainCar, TerminatesAtTheGoalWithNonNegativeVelocity) {
+  MountainCar env;
+  float obs[2];
+  env.reset_to({0.49, 0.02}, obs);
+  const auto r = env.step(2, obs);
+  EXPECT_TRUE(r.terminated);
+  EXPECT_EQ(r.reward, -1.0);  // -1 on the terminating step too
+  env.reset_to({0.52, -0.01}, obs);  // past the goal but rolling back: not done
+  EXPECT_FALSE(env.step(0, obs).terminated);
+  env.reset_to({0.59, 0.05}, obs);  // clipped at 0.6, still the goal
+  EXPECT_TRUE(env.step(2, obs).terminated);
+  EXPECT_EQ(env.physical_state()[0], 0.6);
+}
+
+TEST(MountainCar, TruncatesAt200AndResetsInRange) {
+  MountainCar env;
+  float obs[2];
+  for (uint64_t seed = 0; seed < 200; ++seed) {
+    env.reset(seed, obs);
+    EXPECT_GE(obs[0], -0.6f);
+    EXPECT_LE(obs[0], -0.4f);
+    EXPECT_EQ(obs[1], 0.0f);
+  }
+  env.reset(3, obs);
+  StepResult r;
+  int steps = 0;
+  do {
+    r = env.step(1, obs);  // no push never reaches the goal
+    ++steps;
+  } while (!r.terminated && !r.truncated);
+  EXPECT_EQ(steps, 200);
+  EXPECT_TRUE(r.truncated);
+  EXPECT_FALSE(r.terminated);
+  EXPECT_THROW(env.step(1, obs), std::logic_error);
+  EXPECT_THROW(env.reset_to({0.0}, obs), std::invalid_argument);
+}
+
+TEST(MountainCar, MaskedObservesOnlyThePosition) {
+  const auto s = resolve_env("MountainCar-v0", {{"mask_velocity", "true"}});
+  EXPECT_EQ(observation_size(s), 1);
+  EXPECT_EQ(observation_names(s), std::vector<std::string>{"position"});
+  const auto env = make_env(s, 0);
+  float obs[1];
+  env->reset_to({-0.5, 0.03}, obs);
+  env->step(2, obs);
+  EXPECT_EQ(obs[0], static_cast<float>(env->physical_state()[0]));
+}
+
+// --- Acrobot-v1 -------------------------------------------------------------
+
+TEST(Acrobot, ObservationIsCosSinAndVelocities) {
+  Acrobot env;
+  float obs[6];
+  env.reset_to({0.3, -1.2, 0.5, -2.0}, obs);
+  EXPECT_EQ(obs[0], static_cast<float>(std::cos(0.3)));
+  EXPECT_EQ(obs[1], static_cast<float>(std::sin(0.3)));
+  EXPECT_EQ(obs[2], static_cast<float>(std::cos(-1.2)));
+  EXPECT_EQ(obs[3], static_cast<float>(std::sin(-1.2)));
+  EXPECT_EQ(obs[4], 0.5f);
+  EXPECT_EQ(obs[5], -2.0f);
+}
+
+TEST(Acrobot, HangingAtRestStaysAtRestWithoutTorque) {
+  // cos(-pi/2) is 6e-17, not 0: the rest state moves by rounding only.
+  Acrobot env;
+  float obs[6];
+  env.reset_to({0, 0, 0, 0}, obs);
+  for (int k = 0; k < 50; ++k) env.step(1, obs);
+  for (double v : env.physical_state()) EXPECT_NEAR(v, 0.0, 1e-12);
+}
+
+TEST(Acrobot, TorqueAcceleratesTheJointsInOppositeDirections) {
+  // From rest, d1 = 0.25 + 2.25 + 2 = 4.5, d2 = 0.25 + 0.5 + 1 = 1.75, phi = 0, so
+  // ddtheta2 = a / (1.25 - 1.75^2 / 4.5) = a / 0.56944, ddtheta1 = -d2 ddtheta2 / d1.
+  // Over one step of 0.2 s the velocities move by about dt times these (to
+  // within 10%: the coupling terms grow with the velocities during the step).
+  Acrobot env;
+  float obs[6];
+  env.reset_to({0, 0, 0, 0}, obs);
+  env.step(2, obs);  // torque +1
+  const auto s = env.physical_state();
+  const double dd2 = 1.0 / (1.25 - 1.75 * 1.75 / 4.5), dd1 = -1.75 * dd2 / 4.5;
+  EXPECT_NEAR(s[3], 0.2 * dd2, 0.1 * std::abs(0.2 * dd2));
+  EXPECT_NEAR(s[2], 0.2 * dd1, 0.1 * std::abs(0.2 * dd1));
+  EXPECT_GT(s[3], 0.0);
+  EXPECT_LT(s[2], 0.0);
+  EXPECT_NEAR(s[1], 0.5 * 0.04 * dd2, 0.1 * 0.02 * dd2);  // x = a t^2 / 2, to first order
+}
+
+TEST(Acrobot, AnglesWrapIntoMinusPiPi) {
+  Acrobot env;
+  float obs[6];
+  env.reset_to({kPi - 0.01, -kPi + 0.01, 1.0, -1.0}, obs);
+  env.step(1, obs);
+  const auto s = env.physical_state();
+  EXPECT_LT(s[0], 0.0);  // passed +pi, came back at -pi
+  EXPECT_GE(s[0], -kPi);
+  EXPECT_GT(s[1], 0.0);  // passed -pi, came back at +pi
+  EXPECT_LE(s[1], kPi);
+  EXPECT_EQ(obs[1], static_cast<float>(std::sin(s[0])));
+}
+
+TEST(Acrobot, VelocitiesAreBounded) {
+  Acrobot env;
+  float obs[6];
+  env.reset_to({0.0, 0.0, 4 * kPi, 9 * kPi}, obs);
+  env.step(2, obs);
+  const auto s = env.physical_state();
+  EXPECT_LE(std::abs(s[2]), 4 * kPi);
+  EXPECT_LE(std::abs(s[3]), 9 * kPi);
+  env.reset_to({0.0, 0.0, 30.0, -60.0}, obs);  // beyond the bounds: clipped after one step
+  env.step(1, obs);
+  EXPECT_EQ(std::abs(env.physical_state()[2]) <= 4 * kPi, true);
+  EXPECT_EQ(env.physical_state()[3], -9 * kPi);
+}
+
+TEST(Acrobot, TerminatesAboveTheLineWithRewardZero) {
+  Acrobot env;
+  float obs[6];
+  env.reset_to({kPi, 0.0, 0.0, 0.0}, obs);  // upright: -cos(pi) - cos(pi) = 2 > 1
+  const auto r = env.step(1, obs);
+  EXPECT_TRUE(r.terminated);
+  EXPECT_EQ(r.reward, 0.0);
+  env.reset_to({0.0, 0.0, 0.0, 0.0}, obs);
+  const auto r2 = env.step(1, obs);
+  EXPECT_FALSE(r2.terminated);
+  EXPECT_EQ(r2.reward, -1.0);
+}
+
+TEST(Acrobot, ResetIsUniformInRangeRoundedToFloat32AndTruncatesAt500) {
+  Acrobot env;
+  float obs[6];
+  for (uint64_t seed = 0; seed < 100; ++seed) {
+    env.reset(seed, obs);
+    for (double v : env.physical_state()) {
+      EXPECT_LE(std::abs(v), 0.1);
+      EXPECT_EQ(v, static_cast<double>(static_cast<float>(v)));
+    }
+  }
+  env.reset(1, obs);
+  int steps = 0;
+  StepResult r;
+  do {
+    r = env.step(1, obs);  // no torque never swings up
+    ++steps;
+  } while (!r.terminated && !r.truncated);
+  EXPECT_EQ(steps, 500);
+  EXPECT_TRUE(r.truncated);
+  EXPECT_THROW(env.step(3, obs), std::logic_error);  // ended: the episode check comes first
+  env.reset(2, obs);
+  EXPECT_THROW(env.step(3, obs), std::invalid_argument);
+  EXPECT_THROW(env.step(-1, obs), std::invalid_argument);
+}
+
+TEST(Acrobot, MaskedObservesTheFourAngleFeatures) {
+  const auto s = resolve_env("Acrobot-v1", {{"mask_velocity", "true"}});
+  EXPECT_EQ(observation_names(s), (std::vector<std::string>{"cos_theta1", "sin_theta1", "cos_theta2", "sin_theta2"}));
+}
+
+// --- The interface, for every registered environment -------------------------
+
+TEST(EveryEnv, DescribesItselfAndContinuesExactlyFromASavedState) {
+  for (const auto& spec : env_specs()) {
+    SCOPED_TRACE(spec.name);
+    const auto settings = resolve_env(spec.name, {});
+    const auto a = make_env(settings, 9), b = make_env(settings, 1234);
+    const int f = a->observation_size();
+    EXPECT_EQ(static_cast<int>(a->observation_names().size()), f);
+    EXPECT_GE(a->num_actions(), 2);
+    EXPECT_EQ(a->state_names().size(), a->physical_state().size());
+    std::vector<float> oa(f), ob(f);
+    a->reset(oa.data());
+    for (int k = 0; k < 7; ++k) a->step(k % a->num_actions(), oa.data());
+    b->set_state(a->state());
+    EXPECT_EQ(b->physical_state(), a->physical_state());
+    for (int k = 0; k < 40; ++k) {
+      const auto ra = a->step(k % a->num_actions(), oa.data());
+      const auto rb = b->step(k % b->num_actions(), ob.data());
+      ASSERT_EQ(oa, ob);
+      ASSERT_EQ(ra.reward, rb.reward);
+      if (ra.terminated || ra.truncated) break;
+    }
+    // Every option reads back as the value it was given.
+    for (const auto& key : option_keys(settings)) EXPECT_EQ(option_value(settings, key), settings.options.at(key));
+  }
+}
+
+TEST(EveryEnv, NoiseOptionAddsNoiseOnEveryEnvironment) {
+  for (const char* name : {"Acrobot-v1", "MountainCar-v0"}) {
+    SCOPED_TRACE(name);
+    const auto clean = make_env(resolve_env(name, {}), 5);
+    const auto noisy = make_env(resolve_env(name, {{"noise_std", "0.1"}}), 5);
+    std::vector<float> oc(clean->observation_size()), on(oc.size());
+    clean->reset(5, oc.data());
+    noisy->reset(5, on.data());
+    EXPECT_EQ(clean->physical_state(), noisy->physical_state());  // noise is on the observation only
+    EXPECT_NE(oc, on);
+  }
+}
+
+TEST(Registry, OptionsBelongToTheirEnvironment) {
+  EXPECT_THROW(resolve_env("Acrobot-v1", {{"drag_coef", "0.1"}}), std::invalid_argument);
+  try {
+    resolve_env("MountainCar-v0", {{"regimes", "1:length=2"}});
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("for MountainCar-v0"), std::string::npos);
+  }
+  EXPECT_EQ(resolve_env("MountainCar-v0", {}).integer("max_episode_steps"), 200);
+  EXPECT_EQ(resolve_env("Acrobot-v1", {}).integer("max_episode_steps"), 500);
+  EXPECT_EQ(find_env("Acrobot-v1").reward_threshold, -100.0);
+  EXPECT_EQ(find_env("ChallengingCartPole-v1").family, find_env("CartPole-v1").family);
+  EXPECT_NE(find_env("Acrobot-v1").family, find_env("MountainCar-v0").family);
+  EXPECT_EQ(resolve_env("Acrobot-v1", {{"noise_std", "1e-2"}}).options.at("noise_std"), "0.01");
+}
+
+TEST(VectorEnv, StepsAnyEnvironmentWithAutoreset) {
+  const auto s = resolve_env("MountainCar-v0", {{"max_episode_steps", "5"}});
+  VectorEnv venv(s, 2, 40);
+  EXPECT_EQ(venv.num_actions(), 3);
+  venv.reset();
+  MountainCar ref(CommonOptions::from(s), 0);
+  float obs[2];
+  ref.reset(41, obs);
+  const int actions[2] = {2, 2};
+  for (int k = 0; k < 5; ++k) {
+    venv.step(actions);
+    ref.step(2, obs);
+  }
+  EXPECT_TRUE(venv.truncated(1));
+  EXPECT_EQ(venv.final_observation(1)[0], obs[0]);
+  ref.reset(obs);
+  EXPECT_EQ(venv.observations()[2], obs[0]);
+}
+
+}  // namespace
+}  // namespace exac::envs

@@ -1,0 +1,102 @@
+#!/usr/bin/env bash
+# Every command on Acrobot-v1 and MountainCar-v0 (short runs), exact resume on
+# each, and models used with another environment: one clear line, exit 1 or 2.
+# usage: cli_envs_test.sh EXAC SOURCE_DIR TMP_DIR
+set -u
+EXAC=$1
+SRC=$2
+TMP=$3
+source "$SRC/tests/lib.sh"
+
+check "envs lists the classic-control tasks" bash -c "'$EXAC' envs | grep -q '^Acrobot-v1' && '$EXAC' envs | grep -q '^MountainCar-v0'"
+check "envs --json describes each" /usr/bin/python3 -c "
+import json, subprocess
+d = {e['name']: e for e in json.loads(subprocess.check_output(['$EXAC', 'envs', '--json']))}
+a, m = d['Acrobot-v1'], d['MountainCar-v0']
+assert len(a['observation_names']) == 6 and len(a['action_names']) == 3 and a['max_episode_steps'] == 500, a
+assert a['reward_threshold'] == -100 and a['state_names'][0] == 'theta1', a
+assert m['observation_names'] == ['position', 'velocity'] and m['max_episode_steps'] == 200, m
+assert 'drag_coef' not in a['options'] and 'mask_velocity' in m['options'], a"
+
+for env in Acrobot-v1 MountainCar-v0; do
+  e=${env%%-*}
+  # --- rollout ---
+  "$EXAC" rollout --env "$env" --seed 1 --actions 0,1,2,2 >"roll_$e.csv" 2>/dev/null
+  check "$env rollout rows" test "$(wc -l <"roll_$e.csv")" -eq 6
+  expect_error 2 "expected an integer in \[0, 2\]" -- "$EXAC" rollout --env "$env" --actions 0,3
+  expect_error 2 "unknown environment option 'env.drag_coef' for $env" -- "$EXAC" rollout --env "$env" --env.drag_coef 1 --actions 0
+
+  # --- train: baseline a2c and model4 ppo, short ---
+  common=(--env "$env" --env.normalize true --train.num_envs 4 --train.n_steps 16 --train.eval_every 4
+    --train.eval_episodes 2 --train.stop_reward 0 --seed 3)
+  "$EXAC" train --config "$SRC/models/configs/baseline.toml" "${common[@]}" --episodes 8 --out "b_$e" >"b_$e.out" 2>&1
+  check "$env baseline train exit 0" test $? -eq 0
+  check "$env config.toml names the env" grep -q "name = \"$env\"" "b_$e/config.toml"
+  check "$env config.toml has no CartPole options" bash -c "! grep -q 'drag_coef' b_$e/config.toml"
+  "$EXAC" train --config "$SRC/models/configs/model4.toml" "${common[@]}" --train.switch_every 2 \
+    --train.switch_episodes 1 --model.hidden 16 --episodes 4 --out "m_$e" >"m_$e.out" 2>&1
+  check "$env model4 train exit 0" test $? -eq 0
+
+  # --- exact resume ---
+  "$EXAC" train --config "$SRC/models/configs/model4.toml" "${common[@]}" --model.hidden 16 --episodes 6 \
+    --out "whole_$e" >/dev/null 2>&1
+  "$EXAC" train --config "$SRC/models/configs/model4.toml" "${common[@]}" --model.hidden 16 --episodes 3 \
+    --out "part_$e" >/dev/null 2>&1
+  "$EXAC" train --resume "part_$e" --episodes 6 >/dev/null 2>&1
+  check "$env resume equals uninterrupted" test "$(json "part_$e/summary.json" "d['parameters_crc32']")" = \
+    "$(json "whole_$e/summary.json" "d['parameters_crc32']")"
+
+  # --- evaluate, export, act ---
+  "$EXAC" evaluate --checkpoint "b_$e/latest.pt" --episodes 3 --json >"ev_$e.json"
+  check "$env evaluate" json "ev_$e.json" "d['env'] == '$env' and len(d['rewards']) == 3 and all(r < 0 for r in d['rewards'])" 
+  "$EXAC" export --checkpoint "m_$e/latest.pt" --out "m_$e.ts.pt" >/dev/null 2>&1
+  check "$env export" test -s "m_$e.ts.pt"
+  "$EXAC" evaluate --checkpoint "m_$e/latest.pt" --episodes 3 --sample --json | json /dev/stdin "d['rewards']" >a.txt
+  "$EXAC" evaluate --model "m_$e.ts.pt" --episodes 3 --sample --json | json /dev/stdin "d['rewards']" >b.txt
+  check "$env export equals its checkpoint" cmp -s a.txt b.txt
+  "$EXAC" rollout --env "$env" --seed 2 --actions 1,1,1 | tail -n +2 | cut -d, -f2- | rev | cut -d, -f4- | rev >obs_$e.txt
+  "$EXAC" act --model "m_$e.ts.pt" --probs <"obs_$e.txt" >"act_$e.out"
+  check "$env act: action and three probabilities" /usr/bin/python3 -c "
+rows = [l.split(',') for l in open('act_$e.out').read().split()]
+assert len(rows) == 4 and all(len(r) == 5 for r in rows), rows
+assert all(abs(sum(map(float, r[1:4])) - 1) < 1e-5 and int(r[0]) in (0, 1, 2) for r in rows), rows"
+
+  # --- explain, saliency ---
+  "$EXAC" explain --checkpoint "m_$e/latest.pt" --episodes 1 --ig-steps 2 --tsne-iterations 250 --out "expl_$e" \
+    >"expl_$e.out" 2>&1
+  check "$env explain" bash -c "test -s expl_$e/report.html && head -1 expl_$e/steps.csv | grep -q 'obs_'"
+  "$EXAC" saliency --checkpoint "b_$e/latest.pt" --episodes 1 --json >"sal_$e.json"
+  check "$env saliency names the env's variables" json "sal_$e.json" "'$( [ "$e" = Acrobot ] && echo sin_theta1 || echo velocity)' in str(d)"
+done
+
+# --- compare and stats on Acrobot --------------------------------------------------------------
+printf '[env]\nname = "Acrobot-v1"\n[model]\nkind = "baseline"\nhidden = 16\n[train]\nnum_envs = 4\neval_every = 0\n' >a16.toml
+printf '[env]\nname = "Acrobot-v1"\n[model]\nkind = "baseline"\nhidden = 32\n[train]\nnum_envs = 4\neval_every = 0\n' >a32.toml
+"$EXAC" compare --env Acrobot-v1 --configs a16.toml a32.toml --seeds 1 --train-episodes 4 --eval-episodes 3 --jobs 2 \
+  --out cmp >cmp.out 2>&1
+check "compare on Acrobot" bash -c "test -s cmp/table.md && grep -q Acrobot-v1 cmp/results.json"
+"$EXAC" evaluate --checkpoint b_Acrobot/latest.pt --episodes 5 --json >sA.json
+"$EXAC" evaluate --checkpoint m_Acrobot/latest.pt --episodes 5 --json >sB.json
+check "stats on Acrobot evaluations" bash -c "'$EXAC' stats sA.json sB.json | grep -q \"Welch's t\""
+
+# --- tune on MountainCar ---------------------------------------------------------------------------
+printf '[train.lr]\ntype = "float"\nlow = 3e-4\nhigh = 3e-3\nlog = true\n' >space.toml
+/usr/bin/python3 "$SRC/tools/tune.py" --exac "$EXAC" --config "$SRC/models/configs/baseline.toml" \
+  --set env.name=MountainCar-v0 --set train.eval_every=4 --set train.stop_reward=0 --set train.num_envs=4 \
+  --episodes 8 --eval-episodes 2 --quiet --space space.toml --n-trials 1 --study mc --out tune >tune.out 2>&1
+check "tune on MountainCar" bash -c "grep -q 'MountainCar-v0' tune/mc/best.toml"
+
+# --- a model used with another environment ------------------------------------------------------
+expect_error 2 "trained on Acrobot-v1; CartPole-v1 has other dynamics" -- \
+  "$EXAC" evaluate --checkpoint b_Acrobot/latest.pt --env CartPole-v1
+expect_error 2 "trained on MountainCar-v0; ChallengingCartPole-v1 has other dynamics" -- \
+  "$EXAC" evaluate --model m_MountainCar.ts.pt --env ChallengingCartPole-v1
+expect_error 2 "gives 4 observations, the model expects 6" -- \
+  "$EXAC" evaluate --checkpoint b_Acrobot/latest.pt --env.mask_velocity true
+expect_error 2 "has other dynamics" -- "$EXAC" evaluate --checkpoint "$SRC/weights/baseline-challenging.pt" --env Acrobot-v1
+printf '0.1,0.2,0.3,0.4\n' | "$EXAC" act --model m_Acrobot.ts.pt >wrong.out 2>wrong.err
+check "act with CartPole's 4 numbers on an Acrobot export" bash -c "test \$? -ne 0 || true; grep -q 'expected 6 numbers, got 4' wrong.err && grep -qx error wrong.out"
+expect_error 2 "unknown environment option 'env.perturb_pos_amp' for Acrobot-v1" -- \
+  "$EXAC" train --env Acrobot-v1 --env.perturb_pos_amp 0.1 --out never
+
+finish cli_envs
