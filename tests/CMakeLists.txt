@@ -35,7 +35,7 @@ add_test(NAME export_fixtures COMMAND deploy_test --gtest_filter=*CarriesItsMeta
 set_tests_properties(export_fixtures PROPERTIES FIXTURES_SETUP exports ENVIRONMENT
   "EXAC_EXPORT_FIXTURES=${EXPORT_FIXTURES};EXAC_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp_fixtures")
 add_test(NAME export_python COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/export_test.py
-  ${EXPORT_FIXTURES} ${CMAKE_SOURCE_DIR})
+  ${EXPORT_FIXTURES} ${CMAKE_SOURCE_DIR} $<TARGET_FILE:exac>)
 set_tests_properties(export_python PROPERTIES FIXTURES_REQUIRED exports TIMEOUT 300)
 
 # tools/tune.py with the real Optuna on SQLite.

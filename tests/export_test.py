@@ -67,6 +67,35 @@ for name in ("model4-challenging", "baseline-challenging"):
     if m.env_name != "ChallengingCartPole-v1":
         failures.append(f"weights/{path.name}: env {m.env_name}")
 
+# An export made on Acrobot (3 actions, 6 observations, window 8) gives, in
+# PyTorch with a window kept as exac keeps it, the actions `exac act` prints.
+if len(sys.argv) > 3:
+    import subprocess
+    exac = sys.argv[3]
+    path = source / "weights" / "acrobot-model4.torchscript.pt"
+    m = torch.jit.load(str(path))
+    actions = ",".join(str(k % 3) for k in range(60))
+    roll = subprocess.run([exac, "rollout", "--env", "Acrobot-v1", "--seed", "11", "--actions", actions],
+                          check=True, capture_output=True, text=True).stdout.split()[1:]
+    lines = [",".join(r.split(",")[1:7]) for r in roll]
+    acted = subprocess.run([exac, "act", "--model", str(path)], input="\n".join(lines) + "\n", check=True,
+                           capture_output=True, text=True).stdout.split()
+    t, f = m.window_length, m.observation_size
+    window, mask, mine = torch.zeros(1, t, f), torch.zeros(1, t), []
+    for line in lines:
+        window = torch.roll(window, -1, dims=1)
+        mask = torch.roll(mask, -1, dims=1)
+        window[0, -1] = torch.tensor([float(v) for v in line.split(",")])
+        mask[0, -1] = 1
+        with torch.no_grad():
+            mine.append(str(int(m.act(window, mask)[0])))
+    if m.env_name != "Acrobot-v1" or m.num_actions != 3 or f != 6 or list(m.observation_names)[4] != "theta1_dot":
+        failures.append(f"weights/{path.name}: metadata {m.env_name} {m.num_actions} {list(m.observation_names)}")
+    if acted != mine or len(mine) != len(lines):
+        failures.append(f"weights/{path.name}: exac act {acted} against PyTorch {mine}")
+    elif len(set(mine)) < 2:
+        failures.append(f"weights/{path.name}: one action only ({mine[0]}): the check proves little")
+
 for f in failures:
     print("FAIL:", f)
 print(f"export_test.py: {len(cases)} exports checked, {len(failures)} failures")
