@@ -66,7 +66,7 @@ if(EXAC_PCH)
 endif()
 
 # src/deploy: TorchScript export, exac act, evaluate --model.
-add_library(exac_deploy STATIC src/deploy/torchscript.cpp src/deploy/deploy.cpp)
+add_library(exac_deploy STATIC src/deploy/torchscript.cpp src/deploy/deploy.cpp src/deploy/act_input.cpp)
 add_library(exac::deploy ALIAS exac_deploy)
 target_include_directories(exac_deploy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_deploy PUBLIC exac::core PRIVATE exac_warnings)
@@ -82,7 +82,7 @@ target_link_libraries(exac_explain PUBLIC exac::core exac::analysis PRIVATE exac
 
 # tools/: the exac program (no LibTorch headers: it compiles fast).
 add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
-  tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp
+  tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/rollout_input.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp
   tools/cmd_compare.cpp tools/compare_jobs.cpp tools/compare_report.cpp tools/stats_output.cpp tools/cmd_deploy.cpp tools/cmd_explain.cpp)
 target_link_libraries(exac PRIVATE exac::deploy exac::explain exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
 

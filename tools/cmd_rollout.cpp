@@ -9,43 +9,16 @@
 #include "src/io/config.hpp"
 #include "src/io/files.hpp"
 #include "tools/commands.hpp"
+#include "tools/rollout_input.hpp"
 
 namespace exac::tools {
 namespace {
-
-std::vector<std::string> split_list(const std::string& text) {
-  std::vector<std::string> out;
-  std::string item;
-  for (char ch : text) {
-    if (ch == ',' || ch == '\n' || ch == '\r' || ch == ' ' || ch == '\t') {
-      if (!item.empty()) out.push_back(item);
-      item.clear();
-    } else {
-      item += ch;
-    }
-  }
-  if (!item.empty()) out.push_back(item);
-  return out;
-}
 
 std::vector<int> parse_actions(const std::string& spec, int num_actions) {
   std::error_code ec;  // a long action list is no valid path: not an error
   const bool is_file = std::filesystem::is_regular_file(spec, ec);
   const std::string text = is_file ? io::read_file(spec) : spec;
-  std::vector<int> actions;
-  const auto items = split_list(text);
-  for (size_t k = 0; k < items.size(); ++k) {
-    const std::string& item = items[k];
-    const bool digit = item.size() == 1 && item[0] >= '0' && item[0] < '0' + num_actions;
-    if (!digit)
-      throw io::UsageError(fmt::format("--actions: action {} is '{}', expected an integer in [0, {}]{}", k + 1,
-                                       item, num_actions - 1, is_file ? " (in file " + spec + ")" : ""));
-    actions.push_back(item[0] - '0');
-  }
-  if (actions.empty())
-    throw io::UsageError("--actions: no actions given" +
-                         (is_file ? " (file " + spec + " is empty)" : std::string()));
-  return actions;
+  return parse_action_list(text, num_actions, is_file ? " (in file " + spec + ")" : std::string());
 }
 
 }  // namespace
@@ -93,21 +66,7 @@ Command add_rollout(CLI::App& app) {
     const int f = env->observation_size();
     std::vector<float> obs(f);
     if (init->count() > 0) {
-      const auto items = split_list(o->init);
-      const auto names = env->state_names();
-      std::string expected;
-      for (size_t k = 0; k < names.size(); ++k) expected += (k ? "," : "") + names[k];
-      if (items.size() != names.size())
-        throw io::UsageError(fmt::format("--init: expected {} values {} for {}, got {}", names.size(), expected,
-                                         settings.name, items.size()));
-      std::vector<double> state(names.size());
-      for (size_t k = 0; k < names.size(); ++k) {
-        char* end = nullptr;
-        state[k] = std::strtod(items[k].c_str(), &end);
-        if (*end != '\0' || !std::isfinite(state[k]))
-          throw io::UsageError(
-              fmt::format("--init: value {} is '{}', expected a finite number", k + 1, items[k]));
-      }
+      const std::vector<double> state = parse_initial_state(o->init, env->state_names(), settings.name);
       env->reset_to(state, obs.data());
     } else {
       env->reset(o->seed, obs.data());

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "src/io/config.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
 #include "tools/stats_output.hpp"
@@ -19,8 +20,9 @@ Command add_stats(CLI::App& app) {
     bool json = false;
   };
   auto o = std::make_shared<Opts>();
-  cmd->add_option("A", o->a, "first evaluation JSON (e.g. model4)")->required();
-  cmd->add_option("B", o->b, "second evaluation JSON (e.g. the baseline)")->required();
+  // Checked in run(): CLI11's own message would be "A is required".
+  cmd->add_option("A", o->a, "first evaluation JSON (e.g. model4)");
+  cmd->add_option("B", o->b, "second evaluation JSON (e.g. the baseline)");
   cmd->add_flag("--json", o->json, "print one JSON object");
   cmd->footer(
       "Definitions follow scipy.stats defaults: population std; biased skewness and Fisher (excess) "
@@ -28,6 +30,9 @@ Command add_stats(CLI::App& app) {
       "and continuity correction. Mean difference = mean(A) - mean(B); relative improvement = 100 * "
       "difference / |mean(B)|; variance ratio = var(A) / var(B) with sample variances.");
   auto run = [o]() -> int {
+    if (o->a.empty() || o->b.empty())
+      throw io::UsageError(std::string("stats needs two evaluation files, got ") + (o->a.empty() ? "none" : "one") +
+                           " (exac stats A.json B.json; make them with exac evaluate --json)");
     const auto c = stats::compare(read_rewards(o->a), read_rewards(o->b));
     if (o->json) {
       nlohmann::json j = comparison_json(c);

@@ -243,6 +243,7 @@ Command add_train(CLI::App& app) {
       trainer = resume_trainer(*o);
     } else {
       dir = o->out;
+      rl::RunDirectory::check_fresh(dir);
       trainer = new_trainer(*o);
     }
     // Opened before the run directory, so that a bad path leaves nothing behind.

@@ -3,26 +3,29 @@
 # build-fuzz/. Each harness runs SECONDS on its corpus tests/fuzz/corpus/NAME;
 # new inputs are merged back minimised, crashers land in tests/fuzz/crashes/NAME/
 # (keep them: the ctest fuzz_replay_NAME replays corpus and crashers with GCC).
-# usage: tools/fuzz.sh [SECONDS=600] [NAME...]   (NAME: config checkpoint regimes rewards)
+# usage: tools/fuzz.sh [SECONDS=600] [NAME...]
+#   (NAME: config checkpoint regimes rewards act_line rollout_input)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-600}
 shift || true
 names=("$@")
-[ ${#names[@]} -gt 0 ] || names=(config checkpoint regimes rewards)
+[ ${#names[@]} -gt 0 ] || names=(config checkpoint regimes rewards act_line rollout_input)
 command -v clang++-14 >/dev/null || { echo "fuzz: clang++-14 is needed (apt-get install clang-14 libclang-rt-14-dev)" >&2; exit 1; }
 mkdir -p build-fuzz
 # -DNDEBUG as exac's own builds: toml++ 3.3's debug assertions fire on invalid table headers ("[#", "[\0")
 # that its release parser reports as parse errors (the two kept crashers in tests/fuzz/crashes/config).
 flags=(-std=c++17 -O1 -g -DNDEBUG -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -I.
   -I/usr/include/eigen3)
-envs=(envs/cartpole.cpp envs/registry.cpp envs/vector_env.cpp)
+envs=(envs/env.cpp envs/cartpole.cpp envs/acrobot.cpp envs/mountain_car.cpp envs/registry.cpp envs/vector_env.cpp)
 io=(src/io/config.cpp src/io/suggest.cpp src/io/files.cpp "${envs[@]}")
 declare -A sources=(
   [config]="tests/fuzz/fuzz_config.cpp ${io[*]}"
   [checkpoint]="tests/fuzz/fuzz_checkpoint.cpp ${io[*]}"
   [regimes]="tests/fuzz/fuzz_regimes.cpp ${envs[*]}"
   [rewards]="tests/fuzz/fuzz_rewards.cpp tools/stats_output.cpp src/stats/stats.cpp ${io[*]} -lfmt"
+  [act_line]="tests/fuzz/fuzz_act_line.cpp src/deploy/act_input.cpp -lfmt"
+  [rollout_input]="tests/fuzz/fuzz_rollout_input.cpp tools/rollout_input.cpp ${io[*]} -lfmt"
 )
 for n in "${names[@]}"; do
   [ -n "${sources[$n]:-}" ] || { echo "fuzz: no harness '$n'" >&2; exit 2; }

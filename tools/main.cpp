@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -17,6 +18,10 @@ int main(int argc, char** argv) {
   // glibc's default mmap threshold makes batch timings swing 2-6x (docs/platform.md).
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  // A write past a file-size limit (ulimit -f) then fails with EFBIG, which
+  // the atomic writer reports in one line, instead of killing exac by
+  // SIGXFSZ with a temporary file left behind (tools/faults/failing_writes.sh).
+  std::signal(SIGXFSZ, SIG_IGN);
 
   CLI::App app{"exac: explainable actor-critic reinforcement learning on LibTorch", "exac"};
   app.set_version_flag("--version", std::string("exac ") + exac::kVersion);
@@ -30,10 +35,16 @@ int main(int argc, char** argv) {
 
   // The first word must be a command: name the word and the nearest command,
   // where CLI11 alone would say only that a subcommand is required.
+  std::vector<std::string> names;
+  for (const auto& c : commands) names.push_back(c.app->get_name());
+  if (argc < 2) {
+    std::string list;
+    for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+    std::fprintf(stderr, "exac: no command given; commands: %s (see exac --help)\n", list.c_str());
+    return 2;
+  }
   if (argc >= 2) {
     const std::string first = argv[1];
-    std::vector<std::string> names;
-    for (const auto& c : commands) names.push_back(c.app->get_name());
     const bool is_command = std::find(names.begin(), names.end(), first) != names.end();
     if (!is_command && first != "--help" && first != "-h" && first != "--version") {
       if (first.rfind('-', 0) == 0)

@@ -1,5 +1,7 @@
 #include "src/deploy/deploy.hpp"
 
+#include "src/deploy/act_input.hpp"
+
 #include <fmt/format.h>
 #include <torch/torch.h>
 
@@ -60,60 +62,6 @@ std::pair<torch::Tensor, torch::Tensor> native_outputs(rl::LoadedCheckpoint& ck,
   torch::NoGradGuard no_grad;
   const auto out = ck.model->forward_mode(x, mask, mode.empty() ? ck.model->mode() : mode);
   return {out.logits, out.value};
-}
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return "";
-  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
-}
-
-// One observation of `size` finite numbers, or an error message.
-bool parse_observation(const std::string& line, int64_t size, std::vector<float>& out, std::string& error) {
-  std::vector<double> values;
-  if (line.front() == '[') {
-    try {
-      const auto j = nlohmann::json::parse(line);
-      for (const auto& v : j) {
-        if (!v.is_number()) {
-          error = "JSON array must hold numbers only";
-          return false;
-        }
-        values.push_back(v.get<double>());
-      }
-    } catch (const nlohmann::json::exception&) {
-      error = "not a valid JSON array";
-      return false;
-    }
-  } else {
-    std::string token;
-    std::string normalized = line;
-    for (char& c : normalized)
-      if (c == ',' || c == '\t') c = ' ';
-    std::istringstream tokens(normalized);
-    while (tokens >> token) {
-      char* end = nullptr;
-      const double v = std::strtod(token.c_str(), &end);
-      if (end == token.c_str() || *end != '\0') {
-        error = "'" + token + "' is not a number";
-        return false;
-      }
-      values.push_back(v);
-    }
-  }
-  if (static_cast<int64_t>(values.size()) != size) {
-    error = fmt::format("expected {} numbers, got {}", size, values.size());
-    return false;
-  }
-  out.clear();
-  for (double v : values) {
-    if (!std::isfinite(v)) {
-      error = "values must be finite";
-      return false;
-    }
-    out.push_back(static_cast<float>(v));
-  }
-  return true;
 }
 
 }  // namespace

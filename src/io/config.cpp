@@ -200,8 +200,9 @@ void Config::validate() const {
   require(t.clip_eps > 0 && t.clip_eps < 1,
           "train.clip_eps must be in (0, 1), got " + fmt_double(t.clip_eps));
   require(t.switch_every >= 0, "train.switch_every must be >= 0, got " + std::to_string(t.switch_every));
-  require(t.switch_episodes > 0,
-          "train.switch_episodes must be > 0, got " + std::to_string(t.switch_episodes));
+  require(t.switch_episodes > 0 && t.switch_episodes <= 1000,
+          "train.switch_episodes must be in [1, 1000] (each run's block of comparison seeds), got " +
+              std::to_string(t.switch_episodes));
   require(t.switch_threshold >= 0,
           "train.switch_threshold must be >= 0, got " + fmt_double(t.switch_threshold));
   require(t.episodes > 0, "train.episodes must be > 0, got " + std::to_string(t.episodes));
@@ -221,7 +222,9 @@ void Config::validate() const {
   require(t.value_coef >= 0, "train.value_coef must be >= 0, got " + fmt_double(t.value_coef));
   require(t.max_grad_norm >= 0, "train.max_grad_norm must be >= 0, got " + fmt_double(t.max_grad_norm));
   require(t.eval_every >= 0, "train.eval_every must be >= 0, got " + std::to_string(t.eval_every));
-  require(t.eval_episodes > 0, "train.eval_episodes must be > 0, got " + std::to_string(t.eval_episodes));
+  require(t.eval_episodes > 0 && t.eval_episodes <= 1000,
+          "train.eval_episodes must be in [1, 1000] (each run's block of evaluation seeds), got " +
+              std::to_string(t.eval_episodes));
   require(std::isfinite(t.stop_reward), "train.stop_reward must be a finite number, got " + fmt_double(t.stop_reward));
   require(t.threads > 0 && t.threads <= 256,
           "train.threads must be in [1, 256], got " + std::to_string(t.threads));

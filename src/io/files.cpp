@@ -48,8 +48,10 @@ void write_file_atomic(const std::string& path, const std::string& data) {
     }
     done += static_cast<size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const int err = errno;
+  const int synced = ::fsync(fd);
+  const int sync_err = errno;
+  if (::close(fd) != 0 || synced != 0) {  // close either way: no descriptor leaks on a failed fsync
+    const int err = synced != 0 ? sync_err : errno;
     ::unlink(tmp.c_str());
     throw std::runtime_error("cannot write '" + path + "': " + std::strerror(err));
   }

@@ -40,6 +40,18 @@ std::ofstream open_append(const std::string& path) {
 
 }  // namespace
 
+void RunDirectory::check_fresh(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return;
+  if (!fs::is_directory(dir, ec))
+    throw io::UsageError("--out '" + dir + "' exists and is not a directory");
+  if (fs::exists(dir + "/config.toml", ec) || fs::exists(dir + "/latest.pt", ec)) return;
+  for (const auto& entry : fs::directory_iterator(dir, ec))
+    if (entry.path().filename() != ".exac.lock")
+      throw io::UsageError("--out '" + dir + "' is not empty and holds no exac run (it has '" +
+                           entry.path().filename().string() + "'); choose a new or empty directory");
+}
+
 RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resuming)
     : dir_(std::move(dir)), every_s_(trainer.config().train.checkpoint_every_s) {
   std::error_code ec;

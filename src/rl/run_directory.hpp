@@ -16,6 +16,11 @@ class RunDirectory : public TrainerSink {
   // removes temporary files a killed process left. The caller holds the
   // directory's lock (io::DirectoryLock).
   RunDirectory(std::string dir, const Trainer& trainer, bool resuming);
+  // Before a fresh run takes the directory's lock: refuses (io::UsageError) a
+  // directory that holds files but no exac run, so that neither the lock
+  // file nor a run lands among a user's files. One that holds a run is left
+  // to the lock (another process may be training in it) and the constructor.
+  static void check_fresh(const std::string& dir);
 
   void on_episode(const EpisodeRecord& r) override;
   void on_update(const UpdateRecord& r) override;

@@ -101,7 +101,7 @@ struct Trainer::Impl {
   void evaluate_now() {
     auto& p = counters.progress;
     const auto rewards = play_episodes(learner.model(), collector.normalizer(), env, cfg.train.eval_episodes,
-                                       kEvalSeedBase + static_cast<uint64_t>(cfg.train.seed) * 1000, false, 0,
+                                       periodic_eval_seed(static_cast<uint64_t>(cfg.train.seed)), false, 0,
                                        learner.device());
     const stats::Summary s = stats::summarize(rewards);  // population std, as everywhere
     const EvalRecord rec{p.episodes, collector.env_steps(), s.mean, s.std, p.evals == 0 || s.mean > p.best_eval};
@@ -126,7 +126,7 @@ struct Trainer::Impl {
     const envs::RunningNormalizer* live = collector.normalizer();
     const envs::RunningNormalizer frozen = live ? *live : envs::RunningNormalizer();
     const ModeSwitcher switcher(cfg.train.switch_threshold, cfg.train.switch_episodes,
-                                kSwitchSeedBase + static_cast<uint64_t>(cfg.train.seed) * 1000);
+                                mode_switch_seed(static_cast<uint64_t>(cfg.train.seed)));
     const SwitchRecord rec =
         switcher.compare(counters.progress.episodes, current, other,
                          [&](const std::string& mode, uint64_t first, int64_t count) {

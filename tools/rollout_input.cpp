@@ -1,0 +1,69 @@
+#include "tools/rollout_input.hpp"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+
+#include "src/io/config.hpp"
+
+namespace exac::tools {
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::string item;
+  for (char ch : text) {
+    if (ch == ',' || ch == '\n' || ch == '\r' || ch == ' ' || ch == '\t') {
+      if (!item.empty()) out.push_back(item);
+      item.clear();
+    } else {
+      item += ch;
+    }
+  }
+  if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+std::vector<int> parse_action_list(const std::string& text, int num_actions, const std::string& origin) {
+  std::vector<int> actions;
+  const auto items = split_list(text);
+  for (size_t k = 0; k < items.size(); ++k) {
+    const std::string& item = items[k];
+    const bool digit = item.size() == 1 && item[0] >= '0' && item[0] < '0' + num_actions;
+    if (!digit) {
+      // Printable bytes only: the message is one line of text whatever the input.
+      std::string shown;
+      for (char c : item.substr(0, 40)) shown += (c >= 0x20 && c < 0x7f) ? c : '?';
+      throw io::UsageError(fmt::format("--actions: action {} is '{}', expected an integer in [0, {}]{}", k + 1,
+                                       shown, num_actions - 1, origin));
+    }
+    actions.push_back(item[0] - '0');
+  }
+  if (actions.empty()) throw io::UsageError("--actions: no actions given" + origin);
+  return actions;
+}
+
+std::vector<double> parse_initial_state(const std::string& text, const std::vector<std::string>& names,
+                                        const std::string& env_name) {
+  const auto items = split_list(text);
+  std::string expected;
+  for (size_t k = 0; k < names.size(); ++k) expected += (k ? "," : "") + names[k];
+  if (items.size() != names.size())
+    throw io::UsageError(
+        fmt::format("--init: expected {} values {} for {}, got {}", names.size(), expected, env_name, items.size()));
+  std::vector<double> state(names.size());
+  for (size_t k = 0; k < names.size(); ++k) {
+    char* end = nullptr;
+    errno = 0;
+    state[k] = std::strtod(items[k].c_str(), &end);
+    if (*end != '\0' || !std::isfinite(state[k])) {
+      std::string shown;
+      for (char c : items[k].substr(0, 40)) shown += (c >= 0x20 && c < 0x7f) ? c : '?';
+      throw io::UsageError(fmt::format("--init: value {} is '{}', expected a finite number", k + 1, shown));
+    }
+  }
+  return state;
+}
+
+}  // namespace exac::tools
