@@ -66,7 +66,8 @@ if(EXAC_PCH)
 endif()
 
 # src/deploy: TorchScript export, exac act, evaluate --model.
-add_library(exac_deploy STATIC src/deploy/torchscript.cpp src/deploy/deploy.cpp src/deploy/act_input.cpp)
+add_library(exac_deploy STATIC src/deploy/torchscript.cpp src/deploy/deploy.cpp src/deploy/act_input.cpp
+  src/deploy/export_check.cpp)
 add_library(exac::deploy ALIAS exac_deploy)
 target_include_directories(exac_deploy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_deploy PUBLIC exac::core PRIVATE exac_warnings)

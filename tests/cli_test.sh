@@ -125,7 +125,7 @@ check "act: bad lines are named and marked, the stream goes on aligned" bash -c 
 printf '1,2,3\n' | "$EXAC" act --model run1.ts.pt --json >act3.out 2>/dev/null
 check "act --json: a bad line is an error object" /usr/bin/python3 -c "import json; d=json.loads(open('act3.out').read()); assert d['line']==1 and 'expected 4 numbers' in d['error'], d"
 expect_error 1 "is an exac checkpoint" -- "$EXAC" act --model run1/latest.pt
-expect_error 1 "as a TorchScript module" -- "$EXAC" evaluate --model "$CFG"
+expect_error 1 "not a valid TorchScript export" -- "$EXAC" evaluate --model "$CFG"
 expect_error 2 "is an exac checkpoint" -- "$EXAC" export --checkpoint run1/latest.pt --out run1/latest.pt
 expect_error 2 "only model4 has modes" -- "$EXAC" export --checkpoint run1/latest.pt --out x.pt --mode bi
 expect_error 2 "excludes" -- "$EXAC" evaluate --model run1.ts.pt --checkpoint run1/latest.pt

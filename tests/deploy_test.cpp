@@ -211,7 +211,7 @@ TEST(Export, FilesThatAreNotExportsGetOneClearError) {
   };
   EXPECT_NE(message(dir + "/missing.pt").find("cannot open"), std::string::npos);
   io::write_file_atomic(dir + "/text.pt", "hello");
-  EXPECT_NE(message(dir + "/text.pt").find("as a TorchScript module"), std::string::npos);
+  EXPECT_NE(message(dir + "/text.pt").find("not a valid TorchScript export: too short"), std::string::npos);
   io::write_file_atomic(dir + "/ckpt.pt", "EXACCKPT and the rest");
   EXPECT_NE(message(dir + "/ckpt.pt").find("is an exac checkpoint"), std::string::npos);
   // TorchScript, but not ours.
@@ -226,8 +226,12 @@ TEST(Export, FilesThatAreNotExportsGetOneClearError) {
   std::string data = bytes.str();
   data.resize(data.size() / 2);
   io::write_file_atomic(dir + "/cut.pt", data);
-  EXPECT_NE(message(dir + "/cut.pt").find("as a TorchScript module"), std::string::npos);
-  // Flipped bytes in the weights (stored uncompressed): the export's checksum catches them.
+  EXPECT_NE(message(dir + "/cut.pt").find("no zip directory"), std::string::npos);
+  // A pickle length past its entry (tools/fuzz.sh found one that made LibTorch allocate
+  // 4.3 GB on its way to an error) is refused by exac's byte checks: the kept crasher
+  // tests/fuzz/crashes/export/oom-* is replayed by the ctest fuzz_replay_export.
+  // Flipped bytes in the weights (stored uncompressed): the zip entry's CRC-32 catches them before
+  // LibTorch reads them (and the export's own tensor checksum would after).
   {
     std::stringstream saved;
     b.module.save(saved);
@@ -239,7 +243,8 @@ TEST(Export, FilesThatAreNotExportsGetOneClearError) {
     ASSERT_NE(at, std::string::npos);
     flipped[at + 1] ^= 0x40;
     io::write_file_atomic(dir + "/flipped.pt", flipped);
-    EXPECT_NE(message(dir + "/flipped.pt").find("is corrupted"), std::string::npos) << message(dir + "/flipped.pt");
+    EXPECT_NE(message(dir + "/flipped.pt").find("do not match their CRC-32"), std::string::npos)
+        << message(dir + "/flipped.pt");
   }
 }
 

@@ -1,5 +1,7 @@
 #include "src/deploy/torchscript.hpp"
 
+#include "src/deploy/export_check.hpp"
+
 #include <fmt/format.h>
 #include <torch/torch.h>
 
@@ -279,6 +281,7 @@ LoadedExport load_export(const std::string& path) {
                                "' is an exac checkpoint, not an export: use --checkpoint, or make an export "
                                "with exac export");
   }
+  check_export_bytes(io::read_file(path), path);  // before LibTorch allocates what the file claims
   try {
     e.module = torch::jit::load(path, torch::kCPU);
   } catch (const std::exception& ex) {

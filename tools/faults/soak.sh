@@ -58,7 +58,7 @@ pid=$!
 sample "$pid" "$out/train_samples.csv" &
 sampler=$!
 while kill -0 "$pid" 2>/dev/null; do
-  done_steps=$(tail -n 1 "$out/train/metrics.csv" 2>/dev/null | cut -d, -f2)
+  done_steps=$(tail -n 1 "$out/train/metrics.csv" 2>/dev/null | cut -d, -f2 || true)  # none before the first episode
   [[ "$done_steps" =~ ^[0-9]+$ ]] && [ "$done_steps" -ge "$steps" ] && break
   sleep 2
 done
