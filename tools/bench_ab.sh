@@ -3,13 +3,15 @@
 # drift (25% or more between hours) falls on both alike: bench_train and the
 # training benchmarks of bench_models, ROUNDS rounds of A then B (then B then
 # A, in turn), and the median of each benchmark over the rounds.
-# usage: tools/bench_ab.sh BUILD_A BUILD_B [ROUNDS] [FILTER]
+# usage: [BENCHES="bench_envs"] tools/bench_ab.sh BUILD_A BUILD_B [ROUNDS] [FILTER]
 #   e.g. tools/bench_ab.sh /path/to/old/build build 5
+#   BENCHES: the benchmark binaries to alternate (default: bench_train bench_models)
 set -euo pipefail
 a=$1 b=$2 rounds=${3:-5} filter=${4:-train}
 out=$(mktemp -d)
+benches=${BENCHES:-bench_train bench_models}
 run() {  # build tag round
-  for bench in bench_train bench_models; do
+  for bench in $benches; do
     "$1/tests/bench/$bench" --benchmark_filter="$filter" --benchmark_min_time=0.5 --benchmark_format=json \
       >"$out/$2-$bench-$3.json" 2>/dev/null
   done
