@@ -130,23 +130,8 @@ void Acrobot::observe(float* observation) {
   }
 }
 
-EnvState Acrobot::state() const {
-  EnvState st = book_;
-  st.physical.assign(s_.begin(), s_.end());
-  st.extra.clear();
-  st.rng = rng_.state();
-  return st;
-}
+EnvState Acrobot::state() const { return save_plain_state(s_, book_, rng_); }
 
-void Acrobot::set_state(const EnvState& state) {
-  if (state.physical.size() != s_.size() || !state.extra.empty())
-    throw std::invalid_argument("Acrobot: saved state must have 4 physical values and no extra, got " +
-                                std::to_string(state.physical.size()) + " and " +
-                                std::to_string(state.extra.size()));
-  std::copy(state.physical.begin(), state.physical.end(), s_.begin());
-  book_ = state;
-  book_.physical.clear();
-  rng_.set_state(state.rng);
-}
+void Acrobot::set_state(const EnvState& state) { restore_plain_state("Acrobot", state, s_, book_, rng_); }
 
 }  // namespace exac::envs

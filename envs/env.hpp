@@ -7,9 +7,12 @@
 // and export choose the environment at run time from a name in a config or a
 // checkpoint, so a type known at compile time would have to be erased anyway,
 // and one virtual call per step (a few ns) is noise beside the physics.
+#include <algorithm>
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -100,5 +103,30 @@ struct CommonOptions {
 void check_step(const char* env, const EnvState& state, int action, int num_actions);
 // Throws std::invalid_argument unless `physical` has `size` finite values.
 void check_initial_state(const std::vector<double>& physical, size_t size);
+
+// state()/set_state() for an environment whose state is a fixed array of
+// physical values, the bookkeeping in `book` (steps, episodes, needs_reset)
+// and its generator, with no extras (Acrobot, MountainCar).
+template <size_t N>
+EnvState save_plain_state(const std::array<double, N>& physical, const EnvState& book, const Rng& rng) {
+  EnvState st = book;
+  st.physical.assign(physical.begin(), physical.end());
+  st.extra.clear();
+  st.rng = rng.state();
+  return st;
+}
+// Throws std::invalid_argument (naming `env`) for a state of another shape.
+template <size_t N>
+void restore_plain_state(const char* env, const EnvState& st, std::array<double, N>& physical, EnvState& book,
+                         Rng& rng) {
+  if (st.physical.size() != N || !st.extra.empty())
+    throw std::invalid_argument(std::string(env) + ": saved state must have " + std::to_string(N) +
+                                " physical values and no extra, got " + std::to_string(st.physical.size()) + " and " +
+                                std::to_string(st.extra.size()));
+  std::copy(st.physical.begin(), st.physical.end(), physical.begin());
+  book = st;
+  book.physical.clear();
+  rng.set_state(st.rng);
+}
 
 }  // namespace exac::envs

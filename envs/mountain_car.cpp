@@ -70,23 +70,8 @@ void MountainCar::observe(float* observation) {
   if (!options_.mask_velocity) observation[1] = noisy(s_[1]);
 }
 
-EnvState MountainCar::state() const {
-  EnvState st = book_;
-  st.physical.assign(s_.begin(), s_.end());
-  st.extra.clear();
-  st.rng = rng_.state();
-  return st;
-}
+EnvState MountainCar::state() const { return save_plain_state(s_, book_, rng_); }
 
-void MountainCar::set_state(const EnvState& state) {
-  if (state.physical.size() != s_.size() || !state.extra.empty())
-    throw std::invalid_argument("MountainCar: saved state must have 2 physical values and no extra, got " +
-                                std::to_string(state.physical.size()) + " and " +
-                                std::to_string(state.extra.size()));
-  std::copy(state.physical.begin(), state.physical.end(), s_.begin());
-  book_ = state;
-  book_.physical.clear();
-  rng_.set_state(state.rng);
-}
+void MountainCar::set_state(const EnvState& state) { restore_plain_state("MountainCar", state, s_, book_, rng_); }
 
 }  // namespace exac::envs
