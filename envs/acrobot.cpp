@@ -93,9 +93,7 @@ void Acrobot::reset_to(const std::vector<double>& physical, float* observation) 
 }
 
 void Acrobot::begin_episode(float* observation) {
-  book_.steps = 0;
-  book_.needs_reset = false;
-  ++book_.episodes;
+  start_episode(book_);
   observe(observation);
 }
 

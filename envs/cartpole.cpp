@@ -158,12 +158,8 @@ void CartPole::reset_to(const std::vector<double>& physical, float* observation)
 }
 
 StepResult CartPole::step(int action, float* observation) {
-  if (state_.needs_reset || action < 0 || action > 1) {
-    EnvState st;
-    st.needs_reset = state_.needs_reset;
-    st.episodes = state_.episodes;
-    check_step("CartPole", st, action, 2);
-  }
+  if (state_.needs_reset || action < 0 || action > 1)  // the checks out of line only when they fail
+    check_step("CartPole", state_.needs_reset, state_.episodes, action, 2);
 
   auto& [x, x_dot, theta, theta_dot] = state_.physical;
   double force = action == 1 ? force_mag_ : -force_mag_;

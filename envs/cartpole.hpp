@@ -67,7 +67,6 @@ class CartPole final : public Env {
   std::vector<std::string> state_names() const override {
     return {"cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"};
   }
-  const CartPoleOptions& cartpole_options() const { return options_; }
 
   void reset(uint64_t seed, float* observation) override;
   // x, x_dot, theta, theta_dot ~ U(-0.05, 0.05).

@@ -44,9 +44,9 @@ void CommonOptions::validate() const {
   require(max_episode_steps > 0, "max_episode_steps must be > 0, got " + std::to_string(max_episode_steps));
 }
 
-void check_step(const char* env, const EnvState& state, int action, int num_actions) {
-  if (state.needs_reset)
-    throw std::logic_error(std::string(env) + (state.episodes == 0
+void check_step(const char* env, bool needs_reset, int64_t episodes, int action, int num_actions) {
+  if (needs_reset)
+    throw std::logic_error(std::string(env) + (episodes == 0
                                                    ? ": step() called before reset()"
                                                    : ": step() called after the episode ended; call reset()"));
   if (action < 0 || action >= num_actions)

@@ -100,7 +100,16 @@ struct CommonOptions {
 
 // Shared checks of step(): throws std::logic_error before reset or after the
 // end, std::invalid_argument for an action out of range; `env` names the class.
-void check_step(const char* env, const EnvState& state, int action, int num_actions);
+void check_step(const char* env, bool needs_reset, int64_t episodes, int action, int num_actions);
+inline void check_step(const char* env, const EnvState& book, int action, int num_actions) {
+  check_step(env, book.needs_reset, book.episodes, action, num_actions);
+}
+// The bookkeeping of a reset: a new episode begins at step 0.
+inline void start_episode(EnvState& book) {
+  book.steps = 0;
+  book.needs_reset = false;
+  ++book.episodes;
+}
 // Throws std::invalid_argument unless `physical` has `size` finite values.
 void check_initial_state(const std::vector<double>& physical, size_t size);
 

@@ -39,9 +39,7 @@ void MountainCar::reset_to(const std::vector<double>& physical, float* observati
 }
 
 void MountainCar::begin_episode(float* observation) {
-  book_.steps = 0;
-  book_.needs_reset = false;
-  ++book_.episodes;
+  start_episode(book_);
   observe(observation);
 }
 

@@ -166,7 +166,6 @@ int observation_size(const EnvSettings& env) { return make_env(env)->observation
 std::vector<std::string> observation_names(const EnvSettings& env) { return make_env(env)->observation_names(); }
 int num_actions(const EnvSettings& env) { return make_env(env)->num_actions(); }
 std::vector<std::string> action_names(const EnvSettings& env) { return make_env(env)->action_names(); }
-std::vector<std::string> state_names(const EnvSettings& env) { return make_env(env)->state_names(); }
 
 std::string option_value(const EnvSettings& env, const std::string& key) {
   const auto it = env.options.find(key);
@@ -175,10 +174,5 @@ std::string option_value(const EnvSettings& env, const std::string& key) {
   return it->second;
 }
 
-std::vector<std::string> option_keys(const EnvSettings& env) {
-  std::vector<std::string> keys;
-  for (const auto& o : spec_of(env).options) keys.push_back(o.key);
-  return keys;
-}
 
 }  // namespace exac::envs

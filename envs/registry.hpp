@@ -50,11 +50,8 @@ int observation_size(const EnvSettings& env);
 std::vector<std::string> observation_names(const EnvSettings& env);
 int num_actions(const EnvSettings& env);
 std::vector<std::string> action_names(const EnvSettings& env);
-std::vector<std::string> state_names(const EnvSettings& env);
 // The value of one option as text (parseable by resolve_env); throws
 // std::invalid_argument for a key this environment does not have.
 std::string option_value(const EnvSettings& env, const std::string& key);
-// This environment's option keys, in table order.
-std::vector<std::string> option_keys(const EnvSettings& env);
 
 }  // namespace exac::envs

@@ -240,7 +240,7 @@ TEST(EveryEnv, DescribesItselfAndContinuesExactlyFromASavedState) {
       if (ra.terminated || ra.truncated) break;
     }
     // Every option reads back as the value it was given.
-    for (const auto& key : option_keys(settings)) EXPECT_EQ(option_value(settings, key), settings.options.at(key));
+    for (const auto& o : spec.options) EXPECT_EQ(option_value(settings, o.key), settings.options.at(o.key));
   }
 }
 
