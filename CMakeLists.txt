@@ -25,16 +25,25 @@ target_include_directories(exac_envs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_envs PRIVATE exac_warnings)
 
 # models/: torch::nn modules.
-add_library(exac_models STATIC models/baseline.cpp models/recurrent.cpp models/factory.cpp)
+add_library(exac_models STATIC models/baseline.cpp models/recurrent.cpp models/onednn_gru.cpp models/factory.cpp)
 add_library(exac::models ALIAS exac_models)
 target_include_directories(exac_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE exac_warnings)
+target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE Eigen3::Eigen exac_warnings)
+# oneDNN's fused GRU (models/onednn_gru.cpp, docs/gru_kernels.md): the default
+# GRU backend where libdnnl-dev is installed, LibTorch's GRU otherwise.
+if(EXAC_HAVE_ONEDNN)
+  target_link_libraries(exac_models PRIVATE DNNL::dnnl)
+  target_compile_definitions(exac_models PRIVATE EXAC_HAVE_ONEDNN=1)
+endif()
 
 # src/io config and files: no LibTorch (toml++ stays private here, so that its
 # macros do not reach the targets that share exac_core's precompiled header).
 add_library(exac_io STATIC src/io/config.cpp src/io/files.cpp src/io/figures.cpp src/io/figure_scripts.cpp
   src/io/csv.cpp src/io/suggest.cpp)
 add_library(exac::io ALIAS exac_io)
+if(EXAC_HAVE_ONEDNN)
+  target_compile_definitions(exac_io PRIVATE EXAC_HAVE_ONEDNN=1)  # model.gru_backend's default
+endif()
 target_include_directories(exac_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_io PUBLIC exac::envs PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt
   exac_warnings)

@@ -7,3 +7,15 @@ find_package(tomlplusplus REQUIRED)   # libtomlplusplus-dev
 find_package(Eigen3 REQUIRED NO_MODULE)  # libeigen3-dev
 find_package(Boost REQUIRED)          # libboost-math-dev (header-only)
 find_package(Threads REQUIRED)
+# libdnnl-dev (oneDNN 2.6, what Debian's LibTorch is built with): the fused
+# GRU kernels. Optional: without it model.gru_backend is torch.
+option(EXAC_ONEDNN "Use oneDNN's fused GRU kernels where libdnnl-dev is installed" ON)
+set(EXAC_HAVE_ONEDNN OFF)
+if(EXAC_ONEDNN)
+  find_package(dnnl CONFIG QUIET)
+  if(dnnl_FOUND)
+    set(EXAC_HAVE_ONEDNN ON)
+  else()
+    message(WARNING "oneDNN (libdnnl-dev) not found: model.gru_backend defaults to torch, the slower reference")
+  endif()
+endif()

@@ -21,7 +21,9 @@ struct PolicyOutput {
   torch::Tensor logits;                         // [B, A] unnormalised action log-probabilities
   torch::Tensor value;                          // [B] state-value estimate V(s)
   Attention actor_attention, critic_attention;  // undefined tensors for the baseline
-  std::map<std::string, torch::Tensor> hidden;  // path name -> [B, T, H] encoder states of the path(s) run
+  // path name -> [B, H] the state of each path that ran at the newest step
+  // (after its LayerNorm and projection: what the heads read there).
+  std::map<std::string, torch::Tensor> hidden;
 };
 
 struct ModelSpec {
@@ -34,6 +36,9 @@ struct ModelSpec {
   int64_t window = 8;       // recurrent models: observations per window
   double dropout = 0.0;     // on the attention context
   std::string mode = "bi";  // model4: bi | uni | dual (dual: both paths averaged, an ablation)
+  // Recurrent models: how the GRU is computed, torch (LibTorch's GRU, the
+  // reference) | onednn (models/onednn_gru.hpp). Same parameters either way.
+  std::string gru_backend = "torch";
 };
 
 class ActorCriticImpl : public torch::nn::Module {

@@ -8,6 +8,7 @@
 #include <torch/nn/modules/rnn.h>
 
 #include "models/actor_critic.hpp"
+#include "models/onednn_gru.hpp"
 
 namespace exac::models {
 
@@ -18,14 +19,19 @@ namespace exac::models {
 // window order. Outputs at padded positions are meaningless and must be masked.
 class WindowGRUImpl : public torch::nn::Module {
  public:
-  WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional);
+  // backend: torch | onednn (throws std::invalid_argument for another, or
+  // for onednn where exac was built without it).
+  WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional, const std::string& backend = "torch");
   // x: [B, T, F], mask: [B, T] -> [B, T, H] or [B, T, 2H]
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask);
   int64_t calls() const { return calls_; }  // forward passes so far (tests: selective activation)
 
  private:
+  torch::Tensor forward_torch(const torch::Tensor& x, const torch::Tensor& mask);
   torch::nn::GRU forward_{nullptr}, backward_{nullptr};
   bool bidirectional_;
+  bool onednn_ = false;
+  std::shared_ptr<GruWeightCache[]> caches_;  // onednn: one per direction
   int64_t calls_ = 0;
 };
 TORCH_MODULE(WindowGRU);
@@ -42,6 +48,21 @@ class AttentionHeadImpl : public torch::nn::Module {
     Attention attention;
   };
   Output forward(const torch::Tensor& h, const torch::Tensor& mask, const torch::Tensor& newest);
+  // The same without autograd or dropout, in plain loops and Eigen instead of
+  // a few dozen small LibTorch ops (acting; docs/gru_kernels.md). The head's
+  // input h_t is a weighted sum of parts, each a path's states S_t [W] and,
+  // for a projected path, its Linear: h_t = sum_p weight_p (P_p S_t + b_p).
+  // The projection is folded into the attention instead of applied to all T
+  // steps: scores use P^T w_a, the context is P (sum_t alpha_t S_t) + b_p.
+  struct Part {
+    const float* states;                 // [B, T, W]
+    int64_t width;                       // W
+    const torch::nn::Linear* project;    // nullptr: h_t = S_t
+    float weight;
+  };
+  // mask: B*T floats; window: [B, T, F] floats.
+  Output forward_inference(const std::vector<Part>& parts, int64_t b, int64_t t, const float* mask,
+                           const float* window);
   void set_generator(const at::Generator& g) { generator_ = g; }
 
  private:
@@ -75,6 +96,11 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
 
  private:
   torch::Tensor run_path(const std::string& name, const torch::Tensor& window, const torch::Tensor& mask);
+  // model.gru_backend = onednn without gradients: the fused inference path.
+  bool fused_inference(const torch::Tensor& window) const;
+  // The path's states before its projection (oneDNN's GRU, then LayerNorm in place).
+  torch::Tensor run_path_inference(const std::string& name, const torch::Tensor& window, const torch::Tensor& mask);
+  PolicyOutput forward_fused(const torch::Tensor& window, const torch::Tensor& mask, const std::string& mode);
   ModelSpec spec_;
   std::map<std::string, Path> paths_;
   AttentionHead actor_{nullptr}, critic_{nullptr};

@@ -125,6 +125,25 @@ check "act: bad lines are named and marked, the stream goes on aligned" bash -c 
 printf '1,2,3\n' | "$EXAC" act --model run1.ts.pt --json >act3.out 2>/dev/null
 check "act --json: a bad line is an error object" /usr/bin/python3 -c "import json; d=json.loads(open('act3.out').read()); assert d['line']==1 and 'expected 4 numbers' in d['error'], d"
 expect_error 1 "is an exac checkpoint" -- "$EXAC" act --model run1/latest.pt
+# The native path (exac's model, fused GRU kernels) against the portable export.
+"$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --probs <obs.txt >native.out 2>native.err
+rc=$?
+check "act --checkpoint: the export's actions, probabilities and values to float rounding" /usr/bin/python3 -c "
+import sys
+a=[l.split(',') for l in open('native.out').read().split()]; b=[l.split(',') for l in open('probs.out').read().split()]
+assert $rc==0 and len(a)==len(b)==3, (a, b)
+for x, y in zip(a, b):
+    assert x[0]==y[0], (x, y)
+    assert all(abs(float(u)-float(v)) <= 1e-4*max(1, abs(float(v))) for u, v in zip(x[1:], y[1:])), (x, y)"
+for backend in torch onednn; do
+  EXAC_GRU_BACKEND=$backend "$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --mode uni <obs.txt >"act_$backend.out"
+done
+check "act --checkpoint --mode uni: the same actions with either GRU backend" cmp -s act_torch.out act_onednn.out
+expect_error 2 "needs --model FILE" -- "$EXAC" act
+expect_error 2 "excludes" -- "$EXAC" act --model run1.ts.pt --checkpoint run1/latest.pt
+expect_error 2 "has no mode 'tri'" -- "$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --mode tri
+expect_error 2 "EXAC_GRU_BACKEND must be torch or onednn, got 'fast'" -- env EXAC_GRU_BACKEND=fast "$EXAC" envs
+expect_error 2 "model.gru_backend must be torch or onednn" -- "$EXAC" train --out gb --model.kind model1 --model.gru_backend cudnn
 expect_error 1 "not a valid TorchScript export" -- "$EXAC" evaluate --model "$CFG"
 expect_error 2 "is an exac checkpoint" -- "$EXAC" export --checkpoint run1/latest.pt --out run1/latest.pt
 expect_error 2 "only model4 has modes" -- "$EXAC" export --checkpoint run1/latest.pt --out x.pt --mode bi

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "models/actor_critic.hpp"
+#include "models/onednn_gru.hpp"
 #include "models/recurrent.hpp"
 #include "src/io/files.hpp"
 #include "src/rl/checkpoint.hpp"
@@ -40,17 +41,27 @@ TEST(ObservationWindow, KeepsTheLastStepsNewestLastWithFrontPadding) {
 }
 
 struct Case {
-  std::string kind, mode;
+  std::string kind, mode, backend = "torch";
 };
-void PrintTo(const Case& c, std::ostream* os) { *os << c.kind << (c.mode.empty() ? "" : " " + c.mode); }
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << c.kind << (c.mode.empty() ? "" : " " + c.mode) << " " << c.backend;
+}
+// Every recurrent case on both GRU backends.
 std::vector<Case> all_cases() {
-  return {{"baseline", ""}, {"model1", ""},    {"model2", ""},    {"model3", ""},
-          {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}};
+  std::vector<Case> cases{{"baseline", ""}};
+  for (const std::string backend : {"torch", "onednn"}) {
+    if (backend == "onednn" && !models::onednn_available()) continue;
+    for (const auto& [kind, mode] : std::vector<std::pair<std::string, std::string>>{
+             {"model1", ""}, {"model2", ""}, {"model3", ""}, {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}})
+      cases.push_back({kind, mode, backend});
+  }
+  return cases;
 }
 
 std::shared_ptr<models::ActorCriticImpl> make(const Case& c, int64_t window = 6) {
   torch::manual_seed(1);
   ModelSpec s;
+  s.gru_backend = c.backend;
   s.kind = c.kind;
   s.window = window;
   s.hidden = 16;
@@ -109,7 +120,10 @@ TEST_P(EveryModel, PaddedStepsNeverInfluenceAnOutput) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, EveryModel, ::testing::ValuesIn(all_cases()),
-                         [](const auto& info) { return info.param.kind + info.param.mode; });
+                         [](const auto& info) {
+                           const auto& p = info.param;
+                           return p.kind + p.mode + (p.kind == "baseline" ? "" : "_" + p.backend);
+                         });
 
 TEST(WindowGRU, BackwardDirectionSeesTheWindowReversed) {
   torch::manual_seed(2);

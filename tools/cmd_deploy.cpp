@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "src/deploy/deploy.hpp"
+#include "src/io/config.hpp"
 #include "src/io/files.hpp"
 #include "tools/commands.hpp"
 
@@ -46,14 +47,21 @@ Command add_export(CLI::App& app) {
 
 Command add_act(CLI::App& app) {
   auto* cmd =
-      app.add_subcommand("act", "Read raw observations from stdin, write the exported model's actions");
+      app.add_subcommand("act", "Read raw observations from stdin, write the model's actions");
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   struct Opts {
-    std::string model;
+    std::string model, checkpoint, mode;
     deploy::ActOptions act;
   };
   auto o = std::make_shared<Opts>();
-  cmd->add_option("--model", o->model, "TorchScript file made by exac export")->required();
+  auto* model = cmd->add_option("--model", o->model, "TorchScript file made by exac export (standard ops, portable)");
+  auto* checkpoint = cmd->add_option(
+      "--checkpoint", o->checkpoint,
+      "or a checkpoint, run by exac's native model (model.gru_backend's fused kernels: the fastest path)");
+  model->excludes(checkpoint);
+  checkpoint->excludes(model);
+  cmd->add_option("--mode", o->mode, "with --checkpoint: model4's path, bi | uni | dual (default: the checkpoint's)")
+      ->needs(checkpoint);
   cmd->add_flag("--probs", o->act.probs, "also print the action probabilities and the value");
   cmd->add_flag("--json", o->act.json, "print one JSON object per line");
   cmd->footer(
@@ -63,7 +71,11 @@ Command add_act(CLI::App& app) {
       "for an empty one, and for a bad line 'error' (with --json: {\"error\": ..., \"line\": N}) while stderr\n"
       "names the line and the problem. The window is unchanged by a bad line; the exit status is then 1.");
   auto run = [o]() -> int {
-    const int64_t bad = deploy::act_stream(o->model, std::cin, std::cout, std::cerr, o->act);
+    if (o->model.empty() && o->checkpoint.empty())
+      throw io::UsageError("exac act needs --model FILE (an export) or --checkpoint FILE");
+    const int64_t bad = o->model.empty()
+                            ? deploy::act_stream_checkpoint(o->checkpoint, o->mode, std::cin, std::cout, std::cerr, o->act)
+                            : deploy::act_stream(o->model, std::cin, std::cout, std::cerr, o->act);
     return bad > 0 ? 1 : 0;
   };
   return {cmd, run};

@@ -11,6 +11,10 @@ live in tests/crc_table.tsv.
     /usr/bin/python3 tools/crc_table.py --record        # rewrite tests/crc_table.tsv
     /usr/bin/python3 tools/crc_table.py --only model4   # rows whose name contains "model4"
 
+Recurrent rows run twice: once with LibTorch's GRU (EXAC_GRU_BACKEND=torch,
+the reference: these rows predate the fused kernels and must never change)
+and once with oneDNN's (the `onednn-` rows, the default backend).
+
 Fingerprints are bit-exact for one machine kind, LibTorch build and BLAS
 kernel (the workplace pins OpenBLAS with OPENBLAS_CORETYPE=Haswell); on
 another processor, record a table first, then refactor.
@@ -56,20 +60,26 @@ EVALUATE = {
 }
 
 
-def run(cmd):
-    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+RECURRENT = [n for n in [*TRAIN, *EVALUATE] if "baseline" not in n]
+ROWS = [*TRAIN, *EVALUATE, *("onednn-" + n for n in RECURRENT)]
+
+
+def run(cmd, backend):
+    env = dict(os.environ, EXAC_GRU_BACKEND=backend)
+    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env)
     if p.returncode != 0:
         sys.exit(f"crc_table: {' '.join(cmd)} failed ({p.returncode}):\n{p.stderr.strip()}")
     return p.stdout
 
 
-def fingerprint(exac, name, tmp):
+def fingerprint(exac, row, tmp):
+    backend, name = ("onednn", row[len("onednn-"):]) if row.startswith("onednn-") else ("torch", row)
     if name in TRAIN:
-        out = os.path.join(tmp, name)
-        run([exac, "train", *TRAIN[name].split(), "--train.checkpoint_every_s", "1000000", "--out", out])
+        out = os.path.join(tmp, row)
+        run([exac, "train", *TRAIN[name].split(), "--train.checkpoint_every_s", "1000000", "--out", out], backend)
         s = json.load(open(os.path.join(out, "summary.json")))
         return f"{s['parameters_crc32']} episodes={s['episodes']} env_steps={s['env_steps']}"
-    j = json.loads(run([exac, "evaluate", *EVALUATE[name].split(), "--json"]))
+    j = json.loads(run([exac, "evaluate", *EVALUATE[name].split(), "--json"], backend))
     rewards = ",".join(repr(float(r)) for r in j["rewards"])
     return f"{zlib.crc32(rewards.encode()):08x} mean={j['mean_reward']:.6f}"
 
@@ -88,7 +98,7 @@ def main():
             if line.strip() and not line.startswith("#"):
                 k, v = line.rstrip("\n").split("\t", 1)
                 expected[k] = v
-    names = [n for n in [*TRAIN, *EVALUATE] if a.only in n]
+    names = [n for n in ROWS if a.only in n]
     got = {}
     tmp = tempfile.mkdtemp(prefix="exac_crc_")
     failed = 0
@@ -98,7 +108,7 @@ def main():
             want = expected.get(n)
             ok = a.record or want == got[n]
             failed += not ok
-            print(f"{'ok  ' if ok else 'DIFF'} {n:24} {got[n]}" + ("" if ok else f"   expected {want}"),
+            print(f"{'ok  ' if ok else 'DIFF'} {n:31} {got[n]}" + ("" if ok else f"   expected {want}"),
                   flush=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -107,7 +117,7 @@ def main():
         with open(TABLE + ".tmp", "w") as f:
             f.write("# Fixed-seed fingerprints (tools/crc_table.py); rewrite with --record only when a\n"
                     "# change of results is intended, and say why in the commit.\n")
-            for n in [*TRAIN, *EVALUATE]:
+            for n in ROWS:
                 if n in expected:
                     f.write(f"{n}\t{expected[n]}\n")
         os.replace(TABLE + ".tmp", TABLE)

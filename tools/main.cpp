@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    (void)exac::io::gru_backend_override();  // a bad EXAC_GRU_BACKEND fails before any work
     for (const auto& c : commands)
       if (c.app->parsed()) return c.run();
     return 2;

@@ -5,9 +5,11 @@
 #include <fmt/format.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <istream>
 #include <nlohmann/json.hpp>
 #include <ostream>
@@ -94,10 +96,16 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
   const auto result = reloaded.forward({raw, mask}).toTuple();
   const double diff = std::max((result->elements()[0].toTensor() - logits).abs().max().item<double>(),
                                (result->elements()[1].toTensor() - value).abs().max().item<double>());
-  if (!(diff <= 1e-6))
+  // The export computes with LibTorch's standard ops, the native model with
+  // model.gru_backend's kernels: equal up to float rounding, not bit for bit
+  // (docs/gru_kernels.md). The tolerance is relative to the outputs' size.
+  const double scale = std::max({1.0, logits.abs().max().item<double>(), value.abs().max().item<double>()});
+  const double tolerance = kExportTolerance * scale;
+  if (!(diff <= tolerance))
     throw std::runtime_error(fmt::format(
-        "export check failed: the TorchScript module differs from the native model by {} (not written)",
-        diff));
+        "export check failed: the TorchScript module differs from the native model by {} (tolerance {}; "
+        "not written)",
+        diff, tolerance));
   io::write_file_atomic(out, data);
   ExportResult r;
   r.path = out;
@@ -126,12 +134,16 @@ rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::Ev
   return {env.name, rewards};
 }
 
-int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream& out, std::ostream& err,
-                   const ActOptions& options) {
-  LoadedExport e = load_export(model_path);
+namespace {
+
+// One forward on a raw window [1, T, F] and its mask: logits [1, A] and value [1].
+using ActPolicy = std::function<std::pair<torch::Tensor, torch::Tensor>(const torch::Tensor&, const torch::Tensor&)>;
+
+int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observation_size, int64_t num_actions,
+                 std::istream& in, std::ostream& out, std::ostream& err, const ActOptions& options) {
   at::set_num_threads(1);
   torch::NoGradGuard no_grad;
-  const int t = static_cast<int>(e.window_length), f = static_cast<int>(e.observation_size);
+  const int t = static_cast<int>(window_length), f = static_cast<int>(observation_size);
   rl::ObservationWindow window(1, t, f);
   std::string line, error;
   std::vector<float> obs;
@@ -156,16 +168,15 @@ int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream
     window.push_all(obs.data());
     const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {1, t, f});
     const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {1, t});
-    const auto result = e.module.forward({x, m}).toTuple();
-    const torch::Tensor logits = result->elements()[0].toTensor();
+    const auto [logits, value_tensor] = policy(x, m);
     const int64_t action = logits.argmax(-1).item<int64_t>();
     if (!options.probs && !options.json) {
       out << action << '\n' << std::flush;
       continue;
     }
     const torch::Tensor probs = torch::softmax(logits, -1).contiguous();
-    const double value = result->elements()[1].toTensor().item<double>();
-    std::vector<double> p(probs.data_ptr<float>(), probs.data_ptr<float>() + e.num_actions);
+    const double value = value_tensor.item<double>();
+    std::vector<double> p(probs.data_ptr<float>(), probs.data_ptr<float>() + num_actions);
     if (options.json) {
       nlohmann::json j = {{"action", action}};
       if (options.probs) {
@@ -180,6 +191,45 @@ int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream
     }
   }
   return bad;
+}
+
+}  // namespace
+
+int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream& out, std::ostream& err,
+                   const ActOptions& options) {
+  LoadedExport e = load_export(model_path);
+  auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m) {
+    const auto result = e.module.forward({x, m}).toTuple();
+    return std::make_pair(result->elements()[0].toTensor(), result->elements()[1].toTensor());
+  };
+  return act_loop(policy, e.window_length, e.observation_size, e.num_actions, in, out, err, options);
+}
+
+int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& mode, std::istream& in,
+                              std::ostream& out, std::ostream& err, const ActOptions& options) {
+  rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
+  if (!mode.empty()) {
+    try {
+      ck.model->set_mode(mode);
+    } catch (const std::invalid_argument& e) {
+      throw io::UsageError(std::string("--mode: ") + e.what());
+    }
+  }
+  ck.model->eval();
+  const int64_t f = ck.model->spec().observation_size;
+  std::vector<float> normalized(static_cast<size_t>(ck.model->window_length() * f));
+  // The native pipeline: the checkpoint's normaliser (frozen), then its model.
+  auto policy = [&](const torch::Tensor& x, const torch::Tensor& m) {
+    torch::Tensor input = x;
+    if (ck.env.normalize) {
+      ck.normalizer.normalize(x.data_ptr<float>(), normalized.data(), static_cast<int>(x.size(1)));
+      input = torch::from_blob(normalized.data(), x.sizes());
+      input = input * m.unsqueeze(-1);  // padding stays zero, as in training
+    }
+    const auto o = ck.model->forward(input, m);
+    return std::make_pair(o.logits, o.value);
+  };
+  return act_loop(policy, ck.model->window_length(), f, ck.model->spec().num_actions, in, out, err, options);
 }
 
 }  // namespace exac::deploy

@@ -9,6 +9,9 @@
 
 namespace exac::deploy {
 
+// The export self-check's tolerance, relative to max(1, the largest |output|).
+inline constexpr double kExportTolerance = 1e-5;
+
 struct ExportResult {
   std::string path, model_kind, mode;
   int64_t window_length = 1;
@@ -40,5 +43,10 @@ struct ActOptions {
 // on `err` naming its number and is skipped. Returns the number of bad lines.
 int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream& out, std::ostream& err,
                    const ActOptions& options);
+// The same from a checkpoint, with exac's native model (the fused GRU kernels
+// of model.gru_backend) instead of the TorchScript export; mode empty: the
+// checkpoint's own. Throws io::UsageError for an unknown mode.
+int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& mode, std::istream& in,
+                              std::ostream& out, std::ostream& err, const ActOptions& options);
 
 }  // namespace exac::deploy

@@ -204,8 +204,8 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
       append(r.critic_feature, last.critic_attention.feature.index_select(0, idx));
     }
     for (const auto& [path, h] : last.hidden) {
-      append(r.hidden[path], h.select(1, t - 1).index_select(0, idx));
-      r.hidden_size[path] = h.size(2);
+      append(r.hidden[path], h.index_select(0, idx));
+      r.hidden_size[path] = h.size(1);
     }
     if (o.progress) o.progress(v.first_episode + (b - static_cast<int64_t>(rows.size())), o.episodes);
   };

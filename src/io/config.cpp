@@ -38,9 +38,17 @@ std::vector<Field> fields(Config& c) {
       {"model.window", "recurrent models: observations per window (newest last)", &m.window},
       {"model.dropout", "recurrent models: dropout on the attention context", &m.dropout},
       {"model.mode", "model4: initial path, bi | uni, or dual (both paths fused, no switching)", &m.mode},
+      {"model.gru_backend",
+       "recurrent models: onednn (fused kernels, the default where built with oneDNN) | torch "
+       "(LibTorch's GRU, the reference); checkpoints load in either (docs/gru_kernels.md)",
+       &m.gru_backend},
       {"train.algorithm", "episodic (paper: Monte-Carlo returns, one env) | a2c | ppo (GAE over a VectorEnv)",
        &t.algorithm},
       {"train.episodes", "stop at the first update after this many finished episodes", &t.episodes},
+      {"train.max_env_steps",
+       "also stop at the first update after this many environment steps, over all envs (0 = no limit; "
+       "an equal budget for models whose episodes differ in length)",
+       &t.max_env_steps},
       {"train.seed", "seed: env i gets seed + i; LibTorch and action sampling derive from it", &t.seed},
       {"train.num_envs", "a2c and ppo: parallel environments (episodic: always 1)", &t.num_envs},
       {"train.n_steps", "a2c and ppo: steps per environment per update", &t.n_steps},
@@ -178,6 +186,25 @@ Device device_of(const TrainConfig& t) {
   throw UsageError("train.device must be cpu or cuda, got '" + t.device + "'");
 }
 
+std::string default_gru_backend() {
+#ifdef EXAC_HAVE_ONEDNN
+  return "onednn";
+#else
+  return "torch";
+#endif
+}
+
+std::string gru_backend_override() {
+  const char* v = std::getenv("EXAC_GRU_BACKEND");
+  if (v == nullptr || *v == 0) return "";
+  const std::string s = v;
+  if (s != "torch" && s != "onednn")
+    throw UsageError("EXAC_GRU_BACKEND must be torch or onednn, got '" + s + "'");
+  if (s == "onednn" && default_gru_backend() != "onednn")
+    throw UsageError("EXAC_GRU_BACKEND = onednn: this exac was built without oneDNN (install libdnnl-dev and rebuild)");
+  return s;
+}
+
 void Config::validate() const {
   try {
     (void)env.resolve();
@@ -196,6 +223,10 @@ void Config::validate() const {
           "model.dropout must be in [0, 1), got " + fmt_double(model.dropout));
   require(model.mode == "bi" || model.mode == "uni" || model.mode == "dual",
           "model.mode must be bi, uni or dual, got '" + model.mode + "'");
+  require(model.gru_backend == "torch" || model.gru_backend == "onednn",
+          "model.gru_backend must be torch or onednn, got '" + model.gru_backend + "'");
+  require(model.gru_backend != "onednn" || default_gru_backend() == "onednn",
+          "model.gru_backend = onednn: this exac was built without oneDNN (install libdnnl-dev and rebuild)");
   require(t.ppo_epochs > 0, "train.ppo_epochs must be > 0, got " + std::to_string(t.ppo_epochs));
   require(t.clip_eps > 0 && t.clip_eps < 1,
           "train.clip_eps must be in (0, 1), got " + fmt_double(t.clip_eps));
@@ -206,6 +237,7 @@ void Config::validate() const {
   require(t.switch_threshold >= 0,
           "train.switch_threshold must be >= 0, got " + fmt_double(t.switch_threshold));
   require(t.episodes > 0, "train.episodes must be > 0, got " + std::to_string(t.episodes));
+  require(t.max_env_steps >= 0, "train.max_env_steps must be >= 0, got " + std::to_string(t.max_env_steps));
   require(t.seed >= 0 && t.seed <= 2147483647,
           "train.seed must be in [0, 2147483647], got " + std::to_string(t.seed));
   require(t.num_envs > 0 && t.num_envs <= 4096,
@@ -243,7 +275,7 @@ std::string unused_reason(const Config& c, const std::string& key) {
   };
   if (in({"model.activation", "model.layers"}) && kind != "baseline")
     return "it applies to the baseline MLP, not to " + kind;
-  if (in({"model.window", "model.dropout"}) && kind == "baseline")
+  if (in({"model.window", "model.dropout", "model.gru_backend"}) && kind == "baseline")
     return "the baseline reads only the newest observation";
   if (in({"model.mode", "train.switch_every", "train.switch_episodes", "train.switch_threshold"}) &&
       kind != "model4")

@@ -27,6 +27,13 @@ struct EnvConfig {
   envs::EnvSettings resolve() const { return envs::resolve_env(name, overrides); }
 };
 
+// "onednn" where this exac was built with oneDNN, else "torch".
+std::string default_gru_backend();
+// EXAC_GRU_BACKEND from the environment ("" when unset): it replaces
+// model.gru_backend in every model exac builds, also from checkpoints.
+// Throws UsageError naming a value other than torch or onednn.
+std::string gru_backend_override();
+
 struct ModelConfig {
   std::string kind = "baseline";
   int64_t hidden = 64;
@@ -35,11 +42,13 @@ struct ModelConfig {
   int64_t window = 8;
   double dropout = 0.0;
   std::string mode = "bi";
+  std::string gru_backend = default_gru_backend();
 };
 
 struct TrainConfig {
   std::string algorithm = "a2c";
   int64_t episodes = 10000;
+  int64_t max_env_steps = 0;
   int64_t seed = 0;
   int64_t num_envs = 32;
   int64_t n_steps = 16;

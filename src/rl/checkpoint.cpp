@@ -28,6 +28,8 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   s.window = config.model.window;
   s.dropout = config.model.dropout;
   s.mode = config.model.mode;
+  const std::string forced = io::gru_backend_override();
+  s.gru_backend = forced.empty() ? config.model.gru_backend : forced;
   return s;
 }
 
@@ -64,6 +66,9 @@ LoadedCheckpoint load_checkpoint(const std::string& path) {
   try {
     ck.header = nlohmann::json::parse(blob.header);
     ck.config = io::from_json(ck.header.at("config").dump());
+    // The backend computes, it is not part of the model: a checkpoint trained
+    // with oneDNN loads where exac was built without it (docs/gru_kernels.md).
+    if (io::default_gru_backend() != "onednn") ck.config.model.gru_backend = "torch";
     ck.config.validate();
     ck.env = ck.config.env.resolve();
     ck.normalizer = normalizer_from_json(ck.header.at("normalizer"));

@@ -186,7 +186,8 @@ Trainer::Outcome Trainer::run(const std::atomic<bool>* stop) {
   auto& m = *impl_;
   auto& p = m.counters.progress;
   m.started = Clock::now();
-  while (p.episodes < p.target_episodes) {
+  const int64_t max_steps = m.cfg.train.max_env_steps;
+  while (p.episodes < p.target_episodes && (max_steps == 0 || m.collector.env_steps() < max_steps)) {
     if (stop != nullptr && stop->load()) return Outcome::kInterrupted;
     const UpdateRecord rec = m.iterate();
     for (auto* s : m.sinks) s->on_update(rec);

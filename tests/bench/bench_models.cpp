@@ -1,5 +1,6 @@
 // Model latency: acting (B = 1, 16) per model and mode, one PPO minibatch
-// update, and end-to-end PPO training throughput. Run: tools/bench.sh
+// update, and end-to-end PPO training throughput, each on both GRU backends
+// (the last argument: 0 torch, 1 onednn). Run: tools/bench.sh
 #include <benchmark/benchmark.h>
 #include <malloc.h>
 #include <torch/torch.h>
@@ -14,8 +15,13 @@ namespace exac::models {
 namespace {
 
 const char* kModes[] = {"", "bi", "uni", "dual"};
+const char* kBackends[] = {"torch", "onednn"};
 
-std::shared_ptr<ActorCriticImpl> build(const std::string& kind, int mode) {
+std::string label(int64_t mode, int64_t backend) {
+  return std::string(kModes[mode]) + (mode > 0 ? " " : "") + kBackends[backend];
+}
+
+std::shared_ptr<ActorCriticImpl> build(const std::string& kind, int mode, int64_t backend) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
   const char* threads = std::getenv("EXAC_BENCH_THREADS");  // intra-op threads (default 1)
@@ -26,14 +32,15 @@ std::shared_ptr<ActorCriticImpl> build(const std::string& kind, int mode) {
   spec.window = 8;
   spec.hidden = 64;
   spec.dropout = kind == "model4" ? 0.1 : 0.0;
+  spec.gru_backend = kBackends[backend];
   auto m = make_model(spec);
   if (mode > 0) m->set_mode(kModes[mode]);
   return m;
 }
 
-// args: batch, mode index (model4)
+// args: batch, mode index (model4), backend
 void act(benchmark::State& state, const char* kind) {
-  auto m = build(kind, static_cast<int>(state.range(1)));
+  auto m = build(kind, static_cast<int>(state.range(1)), state.range(2));
   m->eval();
   const int64_t b = state.range(0);
   const torch::Tensor w = torch::randn({b, 8, 4});
@@ -43,16 +50,16 @@ void act(benchmark::State& state, const char* kind) {
     const auto out = m->forward(w, mask);
     benchmark::DoNotOptimize(out.logits.argmax(-1).data_ptr<int64_t>());
   }
-  state.SetLabel(kModes[state.range(1)]);
+  state.SetLabel(label(state.range(1), state.range(2)));
 }
-BENCHMARK_CAPTURE(act, baseline, "baseline")->Args({1, 0})->Args({16, 0})->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(act, model1, "model1")->Args({1, 0})->Args({16, 0})->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(act, model3, "model3")->Args({1, 0})->Args({16, 0})->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16}, {1, 2, 3}})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(act, baseline, "baseline")->Args({1, 0, 0})->Args({16, 0, 0})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(act, model1, "model1")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(act, model3, "model3")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16}, {1, 2, 3}, {0, 1}})->Unit(benchmark::kMicrosecond);
 
 // One PPO minibatch step (forward, backward, clip, Adam) at B = 512.
 void update(benchmark::State& state, const char* kind) {
-  auto m = build(kind, static_cast<int>(state.range(0)));
+  auto m = build(kind, static_cast<int>(state.range(0)), state.range(1));
   m->train();
   torch::optim::Adam opt(m->parameters(), torch::optim::AdamOptions(1e-3));
   const torch::Tensor w = torch::randn({512, 8, 4});
@@ -68,14 +75,14 @@ void update(benchmark::State& state, const char* kind) {
     torch::nn::utils::clip_grad_norm_(m->parameters(), 0.5);
     opt.step();
   }
-  state.SetLabel(kModes[state.range(0)]);
+  state.SetLabel(label(state.range(0), state.range(1)));
 }
-BENCHMARK_CAPTURE(update, model1, "model1")->Arg(0)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(update, model3, "model3")->Arg(0)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(update, model4, "model4")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(update, model1, "model1")->ArgsProduct({{0}, {0, 1}})->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(update, model3, "model3")->ArgsProduct({{0}, {0, 1}})->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(update, model4, "model4")->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // End to end: model4, PPO, 16 envs x 128 steps, 4 epochs x 4 minibatches;
-// args: mode (0 bi, 1 uni), update threads.
+// args: mode (0 bi, 1 uni), update threads, backend.
 void train_model4(benchmark::State& state) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
@@ -93,14 +100,15 @@ void train_model4(benchmark::State& state) {
     c.train.eval_every = 0;
     c.train.switch_every = 0;
     c.train.update_threads = state.range(1);
+    c.model.gru_backend = kBackends[state.range(2)];
     rl::Trainer t(c);
     t.run();
     steps += t.progress().env_steps;
   }
   state.SetItemsProcessed(steps);
-  state.SetLabel(state.range(0) == 0 ? "bi" : "uni");
+  state.SetLabel(std::string(state.range(0) == 0 ? "bi " : "uni ") + kBackends[state.range(2)]);
 }
-BENCHMARK(train_model4)->ArgsProduct({{0, 1}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(train_model4)->ArgsProduct({{0, 1}, {1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace exac::models
@@ -111,15 +119,33 @@ namespace {
 void encoder(benchmark::State& state) {
   at::set_num_threads(1);
   torch::manual_seed(0);
-  WindowGRU gru(4, 64, state.range(0) == 1);
+  WindowGRU gru(4, 64, state.range(0) == 1, kBackends[state.range(1)]);
   const torch::Tensor w = torch::randn({512, 8, 4});
   const torch::Tensor mask = torch::ones({512, 8});
   for (auto _ : state) {
     gru->zero_grad();
     gru->forward(w, mask).sum().backward();
   }
-  state.SetLabel(state.range(0) == 1 ? "bi" : "uni");
+  state.SetLabel(std::string(state.range(0) == 1 ? "bi " : "uni ") + kBackends[state.range(1)]);
 }
-BENCHMARK(encoder)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+BENCHMARK(encoder)->ArgsProduct({{1, 0}, {0, 1}})->Unit(benchmark::kMillisecond);
+}  // namespace
+}  // namespace exac::models
+
+namespace exac::models {
+namespace {
+// The encoder alone without gradients (acting): args batch, bidirectional, backend.
+void encoder_inference(benchmark::State& state) {
+  at::set_num_threads(1);
+  torch::manual_seed(0);
+  WindowGRU gru(4, 64, state.range(1) == 1, kBackends[state.range(2)]);
+  const int64_t b = state.range(0);
+  const torch::Tensor w = torch::randn({b, 8, 4});
+  const torch::Tensor mask = torch::ones({b, 8});
+  c10::InferenceMode inference;
+  for (auto _ : state) benchmark::DoNotOptimize(gru->forward(w, mask).data_ptr<float>());
+  state.SetLabel(std::string(state.range(1) == 1 ? "bi " : "uni ") + kBackends[state.range(2)]);
+}
+BENCHMARK(encoder_inference)->ArgsProduct({{1, 16}, {1, 0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 }  // namespace
 }  // namespace exac::models

@@ -1,0 +1,55 @@
+#pragma once
+// A single-layer GRU over a right-aligned observation window computed by
+// oneDNN's fused linear-before-reset GRU (lbr_gru, exactly PyTorch's GRU),
+// forward and backward, as one autograd function. The weights are the
+// ordinary parameters of torch::nn::GRU modules (PyTorch's layout and gate
+// order); they are repacked for oneDNN on every call, so that Adam,
+// checkpoints, replicas and exports see nothing new. docs/gru_kernels.md
+// has the layouts, the mapping and the measurements.
+#include <torch/types.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace exac::models {
+
+// True when this exac was built with oneDNN (libdnnl-dev).
+bool onednn_available();
+
+// The four parameters of one direction, in PyTorch's layout:
+// weight_ih [3H, F], weight_hh [3H, H], bias_ih [3H], bias_hh [3H], gates (r, z, n).
+struct GruWeights {
+  torch::Tensor weight_ih, weight_hh, bias_ih, bias_hh;
+};
+
+// One direction's weights repacked for oneDNN's inference primitive (its
+// preferred blocked layout), kept while the parameters are unchanged: their
+// version counters and storage are the key, so an optimiser step or a
+// checkpoint load repacks on the next call. Thread-safe.
+class GruWeightCache {
+ public:
+  GruWeightCache();
+  ~GruWeightCache();
+  GruWeightCache(const GruWeightCache&) = delete;
+  GruWeightCache& operator=(const GruWeightCache&) = delete;
+  struct Impl;
+  Impl& impl() { return *impl_; }
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// x: [B, T, F] float (CPU); lengths: real steps per row (padding at the
+// front, as WindowGRU's windows). The forward direction reads each row
+// rotated so that its real steps come first, the backward direction reads it
+// newest first; outputs are put back in window order: [B, T, H] or [B, T, 2H]
+// (forward then backward). Outputs at padded positions are meaningless.
+// Differentiable in x and in every weight when grad mode is on; otherwise it
+// runs oneDNN's inference primitive. Throws std::runtime_error when oneDNN is
+// not available. caches: one per direction (or nullptr: repack every call).
+torch::Tensor onednn_window_gru(const torch::Tensor& x, const std::vector<int64_t>& lengths,
+                                const GruWeights& forward, const GruWeights* backward,
+                                GruWeightCache* caches = nullptr);
+
+}  // namespace exac::models

@@ -1,0 +1,219 @@
+// oneDNN's fused GRU against LibTorch's, the reference: outputs, input
+// gradients and every parameter gradient, uni and bi, padded windows, at the
+// batch sizes exac runs (1 acting, 16 collecting, 256 training minibatches);
+// whole models; checkpoints across backends (docs/gru_kernels.md).
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cstdlib>
+
+#include "models/actor_critic.hpp"
+#include "models/onednn_gru.hpp"
+#include "models/recurrent.hpp"
+#include "src/io/config.hpp"
+#include "src/rl/checkpoint.hpp"
+#include "src/rl/trainer.hpp"
+#include "tests/test_util.hpp"
+
+namespace exac {
+namespace {
+
+// max |a - b| relative to the largest magnitude in b (the scale of the tensor).
+double relative_error(const torch::Tensor& a, const torch::Tensor& b) {
+  // The floor: a gradient that is zero in exact arithmetic (a softmax score
+  // bias) is rounding noise in both, compared absolutely to 1e-7.
+  const double scale = std::max(b.abs().max().item<double>(), 1e-2);
+  return (a - b).abs().max().item<double>() / scale;
+}
+
+// Right-aligned windows: row i has a random number of real steps (some full).
+torch::Tensor random_mask(int64_t b, int64_t t) {
+  torch::Tensor mask = torch::ones({b, t});
+  const torch::Tensor lengths = torch::randint(1, t + 1, {b}, torch::kLong);
+  for (int64_t i = 0; i < b; ++i) {
+    const int64_t len = i % 3 == 0 ? t : lengths[i].item<int64_t>();
+    mask.index_put_({i, torch::indexing::Slice(0, t - len)}, 0);
+  }
+  return mask;
+}
+
+struct GruCase {
+  int64_t batch;
+  bool bidirectional;
+};
+void PrintTo(const GruCase& c, std::ostream* os) { *os << "B" << c.batch << (c.bidirectional ? " bi" : " uni"); }
+
+class GruBackends : public ::testing::TestWithParam<GruCase> {};
+
+TEST_P(GruBackends, OneDnnMatchesLibTorchInOutputsAndEveryGradient) {
+  if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
+  const auto [b, bi] = GetParam();
+  const int64_t t = 8, f = 4, h = 16;
+  torch::manual_seed(3);
+  models::WindowGRU ref(f, h, bi, "torch"), fused(f, h, bi, "onednn");
+  {
+    torch::NoGradGuard no_grad;
+    auto src = ref->named_parameters();
+    for (auto& p : fused->named_parameters()) p.value().copy_(src[p.key()]);
+  }
+  const torch::Tensor mask = random_mask(b, t);
+  const torch::Tensor x0 = torch::randn({b, t, f}) * mask.unsqueeze(-1);
+  const torch::Tensor weight = torch::randn({b, t, bi ? 2 * h : h}) * mask.unsqueeze(-1);  // loss weights, real steps only
+  auto run = [&](models::WindowGRU& gru) {
+    gru->zero_grad();
+    torch::Tensor x = x0.clone().requires_grad_(true);
+    const torch::Tensor y = gru->forward(x, mask);
+    (y * weight).sum().backward();
+    return std::make_pair(y * mask.unsqueeze(-1), x.grad());
+  };
+  const auto [y_ref, dx_ref] = run(ref);
+  const auto [y_fused, dx_fused] = run(fused);
+  EXPECT_LT(relative_error(y_fused, y_ref), 1e-5);
+  EXPECT_LT(relative_error(dx_fused, dx_ref), 1e-5);
+  auto ref_params = ref->named_parameters();
+  for (const auto& p : fused->named_parameters()) {
+    ASSERT_TRUE(p.value().grad().defined()) << p.key();
+    EXPECT_LT(relative_error(p.value().grad(), ref_params[p.key()].grad()), 1e-5) << p.key();
+  }
+  // Without gradients (acting, evaluation) the inference primitive gives the same outputs.
+  torch::NoGradGuard no_grad;
+  EXPECT_LT(relative_error(fused->forward(x0, mask) * mask.unsqueeze(-1), y_ref), 1e-5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, GruBackends,
+                         ::testing::Values(GruCase{1, false}, GruCase{1, true}, GruCase{16, false},
+                                           GruCase{16, true}, GruCase{256, false}, GruCase{256, true}),
+                         [](const auto& info) {
+                           return "B" + std::to_string(info.param.batch) + (info.param.bidirectional ? "bi" : "uni");
+                         });
+
+TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
+  if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
+  for (const std::string kind : {"model1", "model3", "model4"}) {
+    models::ModelSpec s;
+    s.kind = kind;
+    s.hidden = 16;
+    s.window = 6;
+    s.mode = "dual";  // model4: both paths
+    torch::manual_seed(4);
+    auto ref = models::make_model(s);
+    s.gru_backend = "onednn";
+    auto fused = models::make_model(s);
+    {
+      torch::NoGradGuard no_grad;
+      auto src = ref->named_parameters();
+      for (auto& p : fused->named_parameters()) p.value().copy_(src[p.key()]);
+    }
+    const torch::Tensor mask = random_mask(32, 6);
+    const torch::Tensor w = torch::randn({32, 6, 4}) * mask.unsqueeze(-1);
+    auto loss = [&](models::ActorCriticImpl& m) {
+      m.zero_grad();
+      const auto out = m.forward(w, mask);
+      (torch::log_softmax(out.logits, -1).select(1, 0).sum() + out.value.pow(2).sum()).backward();
+      return out;
+    };
+    const auto a = loss(*ref);
+    const auto b = loss(*fused);
+    EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << kind;
+    EXPECT_LT(relative_error(b.value, a.value), 1e-5) << kind;
+    auto ref_params = ref->named_parameters();
+    for (const auto& p : fused->named_parameters()) {
+      const torch::Tensor& g = p.value().grad();
+      if (p.key().find("score.bias") != std::string::npos) {
+        // Softmax is shift-invariant: this gradient is zero but for rounding, in both.
+        EXPECT_LT(g.abs().max().item<double>(), 1e-5) << kind << " " << p.key();
+        continue;
+      }
+      EXPECT_LT(relative_error(g, ref_params[p.key()].grad()), 1e-5) << kind << " " << p.key();
+    }
+  }
+}
+
+TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
+  // Without gradients in eval mode the onednn backend runs its fused path
+  // (oneDNN's inference GRU, then LayerNorm, projection and heads in Eigen).
+  if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
+  for (const auto& [kind, mode] : std::vector<std::pair<std::string, std::string>>{
+           {"model1", "uni"}, {"model3", "bi"}, {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}}) {
+    for (const int64_t batch : {1, 16, 64}) {
+      models::ModelSpec s;
+      s.kind = kind;
+      s.hidden = 32;
+      s.window = 8;
+      s.dropout = 0.1;
+      torch::manual_seed(6);
+      auto ref = models::make_model(s);
+      s.gru_backend = "onednn";
+      auto fused = models::make_model(s);
+      {
+        torch::NoGradGuard no_grad;
+        auto src = ref->named_parameters();
+        for (auto& p : fused->named_parameters()) p.value().copy_(src[p.key()] + 0.1 * torch::randn_like(p.value()));
+        for (auto& p : ref->named_parameters()) p.value().copy_(fused->named_parameters()[p.key()]);
+      }
+      ref->eval();
+      fused->eval();
+      const torch::Tensor mask = random_mask(batch, 8);
+      const torch::Tensor w = torch::randn({batch, 8, 4}) * mask.unsqueeze(-1);
+      c10::InferenceMode inference;
+      const auto a = ref->forward_mode(w, mask, mode);
+      const auto b = fused->forward_mode(w, mask, mode);
+      const std::string what = kind + " " + mode + " B" + std::to_string(batch);
+      EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << what;
+      EXPECT_LT(relative_error(b.value, a.value), 1e-5) << what;
+      EXPECT_LT(relative_error(b.actor_attention.temporal, a.actor_attention.temporal), 1e-5) << what;
+      EXPECT_LT(relative_error(b.actor_attention.feature, a.actor_attention.feature), 1e-5) << what;
+      EXPECT_LT(relative_error(b.critic_attention.temporal, a.critic_attention.temporal), 1e-5) << what;
+      EXPECT_LT(relative_error(b.critic_attention.feature, a.critic_attention.feature), 1e-5) << what;
+      ASSERT_EQ(a.hidden.size(), b.hidden.size()) << what;
+      for (const auto& [name, h] : a.hidden) EXPECT_LT(relative_error(b.hidden.at(name), h), 1e-5) << what << " " << name;
+    }
+  }
+}
+
+TEST(GruBackends, RefusesAnUnknownBackend) {
+  EXPECT_THROW(models::WindowGRU(4, 8, true, "cudnn"), std::invalid_argument);
+  io::Config c;
+  c.model.gru_backend = "fast";
+  EXPECT_THROW(c.validate(), io::UsageError);
+}
+
+TEST(GruBackends, ACheckpointTrainedWithOneLoadsInTheOther) {
+  if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
+  const auto dir = exac::testing::temp_dir("gru_backends");
+  io::Config c;
+  c.model.kind = "model4";
+  c.model.hidden = 16;
+  c.train.algorithm = "ppo";
+  c.train.num_envs = 4;
+  c.train.n_steps = 16;
+  c.train.episodes = 6;
+  c.train.eval_every = 0;
+  c.train.switch_every = 0;
+  c.model.gru_backend = "onednn";
+  rl::Trainer t(c);
+  t.run();
+  t.save_checkpoint(dir + "/ck.pt");
+  auto fused = rl::load_checkpoint(dir + "/ck.pt");
+  EXPECT_EQ(fused.model->spec().gru_backend, "onednn");
+  setenv("EXAC_GRU_BACKEND", "torch", 1);
+  auto ref = rl::load_checkpoint(dir + "/ck.pt");
+  unsetenv("EXAC_GRU_BACKEND");
+  EXPECT_EQ(ref.model->spec().gru_backend, "torch");
+  torch::manual_seed(5);
+  const torch::Tensor mask = random_mask(8, c.model.window);
+  const torch::Tensor w = torch::randn({8, c.model.window, 4}) * mask.unsqueeze(-1);
+  torch::NoGradGuard no_grad;
+  for (const std::string mode : {"bi", "uni"}) {
+    const auto a = ref.model->forward_mode(w, mask, mode);
+    const auto b = fused.model->forward_mode(w, mask, mode);
+    EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << mode;
+    EXPECT_LT(relative_error(b.value, a.value), 1e-5) << mode;
+  }
+  setenv("EXAC_GRU_BACKEND", "fast", 1);
+  EXPECT_THROW(io::gru_backend_override(), io::UsageError);
+  unsetenv("EXAC_GRU_BACKEND");
+}
+
+}  // namespace
+}  // namespace exac
