@@ -61,6 +61,19 @@ TEST(Trainer, SameSeedSameRunOtherSeedOtherRun) {
   EXPECT_NE(a.parameters_crc(), c.parameters_crc());
 }
 
+TEST(Trainer, StopsAtTheFirstUpdateAfterMaxEnvSteps) {
+  io::Config c = small("a2c");
+  c.train.episodes = 100000;
+  c.train.eval_every = 0;
+  c.train.max_env_steps = 100;  // 4 envs x 8 steps = 32 per update: stops after 128
+  Trainer t(c);
+  EXPECT_EQ(t.run(), Trainer::Outcome::kFinished);
+  EXPECT_EQ(t.progress().env_steps, 128);
+  io::Config bad = small("a2c");
+  bad.train.max_env_steps = -1;
+  EXPECT_THROW(bad.validate(), io::UsageError);
+}
+
 TEST(Trainer, EpisodicPlaysOneEpisodePerUpdate) {
   io::Config c = small("episodic");
   c.train.episodes = 5;

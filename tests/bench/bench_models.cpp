@@ -55,7 +55,7 @@ void act(benchmark::State& state, const char* kind) {
 BENCHMARK_CAPTURE(act, baseline, "baseline")->Args({1, 0, 0})->Args({16, 0, 0})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model1, "model1")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model3, "model3")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16}, {1, 2, 3}, {0, 1}})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {0, 1}})->Unit(benchmark::kMicrosecond);
 
 // One PPO minibatch step (forward, backward, clip, Adam) at B = 512.
 void update(benchmark::State& state, const char* kind) {

@@ -173,9 +173,9 @@ def train(kind, budget, seed):
             for t in range(N_STEPS):
                 W[t], M[t] = window, mask
                 logits, value = model(torch.from_numpy(window), torch.from_numpy(mask), mode)
-                dist = torch.distributions.Categorical(logits=logits)
-                action = dist.sample()
-                A[t], LP[t], V[t] = action.numpy(), dist.log_prob(action).numpy(), value.numpy()
+                logp = torch.log_softmax(logits, -1)
+                action = torch.multinomial(logp.exp(), 1).squeeze(1)
+                A[t], LP[t], V[t] = action.numpy(), logp.gather(1, action.unsqueeze(1)).squeeze(1).numpy(), value.numpy()
                 reward, terminated, done = envs.step(A[t])
                 R[t], D[t] = reward, terminated
                 push(norm(envs.observe()), done)
