@@ -7,6 +7,8 @@
 #include <torch/nn/modules/normalization.h>
 #include <torch/nn/modules/rnn.h>
 
+#include <atomic>
+
 #include "models/actor_critic.hpp"
 #include "models/onednn_gru.hpp"
 
@@ -24,7 +26,7 @@ class WindowGRUImpl : public torch::nn::Module {
   WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional, const std::string& backend = "torch");
   // x: [B, T, F], mask: [B, T] -> [B, T, H] or [B, T, 2H]
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask);
-  int64_t calls() const { return calls_; }  // forward passes so far (tests: selective activation)
+  int64_t calls() const { return calls_.load(); }  // forward passes so far (tests: selective activation)
 
  private:
   torch::Tensor forward_torch(const torch::Tensor& x, const torch::Tensor& mask);
@@ -32,7 +34,7 @@ class WindowGRUImpl : public torch::nn::Module {
   bool bidirectional_;
   bool onednn_ = false;
   std::shared_ptr<GruWeightCache[]> caches_;  // onednn: one per direction
-  int64_t calls_ = 0;
+  std::atomic<int64_t> calls_{0};  // atomic: greedy evaluations act from several threads
 };
 TORCH_MODULE(WindowGRU);
 

@@ -12,6 +12,7 @@
 #include "models/recurrent.hpp"
 #include "src/io/config.hpp"
 #include "src/rl/checkpoint.hpp"
+#include "src/rl/play.hpp"
 #include "src/rl/trainer.hpp"
 #include "tests/test_util.hpp"
 
@@ -168,6 +169,24 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
       ASSERT_EQ(a.hidden.size(), b.hidden.size()) << what;
       for (const auto& [name, h] : a.hidden) EXPECT_LT(relative_error(b.hidden.at(name), h), 1e-5) << what << " " << name;
     }
+  }
+}
+
+TEST(GruBackends, GreedyEpisodesOnTwoThreadsAreTheEpisodesOnOne) {
+  // 600 episodes are 3 chunks of at most 256; on two threads the chunks run
+  // concurrently through one model (the fused path, its weight cache).
+  for (const std::string backend : {"torch", "onednn"}) {
+    if (backend == "onednn" && !models::onednn_available()) continue;
+    models::ModelSpec s;
+    s.kind = "model4";
+    s.hidden = 16;
+    s.gru_backend = backend;
+    torch::manual_seed(7);
+    auto m = models::make_model(s);
+    const auto env = envs::resolve_env("CartPole-v1", {});
+    const auto one = rl::play_episodes(*m, nullptr, env, 600, 11, false, 0, torch::kCPU, {}, 1);
+    const auto two = rl::play_episodes(*m, nullptr, env, 600, 11, false, 0, torch::kCPU, {}, 2);
+    EXPECT_EQ(one, two) << backend;
   }
 }
 

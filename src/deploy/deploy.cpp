@@ -129,7 +129,7 @@ rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::Ev
   const auto rewards =
       rl::play_episodes(policy, e.window_length, e.num_actions, nullptr, env, request.episodes, request.seed,
                         request.sample, request.seed ^ rl::kSamplingStream, torch::Device(torch::kCPU),
-                        rl::progress_observer(request));
+                        rl::progress_observer(request), rl::kEvaluationThreads);
   if (request.progress) request.progress(request.episodes, request.episodes);
   return {env.name, rewards};
 }

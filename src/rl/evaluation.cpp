@@ -3,6 +3,8 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <map>
+#include <memory>
 
 #include "src/io/config.hpp"
 #include "src/rl/checkpoint.hpp"
@@ -47,9 +49,13 @@ envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationR
 
 std::function<void(const StepView&)> progress_observer(const EvaluationRequest& request) {
   if (!request.progress) return {};
-  return [&request](const StepView& v) {
-    const auto done = std::count(v.done.begin(), v.done.end(), uint8_t{1});
-    request.progress(v.first_episode + done, request.episodes);
+  // Finished episodes per chunk (chunks may be played on several threads).
+  auto finished = std::make_shared<std::map<int64_t, int64_t>>();
+  return [&request, finished](const StepView& v) {
+    (*finished)[v.first_episode] = std::count(v.done.begin(), v.done.end(), uint8_t{1});
+    int64_t total = 0;
+    for (const auto& [first, n] : *finished) total += n;
+    request.progress(total, request.episodes);
   };
 }
 
@@ -61,7 +67,8 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
   const torch::Device device(torch::kCPU);
   const auto rewards =
       play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env, request.episodes,
-                    request.seed, request.sample, request.seed ^ kSamplingStream, device, progress_observer(request));
+                    request.seed, request.sample, request.seed ^ kSamplingStream, device, progress_observer(request),
+                    kEvaluationThreads);
   if (request.progress) request.progress(request.episodes, request.episodes);
   return {env.name, rewards};
 }

@@ -22,6 +22,10 @@ struct EvaluationRequest {
   std::function<void(int64_t finished, int64_t episodes)> progress;
 };
 
+// Threads that play greedy evaluations (chunks of 256 episodes each; the
+// results do not depend on it). Sampled evaluations run on one.
+inline constexpr int64_t kEvaluationThreads = 2;
+
 // The step observer that turns play_episodes' steps into progress calls.
 struct StepView;
 std::function<void(const StepView&)> progress_observer(const EvaluationRequest& request);

@@ -3,6 +3,9 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <mutex>
+
+#include "src/common/parallel.hpp"
 
 #include "src/rl/window.hpp"
 
@@ -26,7 +29,8 @@ void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng
 
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
-                                  uint64_t sample_seed, const torch::Device& device, const StepFn& on_step) {
+                                  uint64_t sample_seed, const torch::Device& device, const StepFn& on_step,
+                                  int64_t threads) {
   const bool was_training = model.is_training();
   model.eval();
   c10::InferenceMode inference;
@@ -34,7 +38,7 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
     return model.forward(x, m).logits;
   };
   auto rewards = play_episodes(policy, model.window_length(), model.spec().num_actions, normalizer, env,
-                               episodes, seed, sample, sample_seed, device, on_step);
+                               episodes, seed, sample, sample_seed, device, on_step, threads);
   if (was_training) model.train();
   return rewards;
 }
@@ -42,13 +46,14 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
 std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
                                   int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
-                                  const torch::Device& device, const StepFn& on_step) {
+                                  const torch::Device& device, const StepFn& on_step, int64_t threads) {
   constexpr int64_t kChunk = 256;
   std::vector<double> rewards(episodes, 0.0);
   envs::Rng rng(sample_seed);
   const int t = static_cast<int>(window_length);
   const int f = envs::observation_size(env);
-  for (int64_t first = 0; first < episodes; first += kChunk) {
+  std::mutex observer;  // on_step is called from one thread at a time
+  auto play_chunk = [&](int64_t first) {
     const int b = static_cast<int>(std::min(kChunk, episodes - first));
     std::vector<std::unique_ptr<envs::Env>> pool;
     pool.reserve(b);
@@ -77,7 +82,10 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
         const torch::Tensor best = logits.argmax(-1).to(torch::kCPU).to(torch::kInt32).contiguous();
         std::copy(best.data_ptr<int>(), best.data_ptr<int>() + b, actions.begin());
       }
-      if (on_step) on_step(StepView{first, done, raw.data(), obs.data(), x, m, actions.data()});
+      if (on_step) {
+        std::lock_guard<std::mutex> lock(observer);
+        on_step(StepView{first, done, raw.data(), obs.data(), x, m, actions.data()});
+      }
       for (int i = 0; i < b; ++i) {
         if (done[i]) continue;
         const auto r = pool[i]->step(actions[i], raw.data() + static_cast<size_t>(i) * f);
@@ -88,6 +96,21 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
         }
       }
     }
+  };
+  const int64_t chunks = (episodes + kChunk - 1) / kChunk;
+  // Greedy chunks are independent (and the same chunks either way), so they
+  // may run on several threads; sampled ones share one generator, in order.
+  const int64_t lanes = sample || !device.is_cpu() ? 1 : std::max<int64_t>(1, std::min(threads, chunks));
+  if (lanes == 1) {
+    for (int64_t c = 0; c < chunks; ++c) play_chunk(c * kChunk);
+  } else {
+    // Grad and inference modes are per thread: the workers take the caller's.
+    const bool grad = torch::GradMode::is_enabled(), inference = c10::InferenceMode::is_enabled();
+    run_parallel(lanes, [&](int64_t lane) {
+      c10::InferenceMode inference_mode(inference);
+      torch::AutoGradMode grad_mode(grad && !inference);
+      for (int64_t c = lane; c < chunks; c += lanes) play_chunk(c * kChunk);
+    });
   }
   return rewards;
 }

@@ -32,16 +32,21 @@ using StepFn = std::function<void(const StepView&)>;
 // Episode i is seeded seed + i; normalizer (may be null) is applied frozen;
 // the policy sees windows of window_length observations. on_step (may be
 // empty) sees every step. Returns the reward of each episode, in order.
+// Episodes are played in chunks of 256 at once; greedy chunks run on up to
+// `threads` threads (policy must then be safe to call concurrently; on_step
+// is called from one thread at a time, each chunk with its first_episode),
+// with the same results as on one.
 std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
                                   int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
-                                  const torch::Device& device, const StepFn& on_step = {});
+                                  const torch::Device& device, const StepFn& on_step = {}, int64_t threads = 1);
 
 // The same with a model, in eval mode and InferenceMode. Safe to call from
 // several threads on distinct models.
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
-                                  uint64_t sample_seed, const torch::Device& device, const StepFn& on_step = {});
+                                  uint64_t sample_seed, const torch::Device& device, const StepFn& on_step = {},
+                                  int64_t threads = 1);
 
 // Samples one action per row of probs [B, A] (CPU, contiguous float) with u ~ U[0,1).
 void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out);
