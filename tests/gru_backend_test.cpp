@@ -38,6 +38,13 @@ torch::Tensor random_mask(int64_t b, int64_t t) {
   return mask;
 }
 
+// Gives `to` the parameters of `from` (same architecture, another backend).
+void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to) {
+  torch::NoGradGuard no_grad;
+  const auto src = from.named_parameters();
+  for (auto& p : to.named_parameters()) p.value().copy_(src[p.key()]);
+}
+
 struct GruCase {
   int64_t batch;
   bool bidirectional;
@@ -52,11 +59,7 @@ TEST_P(GruBackends, OneDnnMatchesLibTorchInOutputsAndEveryGradient) {
   const int64_t t = 8, f = 4, h = 16;
   torch::manual_seed(3);
   models::WindowGRU ref(f, h, bi, "torch"), fused(f, h, bi, "onednn");
-  {
-    torch::NoGradGuard no_grad;
-    auto src = ref->named_parameters();
-    for (auto& p : fused->named_parameters()) p.value().copy_(src[p.key()]);
-  }
+  copy_parameters(*ref, *fused);
   const torch::Tensor mask = random_mask(b, t);
   const torch::Tensor x0 = torch::randn({b, t, f}) * mask.unsqueeze(-1);
   const torch::Tensor weight = torch::randn({b, t, bi ? 2 * h : h}) * mask.unsqueeze(-1);  // loss weights, real steps only
@@ -100,11 +103,7 @@ TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
     auto ref = models::make_model(s);
     s.gru_backend = "onednn";
     auto fused = models::make_model(s);
-    {
-      torch::NoGradGuard no_grad;
-      auto src = ref->named_parameters();
-      for (auto& p : fused->named_parameters()) p.value().copy_(src[p.key()]);
-    }
+    copy_parameters(*ref, *fused);
     const torch::Tensor mask = random_mask(32, 6);
     const torch::Tensor w = torch::randn({32, 6, 4}) * mask.unsqueeze(-1);
     auto loss = [&](models::ActorCriticImpl& m) {
@@ -145,13 +144,13 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
       torch::manual_seed(6);
       auto ref = models::make_model(s);
       s.gru_backend = "onednn";
-      auto fused = models::make_model(s);
       {
+        // Away from the initialisation (zero biases), the same for both.
         torch::NoGradGuard no_grad;
-        auto src = ref->named_parameters();
-        for (auto& p : fused->named_parameters()) p.value().copy_(src[p.key()] + 0.1 * torch::randn_like(p.value()));
-        for (auto& p : ref->named_parameters()) p.value().copy_(fused->named_parameters()[p.key()]);
+        for (auto& p : ref->parameters()) p.add_(0.1 * torch::randn_like(p));
       }
+      auto fused = models::make_model(s);
+      copy_parameters(*ref, *fused);
       ref->eval();
       fused->eval();
       const torch::Tensor mask = random_mask(batch, 8);
