@@ -194,15 +194,19 @@ std::string default_gru_backend() {
 #endif
 }
 
+// One check for model.gru_backend and EXAC_GRU_BACKEND: a known backend, built in.
+static void check_gru_backend(const std::string& value, const std::string& what) {
+  if (value != "torch" && value != "onednn")
+    throw UsageError(what + " must be torch or onednn, got '" + value + "'");
+  if (value == "onednn" && default_gru_backend() != "onednn")
+    throw UsageError(what + " = onednn: this exac was built without oneDNN (install libdnnl-dev and rebuild)");
+}
+
 std::string gru_backend_override() {
   const char* v = std::getenv("EXAC_GRU_BACKEND");
   if (v == nullptr || *v == 0) return "";
-  const std::string s = v;
-  if (s != "torch" && s != "onednn")
-    throw UsageError("EXAC_GRU_BACKEND must be torch or onednn, got '" + s + "'");
-  if (s == "onednn" && default_gru_backend() != "onednn")
-    throw UsageError("EXAC_GRU_BACKEND = onednn: this exac was built without oneDNN (install libdnnl-dev and rebuild)");
-  return s;
+  check_gru_backend(v, "EXAC_GRU_BACKEND");
+  return v;
 }
 
 void Config::validate() const {
@@ -223,10 +227,7 @@ void Config::validate() const {
           "model.dropout must be in [0, 1), got " + fmt_double(model.dropout));
   require(model.mode == "bi" || model.mode == "uni" || model.mode == "dual",
           "model.mode must be bi, uni or dual, got '" + model.mode + "'");
-  require(model.gru_backend == "torch" || model.gru_backend == "onednn",
-          "model.gru_backend must be torch or onednn, got '" + model.gru_backend + "'");
-  require(model.gru_backend != "onednn" || default_gru_backend() == "onednn",
-          "model.gru_backend = onednn: this exac was built without oneDNN (install libdnnl-dev and rebuild)");
+  check_gru_backend(model.gru_backend, "model.gru_backend");
   require(t.ppo_epochs > 0, "train.ppo_epochs must be > 0, got " + std::to_string(t.ppo_epochs));
   require(t.clip_eps > 0 && t.clip_eps < 1,
           "train.clip_eps must be in (0, 1), got " + fmt_double(t.clip_eps));
