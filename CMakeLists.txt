@@ -55,7 +55,7 @@ target_include_directories(exac_stats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_stats PUBLIC Boost::headers PRIVATE exac_warnings)
 
 # src/explain analyses: PCA, t-SNE, k-means (Eigen), no LibTorch.
-add_library(exac_analysis STATIC src/explain/analysis.cpp src/explain/tsne.cpp)
+add_library(exac_analysis STATIC src/explain/analysis.cpp src/explain/tsne.cpp src/explain/probes.cpp)
 add_library(exac::analysis ALIAS exac_analysis)
 target_include_directories(exac_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_analysis PUBLIC Eigen3::Eigen exac::envs PRIVATE Threads::Threads exac_warnings)
@@ -82,10 +82,10 @@ target_include_directories(exac_deploy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_deploy PUBLIC exac::core PRIVATE exac_warnings)
 
 # src/explain: recording, saliency and the report (LibTorch in the recorder only).
-add_library(exac_explain STATIC src/explain/recorder.cpp src/explain/report.cpp src/explain/report_parts.cpp
+add_library(exac_explain STATIC src/explain/recorder.cpp src/explain/sanity.cpp src/explain/report.cpp src/explain/report_parts.cpp
   src/explain/report_page.cpp src/explain/section_saliency.cpp src/explain/section_attention.cpp
   src/explain/section_pca.cpp src/explain/section_hidden.cpp src/explain/section_clusters.cpp
-  src/explain/section_learning.cpp)
+  src/explain/section_learning.cpp src/explain/section_checks.cpp)
 add_library(exac::explain ALIAS exac_explain)
 target_include_directories(exac_explain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_explain PUBLIC exac::core exac::analysis PRIVATE exac_warnings)

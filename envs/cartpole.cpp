@@ -195,6 +195,17 @@ StepResult CartPole::step(int action, float* observation) {
   return r;
 }
 
+std::vector<GroundTruthVariable> CartPole::ground_truth_variables() const {
+  auto v = state_variables(state_names(), {false, true, false, true}, options_.mask_velocity);
+  for (const char* p : {"masspole", "length", "force_mag"}) v.push_back({p, false});
+  return v;
+}
+
+std::vector<double> CartPole::ground_truth() const {
+  return {state_.physical[0], state_.physical[1], state_.physical[2], state_.physical[3],
+          masspole_,          length_,            force_mag_};
+}
+
 std::vector<std::string> CartPole::observation_names() const {
   if (options_.mask_velocity) return {"cart_position", "pole_angle"};
   return {"cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"};

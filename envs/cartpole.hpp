@@ -79,6 +79,9 @@ class CartPole final : public Env {
   std::vector<double> physical_state() const override {
     return {state_.physical.begin(), state_.physical.end()};
   }
+  // The state, then masspole, length and force_mag in force (regimes change them).
+  std::vector<GroundTruthVariable> ground_truth_variables() const override;
+  std::vector<double> ground_truth() const override;
   // extra: [perturbation frequency of this episode (Hz)].
   EnvState state() const override;
   void set_state(const EnvState& state) override;

@@ -54,6 +54,13 @@ void check_step(const char* env, bool needs_reset, int64_t episodes, int action,
                                 "], got " + std::to_string(action));
 }
 
+std::vector<GroundTruthVariable> state_variables(const std::vector<std::string>& names,
+                                                 const std::vector<bool>& is_velocity, bool mask_velocity) {
+  std::vector<GroundTruthVariable> out;
+  for (size_t i = 0; i < names.size(); ++i) out.push_back({names[i], !(mask_velocity && is_velocity[i])});
+  return out;
+}
+
 void check_initial_state(const std::vector<double>& physical, size_t size) {
   require(physical.size() == size, "initial state must have " + std::to_string(size) + " values, got " +
                                        std::to_string(physical.size()));

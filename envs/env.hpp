@@ -36,6 +36,18 @@ struct EnvState {
   Rng::State rng;
 };
 
+// One variable of an environment's ground truth, as exac explain records it
+// beside what the agent saw (docs/explanation_checks.md).
+struct GroundTruthVariable {
+  std::string name;
+  bool observed = true;  // in the observation (perhaps transformed or noisy); false: masked, or a parameter
+};
+
+// The physical state's variables, with velocities unobserved when masked
+// (is_velocity[i] says which are velocities).
+std::vector<GroundTruthVariable> state_variables(const std::vector<std::string>& names,
+                                                 const std::vector<bool>& is_velocity, bool mask_velocity);
+
 enum class OptionType { kDouble, kInt, kBool, kString };
 
 struct OptionSpec {
@@ -85,6 +97,11 @@ class Env {
   virtual StepResult step(int action, float* observation) = 0;
 
   virtual std::vector<double> physical_state() const = 0;
+  // Ground truth for explanations: the physical state (state_names() order),
+  // then the parameters in force that a regime schedule may change, each
+  // named, with whether the agent observes it; values in the same order.
+  virtual std::vector<GroundTruthVariable> ground_truth_variables() const = 0;
+  virtual std::vector<double> ground_truth() const { return physical_state(); }
   virtual EnvState state() const = 0;
   virtual void set_state(const EnvState& state) = 0;
 };

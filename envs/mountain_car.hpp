@@ -39,6 +39,9 @@ class MountainCar final : public Env {
   StepResult step(int action, float* observation) override;
 
   std::vector<double> physical_state() const override { return {s_.begin(), s_.end()}; }
+  std::vector<GroundTruthVariable> ground_truth_variables() const override {
+    return state_variables(state_names(), {false, true}, options_.mask_velocity);
+  }
   EnvState state() const override;
   void set_state(const EnvState& state) override;
 

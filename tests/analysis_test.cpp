@@ -152,3 +152,84 @@ TEST(Trustworthiness, IsOneForTheIdentityAndLowerForNoise) {
 
 }  // namespace
 }  // namespace exac::explain
+
+namespace exac::explain {
+namespace {
+
+TEST(Spearman, RanksWithTiesAndRefusesConstants) {
+  EXPECT_NEAR(spearman({1, 2, 3, 4}, {10, 20, 30, 40}), 1.0, 1e-12);
+  EXPECT_NEAR(spearman({1, 2, 3, 4}, {4, 3, 2, 1}), -1.0, 1e-12);
+  EXPECT_NEAR(spearman({1, 2, 3}, {1, 8, 27}), 1.0, 1e-12);  // monotone, not linear
+  // Ties take their average rank: ranks (0, 1.5, 1.5, 3) against (0, 1, 2, 3).
+  EXPECT_NEAR(spearman({1, 2, 2, 3}, {1, 2, 3, 4}), 0.9486832980505138, 1e-12);
+  EXPECT_TRUE(std::isnan(spearman({1, 1, 1}, {1, 2, 3})));
+  EXPECT_TRUE(std::isnan(spearman({1}, {2})));
+  EXPECT_THROW(spearman({1, 2}, {1, 2, 3}), std::invalid_argument);
+}
+
+TEST(RankCorrelation, CountsRealEntriesAndSkipsConstantRows) {
+  // 3 rows, T = 2, F = 2; row 0's first step is padding.
+  const std::vector<float> a = {9, 9, 1, 2, /**/ 1, 2, 3, 4, /**/ 0, 0, 0, 0};
+  const std::vector<float> b = {-5, 7, -3, 4, /**/ 4, 3, 2, 1, /**/ 1, 2, 3, 4};
+  const std::vector<float> masks = {0, 1, 1, 1, 1, 1};
+  int64_t counted = 0;
+  // Row 0: |(1, 2)| against |(-3, 4)|: rho 1; row 1: -1; row 2: constant, skipped.
+  EXPECT_NEAR(mean_rank_correlation(a, b, masks, 3, 2, 2, &counted), 0.0, 1e-12);
+  EXPECT_EQ(counted, 2);
+  EXPECT_NEAR(mean_rank_correlation(a, a, masks, 2, 2, 2), 1.0, 1e-12);
+}
+
+// A recording-like case: 10 episodes of a "masked" variable v (a random walk
+// per episode) and 16 hidden units; unit 3 is 2 v + 1 by construction.
+struct Synthetic {
+  Matrix hidden, noise;
+  Matrix v;
+  std::vector<int64_t> episode;
+};
+Synthetic synthetic() {
+  envs::Rng rng(7);
+  const int episodes = 10, steps = 80, units = 16;
+  Synthetic s{Matrix(episodes * steps, units), Matrix(episodes * steps, units), Matrix(episodes * steps, 1), {}};
+  for (int e = 0; e < episodes; ++e) {
+    double v = rng.normal();
+    for (int t = 0; t < steps; ++t) {
+      const int i = e * steps + t;
+      v += 0.1 * rng.normal();
+      s.v(i, 0) = v;
+      for (int u = 0; u < units; ++u) s.hidden(i, u) = rng.normal(), s.noise(i, u) = rng.normal();
+      s.hidden(i, 3) = 2 * v + 1;
+      s.episode.push_back(e);
+    }
+  }
+  return s;
+}
+
+TEST(RidgeProbe, ReconstructsALinearlyEncodedVariableAndNotNoise) {
+  const Synthetic s = synthetic();
+  const auto encoded = ridge_probes(s.hidden, s.v, s.episode);
+  ASSERT_EQ(encoded.size(), 1u);
+  EXPECT_GT(encoded[0].r2, 0.999);
+  EXPECT_EQ(encoded[0].train_rows + encoded[0].test_rows, 800);
+  EXPECT_EQ(encoded[0].train_rows, 400);  // alternate episodes
+  // Noise explains nothing of held-out episodes; a little below 0, since each
+  // held-out episode's level differs from the training mean the probe predicts.
+  const auto noise = ridge_probes(s.noise, s.v, s.episode);
+  EXPECT_LT(noise[0].r2, 0.05);
+  EXPECT_GT(noise[0].r2, -0.3);
+}
+
+TEST(RidgeProbe, SaysWhyItCannotScore) {
+  Synthetic s = synthetic();
+  const std::vector<int64_t> one(s.episode.size(), 0);
+  const auto single = ridge_probes(s.hidden, s.v, one);
+  EXPECT_TRUE(std::isnan(single[0].r2));
+  EXPECT_EQ(single[0].note, "needs at least 2 episodes");
+  const Matrix constant = Matrix::Constant(s.v.rows(), 1, 0.5);
+  const auto flat = ridge_probes(s.hidden, constant, s.episode);
+  EXPECT_TRUE(std::isnan(flat[0].r2));
+  EXPECT_EQ(flat[0].note, "constant in the held-out episodes");
+  EXPECT_THROW(ridge_probes(s.hidden, s.v.topRows(10), s.episode), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace exac::explain

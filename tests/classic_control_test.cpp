@@ -244,6 +244,45 @@ TEST(EveryEnv, DescribesItselfAndContinuesExactlyFromASavedState) {
   }
 }
 
+// Ground truth (exac explain): the physical state first, then parameters;
+// masking makes exactly the velocities unobserved.
+TEST(EveryEnv, NamesItsGroundTruthAndWhatTheAgentObserves) {
+  for (const auto& spec : env_specs()) {
+    SCOPED_TRACE(spec.name);
+    const auto plain = make_env(resolve_env(spec.name, {}), 3);
+    const auto masked = make_env(resolve_env(spec.name, {{"mask_velocity", "true"}}), 3);
+    const auto vars = plain->ground_truth_variables(), hidden = masked->ground_truth_variables();
+    ASSERT_EQ(vars.size(), hidden.size());
+    const auto names = plain->state_names();
+    ASSERT_GE(vars.size(), names.size());
+    std::vector<float> obs(plain->observation_size());
+    plain->reset(obs.data());
+    plain->step(0, obs.data());
+    const auto truth = plain->ground_truth(), physical = plain->physical_state();
+    ASSERT_EQ(truth.size(), vars.size());
+    int unobserved = 0;
+    for (size_t i = 0; i < names.size(); ++i) {
+      EXPECT_EQ(vars[i].name, names[i]);
+      EXPECT_TRUE(vars[i].observed);
+      EXPECT_EQ(truth[i], physical[i]);
+      const bool velocity = names[i].find("_dot") != std::string::npos || names[i].find("velocity") != std::string::npos;
+      EXPECT_EQ(hidden[i].observed, !velocity) << names[i];
+      unobserved += velocity;
+    }
+    // Masking hides as many observations as it makes state variables unobserved.
+    EXPECT_EQ(plain->observation_size() - masked->observation_size(), unobserved);
+    for (size_t i = names.size(); i < vars.size(); ++i) EXPECT_FALSE(vars[i].observed) << vars[i].name;
+  }
+  // CartPole's parameters are those in force: a regime changes them from its episode on.
+  const auto cp = make_env(resolve_env("CartPole-v1", {{"regimes", "1:length=0.8"}}), 0);
+  std::vector<float> obs(4);
+  cp->reset(obs.data());
+  EXPECT_EQ(cp->ground_truth()[5], 0.5);
+  cp->reset(obs.data());
+  EXPECT_EQ(cp->ground_truth_variables()[5].name, "length");
+  EXPECT_EQ(cp->ground_truth()[5], 0.8);
+}
+
 TEST(EveryEnv, NoiseOptionAddsNoiseOnEveryEnvironment) {
   for (const char* name : {"Acrobot-v1", "MountainCar-v0"}) {
     SCOPED_TRACE(name);

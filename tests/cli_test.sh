@@ -155,9 +155,14 @@ expect_error 2 "excludes" -- "$EXAC" evaluate --model run1.ts.pt --checkpoint ru
 check "explain exit 0, report and readings" bash -c "test \$? -eq 0 && test -s expl/report.html && grep -q \"of the policy's saliency\" expl.out && grep -q '^report: expl/report.html' expl.out"
 for f in steps.csv saliency.json saliency.csv saliency.md pca.json pca.csv pca.md hidden_pca.json hidden_pca.md \
   clusters.json clusters.csv clusters.md saliency_bars.png saliency_heatmap.png attention.png hidden_dynamics.png \
-  hidden_pca.png pca_clusters.png tsne_clusters.png; do
+  hidden_pca.png pca_clusters.png tsne_clusters.png probes.json probes.md checks_randomisation.json \
+  checks_deletion.csv checks_agreement.md checks.png checks_deletion.dat; do
   check "explain wrote $f" test -s "expl/$f"
 done
+check "explain: the checks section, state columns, checks in explain.json" bash -c "grep -q 'Can these explanations be trusted?' expl/report.html && head -1 expl/steps.csv | grep -q ',state_pole_angular_velocity,' && grep -q '\"checks\"' expl/explain.json && grep -q 'Model randomisation:' expl.out"
+"$EXAC" explain --checkpoint "$SRC/weights/baseline-challenging.pt" --episodes 1 --no-checks --out expl_nochecks >/dev/null 2>&1
+check "explain --no-checks" bash -c "test -s expl_nochecks/report.html && test ! -e expl_nochecks/checks_deletion.md && ! grep -q 'Can these explanations' expl_nochecks/report.html"
+expect_error 2 "--check-samples must be in" -- "$EXAC" explain --checkpoint run1/latest.pt --check-samples 0 --out expl_bad
 "$EXAC" train --config "$CFG" --episodes 10 --train.num_envs 4 --out run_expl >/dev/null 2>&1
 PATH=/nonexistent "$EXAC" explain --checkpoint run_expl/latest.pt --episodes 1 --out expl_nognuplot >ng.out 2>ng.err
 rc=$?
@@ -168,6 +173,15 @@ check "saliency --json" /usr/bin/python3 -c "
 import json; d=json.load(open('sal.json'))
 assert d['variables']==['cart_position','cart_velocity','pole_angle','pole_angular_velocity'], d
 assert abs(sum(d['importance'])-1)<1e-9 and d['method']=='grad' and d['target']=='policy', d"
+"$EXAC" saliency --checkpoint "$SRC/weights/model4-challenging.pt" --episodes 1 --ig-steps 4 --method ig --checks --check-samples 64 --json >salc.json
+check "saliency --checks --json" /usr/bin/python3 -c "
+import json; c=json.load(open('salc.json'))['checks']
+assert c['samples']==64, c['samples']
+st=c['randomisation']['stages']; assert len(st)==7 and st[0]['randomised']=='actor.out, critic.out', st[0]
+assert st[-1]['integrated_gradients']['policy']['steps']>0 and st[-1]['gradient']['policy']['rho'] is None, st[-1]
+d=c['deletion']['curves']; assert sorted(d)==['integrated_gradients','random'] and len(d['random']['flips'])==32, d.keys()
+assert all(0<=v<=1 for v in d['integrated_gradients']['flips'])"
+check "saliency --checks table" bash -c "'$EXAC' saliency --checkpoint '$SRC/weights/baseline-challenging.pt' --episodes 1 --checks | grep -q '^  deletion by gradient: .*area'"
 check "saliency table" bash -c "'$EXAC' saliency --checkpoint '$SRC/weights/baseline-challenging.pt' --episodes 1 --method ig --target value | grep -q '^  pole_angle .*%'"
 expect_error 2 "--method" -- "$EXAC" saliency --checkpoint run1/latest.pt --method shap
 expect_error 2 "--target" -- "$EXAC" saliency --checkpoint run1/latest.pt --target q

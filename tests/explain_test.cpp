@@ -3,13 +3,17 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <sstream>
 
 #include "src/explain/analysis.hpp"
 #include "src/explain/recorder.hpp"
+#include "src/explain/report_parts.hpp"
+#include "src/explain/sanity.hpp"
 #include "src/explain/report.hpp"
 #include "src/io/files.hpp"
 #include "src/rl/checkpoint.hpp"
@@ -136,6 +140,9 @@ TEST(Report, WritesEveryFileItReferences) {
     EXPECT_TRUE(std::filesystem::exists(o.out + "/" + (*it)[2].str())) << (*it)[2].str();
   EXPECT_GE(refs, 8);
   EXPECT_NE(html.find("of the policy's saliency"), std::string::npos);
+  EXPECT_NE(html.find("Can these explanations be trusted?"), std::string::npos);
+  for (const char* f : {"checks_randomisation.json", "checks_deletion.md", "checks_agreement.csv", "probes.json"})
+    EXPECT_TRUE(std::filesystem::exists(o.out + "/" + f)) << f;
   // steps.csv: a header and one row per step, every row as wide as the header.
   std::ifstream csv(o.out + "/steps.csv");
   std::string header, line;
@@ -150,11 +157,156 @@ TEST(Report, WritesEveryFileItReferences) {
   }
   const auto summary = nlohmann::json::parse(io::read_file(o.out + "/explain.json"));
   EXPECT_EQ(rows, summary.at("steps").get<int64_t>());
+  EXPECT_NE(header.find(",state_cart_velocity,"), std::string::npos);
+  EXPECT_NE(header.find(",state_masspole,"), std::string::npos);
+  const auto& checks = summary.at("checks");
+  EXPECT_EQ(checks.at("samples").get<int64_t>(), std::min<int64_t>(256, rows));
+  EXPECT_EQ(checks.at("deletion").at("curves").at("random").at("flips").size(), 32u);  // T * F
+  EXPECT_EQ(checks.at("randomisation").at("stages").size(), 7u);
   // Saliency shares sum to 1 per column.
   const auto sal = nlohmann::json::parse(io::read_file(o.out + "/saliency.json"));
   double sum = 0;
   for (double v : sal.at("gradient").at("policy")) sum += v;
   EXPECT_NEAR(sum, 1.0, 1e-9);
+}
+
+// Ground truth: the recorded state is the environment's, replayed with the recorded actions.
+TEST(Recorder, StateColumnsAreTheEnvironmentsState) {
+  RecordOptions o;
+  o.episodes = 2;
+  o.gradients = o.integrated = false;
+  const Recording r = record(kBaseline, o);
+  const rl::LoadedCheckpoint ck = rl::load_checkpoint(kBaseline);
+  const auto env = envs::make_env(ck.env);
+  const size_t g = r.truth_variables.size();
+  ASSERT_EQ(g, 7u);  // 4 physical, masspole, length, force_mag
+  EXPECT_EQ(r.truth_variables[1].name, "cart_velocity");
+  EXPECT_TRUE(r.truth_variables[1].observed);
+  EXPECT_FALSE(r.truth_variables[4].observed);
+  ASSERT_EQ(r.truth.size(), g * r.steps);
+  std::vector<float> obs(env->observation_size());
+  env->reset(o.seed, obs.data());
+  int64_t i = 0;
+  for (; i < r.steps && r.episode[i] == 0; ++i) {
+    const auto truth = env->ground_truth();
+    for (size_t v = 0; v < g; ++v) ASSERT_EQ(r.truth[i * g + v], truth[v]) << "step " << i << " variable " << v;
+    for (int64_t j = 0; j < r.features; ++j) ASSERT_EQ(r.raw[i * r.features + j], obs[j]);
+    env->step(r.action[i], obs.data());
+  }
+  EXPECT_EQ(i, static_cast<int64_t>(r.episode_rewards[0]));
+  // steps.csv carries them exactly (17 significant digits round-trip).
+  std::istringstream csv(steps_csv(r));
+  std::string header, line;
+  std::getline(csv, header);
+  std::vector<std::string> names;
+  for (std::istringstream h(header); std::getline(h, line, ',');) names.push_back(line);
+  const auto first = std::find(names.begin(), names.end(), "state_cart_position") - names.begin();
+  ASSERT_LT(first, static_cast<int64_t>(names.size()));
+  EXPECT_EQ(names[first + 6], "state_force_mag");
+  for (int64_t row = 0; row < 3; ++row) {
+    std::getline(csv, line);
+    std::vector<std::string> cells;
+    for (std::istringstream c(line); std::getline(c, header, ',');) cells.push_back(header);
+    for (size_t v = 0; v < g; ++v) EXPECT_EQ(std::stod(cells[first + v]), r.truth[row * g + v]);
+  }
+  // A masked environment says which variables the agent does not see.
+  envs::EnvSettings masked = ck.env;
+  masked.options["mask_velocity"] = "true";
+  const auto vars = envs::make_env(masked)->ground_truth_variables();
+  EXPECT_FALSE(vars[1].observed);
+  EXPECT_TRUE(vars[2].observed);
+  EXPECT_FALSE(vars[3].observed);
+}
+
+models::ModelSpec mlp_spec(int64_t features) {
+  models::ModelSpec spec;
+  spec.kind = "baseline";
+  spec.observation_size = features;
+  spec.num_actions = 2;
+  return spec;
+}
+
+CheckInputs random_inputs(int64_t rows, int64_t t, int64_t f, uint64_t seed) {
+  torch::manual_seed(seed);
+  return {torch::randn({rows, t, f}), torch::ones({rows, t}), torch::randint(0, 2, {rows}, torch::kLong)};
+}
+
+SaliencyMaps maps_of(models::ActorCriticImpl& model, const CheckInputs& in, const RecordOptions& o) {
+  SaliencyMaps m;
+  const size_t n = in.windows.numel();
+  if (o.gradients) m.grad_policy.assign(n, 0.f), m.grad_value.assign(n, 0.f);
+  if (o.integrated) m.ig_policy.assign(n, 0.f), m.ig_value.assign(n, 0.f);
+  saliency_rows(model, in, 0, in.windows.size(0), o, m);
+  return m;
+}
+
+// A policy that reads exactly one input: deleting the top-1 input by gradient
+// already does everything deleting all of them does.
+TEST(SanityChecks, DeletionOfAModelThatReadsOneInputDropsAtKOne) {
+  torch::manual_seed(3);
+  auto model = models::make_model(mlp_spec(4));
+  model->eval();
+  {
+    torch::NoGradGuard no_grad;
+    auto params = model->named_parameters();
+    torch::Tensor w = *params.find("actor.0.weight");
+    for (int64_t j : {0, 1, 3}) w.select(1, j).zero_();  // only input 2 reaches the actor
+    params.find("actor.4.weight")->mul_(300.0);          // decisive logits
+  }
+  CheckInputs in = random_inputs(400, 1, 4, 11);
+  in.chosen = std::get<1>(model->forward(in.windows, in.masks).logits.max(-1));
+  RecordOptions o;
+  o.integrated = false;
+  const SaliencyMaps m = maps_of(*model, in, o);
+  const auto curves = deletion_curves(*model, in, {{"gradient", &m.grad_policy}}, {0.f, 0.f, 0.f, 0.f}, 5);
+  ASSERT_EQ(curves.size(), 2u);
+  const auto& grad = curves[0];
+  const auto& random = curves[1];
+  ASSERT_EQ(grad.ranking, "gradient");
+  ASSERT_EQ(random.ranking, "random");
+  ASSERT_EQ(grad.flips.size(), 4u);
+  EXPECT_GT(grad.flips[0], 0.2);
+  EXPECT_GT(grad.drop[0], 0.1);
+  for (size_t k = 1; k < 4; ++k) {
+    EXPECT_DOUBLE_EQ(grad.flips[k], grad.flips[0]);
+    EXPECT_NEAR(grad.drop[k], grad.drop[0], 1e-6);
+  }
+  EXPECT_LT(random.flips[0], 0.6 * grad.flips[0]);  // a random input is the read one a quarter of the time
+  EXPECT_DOUBLE_EQ(random.flips[3], grad.flips[3]);  // all replaced: the same windows
+  EXPECT_GT(grad.flip_area, random.flip_area);
+}
+
+TEST(SanityChecks, RandomisationKeepsAnIdenticalModelAndLosesARandomisedOne) {
+  torch::manual_seed(4);
+  // 100 inputs: a random MLP's map is nearly the same on every row, so the
+  // mean over rows is one correlation of two 100-entry maps (sd about 0.1 when unrelated).
+  auto model = models::make_model(mlp_spec(100));
+  model->eval();
+  const CheckInputs in = random_inputs(128, 1, 100, 12);
+  RecordOptions o;
+  o.ig_steps = 8;
+  const SaliencyMaps trained = maps_of(*model, in, o);
+  const auto stages = cascade(*model);
+  ASSERT_EQ(stages.size(), 3u);  // the MLPs' three linear layers, output first
+  EXPECT_EQ(stages[0].label, "actor.4, critic.4");
+  EXPECT_EQ(stages[2].label, "actor.0, critic.0");
+  const auto same = randomisation_check(*model, in, trained, {CascadeStage{"nothing", {}}}, o, 1);
+  EXPECT_NEAR(same[0].grad_policy.rho, 1.0, 1e-9);
+  EXPECT_NEAR(same[0].ig_value.rho, 1.0, 1e-9);
+  EXPECT_EQ(same[0].grad_policy.steps, 128);
+  const auto cascaded = randomisation_check(*model, in, trained, stages, o, 1);
+  ASSERT_EQ(cascaded.size(), 3u);
+  EXPECT_LT(std::abs(cascaded.back().grad_policy.rho), 0.3);
+  EXPECT_LT(std::abs(cascaded.back().grad_value.rho), 0.3);
+  // The same cascade whatever the threads: each layer's draw depends only on the seed and its name.
+  RecordOptions one = o;
+  one.threads = 1;
+  EXPECT_EQ(randomisation_check(*model, in, trained, stages, one, 1).back().grad_policy.rho,
+            cascaded.back().grad_policy.rho);
+  // The cascade of model4 runs from the heads' output layers down to both paths' GRUs.
+  const auto m4 = cascade(*rl::load_checkpoint(kModel4).model);
+  EXPECT_EQ(m4.front().label, "actor.out, critic.out");
+  EXPECT_EQ(m4.back().label, "bi_gru, uni_gru");
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "src/explain/report.hpp"
@@ -16,6 +17,25 @@ void add_record_options(CLI::App& cmd, explain::RecordOptions& r) {
   add_seed_option(cmd, r.seed, "episode i is seeded seed + i (unseen in training and evaluation)");
   cmd.add_option("--ig-steps", r.ig_steps, "integrated gradients: steps from the zero baseline")
       ->capture_default_str();
+  cmd.add_option("--check-samples", r.check_samples, "sanity checks: evenly spaced recorded steps they run on")
+      ->capture_default_str();
+}
+
+// exac saliency --checks, as text: the last randomisation stage and the deletion areas.
+void print_checks(const explain::Recording& r) {
+  const auto& c = r.checks;
+  fmt::print("checks on {} steps:\n", c.rows.size());
+  if (!c.randomisation.empty()) {
+    const auto& last = c.randomisation.back();
+    const double rho = std::isnan(last.grad_policy.rho) ? last.ig_policy.rho : last.grad_policy.rho;
+    const double rho_value = std::isnan(last.grad_value.rho) ? last.ig_value.rho : last.grad_value.rho;
+    fmt::print("  model randomisation (every layer re-drawn): rank correlation with the trained map {:.2f} "
+               "(policy), {:.2f} (value); near 0 is what a faithful method gives\n",
+               rho, rho_value);
+  }
+  for (const auto& d : c.deletion)
+    fmt::print("  deletion by {:<21} greedy action changed at k = 1: {:5.1f}%, area {:.3f}\n", d.ranking + ":",
+               100.0 * d.flips[0], d.flip_area);
 }
 
 }  // namespace
@@ -30,6 +50,8 @@ Command add_explain(CLI::App& app) {
       ->required();
   cmd->add_option("--out", o->out, "output directory (created; its files are replaced)")->required();
   add_record_options(*cmd, o->record);
+  cmd->add_flag("!--no-checks", o->record.checks,
+                "skip the sanity checks (model randomisation, deletion, agreement between methods)");
   cmd->add_option("--clusters", o->clusters, "k of k-means")->capture_default_str();
   cmd->add_option("--perplexity", o->perplexity, "t-SNE perplexity")->capture_default_str();
   cmd->add_option("--tsne-method", o->tsne_method, "exact | barnes_hut | auto (exact up to 2000 steps)")
@@ -38,11 +60,12 @@ Command add_explain(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--analysis-seed", o->seed, "seed of k-means++")->capture_default_str();
   cmd->footer(
-      "Writes steps.csv (every step: state, action, probabilities, value, attention, saliency, hidden units),\n"
-      "saliency/pca/hidden_pca/clusters as .json, .csv and .md, one PNG per figure beside its data and gnuplot\n"
-      "script, explain.json, and report.html (opens offline). Without gnuplot the data and scripts are written\n"
-      "and the command says how to render them. Time grows with --episodes (steps): about 13 s for 10 episodes\n"
-      "of a 500-step model4 agent on 2 cores, about 60 s for 40.");
+      "Writes steps.csv (every step: observation, ground-truth state, action, probabilities, value, attention,\n"
+      "saliency, hidden units), saliency/pca/hidden_pca/probes/clusters/checks_* as .json, .csv and .md, one PNG\n"
+      "per figure beside its data and gnuplot script, explain.json, and report.html (opens offline). Without\n"
+      "gnuplot the data and scripts are written and the command says how to render them. The sanity checks\n"
+      "(model randomisation, deletion, agreement; docs/explanation_checks.md) run on --check-samples steps.\n"
+      "Time grows with --episodes (steps): about 19 s for 10 episodes of a 500-step model4 agent on 2 cores.");
   auto run = [o, checkpoint]() -> int {
     const auto start = std::chrono::steady_clock::now();
     ProgressLine line("recording episodes");
@@ -78,6 +101,9 @@ Command add_saliency(CLI::App& app) {
       ->capture_default_str();
   add_record_options(*cmd, o->record);
   cmd->add_flag("--json", o->json, "print {\"variables\", \"importance\", \"method\", \"target\", ...}");
+  cmd->add_flag("--checks", o->record.checks,
+                "also run the sanity checks of the method (model randomisation, deletion against random "
+                "inputs); --json then has a \"checks\" object");
   cmd->footer(
       "Importance: |saliency| with respect to the normalised window, summed over window steps, averaged over\n"
       "every recorded step and normalised to sum to 1.");
@@ -91,14 +117,12 @@ Command add_saliency(CLI::App& app) {
                                         : (o->target == "policy" ? r.ig_policy : r.ig_value);
     const auto imp = explain::importance(s, r.steps, r.window, r.features);
     if (o->json) {
-      fmt::print("{}\n", nlohmann::json{{"variables", r.variables},
-                                        {"importance", imp},
-                                        {"method", o->method},
-                                        {"target", o->target},
-                                        {"episodes", o->record.episodes},
-                                        {"steps", r.steps},
-                                        {"checkpoint", o->checkpoint}}
-                             .dump());
+      nlohmann::json j{{"variables", r.variables},   {"importance", imp},
+                       {"method", o->method},         {"target", o->target},
+                       {"episodes", o->record.episodes}, {"steps", r.steps},
+                       {"checkpoint", o->checkpoint}};
+      if (o->record.checks) j["checks"] = explain::checks_json(r);
+      fmt::print("{}\n", j.dump());
       return 0;
     }
     fmt::print("{} saliency of the {} ({} over {} steps of {} episodes):\n",
@@ -108,6 +132,7 @@ Command add_saliency(CLI::App& app) {
     for (size_t j = 0; j < imp.size(); ++j)
       fmt::print("  {:<24} {:6.1f}%  {}\n", r.variables[j], 100.0 * imp[j],
                  std::string(static_cast<size_t>(std::lround(40.0 * imp[j])), '#'));
+    if (o->record.checks) print_checks(r);
     return 0;
   };
   return {cmd, run};

@@ -78,6 +78,36 @@ struct ClusterStats {
 };
 std::vector<ClusterStats> cluster_stats(const Matrix& values, const std::vector<int>& labels, int k);
 
+// Spearman's rank correlation (average ranks for ties); NaN when either is
+// constant or they have fewer than 2 values. Throws std::invalid_argument for
+// different sizes.
+double spearman(const std::vector<double>& a, const std::vector<double>& b);
+
+// Mean over rows of Spearman's rank correlation between |a| and |b| over the
+// row's real window entries (mask 1, every variable); rows where either map is
+// constant are skipped (counted: the rows that were not); NaN when every row
+// is. a, b: [rows, T, F]; masks: [rows, T].
+double mean_rank_correlation(const std::vector<float>& a, const std::vector<float>& b,
+                             const std::vector<float>& masks, int64_t rows, int64_t window, int64_t features,
+                             int64_t* counted = nullptr);
+
+// Linear probes (ridge regression) of each column of y from the rows of x, fitted on half
+// of the episodes and scored on the other half (docs/explanation_checks.md).
+struct Probe {
+  double r2 = 0.0;      // on the held-out episodes (1 - SS_res / SS_tot; may be negative); NaN: no score
+  double lambda = 0.0;  // the ridge penalty chosen, relative to the training rows
+  int64_t train_rows = 0, test_rows = 0;
+  std::string note;  // why r2 is NaN, when it is
+};
+// episode[i]: row i's episode. Episodes in order of their ids alternate
+// between training and testing; within the training half they alternate again
+// between fitting and validating the penalty (from 1e-6 to 10 times the
+// training rows, on standardised columns), then the probe is refitted on the
+// whole training half. Needs 2 episodes (4 to choose the penalty; with fewer
+// it is 1e-3) and a column that varies in the test half. One Probe per column.
+// Throws std::invalid_argument when x, y and episode differ in rows.
+std::vector<Probe> ridge_probes(const Matrix& x, const Matrix& y, const std::vector<int64_t>& episode);
+
 // Trustworthiness (Venna and Kaski; as scikit-learn) of embedding y of x
 // with k neighbours: 1 when y's neighbourhoods hold no intruders.
 double trustworthiness(const Matrix& x, const Matrix& y, int k);

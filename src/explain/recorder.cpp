@@ -10,6 +10,7 @@
 #include "src/rl/checkpoint.hpp"
 #include "src/rl/evaluation.hpp"
 #include "src/rl/play.hpp"
+#include "src/explain/sanity.hpp"
 
 namespace exac::explain {
 namespace {
@@ -17,54 +18,6 @@ namespace {
 void append(std::vector<float>& out, const torch::Tensor& t) {
   const torch::Tensor c = t.detach().to(torch::kFloat).contiguous();
   out.insert(out.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
-}
-
-struct Targets {
-  torch::Tensor policy, value;  // [B] per row: log pi(chosen | window), V(window)
-};
-
-Targets targets(models::ActorCriticImpl& model, const torch::Tensor& x, const torch::Tensor& mask,
-                const torch::Tensor& chosen) {
-  const auto out = model.forward(x, mask);
-  return {torch::log_softmax(out.logits, -1).gather(1, chosen.unsqueeze(1)).squeeze(1), out.value};
-}
-
-// Saliency of rows [begin, end) into the [N, T, F] outputs.
-void saliency_rows(models::ActorCriticImpl& model, const torch::Tensor& windows, const torch::Tensor& masks,
-                   const torch::Tensor& chosen, int64_t begin, int64_t end, const RecordOptions& o,
-                   Recording& r) {
-  constexpr int64_t kChunk = 512;
-  const int64_t tf = r.window * r.features;
-  auto store = [&](std::vector<float>& out, int64_t row, const torch::Tensor& t) {
-    const torch::Tensor c = t.detach().to(torch::kFloat).contiguous();
-    std::copy(c.data_ptr<float>(), c.data_ptr<float>() + c.numel(), out.begin() + row * tf);
-  };
-  for (int64_t b = begin; b < end; b += kChunk) {
-    const int64_t e = std::min(end, b + kChunk);
-    const torch::Tensor x = windows.slice(0, b, e), m = masks.slice(0, b, e), a = chosen.slice(0, b, e);
-    if (o.gradients) {
-      const torch::Tensor xg = x.clone().requires_grad_(true);
-      const Targets t = targets(model, xg, m, a);
-      const auto gp = torch::autograd::grad({t.policy.sum()}, {xg}, {}, /*retain_graph=*/true)[0];
-      const auto gv = torch::autograd::grad({t.value.sum()}, {xg})[0];
-      store(r.grad_policy, b, gp.abs());
-      store(r.grad_value, b, gv.abs());
-    }
-    if (o.integrated) {
-      // Integrated gradients from the zero window (the normalised mean state),
-      // midpoint rule: x * mean_k grad f(alpha_k x), alpha_k = (k - 0.5) / m.
-      torch::Tensor sp = torch::zeros_like(x), sv = torch::zeros_like(x);
-      for (int k = 1; k <= o.ig_steps; ++k) {
-        const double alpha = (k - 0.5) / o.ig_steps;
-        const torch::Tensor xa = (x * alpha).requires_grad_(true);
-        const Targets t = targets(model, xa, m, a);
-        sp += torch::autograd::grad({t.policy.sum()}, {xa}, {}, /*retain_graph=*/true)[0];
-        sv += torch::autograd::grad({t.value.sum()}, {xa})[0];
-      }
-      store(r.ig_policy, b, x * sp / o.ig_steps);
-      store(r.ig_value, b, x * sv / o.ig_steps);
-    }
-  }
 }
 
 }  // namespace
@@ -89,13 +42,15 @@ void validate(const RecordOptions& o) {
     throw io::UsageError("--seed + --episodes must stay within " + std::to_string(rl::kMaxEpisodeSeed));
   if (o.integrated && o.ig_steps < 1)
     throw io::UsageError("--ig-steps must be >= 1, got " + std::to_string(o.ig_steps));
+  if (o.checks && (o.check_samples < 1 || o.check_samples > 100000))
+    throw io::UsageError("--check-samples must be in [1, 100000], got " + std::to_string(o.check_samples));
 }
 
 namespace {
 
 // Steps are recorded in play order (interleaved across episodes): sort them
 // by episode, then step, with the windows and masks kept for saliency.
-void sort_by_episode(Recording& r, std::vector<float>& windows, std::vector<float>& masks) {
+void sort_by_episode(Recording& r) {
   const int64_t t = r.window, f = r.features;
   std::vector<int64_t> order(r.steps);
   for (int64_t i = 0; i < r.steps; ++i) order[i] = i;
@@ -114,8 +69,9 @@ void sort_by_episode(Recording& r, std::vector<float>& windows, std::vector<floa
   permute(r.action, 1);
   permute(r.probs, r.actions);
   permute(r.value, 1);
-  permute(windows, t * f);
-  permute(masks, t);
+  permute(r.truth, static_cast<int64_t>(r.truth_variables.size()));
+  permute(r.windows, t * f);
+  permute(r.masks, t);
   if (!r.actor_temporal.empty()) {
     permute(r.actor_temporal, t);
     permute(r.critic_temporal, t);
@@ -125,17 +81,20 @@ void sort_by_episode(Recording& r, std::vector<float>& windows, std::vector<floa
   for (auto& [path, h] : r.hidden) permute(h, r.hidden_size[path]);
 }
 
+CheckInputs inputs(Recording& r) {
+  const int64_t n = r.steps;
+  std::vector<int64_t> chosen(r.action.begin(), r.action.end());
+  return {torch::from_blob(r.windows.data(), {n, r.window, r.features}),
+          torch::from_blob(r.masks.data(), {n, r.window}), torch::tensor(chosen, torch::kLong)};
+}
+
 // Saliency in batches over the recorded windows [N, T, F], on o.threads model copies.
-void compute_saliency(models::ActorCriticImpl& model, std::vector<float>& windows, std::vector<float>& masks,
-                      const RecordOptions& o, Recording& r) {
-  const int64_t t = r.window, f = r.features;
-  const int64_t n = r.steps, tf = static_cast<int64_t>(t) * f;
-  if (o.gradients) r.grad_policy.assign(n * tf, 0.f), r.grad_value.assign(n * tf, 0.f);
-  if (o.integrated) r.ig_policy.assign(n * tf, 0.f), r.ig_value.assign(n * tf, 0.f);
-  const torch::Tensor all_windows = torch::from_blob(windows.data(), {n, t, f});
-  const torch::Tensor all_masks = torch::from_blob(masks.data(), {n, t});
-  std::vector<int64_t> chosen64(r.action.begin(), r.action.end());
-  const torch::Tensor chosen = torch::tensor(chosen64, torch::kLong);
+void compute_saliency(models::ActorCriticImpl& model, const RecordOptions& o, Recording& r) {
+  const int64_t n = r.steps, tf = r.window * r.features;
+  SaliencyMaps maps;
+  if (o.gradients) maps.grad_policy.assign(n * tf, 0.f), maps.grad_value.assign(n * tf, 0.f);
+  if (o.integrated) maps.ig_policy.assign(n * tf, 0.f), maps.ig_value.assign(n * tf, 0.f);
+  const CheckInputs all = inputs(r);
   const int threads = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(o.threads, n / 512 + 1)));
   std::vector<std::shared_ptr<models::ActorCriticImpl>> copies;
   for (int k = 1; k < threads; ++k) {
@@ -146,9 +105,46 @@ void compute_saliency(models::ActorCriticImpl& model, std::vector<float>& window
   run_parallel(threads, [&](int64_t k) {
     if (k > 0) at::set_num_threads(1);
     models::ActorCriticImpl& net = k == 0 ? model : *copies[k - 1];
-    saliency_rows(net, all_windows, all_masks, chosen, std::min(n, k * per), std::min(n, (k + 1) * per), o,
-                  r);
+    saliency_rows(net, all, std::min(n, k * per), std::min(n, (k + 1) * per), o, maps);
   });
+  r.grad_policy = std::move(maps.grad_policy);
+  r.grad_value = std::move(maps.grad_value);
+  r.ig_policy = std::move(maps.ig_policy);
+  r.ig_value = std::move(maps.ig_value);
+}
+
+// Model randomisation and deletion on o.check_samples evenly spaced steps.
+SanityChecks sanity_checks(models::ActorCriticImpl& model, bool normalized, const RecordOptions& o,
+                           Recording& r) {
+  SanityChecks c;
+  const int64_t n = r.steps, t = r.window, f = r.features, tf = t * f;
+  const int64_t s = std::min(o.check_samples, n);
+  for (int64_t i = 0; i < s; ++i) c.rows.push_back(i * n / s);
+  const CheckInputs all = inputs(r);
+  const torch::Tensor idx = torch::tensor(c.rows, torch::kLong);
+  const CheckInputs in{all.windows.index_select(0, idx).contiguous(), all.masks.index_select(0, idx).contiguous(),
+                       all.chosen.index_select(0, idx).contiguous()};
+  auto subset = [&](const std::vector<float>& v) {
+    std::vector<float> out;
+    if (v.empty()) return out;
+    for (int64_t i : c.rows) out.insert(out.end(), v.begin() + i * tf, v.begin() + (i + 1) * tf);
+    return out;
+  };
+  SaliencyMaps trained{subset(r.grad_policy), subset(r.grad_value), subset(r.ig_policy), subset(r.ig_value)};
+  c.randomisation = randomisation_check(model, in, trained, cascade(model), o, o.seed);
+  std::vector<float> replacement(f, 0.f);
+  if (normalized) {
+    c.replacement = "the normaliser's mean (0 in the model's input)";
+  } else {
+    for (int64_t i = 0; i < n; ++i)
+      for (int64_t j = 0; j < f; ++j) replacement[j] += r.normalized[i * f + j] / static_cast<float>(n);
+    c.replacement = "each variable's mean over the recorded steps (the checkpoint does not normalise)";
+  }
+  std::vector<std::pair<std::string, const std::vector<float>*>> rankings;
+  if (!trained.grad_policy.empty()) rankings.emplace_back("gradient", &trained.grad_policy);
+  if (!trained.ig_policy.empty()) rankings.emplace_back("integrated_gradients", &trained.ig_policy);
+  c.deletion = deletion_curves(model, in, rankings, replacement, o.seed);
+  return c;
 }
 
 }  // namespace
@@ -169,6 +165,7 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   r.window = model.window_length();
   r.features = model.spec().observation_size;
   r.actions = model.spec().num_actions;
+  r.truth_variables = envs::make_env(ck.env)->ground_truth_variables();
   const int t = static_cast<int>(r.window), f = static_cast<int>(r.features);
 
   // Greedy play as exac evaluate plays it, recording every step of the episodes still running.
@@ -178,7 +175,6 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
     return last.logits;
   };
   std::vector<int64_t> length(o.episodes, 0);
-  std::vector<float> windows, masks;  // [N, T, F], [N, T] for saliency
   auto on_step = [&](const rl::StepView& v) {
     const int64_t b = static_cast<int64_t>(v.done.size());
     std::vector<int64_t> rows;
@@ -193,10 +189,12 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
       r.normalized.insert(r.normalized.end(), v.obs + i * f, v.obs + (i + 1) * f);
       r.action.push_back(v.actions[i]);
       r.value.push_back(value.data_ptr<float>()[i]);
+      const auto truth = v.envs[i]->ground_truth();
+      r.truth.insert(r.truth.end(), truth.begin(), truth.end());
     }
     append(r.probs, torch::softmax(last.logits, -1).index_select(0, idx));
-    append(windows, v.window.index_select(0, idx));
-    append(masks, v.mask.index_select(0, idx));
+    append(r.windows, v.window.index_select(0, idx));
+    append(r.masks, v.mask.index_select(0, idx));
     if (last.actor_attention.temporal.defined()) {
       append(r.actor_temporal, last.actor_attention.temporal.index_select(0, idx));
       append(r.actor_feature, last.actor_attention.feature.index_select(0, idx));
@@ -217,8 +215,9 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   }
   r.steps = static_cast<int64_t>(r.action.size());
   if (o.progress) o.progress(o.episodes, o.episodes);
-  sort_by_episode(r, windows, masks);
-  if (o.gradients || o.integrated) compute_saliency(model, windows, masks, o, r);
+  sort_by_episode(r);
+  if (o.gradients || o.integrated) compute_saliency(model, o, r);
+  if (o.checks && (o.gradients || o.integrated)) r.checks = sanity_checks(model, ck.env.normalize, o, r);
   return r;
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "envs/env.hpp"
 #include "src/rl/seeds.hpp"
 
 namespace exac::explain {
@@ -20,8 +21,42 @@ struct RecordOptions {
   bool integrated = true;            // saliency by integrated gradients
   int ig_steps = 50;                 // integrated gradients: midpoint Riemann steps from the zero baseline
   int threads = 2;                   // saliency batches run on this many model copies
+  // Sanity checks of the saliency maps (model randomisation, deletion) on
+  // check_samples evenly spaced steps; they need both saliency methods.
+  bool checks = false;
+  int64_t check_samples = 256;
   // Called as episodes finish while playing (often: throttle it): finished so far, of episodes.
   std::function<void(int64_t finished, int64_t episodes)> progress;
+};
+
+// Model randomisation (Adebayo et al. 2018): layers re-initialised in a
+// cascade from the heads down to the encoder; after each stage, the mean
+// Spearman rank correlation between the trained and the randomised |maps|
+// (per step, over the real window entries; steps where either map is
+// constant, such as a constant critic's zero gradient, are left out).
+struct RankAgreement {
+  double rho = 0;     // NaN: not computed, or no step counted
+  int64_t steps = 0;  // steps counted
+};
+struct RandomisationStage {
+  std::string randomised;  // the modules this stage re-initialised (the earlier stages' stay random)
+  RankAgreement grad_policy, grad_value, ig_policy, ig_value;
+};
+
+// Deletion: the top-k inputs by |saliency| (or k random ones) replaced, k = 1..T*F.
+struct DeletionCurve {
+  std::string ranking;        // gradient | integrated_gradients | random
+  std::vector<double> flips;  // [T*F]: share of steps whose greedy action changes
+  std::vector<double> drop;   // [T*F]: mean drop of the chosen action's probability
+  double flip_area = 0, drop_area = 0;  // means over k (normalised areas under the curves)
+};
+
+struct SanityChecks {
+  std::vector<int64_t> rows;          // the recorded steps the checks ran on
+  std::string replacement;            // what a deleted input becomes
+  std::vector<RandomisationStage> randomisation;
+  std::vector<DeletionCurve> deletion;
+  bool empty() const { return rows.empty(); }
 };
 
 // Row-major arrays; N = steps recorded, T = window, F = variables, A = actions.
@@ -33,6 +68,11 @@ struct Recording {
   std::vector<double> episode_rewards;
   std::vector<int64_t> episode, step;  // [N]
   std::vector<float> raw, normalized;  // [N, F]: as the env emitted it, as the model saw it
+  // The environment's ground truth at each step (G variables: the physical
+  // state, observed or not, then the parameters in force): [N, G].
+  std::vector<envs::GroundTruthVariable> truth_variables;
+  std::vector<double> truth;
+  std::vector<float> windows, masks;   // [N, T, F], [N, T]: the model's input
   std::vector<int> action;             // [N] greedy
   std::vector<float> probs;            // [N, A]
   std::vector<float> value;            // [N]
@@ -47,6 +87,7 @@ struct Recording {
   // grad_*: |d target / d input|. ig_*: integrated gradients (signed; they sum
   // to target(input) - target(zero window)). Empty when not computed.
   std::vector<float> grad_policy, grad_value, ig_policy, ig_value;
+  SanityChecks checks;  // empty unless RecordOptions::checks
 };
 
 // Throws io::UsageError naming the bad option.

@@ -132,9 +132,11 @@ ExplainResult write_report(const std::string& checkpoint, const ExplainOptions& 
   Section hidden = hidden_section(r, states, out);
   Section clusters = clusters_section(r, states, o, out, progress);
   Section learning = learning_section(checkpoint, out);
+  progress("sanity checks of the explanations");
+  Section checks = checks_section(r, out);
   // Page order; readings and explain.json list them in the same order.
   const std::vector<Section> sections = {episodes,   learning, saliency, attention,
-                                         pca_states, hidden,   clusters};
+                                         pca_states, hidden,   clusters, checks};
 
   std::vector<std::string> scripts;
   for (const auto& s : sections)
@@ -169,6 +171,7 @@ ExplainResult write_report(const std::string& checkpoint, const ExplainOptions& 
                         {"files", out.written},
                         {"unrendered", result.unrendered},
                         {"readings", readings},
+                        {"checks", checks_json(r)},
                         {"exac_version", kVersion}};
   out.write("explain.json", summary.dump(1) + "\n");
   result.written = out.written;

@@ -2,6 +2,7 @@
 // exac explain: a checkpoint -> recording -> analyses -> tables, figures and
 // one report.html. No LibTorch here.
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -9,8 +10,14 @@
 
 namespace exac::explain {
 
+inline RecordOptions with_checks() {
+  RecordOptions o;
+  o.checks = true;
+  return o;
+}
+
 struct ExplainOptions {
-  RecordOptions record;
+  RecordOptions record = with_checks();
   std::string out;           // output directory (created; files in it are replaced)
   int clusters = 3;          // k of k-means
   double perplexity = 30.0;  // t-SNE
@@ -40,5 +47,9 @@ struct SaliencyRow {
   double grad_policy = 0, grad_value = 0, ig_policy = 0, ig_value = 0;  // shares, each column sums to 1
 };
 std::vector<SaliencyRow> saliency_table(const Recording& r);
+
+// The sanity checks of a recording as JSON (explain.json's and exac saliency
+// --json's "checks"): randomisation, deletion, agreement. Null without checks.
+nlohmann::json checks_json(const Recording& r);
 
 }  // namespace exac::explain

@@ -111,6 +111,7 @@ std::string steps_csv(const Recording& r) {
   std::string h = "episode,step";
   for (const auto& v : r.variables) h += ",obs_" + v;
   for (const auto& v : r.variables) h += ",norm_" + v;
+  for (const auto& v : r.truth_variables) h += ",state_" + v.name;
   h += ",action";
   for (int64_t k = 0; k < a; ++k) h += fmt::format(",prob_{}", k);
   h += ",value";
@@ -137,6 +138,8 @@ std::string steps_csv(const Recording& r) {
     s += fmt::format("{},{}", r.episode[i], r.step[i]);
     for (int64_t j = 0; j < f; ++j) s += fmt::format(",{:.9g}", r.raw[i * f + j]);
     for (int64_t j = 0; j < f; ++j) s += fmt::format(",{:.7g}", r.normalized[i * f + j]);
+    const size_t g = r.truth_variables.size();
+    for (size_t j = 0; j < g; ++j) s += fmt::format(",{:.17g}", r.truth[i * g + j]);
     s += fmt::format(",{}", r.action[i]);
     for (int64_t k = 0; k < a; ++k) s += fmt::format(",{:.6g}", r.probs[i * a + k]);
     s += fmt::format(",{:.6g}", r.value[i]);

@@ -77,6 +77,8 @@ Section pca_section(const Recording& r, const StatesPca& s, Output& out);
 Section hidden_section(const Recording& r, const StatesPca& s, Output& out);  // empty key: no hidden states
 Section clusters_section(const Recording& r, const StatesPca& s, const ExplainOptions& o, Output& out,
                          const std::function<void(const std::string&)>& progress);
+// Empty key when the recording has no checks.
+Section checks_section(const Recording& r, Output& out);
 // From the run's metrics.csv beside the checkpoint; empty key when there is none.
 Section learning_section(const std::string& checkpoint, Output& out);
 

@@ -19,8 +19,36 @@ struct PathPca {
   std::string sentence, dat, plot;
 };
 
+// The ground-truth variables that vary over the recording (a parameter no
+// regime changed is constant: nothing to correlate or probe).
+std::vector<int64_t> varying_truth(const Recording& r) {
+  const int64_t g = static_cast<int64_t>(r.truth_variables.size());
+  std::vector<int64_t> out;
+  for (int64_t v = 0; v < g; ++v)
+    for (int64_t i = 1; i < r.steps; ++i)
+      if (r.truth[i * g + v] != r.truth[v]) {
+        out.push_back(v);
+        break;
+      }
+  return out;
+}
+
+Matrix truth_matrix(const Recording& r, const std::vector<int64_t>& vars) {
+  const int64_t g = static_cast<int64_t>(r.truth_variables.size());
+  Matrix m(r.steps, static_cast<int64_t>(vars.size()));
+  for (int64_t i = 0; i < r.steps; ++i)
+    for (size_t c = 0; c < vars.size(); ++c) m(i, static_cast<int64_t>(c)) = r.truth[i * g + vars[c]];
+  return m;
+}
+
+std::string truth_label(const envs::GroundTruthVariable& v) {
+  return v.name + (v.observed ? "" : " (unobserved)");
+}
+
 PathPca path_pca(const Recording& r, const StatesPca& s, const std::string& path, Table& tab) {
   const int64_t n = r.steps, f = r.features, h = r.hidden_size.at(path);
+  const auto vary = varying_truth(r);
+  const Matrix truth = truth_matrix(r, vary);
   const Pca hp = pca(matrix(r.hidden.at(path), n, h), static_cast<int>(std::min<int64_t>(10, h)), false);
   double cum = 0;
   int for90 = -1;
@@ -35,23 +63,40 @@ PathPca path_pca(const Recording& r, const StatesPca& s, const std::string& path
       corr.push_back(correlation(hp.projections.col(static_cast<int64_t>(c)), s.states.col(v)));
       row.push_back(num(corr.back(), 2));
     }
+    json truth_corr = json::object();
+    for (size_t v = 0; v < vary.size(); ++v) {
+      const double rv = correlation(hp.projections.col(static_cast<int64_t>(c)), truth.col(static_cast<int64_t>(v)));
+      truth_corr[r.truth_variables[vary[v]].name] = rv;
+      row.push_back(num(rv, 2));
+    }
     if (c < 5) tab.rows.push_back(row);
     comps.push_back({{"component", c + 1},
                      {"explained_variance_ratio", hp.explained_variance_ratio[c]},
                      {"cumulative", cum},
-                     {"correlation_with_state", corr}});
+                     {"correlation_with_state", corr},
+                     {"correlation_with_ground_truth", truth_corr}});
   }
   PathPca out;
   out.j = {{"hidden_units", h}, {"components", comps}, {"components_for_90_percent", for90}};
+  // PC1's closest variable, observed or not (the ground truth when recorded).
   std::vector<double> c1;
-  for (int64_t v = 0; v < f; ++v) c1.push_back(std::abs(correlation(hp.projections.col(0), s.states.col(v))));
+  std::vector<std::string> names;
+  for (int64_t v = 0; v < f; ++v) {
+    c1.push_back(std::abs(correlation(hp.projections.col(0), s.states.col(v))));
+    names.push_back(r.variables[v]);
+  }
+  for (size_t v = 0; v < vary.size(); ++v) {
+    c1.push_back(std::abs(correlation(hp.projections.col(0), truth.col(static_cast<int64_t>(v)))));
+    names.push_back("the state's " + truth_label(r.truth_variables[vary[v]]));
+  }
   const int64_t best = std::max_element(c1.begin(), c1.end()) - c1.begin();
   out.sentence = fmt::format(
-      "The {} path's {} hidden units are {}: {}; its PC1 ({} of the variance) follows {} (|r| = {:.2f}). ",
+      "The {} path's {} hidden units are {}: {}; its PC1 ({} of the variance) {} {} (|r| = {:.2f}). ",
       path, h, for90 > 0 && for90 <= 3 ? "low-dimensional" : "spread over many directions",
       for90 > 0 ? fmt::format("{} component{} explain 90% of their variance", for90, for90 == 1 ? "" : "s")
                 : "10 components explain less than 90% of their variance",
-      pct(hp.explained_variance_ratio[0]), r.variables[best], c1[best]);
+      pct(hp.explained_variance_ratio[0]),
+      c1[best] >= 0.5 ? "follows" : "follows no variable closely; the closest is", names[best], c1[best]);
   const auto [b0, e0] = first_episode(r);
   const int shown = std::min<int>(3, static_cast<int>(hp.projections.cols()));
   out.dat = "# step PC1 PC2 PC3 of the " + path + " path's hidden state\n";
@@ -111,6 +156,59 @@ Figure hidden_dynamics(const Recording& r, Output& out) {
           {"hidden_states.dat", "hidden_units.dat"}};
 }
 
+// Linear probes from each path's hidden state, and from the raw window (the
+// reference), to every varying ground-truth variable: table, JSON, sentence.
+std::string probes(const Recording& r, Output& out, Table& tab, json& j) {
+  const auto vary = varying_truth(r);
+  tab.header = {"variable", "observed"};
+  j = json::object();
+  if (vary.empty()) return "";
+  const Matrix y = truth_matrix(r, vary);
+  std::vector<std::pair<std::string, std::vector<Probe>>> results;
+  for (const auto& [path, hs] : r.hidden)
+    results.emplace_back(path, ridge_probes(matrix(hs, r.steps, r.hidden_size.at(path)), y, r.episode));
+  results.emplace_back("window", ridge_probes(matrix(r.windows, r.steps, r.window * r.features), y, r.episode));
+  for (const auto& [input, p] : results)
+    tab.header.push_back(input == "window" ? "R^2 from the raw window" : "R^2 from the " + input + " hidden state");
+  json vars = json::array();
+  for (size_t v = 0; v < vary.size(); ++v) {
+    const auto& gv = r.truth_variables[vary[v]];
+    std::vector<std::string> row = {gv.name, gv.observed ? "yes" : "no"};
+    json per = json::object();
+    for (const auto& [input, p] : results) {
+      row.push_back(num(p[v].r2, 3));
+      per[input] = {{"r2", std::isfinite(p[v].r2) ? json(p[v].r2) : json(nullptr)}, {"lambda", p[v].lambda}};
+      if (!p[v].note.empty()) per[input]["note"] = p[v].note;
+    }
+    tab.rows.push_back(row);
+    vars.push_back({{"variable", gv.name}, {"observed", gv.observed}, {"probes", per}});
+  }
+  j = {{"method",
+        "ridge regression on standardised inputs, fitted on alternate episodes (penalty chosen on alternate "
+        "episodes of those), R^2 on the other episodes"},
+       {"train_rows", results[0].second[0].train_rows},
+       {"test_rows", results[0].second[0].test_rows},
+       {"variables", vars}};
+  out.tables("probes", tab, j);
+  // The sentence: what the first path's memory reconstructs of what the agent cannot see.
+  const auto& [path, first] = results.front();
+  const auto& window = results.back().second;
+  std::string hidden_list, window_list;
+  for (size_t v = 0; v < vary.size(); ++v) {
+    if (r.truth_variables[vary[v]].observed) continue;
+    hidden_list += fmt::format("{}{} R^2 = {}", hidden_list.empty() ? "" : ", ", r.truth_variables[vary[v]].name,
+                               num(first[v].r2, 2));
+    window_list += fmt::format("{}{}", window_list.empty() ? "" : " and ", num(window[v].r2, 2));
+  }
+  if (hidden_list.empty())
+    return "The agent observes every varying state variable (perhaps with noise), so there is nothing hidden for "
+           "its memory to reconstruct; the probes table shows how linearly each is encoded. ";
+  return fmt::format(
+      "What the agent cannot see: a linear probe from the {} path's hidden state reconstructs {} on held-out "
+      "episodes (the same probe on the raw window: {}). ",
+      path, hidden_list, window_list);
+}
+
 }  // namespace
 
 Section hidden_section(const Recording& r, const StatesPca& s, Output& out) {
@@ -119,6 +217,7 @@ Section hidden_section(const Recording& r, const StatesPca& s, Output& out) {
               "",           {"#table", "hidden_pca", "hidden_dynamics"}};
   Table tab{{"path", "component", "explained variance ratio", "cumulative"}, {}};
   for (const auto& v : r.variables) tab.header.push_back("correlation with " + v);
+  for (int64_t v : varying_truth(r)) tab.header.push_back("correlation with state " + truth_label(r.truth_variables[v]));
   json j = json::object();
   std::string plots;
   Figure fig{"hidden_pca",
@@ -135,7 +234,14 @@ Section hidden_section(const Recording& r, const StatesPca& s, Output& out) {
              "\n";
   }
   out.tables("hidden_pca", tab, j);
+  Table probe_tab;
+  json probe_json;
+  sec.reading += probes(r, out, probe_tab, probe_json);
   sec.table_html = tab.html();
+  if (!probe_tab.rows.empty())
+    sec.table_html += "<p>Linear probes (ridge regression, fitted on alternate episodes, R^2 on the others) of "
+                      "the environment's state from each path's hidden state, beside the same probe on the raw "
+                      "window the model read:</p>\n" + probe_tab.html();
   const int paths = static_cast<int>(r.hidden.size());
   out.write("hidden_pca.gp", io::figure_script("hidden_pca", "hidden_pca", 1000, 300 * paths + 100,
                                                {{"rows", std::to_string(paths)},

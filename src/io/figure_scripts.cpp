@@ -85,6 +85,22 @@ set key top left
 set title 'Learning curves: mean and min-max band over seeds'
 plot {{plots}}
 )"},
+      {"checks", R"(set multiplot layout 1,2
+set title 'Deletion: top-k inputs replaced by their mean'
+set xlabel 'k (inputs replaced, of {{inputs}})'
+set ylabel 'share of steps whose greedy action changes'
+set yrange [0:1]
+set key bottom right
+set grid
+plot {{deletion}}
+set title 'Model randomisation, cascading from the heads down'
+set xlabel 'cascade stage (layers in the table)'
+set ylabel 'rank correlation with the trained map'
+set yrange [-0.2:1]
+set xtics 1
+plot {{randomisation}}
+unset multiplot
+)"},
       {"compare_distribution", R"(set xlabel 'evaluation reward'
 set ylabel 'episodes'
 set style fill transparent solid 0.4

@@ -84,7 +84,7 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
       }
       if (on_step) {
         std::lock_guard<std::mutex> lock(observer);
-        on_step(StepView{first, done, raw.data(), obs.data(), x, m, actions.data()});
+        on_step(StepView{first, done, raw.data(), obs.data(), x, m, actions.data(), pool});
       }
       for (int i = 0; i < b; ++i) {
         if (done[i]) continue;

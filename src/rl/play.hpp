@@ -26,6 +26,7 @@ struct StepView {
   const torch::Tensor& window;       // [B, T, F] and [B, T]: the policy's input
   const torch::Tensor& mask;
   const int* actions;  // [B] chosen
+  const std::vector<std::unique_ptr<envs::Env>>& envs;  // [B] in the state that gave raw (ground truth)
 };
 using StepFn = std::function<void(const StepView&)>;
 
