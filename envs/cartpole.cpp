@@ -1,8 +1,8 @@
 #include "envs/cartpole.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <algorithm>
 #include <cstdlib>
 #include <sstream>
 #include <stdexcept>
@@ -118,12 +118,15 @@ void CartPole::apply_regimes() {
   masspole_ = kMassPole;
   length_ = kHalfLength;
   force_mag_ = kForceMag;
+  std::vector<int64_t> applied;
   for (const auto& r : options_.regimes) {
     if (r.episode > state_.episodes) continue;
+    if (std::find(applied.begin(), applied.end(), r.episode) == applied.end()) applied.push_back(r.episode);
     if (r.param == "masspole") masspole_ = r.value;
     if (r.param == "length") length_ = r.value;
     if (r.param == "force_mag") force_mag_ = r.value;
   }
+  regime_ = static_cast<int64_t>(applied.size());
   total_mass_ = masspole_ + kMassCart;
   polemass_length_ = masspole_ * length_;
 }

@@ -82,6 +82,7 @@ class CartPole final : public Env {
   // The state, then masspole, length and force_mag in force (regimes change them).
   std::vector<GroundTruthVariable> ground_truth_variables() const override;
   std::vector<double> ground_truth() const override;
+  int64_t regime() const override { return regime_; }
   // extra: [perturbation frequency of this episode (Hz)].
   EnvState state() const override;
   void set_state(const EnvState& state) override;
@@ -110,6 +111,7 @@ class CartPole final : public Env {
   Rng rng_;
   std::array<double, 2> offset_now_{};  // offset(state_.steps), derived: saves a sine per step
   double masspole_ = kMassPole, length_ = kHalfLength, force_mag_ = kForceMag;
+  int64_t regime_ = 0;  // distinct regime episodes applied (derived, as the parameters)
   double total_mass_ = kMassPole + kMassCart, polemass_length_ = kMassPole * kHalfLength;
 };
 

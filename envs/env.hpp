@@ -102,6 +102,9 @@ class Env {
   // named, with whether the agent observes it; values in the same order.
   virtual std::vector<GroundTruthVariable> ground_truth_variables() const = 0;
   virtual std::vector<double> ground_truth() const { return physical_state(); }
+  // Which regime of a parameter schedule the current episode plays: 0 before
+  // the first change, k after the k-th distinct change episode (metrics.csv).
+  virtual int64_t regime() const { return 0; }
   virtual EnvState state() const = 0;
   virtual void set_state(const EnvState& state) = 0;
 };

@@ -17,6 +17,7 @@ VectorEnv::VectorEnv(const EnvSettings& settings, int num_envs, uint64_t seed) :
   rewards_.assign(num_envs, 0.0f);
   terminated_.assign(num_envs, 0);
   truncated_.assign(num_envs, 0);
+  final_regime_.assign(num_envs, 0);
 }
 
 void VectorEnv::reset() {
@@ -37,6 +38,7 @@ void VectorEnv::step(const int* actions) {
     truncated_[i] = r.truncated;
     if (r.terminated || r.truncated) {
       std::copy(obs, obs + obs_size_, final_obs_.data() + i * obs_size_);
+      final_regime_[i] = envs_[i]->regime();
       envs_[i]->reset(obs);
     }
   }

@@ -27,6 +27,8 @@ class VectorEnv {
   const float* observations() const { return obs_.data(); }  // [N, F]
   const float* final_observation(int i) const { return final_obs_.data() + i * obs_size_; }
   const float* rewards() const { return rewards_.data(); }  // [N]
+  // The regime (Env::regime) of env i's last episode, valid when ended(i).
+  int64_t final_regime(int i) const { return final_regime_[i]; }
   bool terminated(int i) const { return terminated_[i] != 0; }
   bool truncated(int i) const { return truncated_[i] != 0; }
   bool ended(int i) const { return terminated_[i] != 0 || truncated_[i] != 0; }
@@ -42,6 +44,7 @@ class VectorEnv {
   uint64_t seed_;
   std::vector<float> obs_, final_obs_, rewards_;
   std::vector<uint8_t> terminated_, truncated_;
+  std::vector<int64_t> final_regime_;
 };
 
 // Running mean and variance of observations (Chan et al.'s parallel update,

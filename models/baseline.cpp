@@ -14,7 +14,7 @@ namespace {
 // gain sqrt(2) in hidden layers, `out_gain` on the output layer.
 torch::nn::Sequential mlp(const ModelSpec& s, int64_t out, double out_gain) {
   torch::nn::Sequential seq;
-  int64_t in = s.observation_size;
+  int64_t in = s.observation_size * (s.kind == "framestack" ? s.window : 1);
   const double hidden_gain = std::sqrt(2.0);
   auto linear = [](int64_t a, int64_t b, double gain) {
     torch::nn::Linear l(a, b);
@@ -49,7 +49,14 @@ PolicyOutput BaselineImpl::forward(const torch::Tensor& window, const torch::Ten
               spec_.observation_size, "], got ", window.sizes());
   TORCH_CHECK(mask.dim() == 2 && mask.size(0) == window.size(0) && mask.size(1) == window.size(1),
               "expected mask [B, T], got ", mask.sizes());
-  const torch::Tensor obs = window.select(1, window.size(1) - 1);  // newest: [B, F]
+  torch::Tensor obs;
+  if (spec_.kind == "framestack") {
+    TORCH_CHECK(window.size(1) == spec_.window, "expected a window of ", spec_.window, " steps, got ",
+                window.size(1));
+    obs = (window * mask.unsqueeze(2)).reshape({window.size(0), window.size(1) * window.size(2)});  // [B, T*F]
+  } else {
+    obs = window.select(1, window.size(1) - 1);  // newest: [B, F]
+  }
   PolicyOutput out;
   out.logits = actor_->forward(obs);
   out.value = critic_->forward(obs).squeeze(-1);

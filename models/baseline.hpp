@@ -1,6 +1,8 @@
 #pragma once
 // The paper's baseline actor-critic: separate MLP actor and critic on the
-// newest observation only.
+// newest observation only; kind "framestack": the same MLPs on the whole
+// window of model.window observations, flattened, padding zeroed (what
+// Stable-Baselines3's VecFrameStack gives an MLP policy).
 #include <torch/nn/modules/container/sequential.h>
 
 #include "models/actor_critic.hpp"
@@ -12,6 +14,7 @@ class BaselineImpl : public ActorCriticImpl {
   explicit BaselineImpl(const ModelSpec& spec);
   PolicyOutput forward(const torch::Tensor& window, const torch::Tensor& mask) override;
   const ModelSpec& spec() const override { return spec_; }
+  int64_t window_length() const override { return spec_.kind == "framestack" ? spec_.window : 1; }
 
  private:
   ModelSpec spec_;

@@ -19,10 +19,12 @@ PolicyOutput ActorCriticImpl::forward_mode(const torch::Tensor& window, const to
   return forward(window, mask);
 }
 
-std::vector<std::string> model_kinds() { return {"baseline", "model1", "model2", "model3", "model4"}; }
+std::vector<std::string> model_kinds() {
+  return {"baseline", "framestack", "model1", "model2", "model3", "model4"};
+}
 
 std::shared_ptr<ActorCriticImpl> make_model(const ModelSpec& spec) {
-  if (spec.kind == "baseline") return std::make_shared<BaselineImpl>(spec);
+  if (spec.kind == "baseline" || spec.kind == "framestack") return std::make_shared<BaselineImpl>(spec);
   if (spec.kind == "model1" || spec.kind == "model2" || spec.kind == "model3" || spec.kind == "model4")
     return std::make_shared<RecurrentActorCriticImpl>(spec);
   std::string known;

@@ -220,8 +220,28 @@ check "compare results" /usr/bin/python3 -c "
 import json; d=json.load(open('cmp/results.json'))
 assert set(d['configs']) == {'small','wide'} and d['configs']['small']['n'] == 20
 c=d['comparisons'][0]; assert c['a']=='small' and c['b']=='wide' and len(c['per_seed'])==2
-assert len(c['mean_difference_ci95_over_seeds'])==2
+assert c['mean_difference_ci95_over_seeds'] is None and c['mean_difference_ci95_note']=='needs at least 3 seeds, got 2', c
+assert d['configs']['small']['mean_of_seed_means_ci95'] is None
 assert all(len(s['training_rewards'])==12 for s in d['configs']['small']['per_seed'])"
+check "compare: n/a for an interval over 2 seeds, per-seed rows" bash -c "grep -q 'n/a (needs at least 3 seeds, got 2)' cmp/table.md && grep -q '^| wide | 1 |' cmp/table.md"
+# An equal env-step budget, a regime shift, the frame-stacked MLP, 3 seeds.
+printf '[env]\nregimes = "30:length=0.9"\n[model]\nkind = "baseline"\nhidden = 16\n[train]\nnum_envs = 2\neval_every = 0\n' >mlp1.toml
+printf '[env]\nregimes = "30:length=0.9"\n[model]\nkind = "framestack"\nwindow = 4\nhidden = 16\n[train]\nnum_envs = 2\neval_every = 0\n' >stack4.toml
+"$EXAC" compare --configs mlp1.toml stack4.toml --seeds 3 --train-steps 4000 --eval-episodes 5 --shift-window 5 --jobs 2 --out cmp_steps >cmp_steps.out 2>&1
+check "compare --train-steps exit 0" test $? -eq 0
+check "compare --train-steps: budgets, curves over env steps, shifts, intervals" /usr/bin/python3 -c "
+import json, csv; d=json.load(open('cmp_steps/results.json'))
+assert d['train_steps']==4000 and d['shift_window']==5
+for name in ('mlp1', 'stack4'):
+    c=d['configs'][name]; assert len(c['mean_of_seed_means_ci95'])==2, c['mean_of_seed_means_ci95']
+    for s in c['per_seed']:
+        assert s['env_steps']>=4000 and max(s['training_env_steps'])<=4000, s['env_steps']
+        assert [r['regime'] for r in s['regime_shifts']]==[1], s['regime_shifts']
+assert len(d['comparisons'][0]['mean_difference_ci95_over_seeds'])==2
+rows=list(csv.DictReader(open('cmp_steps/runs/stack4-seed0/metrics.csv')))
+assert {r['regime'] for r in rows}=={'0','1'}, set(r['regime'] for r in rows)
+assert json.load(open('cmp_steps/runs/stack4-seed0/summary.json'))['model']=='framestack'"
+check "compare --train-steps table and figure" bash -c "grep -q '## Regime shifts' cmp_steps/table.md && grep -q '^| stack4 | 1 |' cmp_steps/table.md && grep -q 'after 4000 training env steps' cmp_steps/table.md && grep -q \"set xlabel 'env steps'\" cmp_steps/learning_curves.gp && test \$(grep -vc '^#' cmp_steps/curve_mlp1.dat) -ge 90"
 check "compare table layout" bash -c "grep -q '| mean reward |' cmp/table.md && grep -q 'Mann-Whitney U' cmp/table.md"
 cp cmp/table.md cmp_first.md
 "$EXAC" compare --configs small.toml wide.toml --seeds 2 --train-episodes 12 --eval-episodes 10 --jobs 2 --out cmp >cmp2.out 2>&1

@@ -105,7 +105,7 @@ TEST_P(EveryExport, EqualsTheNativeModel) {
   EXPECT_LE((logits - native.logits).abs().max().item<double>(), 1e-6);
   EXPECT_LE((value - native.value).abs().max().item<double>(), 1e-6);
   EXPECT_TRUE(torch::equal(b.module.get_method("act")({raw, mask}).toTensor(), native.logits.argmax(-1)));
-  if (c.kind != "baseline") {
+  if (c.kind != "baseline" && c.kind != "framestack") {
     const auto att = b.module.get_method("attention")({raw, mask}).toTuple();
     EXPECT_LE((att->elements()[0].toTensor() - native.actor_attention.temporal).abs().max().item<double>(), 1e-6);
     EXPECT_LE((att->elements()[1].toTensor() - native.actor_attention.feature).abs().max().item<double>(), 1e-6);
@@ -165,7 +165,7 @@ TEST_P(EveryExport, CarriesItsMetadataAndWritesFixtures) {
                       {"logits", flat(native.logits)},
                       {"value", flat(native.value)},
                       {"saliency", flat(sal)}};
-  if (c.kind != "baseline") {
+  if (c.kind != "baseline" && c.kind != "framestack") {
     j["temporal"] = flat(native.actor_attention.temporal);
     j["feature"] = flat(native.actor_attention.feature);
   }
@@ -176,6 +176,7 @@ std::vector<Case> cases() {
   std::vector<Case> out;
   for (bool norm : {false, true})
     for (const auto& [kind, mode] : std::vector<std::pair<std::string, std::string>>{{"baseline", ""},
+                                                                                      {"framestack", ""},
                                                                                       {"model1", ""},
                                                                                       {"model2", ""},
                                                                                       {"model3", ""},

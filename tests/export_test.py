@@ -41,7 +41,7 @@ for case in cases:
     close(f"{case.name} value", value, e["value"])
     if not torch.equal(actions, logits.argmax(-1)):
         failures.append(f"{case.name}: act is not the argmax")
-    if e["kind"] != "baseline":
+    if e["kind"] not in ("baseline", "framestack"):
         temporal, feature = m.attention(window, mask)
         close(f"{case.name} temporal attention", temporal, e["temporal"])
         close(f"{case.name} feature attention", feature, e["feature"])

@@ -142,7 +142,7 @@ TEST(RolloutCollector, BootstrapsOnTruncationAndNeverOnTermination) {
   Rollout r;
   int episodes = 0;
   collector.collect(*model, torch::Device(torch::kCPU), 200, false, rng, r,
-                    [&](double, int64_t) { ++episodes; });
+                    [&](double, int64_t, int64_t) { ++episodes; });
   ASSERT_EQ(r.steps, 200);
   int terminations = 0, truncations = 0;
   for (int64_t k = 0; k < r.rows(); ++k) {

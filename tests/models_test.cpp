@@ -48,7 +48,7 @@ void PrintTo(const Case& c, std::ostream* os) {
 }
 // Every recurrent case on both GRU backends.
 std::vector<Case> all_cases() {
-  std::vector<Case> cases{{"baseline", ""}};
+  std::vector<Case> cases{{"baseline", ""}, {"framestack", ""}};
   for (const std::string backend : {"torch", "onednn"}) {
     if (backend == "onednn" && !models::onednn_available()) continue;
     for (const auto& [kind, mode] : std::vector<std::pair<std::string, std::string>>{
@@ -79,7 +79,7 @@ TEST_P(EveryModel, OutputShapes) {
   const auto out = m->forward(torch::randn({5, t, 4}), torch::ones({5, t}));
   EXPECT_EQ(out.logits.sizes(), (std::vector<int64_t>{5, 2}));
   EXPECT_EQ(out.value.sizes(), (std::vector<int64_t>{5}));
-  if (GetParam().kind == "baseline") return;
+  if (GetParam().kind == "baseline" || GetParam().kind == "framestack") return;
   for (const auto* a : {&out.actor_attention, &out.critic_attention}) {
     EXPECT_EQ(a->temporal.sizes(), (std::vector<int64_t>{5, t}));
     EXPECT_EQ(a->feature.sizes(), (std::vector<int64_t>{5, 4}));
@@ -104,7 +104,7 @@ TEST_P(EveryModel, PaddedStepsNeverInfluenceAnOutput) {
   const auto b = m->forward(w + noise, mask);
   EXPECT_TRUE(torch::allclose(a.logits, b.logits, 1e-5, 1e-5));
   EXPECT_TRUE(torch::allclose(a.value, b.value, 1e-5, 1e-5));
-  if (GetParam().kind == "baseline") return;
+  if (GetParam().kind == "baseline" || GetParam().kind == "framestack") return;
   EXPECT_TRUE(torch::allclose(a.actor_attention.temporal, b.actor_attention.temporal));
   EXPECT_EQ(a.actor_attention.temporal.index({0, torch::indexing::Slice(0, t - 2)}).abs().sum().item<float>(),
             0);
@@ -122,7 +122,8 @@ TEST_P(EveryModel, PaddedStepsNeverInfluenceAnOutput) {
 INSTANTIATE_TEST_SUITE_P(Models, EveryModel, ::testing::ValuesIn(all_cases()),
                          [](const auto& info) {
                            const auto& p = info.param;
-                           return p.kind + p.mode + (p.kind == "baseline" ? "" : "_" + p.backend);
+                           const bool mlp = p.kind == "baseline" || p.kind == "framestack";
+                           return p.kind + p.mode + (mlp ? "" : "_" + p.backend);
                          });
 
 TEST(WindowGRU, BackwardDirectionSeesTheWindowReversed) {
@@ -230,7 +231,7 @@ TEST_P(TrainEveryModel, ShortPpoRunIsDeterministicAndFinite) {
   }
 }
 INSTANTIATE_TEST_SUITE_P(Models, TrainEveryModel,
-                         ::testing::Values("baseline", "model1", "model2", "model3", "model4"));
+                         ::testing::Values("baseline", "framestack", "model1", "model2", "model3", "model4"));
 
 TEST(Model4, ResumedRunWithSwitchingEndsBitIdentical) {
   const auto dir = exac::testing::temp_dir("model4_resume");

@@ -99,5 +99,14 @@ TEST(Compare, DifferencesAndRatios) {
   EXPECT_TRUE(std::isnan(compare({1, 2}, {0, 0}).relative_improvement_pct));
 }
 
+// t(0.975, 4) = 2.7764451051977987 (tables); sem of 1..5 = sqrt(2.5 / 5).
+TEST(TInterval, IsTheStudentTIntervalOfTheMean) {
+  const Interval ci = t_mean_ci95({1, 2, 3, 4, 5});
+  const double half = 2.7764451051977987 * std::sqrt(0.5);
+  EXPECT_NEAR(ci.low, 3 - half, 1e-9);
+  EXPECT_NEAR(ci.high, 3 + half, 1e-9);
+  EXPECT_TRUE(std::isnan(t_mean_ci95({1}).low));
+}
+
 }  // namespace
 }  // namespace exac::stats

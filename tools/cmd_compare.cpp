@@ -24,7 +24,8 @@ constexpr uint64_t kEvalSeed = rl::kEvaluateSeed;  // every config is evaluated 
 struct Opts {
   std::vector<std::string> configs;
   std::string env = envs::kDefaultEnv, out;
-  int64_t seeds = 3, train_episodes = 300, eval_episodes = 1000, jobs = 2, bootstrap = 10000;
+  int64_t seeds = 5, train_episodes = 300, eval_episodes = 1000, jobs = 2, bootstrap = 10000;
+  int64_t train_steps = 0, shift_window = 20;
 };
 
 // Checks the options and every config (so that a bad one fails now, not in
@@ -35,6 +36,9 @@ std::vector<std::string> validate(const Opts& o) {
   if (o.seeds <= 0) throw io::UsageError("--seeds must be > 0, got " + std::to_string(o.seeds));
   if (o.train_episodes <= 0)
     throw io::UsageError("--train-episodes must be > 0, got " + std::to_string(o.train_episodes));
+  if (o.train_steps < 0) throw io::UsageError("--train-steps must be >= 0, got " + std::to_string(o.train_steps));
+  if (o.shift_window < 1)
+    throw io::UsageError("--shift-window must be >= 1, got " + std::to_string(o.shift_window));
   if (o.eval_episodes <= 1)
     throw io::UsageError("--eval-episodes must be > 1, got " + std::to_string(o.eval_episodes));
   if (o.jobs <= 0) throw io::UsageError("--jobs must be > 0, got " + std::to_string(o.jobs));
@@ -72,8 +76,18 @@ Command add_compare(CLI::App& app) {
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
       ->check(CLI::ExistingFile);
   cmd->add_option("--env", o->env, "environment for every run")->capture_default_str();
-  cmd->add_option("--seeds", o->seeds, "training seeds 0 .. S-1 per config")->capture_default_str();
-  cmd->add_option("--train-episodes", o->train_episodes, "training episodes per run (no early stop)")
+  cmd->add_option("--seeds", o->seeds,
+                  "training seeds 0 .. S-1 per config (a 95% interval across seeds needs at least 3; studies use 5 "
+                  "or more)")
+      ->capture_default_str();
+  auto* episodes = cmd->add_option("--train-episodes", o->train_episodes, "training episodes per run (no early stop)")
+                       ->capture_default_str();
+  cmd->add_option("--train-steps", o->train_steps,
+                  "an equal budget of env steps per run instead of episodes (models' episodes differ in length); "
+                  "learning curves over env steps")
+      ->excludes(episodes);
+  cmd->add_option("--shift-window", o->shift_window,
+                  "with a regime schedule (--env.regimes in the configs): episodes before and after each shift")
       ->capture_default_str();
   cmd->add_option("--eval-episodes", o->eval_episodes,
                   "greedy evaluation episodes per run, seeded " + std::to_string(kEvalSeed) + " + i")
@@ -88,8 +102,8 @@ Command add_compare(CLI::App& app) {
       "final model (latest.pt).");
 
   auto run = [o]() -> int {
-    const CompareSettings s{o->env,           validate(*o), o->seeds, o->train_episodes,
-                            o->eval_episodes, o->bootstrap, kEvalSeed};
+    const CompareSettings s{o->env,       validate(*o),   o->seeds,      o->train_episodes, o->eval_episodes,
+                            o->bootstrap, kEvalSeed,      o->train_steps, o->shift_window};
     fs::create_directories(o->out + "/runs");
     std::vector<CompareRun> runs;
     for (size_t c = 0; c < s.labels.size(); ++c)
@@ -99,17 +113,21 @@ Command add_compare(CLI::App& app) {
       }
     const auto finished =
         std::count_if(runs.begin(), runs.end(), [](const CompareRun& r) { return r.done(); });
-    fmt::print("compare: {} configs x {} seeds on {}; {} of {} runs already done; logs in {}/runs\n",
-               s.labels.size(), o->seeds, o->env, finished, runs.size(), o->out);
+    fmt::print("compare: {} configs x {} seeds on {}, {} per run; {} of {} runs already done; logs in {}/runs\n",
+               s.labels.size(), o->seeds, o->env,
+               o->train_steps > 0 ? fmt::format("{} env steps", o->train_steps)
+                                  : fmt::format("{} episodes", o->train_episodes),
+               finished, runs.size(), o->out);
     std::fflush(stdout);
     const auto& stop = install_stop_handlers();
-    if (!run_compare_jobs(runs, {self_exe(), o->env, o->train_episodes, o->eval_episodes, o->jobs, kEvalSeed},
-                          stop)) {
+    if (!run_compare_jobs(
+            runs, {self_exe(), o->env, o->train_episodes, o->eval_episodes, o->jobs, o->train_steps, kEvalSeed},
+            stop)) {
       fmt::print(stderr,
                  "exac: compare interrupted; finished runs are kept, rerun the same command to resume\n");
       return 128 + (stop_signal() ? stop_signal() : SIGINT);
     }
-    const auto data = read_compare_results(runs, o->train_episodes);
+    const auto data = read_compare_results(runs, s);
     const Table5 t = table5(s, data);
     const std::string hint = write_compare_outputs(o->out, s, t, data);
     if (!hint.empty()) fmt::print(stderr, "exac: {}\n", hint);

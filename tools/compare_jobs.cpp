@@ -42,14 +42,18 @@ pid_t spawn(const std::vector<std::string>& args, const std::string& out, const 
   return pid;
 }
 
+// Training episodes when the budget is in env steps: more than any run reaches.
+constexpr int64_t kUnboundedEpisodes = 1000000000;
+
 // The command a run needs next: train (or resume), then evaluate.
 std::vector<std::string> next_step(const CompareRun& r, const CompareJobs& j) {
+  const std::string episodes = std::to_string(j.train_steps > 0 ? kUnboundedEpisodes : j.train_episodes);
   const bool trained = fs::exists(r.dir + "/summary.json") && [&] {
     const auto s = nlohmann::json::parse(io::read_file(r.dir + "/summary.json"));
     return s.value("status", "") != "interrupted";
   }();
   if (!trained && fs::exists(r.dir + "/latest.pt"))
-    return {j.exe, "train", "--resume", r.dir, "--episodes", std::to_string(j.train_episodes)};
+    return {j.exe, "train", "--resume", r.dir, "--episodes", episodes};
   if (!trained) {
     // A run directory without a checkpoint holds nothing worth keeping.
     std::error_code ec;
@@ -63,7 +67,9 @@ std::vector<std::string> next_step(const CompareRun& r, const CompareJobs& j) {
             "--seed",
             std::to_string(r.seed),
             "--episodes",
-            std::to_string(j.train_episodes),
+            episodes,
+            "--train.max_env_steps",
+            std::to_string(j.train_steps),
             "--train.stop_reward",
             "0",
             "--train.threads",

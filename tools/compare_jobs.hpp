@@ -19,6 +19,7 @@ struct CompareRun {
 struct CompareJobs {
   std::string exe, env;  // the exac executable; the environment of every run
   int64_t train_episodes = 0, eval_episodes = 0, jobs = 1;
+  int64_t train_steps = 0;  // > 0: an equal budget of env steps instead of episodes
   uint64_t eval_seed = 0;
 };
 

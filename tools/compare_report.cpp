@@ -25,14 +25,36 @@ double mean_of(const std::vector<double>& x) {
 
 json config_json(const ConfigResults& d) {
   json per_seed = json::array();
-  for (size_t k = 0; k < d.rewards.size(); ++k)
+  for (size_t k = 0; k < d.rewards.size(); ++k) {
+    json shifts = json::array();
+    if (!d.shifts.empty())
+      for (const auto& sh : d.shifts[k])
+        shifts.push_back({{"regime", sh.regime},
+                          {"episode", sh.episode},
+                          {"reward_before", sh.before},
+                          {"reward_after", sh.after},
+                          {"episodes_to_recover", json_number(sh.recovery)}});
     per_seed.push_back({{"seed", k},
                         {"mean", json_number(mean_of(d.rewards[k]))},
                         {"rewards", d.rewards[k]},
                         {"training_time_s", d.train_time[k]},
+                        {"env_steps", d.env_steps[k]},
                         {"convergence_episode", d.convergence[k]},
-                        {"training_rewards", d.curves[k]}});
+                        {"training_rewards", d.curves[k]},
+                        {"training_env_steps", d.curve_steps[k]},
+                        {"regime_shifts", shifts}});
+  }
   json summary = summary_json(stats::summarize(d.pooled));
+  std::vector<double> seed_means;
+  for (const auto& r : d.rewards) seed_means.push_back(mean_of(r));
+  if (seed_means.size() >= 3) {
+    const auto ci = stats::t_mean_ci95(seed_means);
+    summary["mean_of_seed_means_ci95"] = {json_number(ci.low), json_number(ci.high)};
+  } else {
+    summary["mean_of_seed_means_ci95"] = nullptr;
+    summary["mean_of_seed_means_ci95_note"] = fmt::format("needs at least 3 seeds, got {}", seed_means.size());
+  }
+  summary["env_steps"] = mean_of(d.env_steps);
   summary["convergence_episode"] = mean_of(d.convergence);
   summary["training_time_s"] = mean_of(d.train_time);
   summary["switches_per_100_episodes"] =
@@ -58,6 +80,7 @@ void config_rows(const CompareSettings& s, const json& configs, Table5& t) {
       {"skewness", "skewness"},
       {"kurtosis", "kurtosis"},
       {"convergence episode (mean over seeds)", "convergence_episode"},
+      {"env steps trained (mean over seeds)", "env_steps"},
       {"training time (s, mean over seeds)", "training_time_s"},
       {"mode switches per 100 episodes", "switches_per_100_episodes"}};
   for (const auto& [name, key] : rows) {
@@ -71,6 +94,78 @@ void config_rows(const CompareSettings& s, const json& configs, Table5& t) {
     }
     t.md += " |\n";
     t.csv += "\n";
+  }
+  // The mean over seeds of each seed's mean, with Student's t interval across seeds.
+  t.md += "| mean of seed means, 95% CI across seeds";
+  t.csv += "mean_of_seed_means_ci95_lo,";
+  std::string hi = "mean_of_seed_means_ci95_hi,", note;
+  for (size_t k = 0; k < s.labels.size(); ++k) {
+    const auto& ci = configs[s.labels[k]]["mean_of_seed_means_ci95"];
+    if (ci.is_null()) {
+      t.md += " | n/a";
+      note = configs[s.labels[k]]["mean_of_seed_means_ci95_note"].get<std::string>();
+    } else {
+      const double lo = ci[0].is_null() ? NAN : ci[0].get<double>(), up = ci[1].is_null() ? NAN : ci[1].get<double>();
+      t.md += fmt::format(" | [{}, {}]", cell(lo), cell(up));
+      t.csv += fmt::format("{}", lo);
+      hi += fmt::format("{}", up);
+    }
+    if (k + 1 < s.labels.size()) {
+      t.csv += ",";
+      hi += ",";
+    }
+  }
+  t.md += " |\n\n";
+  t.csv += "\n" + hi + "\n";
+  if (!note.empty()) t.md += "The interval across seeds is n/a: it " + note + " (an interval of 1 or 2 seeds says nothing).\n\n";
+}
+
+// Per seed, every config: what pooled numbers hide.
+void seed_rows(const CompareSettings& s, const std::map<std::string, ConfigResults>& data, Table5& t) {
+  t.md += "## Per seed\n\n| config | seed | mean evaluation reward | min | training time (s) | env steps | "
+          "convergence episode |\n| --- | --- | --- | --- | --- | --- | --- |\n";
+  for (const auto& label : s.labels) {
+    const auto& d = data.at(label);
+    for (size_t k = 0; k < d.rewards.size(); ++k)
+      t.md += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", label, k, cell(mean_of(d.rewards[k])),
+                          cell(*std::min_element(d.rewards[k].begin(), d.rewards[k].end())),
+                          cell(d.train_time[k], 3), cell(d.env_steps[k], 8), cell(d.convergence[k], 6));
+  }
+  t.md += "\n";
+}
+
+// Adaptation to regime shifts, when the runs had a schedule.
+void shift_rows(const CompareSettings& s, const std::map<std::string, ConfigResults>& data, Table5& t) {
+  int64_t regimes = 0;
+  for (const auto& [label, d] : data)
+    for (const auto& seed : d.shifts)
+      for (const auto& sh : seed) regimes = std::max(regimes, sh.regime);
+  if (regimes == 0) return;
+  const int64_t w = s.shift_window;
+  t.md += fmt::format(
+      "## Regime shifts\n\nPer shift k (training episodes of regime k follow those of k - 1): the mean "
+      "training reward of the last {0} episodes before it and of the first {0} after it, and the episodes "
+      "of the new regime until the mean of the last {0} comes within 5% of the level before ({0} at the "
+      "earliest); means over seeds, with how many seeds recovered.\n\n| config | shift | reward before | "
+      "reward after | episodes to recover | seeds recovered |\n| --- | --- | --- | --- | --- | --- |\n",
+      w);
+  for (const auto& label : s.labels) {
+    const auto& d = data.at(label);
+    for (int64_t k = 1; k <= regimes; ++k) {
+      std::vector<double> before, after, recovery;
+      int64_t seeds = 0;
+      for (const auto& seed : d.shifts)
+        for (const auto& sh : seed)
+          if (sh.regime == k) {
+            ++seeds;
+            before.push_back(sh.before);
+            after.push_back(sh.after);
+            if (std::isfinite(sh.recovery)) recovery.push_back(sh.recovery);
+          }
+      if (seeds == 0) continue;
+      t.md += fmt::format("| {} | {} | {} | {} | {} | {} of {} |\n", label, k, cell(mean_of(before)),
+                          cell(mean_of(after)), cell(mean_of(recovery)), recovery.size(), seeds);
+    }
   }
   t.md += "\n";
 }
@@ -90,18 +185,25 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
     row["seed"] = k;
     per_seed.push_back(row);
   }
-  const auto ci = stats::bootstrap_mean_ci95(diffs, s.bootstrap, rng);
+  // An interval across 1 or 2 seeds says nothing: n/a below 3.
+  const bool enough = diffs.size() >= 3;
+  const auto ci = enough ? stats::bootstrap_mean_ci95(diffs, s.bootstrap, rng) : stats::Interval{NAN, NAN};
   json pair = comparison_json(pooled);
   pair["a"] = la;
   pair["b"] = lb;
-  pair["mean_difference_ci95_over_seeds"] = {json_number(ci.low), json_number(ci.high)};
+  pair["mean_difference_ci95_over_seeds"] =
+      enough ? json{json_number(ci.low), json_number(ci.high)} : json(nullptr);
+  if (!enough) pair["mean_difference_ci95_note"] = fmt::format("needs at least 3 seeds, got {}", diffs.size());
   pair["per_seed"] = per_seed;
   t.results["comparisons"].push_back(pair);
   t.md +=
       fmt::format("## {} against {} (pooled over seeds)\n\n| statistic | value |\n| --- | --- |\n", la, lb);
   t.md += fmt::format("| mean difference | {} |\n", cell(pooled.mean_difference));
-  t.md += fmt::format("| 95% bootstrap CI of the mean difference across seeds | [{}, {}] |\n", cell(ci.low),
-                      cell(ci.high));
+  t.md += enough ? fmt::format("| 95% bootstrap CI of the mean difference across seeds | [{}, {}] |\n",
+                               cell(ci.low), cell(ci.high))
+                 : fmt::format("| 95% bootstrap CI of the mean difference across seeds | n/a (needs at least 3 "
+                               "seeds, got {}) |\n",
+                               diffs.size());
   t.md += fmt::format("| relative improvement (%) | {} |\n", cell(pooled.relative_improvement_pct));
   t.md += fmt::format("| variance ratio | {} |\n", cell(pooled.variance_ratio));
   t.md += fmt::format("| Welch's t | {} (p = {}) |\n", cell(pooled.welch_t.statistic),
@@ -126,10 +228,93 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
   for (const auto& [name, v] : csv) t.csv += fmt::format("{}_vs_{}_{},{}\n", la, lb, name, v);
 }
 
+// The 20-episode moving average of training reward per episode: mean, min and max over seeds.
+std::string curve_over_episodes(const ConfigResults& d) {
+  size_t len = d.curves[0].size();
+  for (const auto& cv : d.curves) len = std::min(len, cv.size());
+  std::vector<std::vector<double>> ma;
+  for (const auto& cv : d.curves) ma.push_back(stats::moving_average(cv, 20));
+  std::string dat = "# episode mean min max (20-episode moving average over seeds)\n";
+  for (size_t e = 0; e < len; ++e) {
+    double sum = 0, lo = INFINITY, hi = -INFINITY;
+    for (const auto& m : ma) {
+      sum += m[e];
+      lo = std::min(lo, m[e]);
+      hi = std::max(hi, m[e]);
+    }
+    dat += fmt::format("{} {} {} {}\n", e + 1, sum / ma.size(), lo, hi);
+  }
+  return dat;
+}
+
+// The same over env steps, on 100 points of the budget: at each, every seed's
+// mean reward of its last 20 episodes ended by then; points before every seed
+// has ended an episode are left out.
+std::string curve_over_steps(const ConfigResults& d, int64_t budget) {
+  constexpr int kPoints = 100;
+  std::string dat = "# env_steps mean min max (mean of the last 20 episodes ended by then; over seeds)\n";
+  std::vector<size_t> ended(d.curves.size(), 0);
+  for (int p = 1; p <= kPoints; ++p) {
+    const double at = static_cast<double>(budget) * p / kPoints;
+    double sum = 0, lo = INFINITY, hi = -INFINITY;
+    bool all = true;
+    for (size_t k = 0; k < d.curves.size(); ++k) {
+      while (ended[k] < d.curve_steps[k].size() && d.curve_steps[k][ended[k]] <= at) ++ended[k];
+      if (ended[k] == 0) {
+        all = false;
+        continue;
+      }
+      const size_t from = ended[k] > 20 ? ended[k] - 20 : 0;
+      const double m = mean_of(std::vector<double>(d.curves[k].begin() + static_cast<std::ptrdiff_t>(from),
+                                                   d.curves[k].begin() + static_cast<std::ptrdiff_t>(ended[k])));
+      sum += m;
+      lo = std::min(lo, m);
+      hi = std::max(hi, m);
+    }
+    if (all) dat += fmt::format("{} {} {} {}\n", static_cast<int64_t>(at), sum / d.curves.size(), lo, hi);
+  }
+  return dat;
+}
+
 }  // namespace
 
+std::vector<ShiftResult> regime_shifts(const std::vector<double>& rewards, const std::vector<double>& regimes,
+                                       int64_t window) {
+  std::map<int64_t, std::vector<int64_t>> of;  // regime -> its episodes (indices), in training order
+  for (size_t i = 0; i < rewards.size(); ++i) of[static_cast<int64_t>(regimes[i])].push_back(static_cast<int64_t>(i));
+  std::vector<ShiftResult> out;
+  const size_t w = static_cast<size_t>(window);
+  for (const auto& [k, episodes] : of) {
+    const auto prev = of.find(k - 1);
+    if (k == 0 || prev == of.end() || episodes.size() < w) continue;
+    // The last W episodes of regime k - 1 that ended before regime k began.
+    std::vector<double> pre;
+    for (int64_t i : prev->second)
+      if (i < episodes.front()) pre.push_back(rewards[i]);
+    if (pre.size() < w) continue;
+    ShiftResult r;
+    r.regime = k;
+    r.episode = episodes.front() + 1;
+    r.before = mean_of(std::vector<double>(pre.end() - static_cast<std::ptrdiff_t>(w), pre.end()));
+    double sum = 0;
+    r.recovery = NAN;
+    const double level = r.before - 0.05 * std::abs(r.before);
+    for (size_t j = 0; j < episodes.size(); ++j) {
+      sum += rewards[episodes[j]];
+      if (j >= w) sum -= rewards[episodes[j - w]];
+      if (j + 1 == w) r.after = sum / static_cast<double>(w);
+      if (j + 1 >= w && sum / static_cast<double>(w) >= level) {
+        r.recovery = static_cast<double>(j + 1);
+        break;
+      }
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
 std::map<std::string, ConfigResults> read_compare_results(const std::vector<CompareRun>& runs,
-                                                          int64_t train_episodes) {
+                                                          const CompareSettings& settings) {
   std::map<std::string, ConfigResults> data;
   for (const auto& r : runs) {
     auto& d = data[r.label];
@@ -137,13 +322,29 @@ std::map<std::string, ConfigResults> read_compare_results(const std::vector<Comp
     d.pooled.insert(d.pooled.end(), d.rewards.back().begin(), d.rewards.back().end());
     const auto s = json::parse(io::read_file(r.dir + "/summary.json"));
     d.train_time.push_back(s.at("wall_s").get<double>());
+    d.env_steps.push_back(s.at("env_steps").get<double>());
     if (s.contains("switches_per_100_episodes")) d.switch_freq.push_back(s["switches_per_100_episodes"]);
-    // Training stops at the first update after train_episodes episodes;
-    // curves and convergence use exactly the first train_episodes.
-    auto curve = io::read_csv_columns(r.dir + "/metrics.csv", {"reward"})[0];
-    if (static_cast<int64_t>(curve.size()) > train_episodes) curve.resize(train_episodes);
-    d.convergence.push_back(static_cast<double>(stats::convergence_episode(curve)));
-    d.curves.push_back(curve);
+    // Training stops at the first update after the budget (train_episodes
+    // episodes, or train_steps env steps); curves and convergence use exactly
+    // the episodes within it.
+    const std::string metrics = r.dir + "/metrics.csv";
+    const std::string text = io::read_file(metrics);
+    const std::string header = text.substr(0, text.find('\n'));
+    const bool with_regime = header.find(",regime") != std::string::npos;
+    auto cols = io::read_csv_columns(metrics, with_regime ? std::vector<std::string>{"reward", "env_steps", "regime"}
+                                                          : std::vector<std::string>{"reward", "env_steps"});
+    size_t keep = cols[0].size();
+    if (settings.train_steps > 0) {
+      keep = 0;
+      while (keep < cols[1].size() && cols[1][keep] <= static_cast<double>(settings.train_steps)) ++keep;
+    } else {
+      keep = std::min<size_t>(keep, static_cast<size_t>(settings.train_episodes));
+    }
+    for (auto& c : cols) c.resize(keep);
+    d.convergence.push_back(static_cast<double>(stats::convergence_episode(cols[0])));
+    d.curves.push_back(cols[0]);
+    d.curve_steps.push_back(cols[1]);
+    if (with_regime) d.shifts.push_back(regime_shifts(cols[0], cols[2], settings.shift_window));
   }
   return data;
 }
@@ -156,19 +357,26 @@ Table5 table5(const CompareSettings& s, const std::map<std::string, ConfigResult
       {"train_episodes", s.train_episodes},
       {"eval_episodes", s.eval_episodes},
       {"eval_seed", s.eval_seed},
+      {"train_steps", s.train_steps > 0 ? json(s.train_steps) : json(nullptr)},
+      {"shift_window", s.shift_window},
       {"convergence_definition",
        "first episode after which the 20-episode moving average of training reward stays within 5% of "
        "its final value"},
       {"configs", json::object()},
       {"comparisons", json::array()}};
   for (const auto& label : s.labels) t.results["configs"][label] = config_json(data.at(label));
+  const std::string budget = s.train_steps > 0 ? fmt::format("{} training env steps (an equal budget; episodes "
+                                                             "differ in length)",
+                                                             s.train_steps)
+                                               : fmt::format("{} training episodes", s.train_episodes);
   t.md = fmt::format(
-      "# {} against {} on {}\n\n{} seeds x {} evaluation episodes each (greedy, seeds {}..{}), after {} "
-      "training "
-      "episodes.\n\n",
+      "# {} against {} on {}\n\n{} seeds (0..{}) x {} evaluation episodes each (greedy, seeds {}..{}, unseen "
+      "in training), after {}.\n\n",
       s.labels[0], fmt::join(std::vector<std::string>(s.labels.begin() + 1, s.labels.end()), ", "), s.env,
-      s.seeds, s.eval_episodes, s.eval_seed, s.eval_seed + s.eval_episodes - 1, s.train_episodes);
+      s.seeds, s.seeds - 1, s.eval_episodes, s.eval_seed, s.eval_seed + s.eval_episodes - 1, budget);
   config_rows(s, t.results["configs"], t);
+  seed_rows(s, data, t);
+  shift_rows(s, data, t);
   envs::Rng rng(12345);
   for (size_t c = 1; c < s.labels.size(); ++c)
     pair_rows(s, data.at(s.labels[0]), data.at(s.labels[c]), s.labels[c], rng, t);
@@ -192,20 +400,7 @@ std::string write_compare_outputs(const std::string& dir, const CompareSettings&
   for (size_t c = 0; c < s.labels.size(); ++c) {
     const auto& label = s.labels[c];
     const auto& d = data.at(label);
-    size_t len = d.curves[0].size();
-    for (const auto& cv : d.curves) len = std::min(len, cv.size());
-    std::vector<std::vector<double>> ma;
-    for (const auto& cv : d.curves) ma.push_back(stats::moving_average(cv, 20));
-    std::string dat = "# episode mean min max (20-episode moving average over seeds)\n";
-    for (size_t e = 0; e < len; ++e) {
-      double sum = 0, lo = INFINITY, hi = -INFINITY;
-      for (const auto& m : ma) {
-        sum += m[e];
-        lo = std::min(lo, m[e]);
-        hi = std::max(hi, m[e]);
-      }
-      dat += fmt::format("{} {} {} {}\n", e + 1, sum / ma.size(), lo, hi);
-    }
+    const std::string dat = s.train_steps > 0 ? curve_over_steps(d, s.train_steps) : curve_over_episodes(d);
     io::write_file_atomic(dir + "/curve_" + label + ".dat", dat);
     std::map<int, int> bins;
     for (double v : d.pooled) ++bins[static_cast<int>(std::floor(v / 10.0))];
@@ -220,8 +415,10 @@ std::string write_compare_outputs(const std::string& dir, const CompareSettings&
     dists += fmt::format("{}'rewards_{}.dat' using 1:2:(10) with boxes lc {} title '{}'", c ? ", " : "",
                          label, c + 1, label);
   }
-  io::write_file_atomic(dir + "/learning_curves.gp", io::figure_script("compare_curves", "learning_curves",
-                                                                       900, 540, {{"plots", curves}}));
+  io::write_file_atomic(dir + "/learning_curves.gp",
+                        io::figure_script("compare_curves", "learning_curves", 900, 540,
+                                          {{"plots", curves},
+                                           {"xlabel", s.train_steps > 0 ? "env steps" : "training episode"}}));
   io::write_file_atomic(
       dir + "/reward_distribution.gp",
       io::figure_script("compare_distribution", "reward_distribution", 900, 540, {{"plots", dists}}));

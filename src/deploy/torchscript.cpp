@@ -73,7 +73,7 @@ def act(self, window: Tensor, mask: Tensor) -> Tensor:
     return logits.argmax(-1)
 
 def attention(self, window: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor]:
-    assert self.model_kind != "baseline", "exac: the baseline model has no attention"
+    assert self.model_kind != "baseline" and self.model_kind != "framestack", "exac: the MLP models have no attention"
     x, m = self.prepare(window, mask)
     logits, value, temporal, feature = self.policy(x, m)
     return temporal, feature
@@ -142,8 +142,9 @@ std::string baseline_source(const models::ModelSpec& spec) {
                      2 * spec.layers);
     return s;
   };
-  return "def policy(self, x: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor, Tensor, Tensor]:\n"
-         "    s = x.select(1, x.size(1) - 1)\n" +
+  return std::string("def policy(self, x: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor, Tensor, Tensor]:\n") +
+         (spec.kind == "framestack" ? "    s = (x * mask.unsqueeze(2)).reshape([x.size(0), x.size(1) * x.size(2)])\n"
+                                    : "    s = x.select(1, x.size(1) - 1)\n") +
          mlp("actor", "a") + mlp("critic", "v") +
          "    none = torch.empty([0], dtype=x.dtype, device=x.device)\n"
          "    return a, v.squeeze(-1), none, none\n";
@@ -247,7 +248,8 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   for (const auto& [key, value] : env.options) options[key] = value;
   m.register_attribute("exac_version", c10::StringType::get(), std::string(kVersion));
   m.register_attribute("model_kind", c10::StringType::get(), spec.kind);
-  m.register_attribute("mode", c10::StringType::get(), spec.kind == "baseline" ? std::string() : mode);
+  const bool mlp = spec.kind == "baseline" || spec.kind == "framestack";
+  m.register_attribute("mode", c10::StringType::get(), mlp ? std::string() : mode);
   m.register_attribute("window_length", c10::IntType::get(), model.window_length());
   m.register_attribute("observation_size", c10::IntType::get(), f);
   m.register_attribute("num_actions", c10::IntType::get(), spec.num_actions);
@@ -257,7 +259,7 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
 
   m.register_attribute("tensor_crc32", c10::IntType::get(), tensor_checksum(m));
   const std::string source =
-      (spec.kind == "baseline" ? baseline_source(spec) : recurrent_source(spec, mode)) + kCommonSource;
+      (mlp ? baseline_source(spec) : recurrent_source(spec, mode)) + kCommonSource;
   try {
     m.define(source);
   } catch (const std::exception& e) {

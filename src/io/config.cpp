@@ -31,11 +31,13 @@ std::vector<Field> fields(Config& c) {
   return {
       {"env.name", "environment name (see `exac envs`)", &c.env.name},
       {"model.kind",
-       "baseline (MLP) | model1 (GRU) | model2 (tuned GRU) | model3 (BiGRU) | model4 (Dual-Path)", &m.kind},
+       "baseline (MLP) | framestack (MLP on the flattened window) | model1 (GRU) | model2 (tuned GRU) | model3 "
+       "(BiGRU) | model4 (Dual-Path)",
+       &m.kind},
       {"model.hidden", "hidden units per layer (recurrent models: GRU units per direction)", &m.hidden},
       {"model.layers", "hidden layers of the actor and of the critic", &m.layers},
-      {"model.activation", "baseline: tanh | relu (the hidden layers' nonlinearity)", &m.activation},
-      {"model.window", "recurrent models: observations per window (newest last)", &m.window},
+      {"model.activation", "baseline and framestack: tanh | relu (the hidden layers' nonlinearity)", &m.activation},
+      {"model.window", "recurrent models and framestack: observations per window (newest last)", &m.window},
       {"model.dropout", "recurrent models: dropout on the attention context", &m.dropout},
       {"model.mode", "model4: initial path, bi | uni, or dual (both paths fused, no switching)", &m.mode},
       {"model.gru_backend",
@@ -274,10 +276,10 @@ std::string unused_reason(const Config& c, const std::string& key) {
   auto in = [&](std::initializer_list<const char*> keys) {
     return std::any_of(keys.begin(), keys.end(), [&](const char* k) { return key == k; });
   };
-  if (in({"model.activation", "model.layers"}) && kind != "baseline")
-    return "it applies to the baseline MLP, not to " + kind;
-  if (in({"model.window", "model.dropout", "model.gru_backend"}) && kind == "baseline")
-    return "the baseline reads only the newest observation";
+  const bool mlp = kind == "baseline" || kind == "framestack";
+  if (in({"model.activation", "model.layers"}) && !mlp) return "it applies to the MLPs (baseline, framestack), not to " + kind;
+  if (in({"model.window"}) && kind == "baseline") return "the baseline reads only the newest observation";
+  if (in({"model.dropout", "model.gru_backend"}) && mlp) return "it applies to the recurrent models, not to " + kind;
   if (in({"model.mode", "train.switch_every", "train.switch_episodes", "train.switch_threshold"}) &&
       kind != "model4")
     return "it applies to model4, not to " + kind;

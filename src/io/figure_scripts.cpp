@@ -79,7 +79,7 @@ set key bottom right
 set title 'Learning curve of the run'
 plot 'learning_curve.dat' using 1:2 with points pt 7 ps 0.2 lc rgb '#aaaaaa' title 'episode', '' using 1:3 with lines lw 2 lc rgb '#d7191c' title '20-episode mean'
 )"},
-      {"compare_curves", R"(set xlabel 'training episode'
+      {"compare_curves", R"(set xlabel '{{xlabel}}'
 set ylabel 'reward (20-episode moving average)'
 set key top left
 set title 'Learning curves: mean and min-max band over seeds'

@@ -16,6 +16,7 @@ struct EpisodeRecord {
   int64_t length = 0;
   double wall_s = 0.0;
   std::string mode;  // model4: the mode that played the episode's last step
+  int64_t regime = 0;  // the env's regime index (a regime schedule's changes so far)
 };
 
 struct UpdateRecord {

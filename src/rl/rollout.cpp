@@ -166,7 +166,7 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
         ep_return_[i] = 0.0;
         ep_length_[i] = 0;
         if (reward_scaling_) discounted_[i] = 0.0;
-        on_episode_end(reward, length);
+        on_episode_end(reward, length, venv_.final_regime(i));
       }
     }
     if (!truncated_envs.empty()) {

@@ -55,8 +55,8 @@ void shuffle_rows(std::vector<int64_t>& order, envs::Rng& rng);
 // ones. Owns the envs, the window and the normaliser.
 class RolloutCollector {
  public:
-  // reward and length of a finished episode; called once per episode, in env order.
-  using EpisodeEnd = std::function<void(double reward, int64_t length)>;
+  // reward, length and regime (envs::Env::regime) of a finished episode; called once per episode, in env order.
+  using EpisodeEnd = std::function<void(double reward, int64_t length, int64_t regime)>;
 
   RolloutCollector(const envs::EnvSettings& env, int num_envs, uint64_t seed, int window);
   void reset();  // every env's first reset (env i seeded seed + i)

@@ -71,7 +71,12 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   io::write_file_atomic(path("config.toml"), io::to_toml(trainer.config()));
   const Progress p = trainer.progress();
   with_mode_ = !p.mode.empty() && trainer.config().model.kind == "model4";
-  const std::string metrics_header = std::string(kMetricsHeader) + (with_mode_ ? ",mode" : "");
+  // A regime schedule: each episode's regime index, for studies of adaptation.
+  const auto env = trainer.config().env.resolve();
+  const auto regimes = env.options.find("regimes");
+  with_regime_ = regimes != env.options.end() && !regimes->second.empty();
+  const std::string metrics_header =
+      std::string(kMetricsHeader) + (with_mode_ ? ",mode" : "") + (with_regime_ ? ",regime" : "");
   cut_csv(path("metrics.csv"), metrics_header.c_str(), resuming ? p.episodes : 0);
   if (with_mode_) {
     cut_csv(path("switches.csv"), kSwitchesHeader, resuming ? p.comparisons : 0);
@@ -87,7 +92,7 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
 
 void RunDirectory::on_episode(const EpisodeRecord& r) {
   metrics_ << fmt::format("{},{},{},{},{:.3f}", r.episode, r.env_steps, r.reward, r.length, r.wall_s)
-           << (with_mode_ ? "," + r.mode + "\n" : "\n");
+           << (with_mode_ ? "," + r.mode : "") << (with_regime_ ? fmt::format(",{}\n", r.regime) : "\n");
 }
 
 void RunDirectory::on_update(const UpdateRecord& r) {

@@ -37,7 +37,8 @@ class RunDirectory : public TrainerSink {
   void checkpoint(const Trainer& trainer);
   std::string dir_;
   std::ofstream metrics_, updates_, evals_, switches_;
-  bool with_mode_ = false;  // model4: metrics.csv gets a mode column
+  bool with_mode_ = false;    // model4: metrics.csv gets a mode column
+  bool with_regime_ = false;  // a regime schedule: metrics.csv gets a regime column
   std::chrono::steady_clock::time_point last_checkpoint_;
   double every_s_;
 };

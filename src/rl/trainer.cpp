@@ -73,11 +73,11 @@ struct Trainer::Impl {
     return counters.wall_offset + std::chrono::duration<double>(Clock::now() - started).count();
   }
 
-  void finish_episode(double reward, int64_t length) {
+  void finish_episode(double reward, int64_t length, int64_t regime) {
     auto& p = counters.progress;
     ++p.episodes;
     const EpisodeRecord rec{p.episodes, collector.env_steps(), reward, length,
-                            wall(),     learner.model().mode()};
+                            wall(),     learner.model().mode(), regime};
     counters.recent.push_back(reward);
     if (counters.recent.size() > kRecentEpisodes) counters.recent.pop_front();
     for (auto* s : sinks) s->on_episode(rec);
@@ -87,7 +87,7 @@ struct Trainer::Impl {
     const bool episodic = algorithm == io::Algorithm::kEpisodic;
     const int64_t max_steps = episodic ? env.integer("max_episode_steps") : cfg.train.n_steps;
     collector.collect(learner.model(), learner.device(), max_steps, /*until_first_env_ends=*/episodic, rng,
-                      rollout, [this](double reward, int64_t length) { finish_episode(reward, length); });
+                      rollout, [this](double reward, int64_t length, int64_t regime) { finish_episode(reward, length, regime); });
     const double lambda = episodic ? 1.0 : cfg.train.gae_lambda;  // episodic: eq. 22, R_t - V(s_t)
     const double explained =
         compute_advantages(rollout, cfg.train.gamma, lambda, cfg.train.normalize_advantages);

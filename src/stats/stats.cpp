@@ -164,4 +164,14 @@ Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, en
           means[static_cast<size_t>(0.975 * (means.size() - 1))]};
 }
 
+Interval t_mean_ci95(const std::vector<double>& x) {
+  if (x.size() < 2) return {kNaN, kNaN};
+  const double n = static_cast<double>(x.size());
+  double mean = 0;
+  for (double v : x) mean += v / n;
+  const double half =
+      boost::math::quantile(boost::math::students_t(n - 1), 0.975) * std::sqrt(sample_variance(x) / n);
+  return {mean - half, mean + half};
+}
+
 }  // namespace exac::stats

@@ -65,5 +65,8 @@ struct Interval {
   double low = 0, high = 0;
 };
 Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, envs::Rng& rng);
+// Student's t interval of the mean: mean +- t(0.975, n - 1) s / sqrt(n)
+// (scipy.stats.t.interval(0.95, n - 1, mean, sem)); NaN for n < 2.
+Interval t_mean_ci95(const std::vector<double>& x);
 
 }  // namespace exac::stats
