@@ -209,6 +209,14 @@ std::vector<double> CartPole::ground_truth() const {
           masspole_,          length_,            force_mag_};
 }
 
+EnvSettings CartPole::settings_in_force(const EnvSettings& own) const {
+  EnvSettings now = own;
+  if (!options_.regimes.empty())
+    now.options["regimes"] =
+        format_regimes({{0, "masspole", masspole_}, {0, "length", length_}, {0, "force_mag", force_mag_}});
+  return now;
+}
+
 std::vector<std::string> CartPole::observation_names() const {
   if (options_.mask_velocity) return {"cart_position", "pole_angle"};
   return {"cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"};

@@ -83,6 +83,8 @@ class CartPole final : public Env {
   std::vector<GroundTruthVariable> ground_truth_variables() const override;
   std::vector<double> ground_truth() const override;
   int64_t regime() const override { return regime_; }
+  // "regimes" becomes "0:masspole=M;0:length=L;0:force_mag=F" of the current episode.
+  EnvSettings settings_in_force(const EnvSettings& own) const override;
   // extra: [perturbation frequency of this episode (Hz)].
   EnvState state() const override;
   void set_state(const EnvState& state) override;

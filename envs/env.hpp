@@ -105,6 +105,11 @@ class Env {
   // Which regime of a parameter schedule the current episode plays: 0 before
   // the first change, k after the k-th distinct change episode (metrics.csv).
   virtual int64_t regime() const { return 0; }
+  // Settings whose fresh environments play the dynamics in force now (a
+  // regime schedule collapsed to the current episode's parameters), given
+  // this environment's own: what a greedy comparison during training must
+  // play to judge the current regime (model4's mode switching).
+  virtual EnvSettings settings_in_force(const EnvSettings& own) const { return own; }
   virtual EnvState state() const = 0;
   virtual void set_state(const EnvState& state) = 0;
 };

@@ -34,6 +34,7 @@ class VectorEnv {
   bool ended(int i) const { return terminated_[i] != 0 || truncated_[i] != 0; }
 
   Env& env(int i) { return *envs_[i]; }
+  const Env& env(int i) const { return *envs_[i]; }
   std::vector<EnvState> states() const;
   // Restores env states and the current observations.
   void set_states(const std::vector<EnvState>& states, const std::vector<float>& observations);

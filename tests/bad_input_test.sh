@@ -106,6 +106,8 @@ cases=$(cat <<'TABLE'
 1 | not JSON | stats ev.json ok.toml
 2 | --configs | compare --configs missing.toml ok.toml --out cmp_never
 2 | --seeds | compare --configs ok.toml ok.toml --seeds 0 --out cmp_never
+2 | --set expects KEY=VALUE | compare --configs ok.toml ok.toml --set env.mask_velocity --out cmp_never
+2 | --train-steps must be >= 0 | compare --configs ok.toml ok.toml --train-steps -5 --out cmp_never
 2 | ev.json;not empty | compare --configs ok.toml ok.toml --out ev.json
 2 | is an exac checkpoint;latest.pt | export --checkpoint run/latest.pt --out run/latest.pt
 2 | exists;--force | export --checkpoint run/latest.pt --out existing.ts.pt

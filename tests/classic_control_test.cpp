@@ -281,6 +281,20 @@ TEST(EveryEnv, NamesItsGroundTruthAndWhatTheAgentObserves) {
   cp->reset(obs.data());
   EXPECT_EQ(cp->ground_truth_variables()[5].name, "length");
   EXPECT_EQ(cp->ground_truth()[5], 0.8);
+  // A fresh environment of the settings in force starts in that regime.
+  const auto own = resolve_env("CartPole-v1", {{"regimes", "1:length=0.8;3:masspole=0.2"}});
+  const auto trained = make_env(own, 0);
+  trained->reset(obs.data());  // episode 0: the defaults
+  const auto first = make_env(trained->settings_in_force(own), 0);
+  first->reset(obs.data());
+  EXPECT_EQ(first->ground_truth()[5], 0.5);
+  trained->reset(obs.data());  // episode 1: length 0.8 in force
+  const auto fresh = make_env(trained->settings_in_force(own), 0);
+  fresh->reset(obs.data());
+  EXPECT_EQ(fresh->ground_truth()[4], 0.1);
+  EXPECT_EQ(fresh->ground_truth()[5], 0.8);
+  EXPECT_EQ(make_env(resolve_env("Acrobot-v1", {}), 0)->settings_in_force(resolve_env("Acrobot-v1", {})).options,
+            resolve_env("Acrobot-v1", {}).options);
 }
 
 TEST(EveryEnv, NoiseOptionAddsNoiseOnEveryEnvironment) {

@@ -227,7 +227,8 @@ check "compare: n/a for an interval over 2 seeds, per-seed rows" bash -c "grep -
 # An equal env-step budget, a regime shift, the frame-stacked MLP, 3 seeds.
 printf '[env]\nregimes = "30:length=0.9"\n[model]\nkind = "baseline"\nhidden = 16\n[train]\nnum_envs = 2\neval_every = 0\n' >mlp1.toml
 printf '[env]\nregimes = "30:length=0.9"\n[model]\nkind = "framestack"\nwindow = 4\nhidden = 16\n[train]\nnum_envs = 2\neval_every = 0\n' >stack4.toml
-"$EXAC" compare --configs mlp1.toml stack4.toml --seeds 3 --train-steps 4000 --eval-episodes 5 --shift-window 5 --jobs 2 --out cmp_steps >cmp_steps.out 2>&1
+"$EXAC" compare --configs mlp1.toml stack4.toml --seeds 3 --train-steps 4000 --eval-episodes 5 --shift-window 5 --jobs 2 \
+  --set env.noise_std=0.02 --out cmp_steps >cmp_steps.out 2>&1
 check "compare --train-steps exit 0" test $? -eq 0
 check "compare --train-steps: budgets, curves over env steps, shifts, intervals" /usr/bin/python3 -c "
 import json, csv; d=json.load(open('cmp_steps/results.json'))
@@ -240,7 +241,8 @@ for name in ('mlp1', 'stack4'):
 assert len(d['comparisons'][0]['mean_difference_ci95_over_seeds'])==2
 rows=list(csv.DictReader(open('cmp_steps/runs/stack4-seed0/metrics.csv')))
 assert {r['regime'] for r in rows}=={'0','1'}, set(r['regime'] for r in rows)
-assert json.load(open('cmp_steps/runs/stack4-seed0/summary.json'))['model']=='framestack'"
+assert json.load(open('cmp_steps/runs/stack4-seed0/summary.json'))['model']=='framestack'
+assert 'noise_std = 0.02' in open('cmp_steps/runs/mlp1-seed2/config.toml').read()"
 check "compare --train-steps table and figure" bash -c "grep -q '## Regime shifts' cmp_steps/table.md && grep -q '^| stack4 | 1 |' cmp_steps/table.md && grep -q 'after 4000 training env steps' cmp_steps/table.md && grep -q \"set xlabel 'env steps'\" cmp_steps/learning_curves.gp && test \$(grep -vc '^#' cmp_steps/curve_mlp1.dat) -ge 90"
 check "compare table layout" bash -c "grep -q '| mean reward |' cmp/table.md && grep -q 'Mann-Whitney U' cmp/table.md"
 cp cmp/table.md cmp_first.md

@@ -26,7 +26,20 @@ struct Opts {
   std::string env = envs::kDefaultEnv, out;
   int64_t seeds = 5, train_episodes = 300, eval_episodes = 1000, jobs = 2, bootstrap = 10000;
   int64_t train_steps = 0, shift_window = 20;
+  std::vector<std::string> sets;  // KEY=VALUE
 };
+
+// --set KEY=VALUE, split; throws io::UsageError for one without '='.
+std::vector<std::pair<std::string, std::string>> overrides(const Opts& o) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& s : o.sets) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw io::UsageError("--set expects KEY=VALUE (such as env.mask_velocity=true), got '" + s + "'");
+    out.emplace_back(s.substr(0, eq), s.substr(eq + 1));
+  }
+  return out;
+}
 
 // Checks the options and every config (so that a bad one fails now, not in
 // a child); returns the configs' labels (file stems).
@@ -53,6 +66,7 @@ std::vector<std::string> validate(const Opts& o) {
   for (const auto& c : o.configs) {
     io::Config parsed = io::load_config_file(c);
     io::set_field(parsed, "env.name", o.env);
+    for (const auto& [key, value] : overrides(o)) io::set_field(parsed, key, value);
     parsed.validate();
     const std::string label = fs::path(c).stem().string();
     if (std::find(labels.begin(), labels.end(), label) != labels.end())
@@ -86,6 +100,10 @@ Command add_compare(CLI::App& app) {
                   "an equal budget of env steps per run instead of episodes (models' episodes differ in length); "
                   "learning curves over env steps")
       ->excludes(episodes);
+  cmd->add_option("--set", o->sets,
+                  "KEY=VALUE for every run's config (repeatable), such as env.mask_velocity=true or "
+                  "train.normalize_rewards=true")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   cmd->add_option("--shift-window", o->shift_window,
                   "with a regime schedule (--env.regimes in the configs): episodes before and after each shift")
       ->capture_default_str();
@@ -121,7 +139,9 @@ Command add_compare(CLI::App& app) {
     std::fflush(stdout);
     const auto& stop = install_stop_handlers();
     if (!run_compare_jobs(
-            runs, {self_exe(), o->env, o->train_episodes, o->eval_episodes, o->jobs, o->train_steps, kEvalSeed},
+            runs,
+            {self_exe(), o->env, o->train_episodes, o->eval_episodes, o->jobs, o->train_steps, kEvalSeed,
+             overrides(*o)},
             stop)) {
       fmt::print(stderr,
                  "exac: compare interrupted; finished runs are kept, rerun the same command to resume\n");

@@ -58,7 +58,7 @@ std::vector<std::string> next_step(const CompareRun& r, const CompareJobs& j) {
     // A run directory without a checkpoint holds nothing worth keeping.
     std::error_code ec;
     fs::remove_all(r.dir, ec);
-    return {j.exe,
+    std::vector<std::string> args = {j.exe,
             "train",
             "--config",
             r.config,
@@ -78,6 +78,8 @@ std::vector<std::string> next_step(const CompareRun& r, const CompareJobs& j) {
             "1",
             "--out",
             r.dir};
+    for (const auto& [key, value] : j.overrides) args.insert(args.end(), {"--" + key, value});
+    return args;
   }
   return {j.exe,          "evaluate",
           "--checkpoint", r.dir + "/latest.pt",

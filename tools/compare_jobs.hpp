@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace exac::tools {
@@ -21,6 +22,7 @@ struct CompareJobs {
   int64_t train_episodes = 0, eval_episodes = 0, jobs = 1;
   int64_t train_steps = 0;  // > 0: an equal budget of env steps instead of episodes
   uint64_t eval_seed = 0;
+  std::vector<std::pair<std::string, std::string>> overrides;  // --set KEY=VALUE: every run's config
 };
 
 // Runs what is left of every run. Returns true when all are done, false

@@ -80,6 +80,7 @@ class RolloutCollector {
   int num_envs() const { return num_envs_; }
   int64_t env_steps() const { return env_steps_; }  // all envs, since the run started
   const envs::RunningNormalizer* normalizer() const { return normalize_ ? &normalizer_ : nullptr; }
+  const envs::Env& env(int i) const { return venv_.env(i); }
 
   // Training state (checkpoints).
   struct State {

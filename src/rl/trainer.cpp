@@ -125,12 +125,15 @@ struct Trainer::Impl {
     }
     const envs::RunningNormalizer* live = collector.normalizer();
     const envs::RunningNormalizer frozen = live ? *live : envs::RunningNormalizer();
+    // Under a regime schedule the comparison plays the dynamics env 0 is in
+    // now, not those a fresh environment starts with.
+    const envs::EnvSettings now = collector.env(0).settings_in_force(env);
     const ModeSwitcher switcher(cfg.train.switch_threshold, cfg.train.switch_episodes,
                                 mode_switch_seed(static_cast<uint64_t>(cfg.train.seed)));
     const SwitchRecord rec =
         switcher.compare(counters.progress.episodes, current, other,
                          [&](const std::string& mode, uint64_t first, int64_t count) {
-                           const auto r = play_episodes(*copies.at(mode), live ? &frozen : nullptr, env,
+                           const auto r = play_episodes(*copies.at(mode), live ? &frozen : nullptr, now,
                                                         count, first, false, 0, torch::Device(torch::kCPU));
                            return std::accumulate(r.begin(), r.end(), 0.0) / static_cast<double>(r.size());
                          });

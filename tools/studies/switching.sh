@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Study 2 (issue #13): does model4's mode switching help under
+# non-stationarity? ChallengingCartPole-v1, with and without velocity
+# masking, with a regime schedule that changes the dynamics twice during
+# training (per environment: from its episode 25 a heavier, longer pole;
+# from episode 50 a short pole and a weaker push). model4 with switching (the
+# shipped config: compare every 20 episodes on 5 seeds, switch at +5%)
+# against model4 fixed in bi, fixed in uni, and dual (both paths fused), and
+# three switching variants: threshold 0, 20 comparison episodes, comparing
+# every 5 episodes. Equal env-step budget, SEEDS seeds, greedy evaluation
+# over EVAL unseen episodes. Mode comparisons play the regime in force
+# (envs::Env::settings_in_force); the final evaluation plays the schedule
+# from its start (episode 0 of a fresh environment: regime 0).
+#
+# Writes docs/studies/switching/: table.md and table.csv (headline),
+# configs/ (the variants, generated from models/configs/model4.toml), and per
+# task TASK/ with exac compare's outputs (its "Regime shifts" table: reward
+# before and after each shift and episodes to recover). Runs live in
+# runs/studies/switching/ (ignored); rerun after an interruption and it resumes.
+# usage: tools/studies/switching.sh      (SEEDS=5 STEPS=300000 EVAL=1000 TASKS="plain masked")
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+seeds=${SEEDS:-5} steps=${STEPS:-300000} eval=${EVAL:-1000}
+tasks=${TASKS:-plain masked}
+[ -x build/exac ] || bash tools/setup.sh >/dev/null
+out=docs/studies/switching
+work=runs/studies/switching
+regimes="25:masspole=0.3;25:length=1;50:length=0.25;50:force_mag=7"
+mkdir -p "$out/configs" "$work"
+# name: sed expressions applied to model4.toml
+variant() {
+  local name=$1
+  shift
+  sed -e "s|^name = \"ChallengingCartPole-v1\".*|&\nregimes = \"$regimes\"|" "$@" models/configs/model4.toml \
+    >"$out/configs/$name.toml"
+}
+variant switching
+variant fixed-bi -e 's|^switch_every = .*|switch_every = 0|'
+variant fixed-uni -e 's|^mode = .*|mode = "uni"|' -e 's|^switch_every = .*|switch_every = 0|'
+variant dual -e 's|^mode = .*|mode = "dual"|' -e 's|^switch_every = .*|switch_every = 0|'
+variant threshold0 -e 's|^switch_threshold = .*|switch_threshold = 0.0|'
+variant episodes20 -e 's|^switch_episodes = .*|switch_episodes = 20|'
+variant every5 -e 's|^switch_every = .*|switch_every = 5|'
+configs=()
+for v in switching fixed-bi fixed-uni dual threshold0 episodes20 every5; do configs+=("$out/configs/$v.toml"); done
+for task in $tasks; do
+  extra=()
+  case $task in
+    plain) ;;
+    masked) extra=(--set env.mask_velocity=true) ;;
+    *) echo "switching.sh: unknown task '$task' (plain, masked)" >&2; exit 2 ;;
+  esac
+  echo "== $task: ${#configs[@]} model4 variants x $seeds seeds x $steps env steps, regimes $regimes"
+  ./build/exac compare --configs "${configs[@]}" --env ChallengingCartPole-v1 "${extra[@]}" --seeds "$seeds" \
+    --train-steps "$steps" --eval-episodes "$eval" --jobs 2 --out "$work/$task" >"$work/$task.log"
+  mkdir -p "$out/$task"
+  (cd "$work/$task" && cp table.md table.csv results.json ./*.dat ./*.gp "../../../../$out/$task/" &&
+    { cp ./*.png "../../../../$out/$task/" 2>/dev/null || true; })
+done
+/usr/bin/python3 tools/studies/summarize.py switching "$out" $tasks
+echo "written: $out/table.md, $out/table.csv and $out/TASK/ for: $tasks"
