@@ -64,7 +64,8 @@ std::string report_page(const PageInfo& info, const std::vector<Section>& sectio
     for (const auto& item : s.body) html += item == "#table" ? s.table_html : figure(item);
   }
   html +=
-      "<h2>Files</h2>\n<p>Tables as JSON, CSV and Markdown: saliency, pca, hidden_pca, clusters. Each "
+      "<h2>Files</h2>\n<p>Tables as JSON, CSV and Markdown: saliency, pca, hidden_pca, probes, clusters, "
+      "checks_randomisation, checks_deletion, checks_agreement. Each "
       "figure's "
       "data (.dat) and gnuplot script (.gp) are beside its PNG.</p>\n</body></html>\n";
   return html;

@@ -12,8 +12,18 @@ Standard library only.
 """
 import csv
 import json
+import random
 import statistics
 import sys
+
+
+def bootstrap_difference(a, b, resamples=10000, seed=12345):
+    """95% percentile bootstrap interval of mean(a) - mean(b), each resampled
+    with replacement within itself (seeds of different agents are not paired)."""
+    rng = random.Random(seed)
+    diffs = sorted(statistics.fmean(rng.choices(a, k=len(a))) - statistics.fmean(rng.choices(b, k=len(b)))
+                   for _ in range(resamples))
+    return diffs[int(0.025 * resamples)], diffs[int(0.975 * resamples) - 1]
 
 
 def slim(path):
@@ -84,8 +94,15 @@ def table5(out):
 
 
 def switching(out, tasks):
-    header = ["task", "variant", "mean reward (mean of seed means)", "95% CI across seeds", "per seed",
-              "switches per 100 episodes", "training time (s, one core)"]
+    header = ["task", "variant", "mean reward, regime 0 (mean of seed means)", "95% CI across seeds", "per seed",
+              "mean reward, last regime (per seed)", "switches per 100 episodes", "training time (s, one core)"]
+    final = {}
+    for task in tasks:
+        try:
+            with open(f"{out}/{task}/final_regime.json") as f:
+                final[task] = json.load(f)
+        except FileNotFoundError:
+            final[task] = {}
     results = {task: slim(f"{out}/{task}/results.json") for task in tasks}
     shifts = sorted({sh["regime"] for task in tasks for c in results[task]["configs"].values()
                      for s in c["per_seed"] for sh in s["regime_shifts"]})
@@ -100,7 +117,11 @@ def switching(out, tasks):
             ci = c.get("mean_of_seed_means_ci95")
             row = [task, name, fmt(statistics.fmean(means)),
                    f"[{fmt(ci[0])}, {fmt(ci[1])}]" if ci else "n/a (< 3 seeds)",
-                   ", ".join(fmt(m, 3) for m in means), fmt(c["switches_per_100_episodes"]),
+                   ", ".join(fmt(m, 3) for m in means)]
+            last = [final[task].get(f"{name}-seed{k}") for k in range(len(means))]
+            row.append(f"{fmt(statistics.fmean(last))} ({', '.join(fmt(m, 3) for m in last)})"
+                       if all(v is not None for v in last) else "n/a")
+            row += [fmt(c["switches_per_100_episodes"]),
                    fmt(c["training_time_s"], 3)]
             for k in shifts:
                 got = [sh for s in c["per_seed"] for sh in s["regime_shifts"] if sh["regime"] == k]
@@ -163,6 +184,22 @@ def main():
         lines.append(f"| {r['env']} | {r['env_steps']} | {r['agent']} | {fmt(r['mean_of_seed_means'])} | {ci} | "
                      f"{', '.join(fmt(m, 3) for m in r['seed_means'])} | {solved} | "
                      f"{fmt(r['training_time_s'], 3)} | {fmt(r['env_steps_per_s'], 3)} |")
+    # Does recurrence beat frame stacking? Each recurrent agent against framestack, per task.
+    lines += ["", "| task (velocities masked) | agent | minus framestack (mean of seed means) | 95% bootstrap CI "
+              "across seeds | reading |", "| --- | --- | --- | --- | --- |"]
+    for task in tasks:
+        by = {r["agent"]: r for r in rows if r["task"] == task}
+        if "framestack" not in by:
+            continue
+        for agent in ("model1", "model3", "model4"):
+            if agent not in by:
+                continue
+            a, b = by[agent]["seed_means"], by["framestack"]["seed_means"]
+            lo, hi = bootstrap_difference(a, b)
+            reading = ("recurrence better" if lo > 0 else "frame stacking better" if hi < 0
+                       else "no clear difference (the interval contains 0)")
+            lines.append(f"| {by[agent]['env']} | {agent} | {fmt(statistics.fmean(a) - statistics.fmean(b))} | "
+                         f"[{fmt(lo)}, {fmt(hi)}] | {reading} |")
     with open(f"{out}/table.md", "w") as f:
         f.write("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -9,8 +9,11 @@
 # three switching variants: threshold 0, 20 comparison episodes, comparing
 # every 5 episodes. Equal env-step budget, SEEDS seeds, greedy evaluation
 # over EVAL unseen episodes. Mode comparisons play the regime in force
-# (envs::Env::settings_in_force); the final evaluation plays the schedule
-# from its start (episode 0 of a fresh environment: regime 0).
+# (envs::Env::settings_in_force). exac compare's evaluation plays fresh
+# environments, which start in regime 0 (the original dynamics: what the
+# agent kept); each run is also evaluated on the same episodes in the last
+# regime (eval_final_regime.json beside its eval.json), which is what the
+# agent should have adapted to.
 #
 # Writes docs/studies/switching/: table.md and table.csv (headline),
 # configs/ (the variants, generated from models/configs/model4.toml), and per
@@ -26,6 +29,7 @@ tasks=${TASKS:-plain masked}
 out=docs/studies/switching
 work=runs/studies/switching
 regimes="25:masspole=0.3;25:length=1;50:length=0.25;50:force_mag=7"
+final="0:masspole=0.3;0:length=0.25;0:force_mag=7"  # the last regime, from a fresh environment's first episode
 mkdir -p "$out/configs" "$work"
 # name: sed expressions applied to model4.toml
 variant() {
@@ -53,8 +57,18 @@ for task in $tasks; do
   echo "== $task: ${#configs[@]} model4 variants x $seeds seeds x $steps env steps, regimes $regimes"
   ./build/exac compare --configs "${configs[@]}" --env ChallengingCartPole-v1 "${extra[@]}" --seeds "$seeds" \
     --train-steps "$steps" --eval-episodes "$eval" --jobs 2 --out "$work/$task" >"$work/$task.log"
+  for run in "$work/$task"/runs/*/; do
+    [ -f "$run/eval_final_regime.json" ] && continue
+    ./build/exac evaluate --checkpoint "$run/latest.pt" --episodes "$eval" --env.regimes "$final" --json \
+      >"$run/eval_final_regime.json.part" && mv "$run/eval_final_regime.json.part" "$run/eval_final_regime.json"
+  done
+  /usr/bin/python3 -c '
+import json, pathlib, sys
+work = pathlib.Path(sys.argv[1])
+json.dump({r.name: json.load(open(r / "eval_final_regime.json"))["mean_reward"] for r in sorted((work / "runs").iterdir()) if r.is_dir()},
+          open(work / "final_regime.json", "w"), indent=1)' "$work/$task"
   mkdir -p "$out/$task"
-  (cd "$work/$task" && cp table.md table.csv results.json ./*.dat ./*.gp "../../../../$out/$task/" &&
+  (cd "$work/$task" && cp table.md table.csv results.json final_regime.json ./*.dat ./*.gp "../../../../$out/$task/" &&
     { cp ./*.png "../../../../$out/$task/" 2>/dev/null || true; })
 done
 /usr/bin/python3 tools/studies/summarize.py switching "$out" $tasks
