@@ -134,6 +134,28 @@ def switching(out, tasks):
                 row.append(f"{fmt(statistics.fmean(rec)) if rec else 'never'} ({len(rec)} of {len(got)} recovered)")
             lines.append("| " + " | ".join(row) + " |")
             table.append(row)
+    # Each variant against model4 fixed in bi (the paper's starting mode, never switching), per task.
+    lines += ["", "| task | variant | minus fixed-bi, regime 0 (mean of seed means) | 95% bootstrap CI across seeds | "
+              "minus fixed-bi, last regime | 95% bootstrap CI |", "| --- | --- | --- | --- | --- | --- |"]
+    for task in tasks:
+        configs = results[task]["configs"]
+        if "fixed-bi" not in configs:
+            continue
+        base = [s["mean"] for s in configs["fixed-bi"]["per_seed"]]
+        base_last = [final[task].get(f"fixed-bi-seed{k}") for k in range(len(base))]
+        for name, c in configs.items():
+            if name == "fixed-bi":
+                continue
+            means = [s["mean"] for s in c["per_seed"]]
+            lo, hi = bootstrap_difference(means, base)
+            last = [final[task].get(f"{name}-seed{k}") for k in range(len(means))]
+            if all(v is not None for v in last + base_last):
+                llo, lhi = bootstrap_difference(last, base_last)
+                last_cells = [fmt(statistics.fmean(last) - statistics.fmean(base_last)), f"[{fmt(llo)}, {fmt(lhi)}]"]
+            else:
+                last_cells = ["n/a", "n/a"]
+            lines.append(f"| {task} | {name} | {fmt(statistics.fmean(means) - statistics.fmean(base))} | "
+                         f"[{fmt(lo)}, {fmt(hi)}] | " + " | ".join(last_cells) + " |")
     with open(f"{out}/table.csv", "w", newline="") as f:
         csv.writer(f).writerows(table)
     with open(f"{out}/table.md", "w") as f:
