@@ -59,6 +59,12 @@ std::pair<int64_t, int64_t> first_episode(const Recording& r) {
   return {0, end};
 }
 
+double window_sum(const std::vector<float>& map, const Recording& r, int64_t i, int64_t j) {
+  double sum = 0;
+  for (int64_t k = 0; k < r.window; ++k) sum += std::abs(map[(i * r.window + k) * r.features + j]);
+  return sum;
+}
+
 std::string Table::csv() const {
   auto line = [](const std::vector<std::string>& r) {
     std::string s;
@@ -154,11 +160,7 @@ std::string steps_csv(const Recording& r) {
     }
     for (const auto& [name, v] : sal) {
       if (v->empty()) continue;
-      for (int64_t j = 0; j < f; ++j) {
-        double sum = 0;  // over the window steps
-        for (int64_t k = 0; k < t; ++k) sum += std::abs((*v)[(i * t + k) * f + j]);
-        s += fmt::format(",{:.5g}", sum);
-      }
+      for (int64_t j = 0; j < f; ++j) s += fmt::format(",{:.5g}", window_sum(*v, r, i, j));
     }
     for (const auto& [path, hs] : r.hidden) {
       const int64_t w = r.hidden_size.at(path);

@@ -23,6 +23,8 @@ std::string argmax_name(const std::vector<std::string>& names, const std::vector
 double correlation(const Eigen::VectorXd& a, const Eigen::VectorXd& b);  // Pearson's r (0 for a constant)
 Matrix matrix(const std::vector<float>& v, int64_t rows, int64_t cols);  // row-major floats -> Matrix
 std::pair<int64_t, int64_t> first_episode(const Recording& r);           // rows [begin, end) of episode 0
+// |map| of variable j summed over the window at recorded step i (map: [N, T, F]).
+double window_sum(const std::vector<float>& map, const Recording& r, int64_t i, int64_t j);
 
 // A table written as CSV, Markdown and HTML.
 struct Table {

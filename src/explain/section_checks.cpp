@@ -27,9 +27,8 @@ std::string cell(const RankAgreement& g, size_t samples) {
 
 // Per step, |map| summed over the window for variable j: [N].
 std::vector<double> per_variable(const std::vector<float>& map, const Recording& r, int64_t j) {
-  std::vector<double> out(r.steps, 0.0);
-  for (int64_t i = 0; i < r.steps; ++i)
-    for (int64_t t = 0; t < r.window; ++t) out[i] += std::abs(map[(i * r.window + t) * r.features + j]);
+  std::vector<double> out(r.steps);
+  for (int64_t i = 0; i < r.steps; ++i) out[i] = window_sum(map, r, i, j);
   return out;
 }
 
