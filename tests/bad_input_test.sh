@@ -86,6 +86,7 @@ cases=$(cat <<'TABLE'
 2 | trained on CartPole-v1;other dynamics | evaluate --checkpoint run/latest.pt --env Acrobot-v1
 2 | gives 2 observations;expects 4 | evaluate --checkpoint run/latest.pt --env.mask_velocity true
 2 | excludes | evaluate --model run.ts.pt --checkpoint run/latest.pt
+2 | --values needs --checkpoint | evaluate --model run.ts.pt --values
 1 | not a valid TorchScript export;no zip directory | evaluate --model ok.toml
 2 | --seed | evaluate --checkpoint run/latest.pt --seed 99999999999999999999
 2 | action 2 is '5';[0, 1] | rollout --env CartPole-v1 --actions 0,5

@@ -88,6 +88,13 @@ assert d['episodes']==5 and len(d['rewards'])==5 and d['env']=='ChallengingCartP
 check "evaluate is deterministic" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 5 --json | cmp -s - eval.json"
 check "evaluate on another env" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 3 --env CartPole-v1 | grep -q '^CartPole-v1 over 3 episodes'"
 expect_error 2 "gives 2 observations" -- "$EXAC" evaluate --checkpoint run1/latest.pt --env.mask_velocity true
+"$EXAC" evaluate --checkpoint run1/latest.pt --episodes 5 --values --json >eval_values.json
+check "evaluate --values fits the critic over every step" /usr/bin/python3 -c "
+import json; d=json.load(open('eval_values.json')); v=d['value']; e=json.load(open('eval.json'))
+assert d['rewards']==e['rewards'], 'values changed the episodes'
+assert v['steps']==sum(d['rewards']) and v['gamma']==0.99 and v['value_scale']==1, v
+assert set(['mean_value','mean_return','explained_variance','correlation','mean_abs_error']) <= set(v)"
+check "evaluate --values says it in text" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 3 --values | grep -q '^critic over [0-9]* steps: '"
 
 # --- shipped weights load and still solve the task ------------------------------------------------
 for w in model4-challenging baseline-challenging; do

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <stdexcept>
 
 #include "src/rl/returns.hpp"
 
@@ -61,6 +62,43 @@ TEST(Returns, GaeIsTimeMajorAcrossEnvs) {
   gae(2, 2, 1.0, 1.0, r, v, nv, none, none, adv, ret);
   EXPECT_FLOAT_EQ(adv[0], 2.0f);   // env 0, t 0: 1 + 1
   EXPECT_FLOAT_EQ(adv[1], 20.0f);  // env 1, t 0: 10 + 10
+}
+
+TEST(Returns, ValueFitAgainstAWorkedExample) {
+  // Episode A terminates after rewards 1, 1: returns 1.5, 1 (gamma 0.5).
+  // Episode B is truncated after reward 2 with V(final) = 2: return 2 + 0.5 * 2 = 3.
+  ValueTrace a{{1.5f, 1.0f}, {1, 1}, false, 0.0f};
+  ValueTrace b{{2.0f}, {2}, true, 2.0f};
+  const ValueFit exact = value_fit({a, b}, 0.5);
+  EXPECT_EQ(exact.steps, 3);
+  EXPECT_NEAR(exact.mean_return, 5.5 / 3, 1e-6);
+  EXPECT_NEAR(exact.mean_abs_error, 1.0 / 3, 1e-6);  // only B is off, by 1
+  EXPECT_NEAR(exact.explained_variance, 1.0 - (2.0 / 9) / (13.0 / 18), 1e-6);  // Var[R - V] 2/9, Var[R] 13/18
+
+  // A critic that learnt scaled returns (values halved) fits exactly once scaled back.
+  ValueTrace a2{{0.75f, 0.5f}, {1, 1}, false, 0.0f};
+  ValueTrace b2{{1.5f}, {2}, true, 1.0f};  // R = 2 + 0.5 * (2 * 1.0) = 3
+  const ValueFit scaled = value_fit({a2, b2}, 0.5, 2.0);
+  EXPECT_NEAR(scaled.explained_variance, 1.0, 1e-6);
+  EXPECT_NEAR(scaled.correlation, 1.0, 1e-6);
+  EXPECT_NEAR(scaled.mean_abs_error, 0.0, 1e-6);
+  EXPECT_NEAR(scaled.mean_value, scaled.mean_return, 1e-6);
+
+  // A constant critic explains nothing and correlates with nothing.
+  ValueTrace c{{1.0f, 1.0f}, {1, 1}, false, 0.0f};
+  const ValueFit flat = value_fit({c, ValueTrace{{1.0f}, {2}, true, 2.0f}}, 0.5);
+  EXPECT_NEAR(flat.explained_variance, 0.0, 1e-6);
+  EXPECT_EQ(flat.correlation, 0.0);
+
+  // Returns that are all the same leave nothing to explain: NaN, not a ratio of rounding noise.
+  ValueTrace same{{3.0f, 2.9f}, {1.5f, 1.5f}, true, 3.0f};  // R = 1.5 + 0.5 * 3 = 3 at both steps
+  const ValueFit constant = value_fit({same}, 0.5);
+  EXPECT_TRUE(std::isnan(constant.explained_variance));
+  EXPECT_NEAR(constant.mean_abs_error, 0.05, 1e-6);
+
+  // Values and rewards that do not pair up are a programming error.
+  EXPECT_THROW(value_fit({ValueTrace{{1.0f}, {1, 1}, false, 0.0f}}, 0.5), std::invalid_argument);
+  EXPECT_EQ(value_fit({}, 0.5).steps, 0);
 }
 
 TEST(Returns, ZScore) {

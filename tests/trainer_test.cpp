@@ -4,8 +4,11 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
+
 #include "models/actor_critic.hpp"
 #include "src/rl/evaluation.hpp"
+#include "src/rl/play.hpp"
 #include "tests/test_util.hpp"
 
 namespace exac::rl {
@@ -124,6 +127,73 @@ TEST(Evaluation, IsDeterministicAndChecksObservationSpace) {
   EXPECT_EQ(evaluate_checkpoint(dir + "/ck.pt", req).env_name, "CartPole-v1");
   req.env_overrides["mask_velocity"] = "true";
   EXPECT_THROW(evaluate_checkpoint(dir + "/ck.pt", req), io::UsageError);
+}
+
+TEST(Evaluation, ValueTracesPairEveryStepWithItsRewardAndChangeNoEpisode) {
+  // A time limit of 10 steps: episodes of an untrained model end both ways. 300 episodes are two
+  // chunks, played on two threads.
+  torch::manual_seed(5);
+  models::ModelSpec spec;
+  spec.kind = "model1";
+  spec.hidden = 8;
+  auto m = models::make_model(spec);
+  const auto env = envs::resolve_env("CartPole-v1", {{"max_episode_steps", "10"}});
+  std::vector<ValueTrace> traces;
+  const auto plain = play_episodes(*m, nullptr, env, 300, 21, false, 0, torch::kCPU, {}, 2);
+  const auto traced = play_episodes(*m, nullptr, env, 300, 21, false, 0, torch::kCPU, {}, 2, &traces);
+  EXPECT_EQ(plain, traced);
+  ASSERT_EQ(traces.size(), 300u);
+  int truncated = 0, terminated = 0;
+  for (size_t i = 0; i < traces.size(); ++i) {
+    const auto& tr = traces[i];
+    EXPECT_EQ(tr.values.size(), tr.rewards.size());
+    EXPECT_EQ(static_cast<double>(tr.rewards.size()), plain[i]);  // +1 per step
+    if (tr.truncated) {
+      EXPECT_EQ(tr.rewards.size(), 10u);
+      EXPECT_TRUE(std::isfinite(tr.bootstrap));
+      EXPECT_NE(tr.bootstrap, 0.0f);
+      ++truncated;
+    } else {
+      EXPECT_EQ(tr.bootstrap, 0.0f);
+      ++terminated;
+    }
+  }
+  EXPECT_GT(truncated, 0);
+  EXPECT_GT(terminated, 0);
+  // The first value of an episode is the model's value of its first window.
+  {
+    c10::InferenceMode guard;
+    m->eval();
+    auto e = envs::make_env(env);
+    std::vector<float> obs(4);
+    e->reset(21, obs.data());
+    const auto x = torch::zeros({1, m->window_length(), 4});
+    const auto mask = torch::zeros({1, m->window_length()});
+    x[0][m->window_length() - 1] = torch::from_blob(obs.data(), {4}).clone();
+    mask[0][m->window_length() - 1] = 1.0f;
+    EXPECT_NEAR(m->forward(x, mask).value.item<float>(), traces[0].values[0], 1e-5);
+  }
+}
+
+TEST(Evaluation, FitsTheCriticInRewardUnits) {
+  const auto dir = exac::testing::temp_dir("evaluate_values");
+  io::Config c = small("a2c");
+  c.train.normalize_rewards = true;
+  Trainer t(c);
+  t.run();
+  t.save_checkpoint(dir + "/ck.pt");
+  EvaluationRequest req;
+  req.episodes = 6;
+  EXPECT_FALSE(evaluate_checkpoint(dir + "/ck.pt", req).value.has_value());
+  req.values = true;
+  const auto r = evaluate_checkpoint(dir + "/ck.pt", req);
+  ASSERT_TRUE(r.value.has_value());
+  double steps = 0;
+  for (double x : r.rewards) steps += x;  // +1 per step
+  EXPECT_EQ(static_cast<double>(r.value->steps), steps);
+  EXPECT_EQ(r.gamma, c.train.gamma);
+  EXPECT_GT(r.value_scale, 1.0);  // returns of tens of steps, scaled to unit variance in training
+  EXPECT_TRUE(std::isfinite(r.value->mean_value));
 }
 
 TEST(Models, BaselineForwardShapesAndUnknownKind) {

@@ -3,11 +3,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+#include <string>
+
 #include "src/deploy/deploy.hpp"
 #include "src/io/config.hpp"
 #include "src/rl/evaluation.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
+#include "tools/stats_output.hpp"
 
 namespace exac::tools {
 
@@ -30,6 +34,9 @@ Command add_evaluate(CLI::App& app) {
                   "checkpoint's own)");
   add_seed_option(*cmd, o->request.seed, "episode i is seeded seed + i");
   cmd->add_flag("--sample", o->request.sample, "sample actions from the policy instead of the greedy argmax");
+  cmd->add_flag("--values", o->request.values,
+                "also report how well the critic's values track the discounted returns of these episodes "
+                "(explained variance; --checkpoint only)");
   cmd->add_flag("--json", o->json, "print one JSON object");
   add_env_option_flags(*cmd, o->request.env_overrides);
   cmd->footer("Environment options apply on top of the checkpoint's environment (or of --env's defaults).");
@@ -37,6 +44,8 @@ Command add_evaluate(CLI::App& app) {
   auto run = [o]() -> int {
     if (o->checkpoint.empty() && o->model.empty())
       throw io::UsageError("evaluate needs --checkpoint FILE or --model FILE");
+    if (o->request.values && !o->model.empty())
+      throw io::UsageError("--values needs --checkpoint: an export does not keep the reward scale its critic learnt in");
     ProgressLine line("evaluating");
     o->request.progress = [&line](int64_t done, int64_t total) { line.update(done, total); };
     const rl::EvaluationResult r = o->model.empty() ? rl::evaluate_checkpoint(o->checkpoint, o->request)
@@ -56,10 +65,34 @@ Command add_evaluate(CLI::App& app) {
           {"greedy", !o->request.sample},
           {"seed", o->request.seed},
           {o->model.empty() ? "checkpoint" : "model", o->model.empty() ? o->checkpoint : o->model}};
+      if (r.value) {
+        const auto& v = *r.value;
+        j["value"] = {{"steps", v.steps},
+                      {"gamma", r.gamma},
+                      {"value_scale", r.value_scale},
+                      {"mean_value", v.mean_value},
+                      {"mean_return", v.mean_return},
+                      {"std_value", v.std_value},
+                      {"std_return", v.std_return},
+                      {"explained_variance", json_number(v.explained_variance)},
+                      {"correlation", json_number(v.correlation)},
+                      {"mean_abs_error", v.mean_abs_error}};
+      }
       fmt::print("{}\n", j.dump());
     } else {
       fmt::print("{} over {} episodes ({}): mean reward {:.2f} +- {:.2f} (min {:.0f}, max {:.0f})\n",
                  r.env_name, x.size(), o->request.sample ? "sampled" : "greedy", mean, sd, lo, hi);
+      if (r.value) {
+        const auto& v = *r.value;
+        const std::string fit = std::isfinite(v.explained_variance)
+                                    ? fmt::format("explained variance {:.3f}, correlation {:.3f}",
+                                                  v.explained_variance, v.correlation)
+                                    : std::string("explained variance n/a (every return is the same)");
+        fmt::print(
+            "critic over {} steps: {}; value {:.2f} +- {:.2f} against discounted return {:.2f} +- {:.2f} "
+            "(gamma {}), mean |error| {:.2f}\n",
+            v.steps, fit, v.mean_value, v.std_value, v.mean_return, v.std_return, r.gamma, v.mean_abs_error);
+      }
     }
     return 0;
   };

@@ -124,14 +124,18 @@ rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::Ev
   at::set_num_threads(1);
   torch::NoGradGuard no_grad;
   auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m) {
-    return e.module.forward({x, m}).toTuple()->elements()[0].toTensor();
+    const auto out = e.module.forward({x, m}).toTuple();
+    return rl::PolicyStep{out->elements()[0].toTensor(), out->elements()[1].toTensor()};
   };
   const auto rewards =
       rl::play_episodes(policy, e.window_length, e.num_actions, nullptr, env, request.episodes, request.seed,
                         request.sample, request.seed ^ rl::kSamplingStream, torch::Device(torch::kCPU),
                         rl::progress_observer(request), rl::kEvaluationThreads);
   if (request.progress) request.progress(request.episodes, request.episodes);
-  return {env.name, rewards};
+  rl::EvaluationResult result;
+  result.env_name = env.name;
+  result.rewards = rewards;
+  return result;
 }
 
 namespace {

@@ -172,7 +172,7 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   models::PolicyOutput last;
   auto policy = [&](const torch::Tensor& x, const torch::Tensor& m) {
     last = model.forward(x, m);
-    return last.logits;
+    return rl::PolicyStep{last.logits, last.value};
   };
   std::vector<int64_t> length(o.episodes, 0);
   auto on_step = [&](const rl::StepView& v) {

@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <memory>
 
@@ -65,12 +66,25 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
                                                 ck.model->spec().num_actions);
   at::set_num_threads(1);
   const torch::Device device(torch::kCPU);
-  const auto rewards =
-      play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env, request.episodes,
-                    request.seed, request.sample, request.seed ^ kSamplingStream, device, progress_observer(request),
-                    kEvaluationThreads);
+  std::vector<ValueTrace> traces;
+  EvaluationResult result;
+  result.env_name = env.name;
+  result.rewards = play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env, request.episodes,
+                                 request.seed, request.sample, request.seed ^ kSamplingStream, device,
+                                 progress_observer(request), kEvaluationThreads, request.values ? &traces : nullptr);
   if (request.progress) request.progress(request.episodes, request.episodes);
-  return {env.name, rewards};
+  if (request.values) {
+    result.gamma = ck.config.train.gamma;
+    // A run with train.normalize_rewards learnt returns of rewards scaled by
+    // 1 / sqrt(var(G) + 1e-8) (src/rl/rollout.hpp); its values are mapped back.
+    const auto& h = ck.header;
+    if (h.contains("reward_scaling")) {
+      const auto stats = normalizer_from_json(h.at("reward_scaling").at("return_stats"));
+      result.value_scale = std::sqrt(stats.var()[0] + 1e-8);
+    }
+    result.value = value_fit(traces, result.gamma, result.value_scale);
+  }
+  return result;
 }
 
 }  // namespace exac::rl

@@ -4,10 +4,12 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "envs/registry.hpp"
+#include "src/rl/returns.hpp"
 #include "src/rl/seeds.hpp"
 
 namespace exac::rl {
@@ -18,6 +20,7 @@ struct EvaluationRequest {
   int64_t episodes = 100;
   uint64_t seed = kEvaluateSeed;  // episode i is seeded seed + i
   bool sample = false;            // sample actions instead of the greedy argmax
+  bool values = false;            // also fit the critic's values to the returns (checkpoints only)
   // Called as episodes finish (often: throttle it): finished so far, of episodes.
   std::function<void(int64_t finished, int64_t episodes)> progress;
 };
@@ -33,6 +36,11 @@ std::function<void(const StepView&)> progress_observer(const EvaluationRequest& 
 struct EvaluationResult {
   std::string env_name;
   std::vector<double> rewards;
+  // With request.values: the critic against the discounted returns of the
+  // played episodes, in reward units (gamma of the checkpoint's config;
+  // value_scale undoes train.normalize_rewards' scaling, 1 without it).
+  std::optional<ValueFit> value;
+  double gamma = 0.0, value_scale = 1.0;
 };
 
 // Throws std::runtime_error for a bad checkpoint, io::UsageError for a bad request.

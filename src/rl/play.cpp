@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <mutex>
+#include <stdexcept>
 
 #include "src/common/parallel.hpp"
 
@@ -30,25 +31,28 @@ void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
                                   uint64_t sample_seed, const torch::Device& device, const StepFn& on_step,
-                                  int64_t threads) {
+                                  int64_t threads, std::vector<ValueTrace>* traces) {
   const bool was_training = model.is_training();
   model.eval();
   c10::InferenceMode inference;
   auto policy = [&model](const torch::Tensor& x, const torch::Tensor& m) {
-    return model.forward(x, m).logits;
+    auto out = model.forward(x, m);
+    return PolicyStep{out.logits, out.value};
   };
   auto rewards = play_episodes(policy, model.window_length(), model.spec().num_actions, normalizer, env,
-                               episodes, seed, sample, sample_seed, device, on_step, threads);
+                               episodes, seed, sample, sample_seed, device, on_step, threads, traces);
   if (was_training) model.train();
   return rewards;
 }
 
-std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length, int64_t num_actions,
+std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
                                   int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
-                                  const torch::Device& device, const StepFn& on_step, int64_t threads) {
+                                  const torch::Device& device, const StepFn& on_step, int64_t threads,
+                                  std::vector<ValueTrace>* traces) {
   constexpr int64_t kChunk = 256;
   std::vector<double> rewards(episodes, 0.0);
+  if (traces != nullptr) traces->assign(episodes, ValueTrace{});
   envs::Rng rng(sample_seed);
   const int t = static_cast<int>(window_length);
   const int f = envs::observation_size(env);
@@ -59,6 +63,8 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
     pool.reserve(b);
     std::vector<float> raw(static_cast<size_t>(b) * f), obs(raw.size());
     std::vector<uint8_t> done(b, 0);
+    std::vector<uint8_t> wants_bootstrap(b, 0);  // truncated last step: V of its final window is next
+    int pending = 0;
     for (int i = 0; i < b; ++i) {
       pool.push_back(envs::make_env(env));
       pool.back()->reset(seed + static_cast<uint64_t>(first + i), raw.data() + static_cast<size_t>(i) * f);
@@ -66,7 +72,7 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
     ObservationWindow window(b, t, f);
     std::vector<int> actions(b, 0);
     int active = b;
-    while (active > 0) {
+    while (active > 0 || pending > 0) {
       if (normalizer != nullptr)
         normalizer->normalize(raw.data(), obs.data(), b);
       else
@@ -74,7 +80,24 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
       window.push_all(obs.data());
       const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {b, t, f}).to(device);
       const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {b, t}).to(device);
-      const torch::Tensor logits = policy(x, m);
+      const PolicyStep out = policy(x, m);
+      const torch::Tensor& logits = out.logits;
+      if (traces != nullptr) {
+        if (!out.value.defined()) throw std::logic_error("play_episodes: value traces need a policy with values");
+        const torch::Tensor v = out.value.reshape({b}).to(torch::kCPU).to(torch::kFloat).contiguous();
+        const float* value = v.data_ptr<float>();
+        for (int i = 0; i < b; ++i) {
+          ValueTrace& tr = (*traces)[first + i];
+          if (wants_bootstrap[i]) {
+            tr.bootstrap = value[i];
+            wants_bootstrap[i] = 0;
+            --pending;
+          } else if (!done[i]) {
+            tr.values.push_back(value[i]);
+          }
+        }
+        if (active == 0) break;  // only bootstraps were left
+      }
       if (sample) {
         const torch::Tensor probs = torch::softmax(logits, -1).to(torch::kCPU).contiguous();
         sample_actions(probs.data_ptr<float>(), b, num_actions, rng, actions.data());
@@ -90,9 +113,15 @@ std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length,
         if (done[i]) continue;
         const auto r = pool[i]->step(actions[i], raw.data() + static_cast<size_t>(i) * f);
         rewards[first + i] += r.reward;
+        if (traces != nullptr) (*traces)[first + i].rewards.push_back(static_cast<float>(r.reward));
         if (r.terminated || r.truncated) {
           done[i] = 1;
           --active;
+          if (traces != nullptr && !r.terminated) {
+            (*traces)[first + i].truncated = true;
+            wants_bootstrap[i] = 1;
+            ++pending;
+          }
         }
       }
     }

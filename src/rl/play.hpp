@@ -10,11 +10,16 @@
 #include "envs/registry.hpp"
 #include "envs/vector_env.hpp"
 #include "models/actor_critic.hpp"
+#include "src/rl/returns.hpp"
 
 namespace exac::rl {
 
-// Any policy: window [B, T, F], mask [B, T] -> logits [B, A].
-using LogitsFn = std::function<torch::Tensor(const torch::Tensor& window, const torch::Tensor& mask)>;
+// Any policy: window [B, T, F], mask [B, T] -> logits [B, A] and the
+// critic's value [B] (an undefined tensor where there is none to report).
+struct PolicyStep {
+  torch::Tensor logits, value;
+};
+using PolicyFn = std::function<PolicyStep(const torch::Tensor& window, const torch::Tensor& mask)>;
 
 // One step of play_episodes as an observer sees it (exac explain records it),
 // after the actions are chosen and before the environments step.
@@ -33,21 +38,25 @@ using StepFn = std::function<void(const StepView&)>;
 // Episode i is seeded seed + i; normalizer (may be null) is applied frozen;
 // the policy sees windows of window_length observations. on_step (may be
 // empty) sees every step. Returns the reward of each episode, in order.
+// With traces (may be null; the policy must then give values), traces[i]
+// gets episode i's values and rewards, and the value of its final window
+// where the time limit ended it (one more forward, never an env step).
 // Episodes are played in chunks of 256 at once; greedy chunks run on up to
 // `threads` threads (policy must then be safe to call concurrently; on_step
 // is called from one thread at a time, each chunk with its first_episode),
 // with the same results as on one.
-std::vector<double> play_episodes(const LogitsFn& policy, int64_t window_length, int64_t num_actions,
+std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
                                   int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
-                                  const torch::Device& device, const StepFn& on_step = {}, int64_t threads = 1);
+                                  const torch::Device& device, const StepFn& on_step = {}, int64_t threads = 1,
+                                  std::vector<ValueTrace>* traces = nullptr);
 
 // The same with a model, in eval mode and InferenceMode. Safe to call from
 // several threads on distinct models.
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
                                   uint64_t sample_seed, const torch::Device& device, const StepFn& on_step = {},
-                                  int64_t threads = 1);
+                                  int64_t threads = 1, std::vector<ValueTrace>* traces = nullptr);
 
 // Samples one action per row of probs [B, A] (CPU, contiguous float) with u ~ U[0,1).
 void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out);

@@ -1,6 +1,10 @@
 #include "src/rl/returns.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "src/rl/rollout.hpp"
 
@@ -14,6 +18,48 @@ std::vector<float> discounted_returns(const std::vector<float>& rewards, double 
     out[k] = static_cast<float>(running);
   }
   return out;
+}
+
+ValueFit value_fit(const std::vector<ValueTrace>& traces, double gamma, double value_scale) {
+  std::vector<float> returns, values;
+  for (const auto& tr : traces) {
+    const double boot = tr.truncated ? value_scale * tr.bootstrap : 0.0;
+    const auto r = discounted_returns(tr.rewards, gamma, boot);
+    returns.insert(returns.end(), r.begin(), r.end());
+    for (float v : tr.values) values.push_back(static_cast<float>(value_scale * v));
+  }
+  if (returns.size() != values.size())
+    throw std::invalid_argument("value_fit: a trace has " + std::to_string(values.size()) + " values for " +
+                                std::to_string(returns.size()) + " rewards");
+  ValueFit f;
+  f.steps = static_cast<int64_t>(returns.size());
+  if (f.steps == 0) return f;
+  double sv = 0, sr = 0, abs_err = 0;
+  for (int64_t k = 0; k < f.steps; ++k) {
+    sv += values[k];
+    sr += returns[k];
+    abs_err += std::abs(static_cast<double>(returns[k]) - values[k]);
+  }
+  f.mean_value = sv / f.steps;
+  f.mean_return = sr / f.steps;
+  f.mean_abs_error = abs_err / f.steps;
+  double vv = 0, rr = 0, vr = 0;
+  for (int64_t k = 0; k < f.steps; ++k) {
+    const double dv = values[k] - f.mean_value, dr = returns[k] - f.mean_return;
+    vv += dv * dv;
+    rr += dr * dr;
+    vr += dv * dr;
+  }
+  f.std_value = std::sqrt(vv / f.steps);
+  f.std_return = std::sqrt(rr / f.steps);
+  f.correlation = vv > 0 && rr > 0 ? vr / std::sqrt(vv * rr) : 0.0;
+  // Returns equal to float rounding (a solved task's bootstrapped returns)
+  // leave nothing to explain: 1 - Var[R - V] / Var[R] would divide by noise.
+  const bool constant = f.std_return <= 1e-4 * std::max(1.0, std::abs(f.mean_return));
+  f.explained_variance = constant ? std::numeric_limits<double>::quiet_NaN()
+                                  : explained_variance(returns.data(), values.data(), f.steps);
+  if (constant) f.correlation = std::numeric_limits<double>::quiet_NaN();
+  return f;
 }
 
 void gae(int64_t steps, int64_t envs, double gamma, double lambda, const float* rewards, const float* values,

@@ -33,6 +33,31 @@ struct Rollout;
 // rollout's values (measured before the z-score).
 double compute_advantages(Rollout& rollout, double gamma, double lambda, bool normalize);
 
+// What a critic predicted along one played episode, beside what followed.
+struct ValueTrace {
+  std::vector<float> values;   // V of the window at each step
+  std::vector<float> rewards;  // the reward that step earned
+  bool truncated = false;      // ended by the time limit, not in a terminal state
+  float bootstrap = 0.0f;      // V of the final window when truncated
+};
+
+// How well the values track the discounted returns that followed them:
+// R_t = r_t + gamma R_{t+1}, from R_T = bootstrap of a truncated episode (as
+// training bootstraps it) or 0. Values are multiplied by value_scale first
+// (the critic of a run with train.normalize_rewards predicts returns of
+// scaled rewards). Over every step of every episode.
+struct ValueFit {
+  int64_t steps = 0;
+  double mean_value = 0.0, mean_return = 0.0;
+  double std_value = 0.0, std_return = 0.0;  // population
+  // 1 - Var[R - V] / Var[R] and Pearson's r; NaN when the returns are
+  // constant to float rounding (std <= 1e-4 max(1, |mean|)); r is 0 for constant values.
+  double explained_variance = 0.0;
+  double correlation = 0.0;
+  double mean_abs_error = 0.0;               // mean |R - V|
+};
+ValueFit value_fit(const std::vector<ValueTrace>& traces, double gamma, double value_scale = 1.0);
+
 // z-score in place: (x - mean) / (std + eps), population std. A single
 // element or a constant vector becomes zeros.
 void zscore(float* x, int64_t n, double eps = 1e-8);
