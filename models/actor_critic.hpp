@@ -57,6 +57,12 @@ class ActorCriticImpl : public torch::nn::Module {
   // The generator that dropout draws from (never the global one).
   virtual void set_generator(const at::Generator& /*generator*/) {}
 
+  // The action logits of forward(window, mask) alone, for callers that need
+  // no value, attention or hidden state (greedy evaluation, mode
+  // comparisons): a model may skip its critic here. Same logits, bit for bit.
+  virtual torch::Tensor forward_logits(const torch::Tensor& window, const torch::Tensor& mask) {
+    return forward(window, mask).logits;
+  }
   // Forward through the named path whatever the current mode is.
   virtual PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
                                     const std::string& mode);

@@ -284,7 +284,7 @@ torch::Tensor RecurrentActorCriticImpl::run_path_inference(const std::string& na
 }
 
 PolicyOutput RecurrentActorCriticImpl::forward_fused(const torch::Tensor& window_in, const torch::Tensor& mask_in,
-                                                     const std::string& mode) {
+                                                     const std::string& mode, bool with_critic) {
   TORCH_CHECK(mode == "dual" || paths_.count(mode) > 0, "model ", spec_.kind, " has no path '", mode, "'");
   const torch::Tensor window = window_in.contiguous();
   const torch::Tensor mask = mask_in.to(torch::kFloat).contiguous();
@@ -300,6 +300,7 @@ PolicyOutput RecurrentActorCriticImpl::forward_fused(const torch::Tensor& window
     const torch::Tensor& s = states.back();
     const Path& p = paths_.at(name);
     parts.push_back({s.data_ptr<float>(), s.size(2), p.project ? &p.project : nullptr, weight});
+    if (!with_critic) continue;
     // The newest step's state, projected (what PolicyOutput::hidden holds).
     const torch::Tensor newest = s.select(1, t - 1).contiguous();
     if (p.project) {
@@ -311,8 +312,9 @@ PolicyOutput RecurrentActorCriticImpl::forward_fused(const torch::Tensor& window
     }
   }
   auto actor = actor_->forward_inference(parts, b, t, mask.data_ptr<float>(), window.data_ptr<float>());
-  auto critic = critic_->forward_inference(parts, b, t, mask.data_ptr<float>(), window.data_ptr<float>());
   out.logits = actor.out;
+  if (!with_critic) return out;
+  auto critic = critic_->forward_inference(parts, b, t, mask.data_ptr<float>(), window.data_ptr<float>());
   out.value = critic.out.squeeze(-1);
   out.actor_attention = actor.attention;
   out.critic_attention = critic.attention;
@@ -321,6 +323,13 @@ PolicyOutput RecurrentActorCriticImpl::forward_fused(const torch::Tensor& window
 
 PolicyOutput RecurrentActorCriticImpl::forward(const torch::Tensor& window, const torch::Tensor& mask) {
   return forward_mode(window, mask, spec_.mode);
+}
+
+torch::Tensor RecurrentActorCriticImpl::forward_logits(const torch::Tensor& window, const torch::Tensor& mask) {
+  if (fused_inference(window) && window.dim() == 3 && window.size(2) == spec_.observation_size &&
+      mask.dim() == 2 && mask.size(0) == window.size(0) && mask.size(1) == window.size(1))
+    return forward_fused(window, mask, spec_.mode, /*with_critic=*/false).logits;
+  return forward(window, mask).logits;  // checks the shapes, or takes LibTorch's path
 }
 
 PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window, const torch::Tensor& mask,

@@ -86,6 +86,7 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
  public:
   explicit RecurrentActorCriticImpl(const ModelSpec& spec);
   PolicyOutput forward(const torch::Tensor& window, const torch::Tensor& mask) override;
+  torch::Tensor forward_logits(const torch::Tensor& window, const torch::Tensor& mask) override;
   PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
                             const std::string& mode) override;
   const ModelSpec& spec() const override { return spec_; }
@@ -102,7 +103,9 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   bool fused_inference(const torch::Tensor& window) const;
   // The path's states before its projection (oneDNN's GRU, then LayerNorm in place).
   torch::Tensor run_path_inference(const std::string& name, const torch::Tensor& window, const torch::Tensor& mask);
-  PolicyOutput forward_fused(const torch::Tensor& window, const torch::Tensor& mask, const std::string& mode);
+  // Without with_critic: the logits alone (no value, attention or hidden states).
+  PolicyOutput forward_fused(const torch::Tensor& window, const torch::Tensor& mask, const std::string& mode,
+                             bool with_critic = true);
   ModelSpec spec_;
   std::map<std::string, Path> paths_;
   AttentionHead actor_{nullptr}, critic_{nullptr};

@@ -167,6 +167,11 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
       EXPECT_LT(relative_error(b.critic_attention.feature, a.critic_attention.feature), 1e-5) << what;
       ASSERT_EQ(a.hidden.size(), b.hidden.size()) << what;
       for (const auto& [name, h] : a.hidden) EXPECT_LT(relative_error(b.hidden.at(name), h), 1e-5) << what << " " << name;
+      // The logits alone (greedy evaluation skips the critic) are the logits, bit for bit, on either backend.
+      fused->set_mode(mode);
+      ref->set_mode(mode);
+      EXPECT_TRUE(torch::equal(fused->forward_logits(w, mask), b.logits)) << what;
+      EXPECT_TRUE(torch::equal(ref->forward_logits(w, mask), a.logits)) << what;
     }
   }
 }

@@ -35,7 +35,9 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
   const bool was_training = model.is_training();
   model.eval();
   c10::InferenceMode inference;
-  auto policy = [&model](const torch::Tensor& x, const torch::Tensor& m) {
+  // Without traces only the actions matter: the model may skip its critic.
+  auto policy = [&model, traces](const torch::Tensor& x, const torch::Tensor& m) {
+    if (traces == nullptr) return PolicyStep{model.forward_logits(x, m), {}};
     auto out = model.forward(x, m);
     return PolicyStep{out.logits, out.value};
   };
