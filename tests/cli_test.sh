@@ -167,6 +167,9 @@ for f in steps.csv saliency.json saliency.csv saliency.md pca.json pca.csv pca.m
   check "explain wrote $f" test -s "expl/$f"
 done
 check "explain: the checks section, state columns, checks in explain.json" bash -c "grep -q 'Can these explanations be trusted?' expl/report.html && head -1 expl/steps.csv | grep -q ',state_pole_angular_velocity,' && grep -q '\"checks\"' expl/explain.json && grep -q 'Model randomisation:' expl.out"
+check "explain: values in reward units, as evaluate --values gives them" /usr/bin/python3 -c "
+import csv, json; d=json.load(open('expl/explain.json')); assert d['value_scale'] > 1, d['value_scale']
+v=[float(r['value']) for r in csv.DictReader(open('expl/steps.csv'))]; assert 50 < sum(v)/len(v) < 150, sum(v)/len(v)"
 "$EXAC" explain --checkpoint "$SRC/weights/baseline-challenging.pt" --episodes 1 --no-checks --out expl_nochecks >/dev/null 2>&1
 check "explain --no-checks" bash -c "test -s expl_nochecks/report.html && test ! -e expl_nochecks/checks_deletion.md && ! grep -q 'Can these explanations' expl_nochecks/report.html"
 expect_error 2 "--check-samples must be in" -- "$EXAC" explain --checkpoint run1/latest.pt --check-samples 0 --out expl_bad
@@ -311,6 +314,16 @@ check "resume exit 0" test $? -eq 0
 check "resume equals uninterrupted" test "$(json part/summary.json "d['parameters_crc32']")" = "$(json whole/summary.json "d['parameters_crc32']")"
 check "resumed metrics equal" bash -c "diff <(cut -d, -f1-4 part/metrics.csv) <(cut -d, -f1-4 whole/metrics.csv) >/dev/null"
 expect_error 2 "only --episodes" -- "$EXAC" train --resume part --train.lr 0.1
+# A run with a regime schedule from before metrics.csv had a regime column
+# (simulated: the column cut off) keeps one header for every row when resumed.
+"$EXAC" train "${common[@]}" --env.regimes "10:length=0.8" --episodes 20 --out oldreg >/dev/null 2>&1
+cut -d, -f1-5 oldreg/metrics.csv >oldreg/m.csv && mv oldreg/m.csv oldreg/metrics.csv
+"$EXAC" train --resume oldreg --episodes 40 >/dev/null 2>&1
+check "a resumed run keeps the columns of its metrics.csv" /usr/bin/python3 -c "
+import csv; rows=list(csv.reader(open('oldreg/metrics.csv')))
+assert rows[0][-1]=='wall_s' and len(rows) > 30 and all(len(r)==len(rows[0]) for r in rows), rows[0]"
+"$EXAC" train "${common[@]}" --env.regimes "10:length=0.8" --episodes 12 --out newreg >/dev/null 2>&1
+check "a fresh run with regimes has the regime column" bash -c "head -1 newreg/metrics.csv | grep -q ',regime\$'"
 
 # --- SIGTERM writes a checkpoint and exits; the run resumes -------------------------------------
 "$EXAC" train "${common[@]}" --episodes 100000000 --train.eval_every 0 --out sig >sig.out 2>sig.err &

@@ -217,6 +217,12 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   if (o.progress) o.progress(o.episodes, o.episodes);
   sort_by_episode(r);
   if (o.gradients || o.integrated) compute_saliency(model, o, r);
+  // Values in reward units, as exac evaluate --values reports them (the
+  // checks below compare ranks, which a positive scale leaves alone).
+  r.value_scale = rl::critic_value_scale(ck.header);
+  if (r.value_scale != 1.0)
+    for (auto* v : {&r.value, &r.grad_value, &r.ig_value})
+      for (float& x : *v) x = static_cast<float>(x * r.value_scale);
   if (o.checks && (o.gradients || o.integrated)) r.checks = sanity_checks(model, ck.env.normalize, o, r);
   return r;
 }

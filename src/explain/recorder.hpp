@@ -75,7 +75,8 @@ struct Recording {
   std::vector<float> windows, masks;   // [N, T, F], [N, T]: the model's input
   std::vector<int> action;             // [N] greedy
   std::vector<float> probs;            // [N, A]
-  std::vector<float> value;            // [N]
+  std::vector<float> value;            // [N], in reward units (the critic's output x value_scale)
+  double value_scale = 1.0;            // rl::critic_value_scale: 1 unless trained with reward scaling
   // Attention (empty for the baseline): temporal [N, T] over window positions
   // (0 oldest, T-1 newest), feature [N, F].
   std::vector<float> actor_temporal, actor_feature, critic_temporal, critic_feature;
@@ -85,7 +86,8 @@ struct Recording {
   // Saliency over the window [N, T, F] with respect to the normalised input,
   // for the chosen action's log-probability ("policy") and the value ("value").
   // grad_*: |d target / d input|. ig_*: integrated gradients (signed; they sum
-  // to target(input) - target(zero window)). Empty when not computed.
+  // to target(input) - target(zero window)). Empty when not computed. The
+  // value's maps are in reward units too.
   std::vector<float> grad_policy, grad_value, ig_policy, ig_value;
   SanityChecks checks;  // empty unless RecordOptions::checks
 };

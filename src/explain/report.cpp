@@ -165,6 +165,7 @@ ExplainResult write_report(const std::string& checkpoint, const ExplainOptions& 
                         {"env", r.env_name},
                         {"episodes", rw.size()},
                         {"steps", r.steps},
+                        {"value_scale", r.value_scale},
                         {"mean_reward", std::accumulate(rw.begin(), rw.end(), 0.0) / rw.size()},
                         {"episode_seed", o.record.seed},
                         {"seconds", result.seconds},

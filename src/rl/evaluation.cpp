@@ -60,6 +60,12 @@ std::function<void(const StepView&)> progress_observer(const EvaluationRequest& 
   };
 }
 
+double critic_value_scale(const nlohmann::json& header) {
+  if (!header.contains("reward_scaling")) return 1.0;
+  const auto stats = normalizer_from_json(header.at("reward_scaling").at("return_stats"));
+  return std::sqrt(stats.var().at(0) + 1e-8);
+}
+
 EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const EvaluationRequest& request) {
   LoadedCheckpoint ck = load_checkpoint(checkpoint_path);
   const envs::EnvSettings env = evaluation_env(ck.env, request, ck.model->spec().observation_size,
@@ -75,13 +81,7 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
   if (request.progress) request.progress(request.episodes, request.episodes);
   if (request.values) {
     result.gamma = ck.config.train.gamma;
-    // A run with train.normalize_rewards learnt returns of rewards scaled by
-    // 1 / sqrt(var(G) + 1e-8) (src/rl/rollout.hpp); its values are mapped back.
-    const auto& h = ck.header;
-    if (h.contains("reward_scaling")) {
-      const auto stats = normalizer_from_json(h.at("reward_scaling").at("return_stats"));
-      result.value_scale = std::sqrt(stats.var()[0] + 1e-8);
-    }
+    result.value_scale = critic_value_scale(ck.header);
     result.value = value_fit(traces, result.gamma, result.value_scale);
   }
   return result;

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "envs/registry.hpp"
 #include "src/rl/returns.hpp"
 #include "src/rl/seeds.hpp"
@@ -42,6 +44,12 @@ struct EvaluationResult {
   std::optional<ValueFit> value;
   double gamma = 0.0, value_scale = 1.0;
 };
+
+// What the critic's output is multiplied by to be in reward units, from a
+// checkpoint's header: a run with train.normalize_rewards learnt returns of
+// rewards scaled by 1 / sqrt(var(G) + 1e-8) (src/rl/rollout.hpp), so
+// sqrt(var(G) + 1e-8) of its return statistics; 1 without reward scaling.
+double critic_value_scale(const nlohmann::json& header);
 
 // Throws std::runtime_error for a bad checkpoint, io::UsageError for a bad request.
 EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const EvaluationRequest& request);

@@ -75,6 +75,15 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   const auto env = trainer.config().env.resolve();
   const auto regimes = env.options.find("regimes");
   with_regime_ = regimes != env.options.end() && !regimes->second.empty();
+  // A run begun before metrics.csv had a regime column keeps its own columns
+  // when resumed (one header for every row).
+  if (with_regime_ && resuming && fs::exists(path("metrics.csv"))) {
+    std::istringstream in(io::read_file(path("metrics.csv")));
+    std::string header;
+    std::getline(in, header);
+    const std::string suffix = ",regime";
+    with_regime_ = header.size() >= suffix.size() && header.compare(header.size() - suffix.size(), suffix.size(), suffix) == 0;
+  }
   const std::string metrics_header =
       std::string(kMetricsHeader) + (with_mode_ ? ",mode" : "") + (with_regime_ ? ",regime" : "");
   cut_csv(path("metrics.csv"), metrics_header.c_str(), resuming ? p.episodes : 0);
