@@ -33,19 +33,24 @@ TABLE = os.path.join(ROOT, "tests", "crc_table.tsv")
 
 # name -> arguments. Training rows: every model and algorithm, model4's
 # switching with two update threads, and AMP. Short, but long enough to
-# cross periodic evaluations, mode comparisons and several updates.
+# cross periodic evaluations, mode comparisons and several updates. model4's
+# rows keep the config they were recorded with (no reward scaling, model4's
+# default since #13) so that they still prove the same thing.
 TRAIN = {
     "baseline-episodic": "--config models/configs/baseline.toml --train.algorithm episodic --episodes 40 "
                          "--train.eval_every 20",
     "baseline-a2c": "--config models/configs/baseline.toml --episodes 150 --train.eval_every 50",
     "model1-ppo": "--config models/configs/model1.toml --episodes 150 --train.n_steps 32 --train.eval_every 50",
     "model3-ppo": "--config models/configs/model3.toml --episodes 150 --train.n_steps 32 --train.eval_every 50",
-    "model4-ppo-switching": "--config models/configs/model4.toml --episodes 150 --train.n_steps 32 "
+    "model4-ppo-switching": "--config models/configs/model4.toml --train.normalize_rewards false "
+                            "--episodes 150 --train.n_steps 32 "
                             "--train.switch_every 20 --train.switch_episodes 3 --train.update_threads 2 "
                             "--train.eval_every 50",
-    "model4-ppo-dual": "--config models/configs/model4.toml --episodes 100 --train.n_steps 32 --model.mode dual "
+    "model4-ppo-dual": "--config models/configs/model4.toml --train.normalize_rewards false "
+                       "--episodes 100 --train.n_steps 32 --model.mode dual "
                        "--train.update_threads 1 --train.clip_value true",
-    "model4-amp": "--config models/configs/model4.toml --episodes 100 --train.n_steps 32 --amp "
+    "model4-amp": "--config models/configs/model4.toml --train.normalize_rewards false "
+                  "--episodes 100 --train.n_steps 32 --amp "
                   "--train.switch_every 20 --train.switch_episodes 3",
 }
 EVALUATE = {

@@ -1,6 +1,7 @@
-// Model latency: acting (B = 1, 16) per model and mode, one PPO minibatch
-// update, and end-to-end PPO training throughput, each on both GRU backends
-// (the last argument: 0 torch, 1 onednn). Run: tools/bench.sh
+// Model latency: acting (B = 1, 16) per model and mode, greedy acting
+// without the critic, one PPO minibatch update, and end-to-end PPO training
+// throughput, each on both GRU backends (the last argument: 0 torch,
+// 1 onednn). Run: tools/bench.sh
 #include <benchmark/benchmark.h>
 #include <malloc.h>
 #include <torch/torch.h>
@@ -56,6 +57,20 @@ BENCHMARK_CAPTURE(act, baseline, "baseline")->Args({1, 0, 0})->Args({16, 0, 0})-
 BENCHMARK_CAPTURE(act, model1, "model1")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model3, "model3")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {0, 1}})->Unit(benchmark::kMicrosecond);
+
+// Greedy play (exac evaluate, periodic evaluations, mode comparisons): the
+// logits alone, without the critic. args: batch, mode index, backend
+void act_logits(benchmark::State& state) {
+  auto m = build("model4", static_cast<int>(state.range(1)), state.range(2));
+  m->eval();
+  const int64_t b = state.range(0);
+  const torch::Tensor w = torch::randn({b, 8, 4});
+  const torch::Tensor mask = torch::ones({b, 8});
+  torch::NoGradGuard no_grad;
+  for (auto _ : state) benchmark::DoNotOptimize(m->forward_logits(w, mask).argmax(-1).data_ptr<int64_t>());
+  state.SetLabel(label(state.range(1), state.range(2)));
+}
+BENCHMARK(act_logits)->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {1}})->Unit(benchmark::kMicrosecond);
 
 // One PPO minibatch step (forward, backward, clip, Adam) at B = 512.
 void update(benchmark::State& state, const char* kind) {
