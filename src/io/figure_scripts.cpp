@@ -81,7 +81,7 @@ plot 'learning_curve.dat' using 1:2 with points pt 7 ps 0.2 lc rgb '#aaaaaa' tit
 )"},
       {"compare_curves", R"(set xlabel '{{xlabel}}'
 set ylabel 'reward (20-episode moving average)'
-set key top left
+set key below
 set title 'Learning curves: mean and min-max band over seeds'
 plot {{plots}}
 )"},
