@@ -10,6 +10,7 @@
 #include "src/io/config.hpp"
 #include "src/rl/amp.hpp"
 #include "src/rl/data_parallel.hpp"
+#include "src/rl/learner.hpp"
 #include "src/rl/losses.hpp"
 #include "src/rl/rollout.hpp"
 #include "src/rl/training_state.hpp"
@@ -19,6 +20,20 @@ namespace {
 
 torch::Tensor t(std::vector<float> v) { return torch::tensor(v); }
 double scalar(const torch::Tensor& x) { return x.item<double>(); }
+
+TEST(Learner, SetsTheLearningRateOfEveryParameterGroup) {
+  io::Config c;
+  c.train.lr = 3e-3;
+  models::ModelSpec spec;
+  Learner learner(c, spec, torch::kCPU);
+  auto lr_of = [&](size_t g) {
+    return static_cast<torch::optim::AdamOptions&>(learner.optimizer().param_groups().at(g).options()).lr();
+  };
+  ASSERT_FALSE(learner.optimizer().param_groups().empty());
+  EXPECT_EQ(lr_of(0), 3e-3);
+  learner.set_learning_rate(1e-4);
+  for (size_t g = 0; g < learner.optimizer().param_groups().size(); ++g) EXPECT_EQ(lr_of(g), 1e-4);
+}
 
 TEST(Losses, EntropyOfTwoDistributions) {
   // H(0.5, 0.5) = ln 2; H(0.9, 0.1) = -(0.9 ln 0.9 + 0.1 ln 0.1) = 0.325083

@@ -52,6 +52,36 @@ TEST_P(ResumeTest, StoppedAndResumedRunEndsBitIdentical) {
 
 INSTANTIATE_TEST_SUITE_P(Algorithms, ResumeTest, ::testing::Values("a2c", "episodic"));
 
+TEST(Trainer, AnnealsTheLearningRateOverTheStepBudgetAndResumesExactly) {
+  // The schedule follows train.max_env_steps; episodes only stop the first part.
+  io::Config c = small("a2c");
+  c.train.episodes = 100000;
+  c.train.max_env_steps = 800;
+  c.train.eval_every = 0;
+  c.train.lr_anneal = true;
+  Trainer whole(c);
+  whole.run();
+  io::Config constant = c;
+  constant.train.lr_anneal = false;
+  Trainer flat(constant);
+  flat.run();
+  EXPECT_EQ(whole.progress().env_steps, flat.progress().env_steps);
+  EXPECT_NE(whole.parameters_crc(), flat.parameters_crc());
+
+  const auto dir = exac::testing::temp_dir("resume_anneal");
+  io::Config first = c;
+  first.train.episodes = 17;
+  Trainer part(first);
+  part.run();
+  ASSERT_LT(part.progress().env_steps, 800);
+  part.save_checkpoint(dir + "/ck.pt");
+  auto rest = Trainer::resume(dir + "/ck.pt");
+  rest->set_target_episodes(100000);
+  rest->run();
+  EXPECT_EQ(rest->progress().env_steps, whole.progress().env_steps);
+  EXPECT_EQ(rest->parameters_crc(), whole.parameters_crc());
+}
+
 TEST(Trainer, SameSeedSameRunOtherSeedOtherRun) {
   Trainer a(small("a2c")), b(small("a2c"));
   a.run();

@@ -58,6 +58,11 @@ std::vector<Field> fields(Config& c) {
       {"train.gae_lambda", "a2c and ppo: GAE lambda (1 = n-step Monte-Carlo; episodic: always 1)",
        &t.gae_lambda},
       {"train.lr", "Adam learning rate", &t.lr},
+      {"train.lr_anneal",
+       "decay the learning rate linearly from train.lr to 0 over the run's budget: train.max_env_steps "
+       "where set, else train.episodes (CleanRL's anneal_lr; a resumed run with a new --episodes follows "
+       "the new budget)",
+       &t.lr_anneal},
       {"train.entropy_coef", "entropy bonus weight", &t.entropy_coef},
       {"train.value_coef", "critic loss weight (eq. 24)", &t.value_coef},
       {"train.max_grad_norm", "global gradient-norm clip (0 = off)", &t.max_grad_norm},

@@ -55,6 +55,7 @@ struct TrainConfig {
   double gamma = 0.99;
   double gae_lambda = 0.95;
   double lr = 1e-3;
+  bool lr_anneal = false;  // lr decays linearly to 0 over the budget (max_env_steps, else episodes)
   double entropy_coef = 0.0;
   double value_coef = 0.5;
   double max_grad_norm = 0.5;

@@ -34,6 +34,11 @@ void Learner::adopt(std::shared_ptr<models::ActorCriticImpl> model) {
       std::make_unique<torch::optim::Adam>(model_->parameters(), torch::optim::AdamOptions(cfg_.train.lr));
 }
 
+void Learner::set_learning_rate(double lr) {
+  for (auto& group : optimizer_->param_groups())
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+}
+
 void Learner::rebuild_replicas() {
   replicas_.build(*model_, cfg_.train.update_threads - 1, dropout_seed_, device_);
 }

@@ -42,6 +42,9 @@ class Learner {
   const LossScaler& loss_scaler() const { return scaler_; }
   const torch::Device& device() const { return device_; }
 
+  // The learning rate of every parameter group from now on (train.lr_anneal).
+  void set_learning_rate(double lr);
+
   // Model-4 trains its inactive path while it switches between two modes.
   bool switching() const;
   std::string inactive_mode() const;

@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <numeric>
 
@@ -83,6 +84,16 @@ struct Trainer::Impl {
     for (auto* s : sinks) s->on_episode(rec);
   }
 
+  // The share of the budget still ahead, in [0, 1]: of train.max_env_steps
+  // where set, else of train.episodes.
+  double remaining_budget() const {
+    const auto& t = cfg.train;
+    const double done = t.max_env_steps > 0
+                            ? static_cast<double>(collector.env_steps()) / static_cast<double>(t.max_env_steps)
+                            : static_cast<double>(counters.progress.episodes) / static_cast<double>(t.episodes);
+    return std::clamp(1.0 - done, 0.0, 1.0);
+  }
+
   UpdateRecord iterate() {
     const bool episodic = algorithm == io::Algorithm::kEpisodic;
     const int64_t max_steps = episodic ? env.integer("max_episode_steps") : cfg.train.n_steps;
@@ -91,6 +102,7 @@ struct Trainer::Impl {
     const double lambda = episodic ? 1.0 : cfg.train.gae_lambda;  // episodic: eq. 22, R_t - V(s_t)
     const double explained =
         compute_advantages(rollout, cfg.train.gamma, lambda, cfg.train.normalize_advantages);
+    if (cfg.train.lr_anneal) learner.set_learning_rate(cfg.train.lr * remaining_budget());
     UpdateRecord rec = learner.update(rollout, rng);
     rec.update = ++counters.progress.updates;
     rec.env_steps = collector.env_steps();
