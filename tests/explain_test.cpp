@@ -90,11 +90,14 @@ TEST(Saliency, MatchesFiniteDifferencesAndIntegratedGradientsAreComplete) {
       torch::NoGradGuard ng;
       return torch::log_softmax(model->forward(w, m).logits.to(torch::kDouble), -1)[0][a].item<double>();
     };
-    // The recording's value and probabilities are the model's on this window.
+    // The recording's value (in reward units: the shipped model4 scales
+    // rewards) and probabilities are the model's on this window.
+    EXPECT_NEAR(r.value_scale, rl::critic_value_scale(ck.header), 1e-12);
+    EXPECT_GT(r.value_scale, 1.0);
     {
       torch::NoGradGuard ng;
       const auto out = model->forward(x, m);
-      EXPECT_NEAR(out.value[0].item<double>(), r.value[i], 1e-3);
+      EXPECT_NEAR(out.value[0].item<double>() * r.value_scale, r.value[i], 1e-3 * r.value_scale);
       EXPECT_NEAR(torch::softmax(out.logits, -1)[0][a].item<double>(), r.probs[i * r.actions + a], 1e-5);
     }
     for (int64_t k = 0; k < t; ++k)
@@ -115,6 +118,15 @@ TEST(Saliency, MatchesFiniteDifferencesAndIntegratedGradientsAreComplete) {
     double sum = 0;
     for (int64_t k = 0; k < t * f; ++k) sum += r.ig_policy[i * t * f + k];
     EXPECT_NEAR(sum, logp(x) - logp(torch::zeros_like(x)), 2e-2 * std::max(1.0, std::abs(logp(x))));
+    // ... and the value's, in reward units, to V(x) - V(zero window) times the scale.
+    auto value = [&](const torch::Tensor& w) {
+      torch::NoGradGuard ng;
+      return model->forward(w, m).value[0].item<double>() * r.value_scale;
+    };
+    double vsum = 0;
+    for (int64_t k = 0; k < t * f; ++k) vsum += r.ig_value[i * t * f + k];
+    const double vdiff = value(x) - value(torch::zeros_like(x));
+    EXPECT_NEAR(vsum, vdiff, 2e-2 * std::max(1.0, std::abs(vdiff)));
   }
 }
 
