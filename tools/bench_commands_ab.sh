@@ -2,7 +2,7 @@
 # Whole exac commands timed side by side for two builds, alternating, RUNS
 # rounds, medians of wall time: `exac evaluate` of 1000 episodes and
 # `exac explain` of 10 episodes of the shipped model4 checkpoint.
-# usage: tools/bench_commands_ab.sh OLD_EXAC NEW_EXAC [RUNS]
+# usage: [CK=CHECKPOINT] tools/bench_commands_ab.sh OLD_EXAC NEW_EXAC [RUNS]
 #   (build OLD_EXAC from another commit: git worktree add /tmp/old COMMIT &&
 #    cmake -S /tmp/old -B /tmp/old/build -G Ninja -DCMAKE_BUILD_TYPE=Release -DEXAC_BUILD_TESTS=OFF &&
 #    cmake --build /tmp/old/build --target exac)
@@ -13,7 +13,9 @@ old=$1 new=$2 runs=${3:-3}
 for b in "$old" "$new"; do [ -x "$b" ] || { echo "bench_commands_ab: no executable at $b" >&2; exit 2; }; done
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-ck=weights/model4-challenging.pt
+# CK: the checkpoint (default the shipped model4); an OLD_EXAC from before a
+# config key existed cannot read newer checkpoints: give it one it can.
+ck=${CK:-weights/model4-challenging.pt}
 median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
 run() {  # name binary command...
   local name=$1 bin=$2
