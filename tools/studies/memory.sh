@@ -16,28 +16,34 @@
 # in runs/studies/memory/ (ignored); rerun the same command after an
 # interruption and it resumes where it stopped.
 # A task may name its own budget, TASK@STEPS (such as challenging@1000000):
-# its outputs are then TASK-STEPS/.
-# usage: tools/studies/memory.sh        (SEEDS=5 STEPS=300000 EVAL=1000 TASKS="cartpole challenging acrobot")
+# its outputs are then TASK-STEPS/. A task ending in +anneal trains every
+# agent with train.lr_anneal = true (the learning rate decays to 0 over the
+# budget): TASK-STEPS-anneal/. AGENTS picks the agents (configs in
+# models/configs/).
+# usage: tools/studies/memory.sh        (SEEDS=5 STEPS=300000 EVAL=1000 TASKS="cartpole challenging acrobot"
+#                                        AGENTS="baseline framestack model1 model3 model4")
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 seeds=${SEEDS:-5} steps=${STEPS:-300000} eval=${EVAL:-1000}
 tasks=${TASKS:-cartpole challenging acrobot}
 [ -x build/exac ] || bash tools/setup.sh >/dev/null
 configs=()
-for m in baseline framestack model1 model3 model4; do configs+=("models/configs/$m.toml"); done
+for m in ${AGENTS:-baseline framestack model1 model3 model4}; do configs+=("models/configs/$m.toml"); done
 out=docs/studies/memory
 work=runs/studies/memory
 mkdir -p "$out" "$work"
 names=()
 for spec in $tasks; do
+  extra=() suffix=""
+  case $spec in *+anneal) spec=${spec%+anneal} suffix=-anneal extra=(--set train.lr_anneal=true) ;; esac
   task=${spec%@*} budget=$steps name=$task
   [ "$spec" != "$task" ] && budget=${spec#*@} name=$task-${spec#*@}
+  name=$name$suffix
   names+=("$name")
-  extra=()
   case $task in
     cartpole) env=CartPole-v1 ;;
     challenging) env=ChallengingCartPole-v1 ;;
-    acrobot) env=Acrobot-v1 extra=(--set train.normalize_rewards=true) ;;
+    acrobot) env=Acrobot-v1 extra+=(--set train.normalize_rewards=true) ;;
     *) echo "memory.sh: unknown task '$task' (cartpole, challenging, acrobot)" >&2; exit 2 ;;
   esac
   echo "== $name: $env, velocities masked, ${#configs[@]} agents x $seeds seeds x $budget env steps"

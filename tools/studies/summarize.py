@@ -7,7 +7,7 @@ usage: tools/studies/summarize.py memory DIR TASK [TASK ...]
          every model4 variant on every task, with adaptation to each regime shift
        tools/studies/summarize.py table5 DIR
          the paper's protocol (DIR/episodes300) beside a budget at which the curves are flat
-         (DIR/converged), with the paper's numbers -> DIR/table.md, DIR/table.csv
+         (DIR/converged, DIR/converged-STEPS), with the paper's numbers -> DIR/table.md, DIR/table.csv
 Standard library only.
 """
 import csv
@@ -52,12 +52,17 @@ SOLVED = {"CartPole-v1": 475, "ChallengingCartPole-v1": 475, "Acrobot-v1": -100,
 
 
 def table5(out):
-    runs = {}
-    for part in ("episodes300", "converged"):
-        runs[part] = slim(f"{out}/{part}/results.json")
-    steps = runs["converged"]["train_steps"]
-    cols = [("episodes300", "model4", "model4, 300 episodes"), ("episodes300", "baseline", "baseline, 300 episodes"),
-            ("converged", "model4", f"model4, {steps} env steps"), ("converged", "baseline", f"baseline, {steps} env steps")]
+    import os
+    # The paper's protocol, then every equal-step budget run (converged/, converged-STEPS/), smallest first.
+    parts = ["episodes300"] + sorted((d for d in os.listdir(out) if d.startswith("converged")
+                                      and os.path.isfile(f"{out}/{d}/results.json")),
+                                     key=lambda d: (json.load(open(f"{out}/{d}/results.json"))["train_steps"],
+                                                    d.endswith("-anneal")))
+    runs = {part: slim(f"{out}/{part}/results.json") for part in parts}
+    cols = [("episodes300", "model4", "model4, 300 episodes"), ("episodes300", "baseline", "baseline, 300 episodes")]
+    for part in parts[1:]:
+        steps = f"{runs[part]['train_steps']} env steps" + (", lr annealed" if part.endswith("-anneal") else "")
+        cols += [(part, "model4", f"model4, {steps}"), (part, "baseline", f"baseline, {steps}")]
     metrics = [("mean reward (pooled)", lambda c: c["mean"]), ("std", lambda c: c["std"]),
                ("max reward", lambda c: c["max"]), ("skewness", lambda c: c["skewness"]),
                ("kurtosis", lambda c: c["kurtosis"]),
@@ -80,7 +85,7 @@ def table5(out):
         paper = [fmt(PAPER["model4"], 5), fmt(PAPER["baseline"], 5)] if label == "mean reward (pooled)" else ["", ""]
         lines.append("| " + " | ".join([label] + cells + paper) + " |")
         table.append([label] + cells + paper)
-    for part in ("episodes300", "converged"):
+    for part in parts:
         c = runs[part]["comparisons"][0]
         ci = c["mean_difference_ci95_over_seeds"]
         lines.append(f"| model4 - baseline, {part}: mean difference (95% bootstrap CI across seeds) | "
@@ -203,12 +208,13 @@ def main():
     for r in rows:
         ci = f"[{fmt(r['ci95_low'])}, {fmt(r['ci95_high'])}]" if r["ci95_low"] is not None else "n/a (< 3 seeds)"
         solved = f"{r['seeds_solved']} of {r['seeds']} (>= {r['solved_at']})" if r["solved_at"] is not None else "n/a"
-        lines.append(f"| {r['env']} | {r['env_steps']} | {r['agent']} | {fmt(r['mean_of_seed_means'])} | {ci} | "
+        env = r["env"] + (", lr annealed" if r["task"].endswith("-anneal") else "")
+        lines.append(f"| {env} | {r['env_steps']} | {r['agent']} | {fmt(r['mean_of_seed_means'])} | {ci} | "
                      f"{', '.join(fmt(m, 3) for m in r['seed_means'])} | {solved} | "
                      f"{fmt(r['training_time_s'], 3)} | {fmt(r['env_steps_per_s'], 3)} |")
     # Does recurrence beat frame stacking? Each recurrent agent against framestack, per task.
-    lines += ["", "| task (velocities masked) | agent | minus framestack (mean of seed means) | 95% bootstrap CI "
-              "across seeds | reading |", "| --- | --- | --- | --- | --- |"]
+    lines += ["", "| task (velocities masked) | env steps | agent | minus framestack (mean of seed means) | "
+              "95% bootstrap CI across seeds | reading |", "| --- | --- | --- | --- | --- | --- |"]
     for task in tasks:
         by = {r["agent"]: r for r in rows if r["task"] == task}
         if "framestack" not in by:
@@ -220,7 +226,8 @@ def main():
             lo, hi = bootstrap_difference(a, b)
             reading = ("recurrence better" if lo > 0 else "frame stacking better" if hi < 0
                        else "no clear difference (the interval contains 0)")
-            lines.append(f"| {by[agent]['env']} | {agent} | {fmt(statistics.fmean(a) - statistics.fmean(b))} | "
+            env = by[agent]["env"] + (", lr annealed" if task.endswith("-anneal") else "")
+            lines.append(f"| {env} | {by[agent]['env_steps']} | {agent} | {fmt(statistics.fmean(a) - statistics.fmean(b))} | "
                          f"[{fmt(lo)}, {fmt(hi)}] | {reading} |")
     with open(f"{out}/table.md", "w") as f:
         f.write("\n".join(lines) + "\n")

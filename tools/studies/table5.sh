@@ -11,6 +11,10 @@
 # table.md, table.csv, results.json, figures, data and gnuplot scripts. Runs
 # live in runs/studies/table5/ (ignored); rerun after an interruption and it
 # resumes.
+# STEPS may list several budgets ("500000 2000000"): the first is converged/,
+# each further one converged-STEPS/, and the table shows them all. A budget
+# ending in +anneal (500000+anneal) trains both agents with
+# train.lr_anneal = true: converged-STEPS-anneal/.
 # usage: tools/studies/table5.sh        (SEEDS=5 STEPS=500000 EVAL=1000)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -20,9 +24,18 @@ out=docs/studies/table5
 work=runs/studies/table5
 mkdir -p "$out" "$work"
 configs=(models/configs/model4.toml models/configs/baseline.toml)
-for part in episodes300 converged; do
-  budget=(--train-episodes 300)
-  [ $part = converged ] && budget=(--train-steps "$steps")
+parts=(episodes300)
+first=1
+for n in $steps; do
+  case $n in
+    *+anneal) parts+=("converged-${n%+anneal}-anneal@${n%+anneal}") ;;
+    *) if [ $first = 1 ]; then parts+=("converged@$n"); first=0; else parts+=("converged-$n@$n"); fi ;;
+  esac
+done
+for spec in "${parts[@]}"; do
+  part=${spec%@*} budget=(--train-episodes 300)
+  [ "$spec" != "$part" ] && budget=(--train-steps "${spec#*@}")
+  case $part in *-anneal) budget+=(--set train.lr_anneal=true) ;; esac
   echo "== $part: model4 against baseline, $seeds seeds, ${budget[*]}"
   ./build/exac compare --configs "${configs[@]}" --env ChallengingCartPole-v1 --seeds "$seeds" "${budget[@]}" \
     --eval-episodes "$eval" --jobs 2 --out "$work/$part" >"$work/$part.log"
@@ -31,4 +44,4 @@ for part in episodes300 converged; do
     { cp ./*.png "../../../../$out/$part/" 2>/dev/null || true; })
 done
 /usr/bin/python3 tools/studies/summarize.py table5 "$out"
-echo "written: $out/table.md, $out/table.csv, $out/episodes300/, $out/converged/"
+echo "written: $out/table.md, $out/table.csv and $out/ for: ${parts[*]%@*}"
