@@ -45,7 +45,8 @@ Command add_evaluate(CLI::App& app) {
     if (o->checkpoint.empty() && o->model.empty())
       throw io::UsageError("evaluate needs --checkpoint FILE or --model FILE");
     if (o->request.values && !o->model.empty())
-      throw io::UsageError("--values needs --checkpoint: an export does not keep the reward scale its critic learnt in");
+      throw io::UsageError(
+          "--values needs --checkpoint: an export does not keep the reward scale its critic learnt in");
     ProgressLine line("evaluating");
     o->request.progress = [&line](int64_t done, int64_t total) { line.update(done, total); };
     const rl::EvaluationResult r = o->model.empty() ? rl::evaluate_checkpoint(o->checkpoint, o->request)

@@ -82,7 +82,8 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
     std::string header;
     std::getline(in, header);
     const std::string suffix = ",regime";
-    with_regime_ = header.size() >= suffix.size() && header.compare(header.size() - suffix.size(), suffix.size(), suffix) == 0;
+    with_regime_ = header.size() >= suffix.size() &&
+                   header.compare(header.size() - suffix.size(), suffix.size(), suffix) == 0;
   }
   const std::string metrics_header =
       std::string(kMetricsHeader) + (with_mode_ ? ",mode" : "") + (with_regime_ ? ",regime" : "");
