@@ -325,19 +325,22 @@ PolicyOutput RecurrentActorCriticImpl::forward(const torch::Tensor& window, cons
   return forward_mode(window, mask, spec_.mode);
 }
 
-torch::Tensor RecurrentActorCriticImpl::forward_logits(const torch::Tensor& window, const torch::Tensor& mask) {
-  if (fused_inference(window) && window.dim() == 3 && window.size(2) == spec_.observation_size &&
-      mask.dim() == 2 && mask.size(0) == window.size(0) && mask.size(1) == window.size(1))
-    return forward_fused(window, mask, spec_.mode, /*with_critic=*/false).logits;
-  return forward(window, mask).logits;  // checks the shapes, or takes LibTorch's path
-}
-
-PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
-                                                    const std::string& mode) {
+void RecurrentActorCriticImpl::check_inputs(const torch::Tensor& window, const torch::Tensor& mask) const {
   TORCH_CHECK(window.dim() == 3 && window.size(2) == spec_.observation_size, "expected window [B, T, ",
               spec_.observation_size, "], got ", window.sizes());
   TORCH_CHECK(mask.dim() == 2 && mask.size(0) == window.size(0) && mask.size(1) == window.size(1),
               "expected mask [B, T] matching the window, got ", mask.sizes());
+}
+
+torch::Tensor RecurrentActorCriticImpl::forward_logits(const torch::Tensor& window, const torch::Tensor& mask) {
+  check_inputs(window, mask);
+  if (fused_inference(window)) return forward_fused(window, mask, spec_.mode, /*with_critic=*/false).logits;
+  return forward(window, mask).logits;  // LibTorch's path
+}
+
+PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
+                                                    const std::string& mode) {
+  check_inputs(window, mask);
   PolicyOutput out;
   torch::Tensor h;
   if (fused_inference(window)) return forward_fused(window, mask, mode);

@@ -98,6 +98,8 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   const WindowGRUImpl& path_encoder(const std::string& name) const { return *paths_.at(name).gru; }
 
  private:
+  // Throws c10::Error unless window is [B, T, F] and mask [B, T].
+  void check_inputs(const torch::Tensor& window, const torch::Tensor& mask) const;
   torch::Tensor run_path(const std::string& name, const torch::Tensor& window, const torch::Tensor& mask);
   // model.gru_backend = onednn without gradients: the fused inference path.
   bool fused_inference(const torch::Tensor& window) const;
