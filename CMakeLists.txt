@@ -25,7 +25,8 @@ target_include_directories(exac_envs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_envs PRIVATE exac_warnings)
 
 # models/: torch::nn modules.
-add_library(exac_models STATIC models/baseline.cpp models/recurrent.cpp models/onednn_gru.cpp models/factory.cpp)
+add_library(exac_models STATIC models/baseline.cpp models/recurrent.cpp models/attention_train.cpp
+                               models/onednn_gru.cpp models/factory.cpp)
 add_library(exac::models ALIAS exac_models)
 target_include_directories(exac_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE Eigen3::Eigen exac_warnings)

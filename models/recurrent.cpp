@@ -249,12 +249,42 @@ void RecurrentActorCriticImpl::set_generator(const at::Generator& g) {
 }
 
 torch::Tensor RecurrentActorCriticImpl::run_path(const std::string& name, const torch::Tensor& window,
-                                                 const torch::Tensor& mask) {
+                                                 const torch::Tensor& mask, bool project) {
   Path& p = paths_.at(name);
   torch::Tensor h = p.gru->forward(window, mask);
   if (p.norm) h = p.norm->forward(h);
-  if (p.project) h = p.project->forward(h);
+  if (project && p.project) h = p.project->forward(h);
   return h;
+}
+
+bool RecurrentActorCriticImpl::fused_training(const torch::Tensor& window) const {
+  return spec_.gru_backend == "onednn" && window.device().is_cpu() && window.scalar_type() == torch::kFloat &&
+         !at::autocast::is_cpu_enabled();
+}
+
+PolicyOutput RecurrentActorCriticImpl::forward_training(const torch::Tensor& window, const torch::Tensor& mask,
+                                                        const std::string& mode) {
+  TORCH_CHECK(mode == "dual" || paths_.count(mode) > 0, "model ", spec_.kind, " has no path '", mode, "'");
+  const std::vector<std::string> names = mode == "dual" ? std::vector<std::string>{"bi", "uni"}
+                                                        : std::vector<std::string>{mode};
+  const int64_t newest_step = window.size(1) - 1;
+  PolicyOutput out;
+  std::vector<AttentionHeadImpl::TrainPart> parts;
+  for (const auto& name : names) {
+    const torch::Tensor s = run_path(name, window, mask, /*project=*/false);
+    Path& p = paths_.at(name);
+    parts.push_back({s, p.project ? &p.project : nullptr, mode == "dual" ? 0.5 : 1.0});
+    const torch::Tensor newest = s.select(1, newest_step);
+    out.hidden[name] = p.project ? p.project->forward(newest) : newest;
+  }
+  const torch::Tensor newest = window.select(1, newest_step);
+  auto actor = actor_->forward_parts(parts, mask, newest);
+  auto critic = critic_->forward_parts(parts, mask, newest);
+  out.logits = actor.out;
+  out.value = critic.out.squeeze(-1);
+  out.actor_attention = actor.attention;
+  out.critic_attention = critic.attention;
+  return out;
 }
 
 bool RecurrentActorCriticImpl::fused_inference(const torch::Tensor& window) const {
@@ -344,6 +374,7 @@ PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window,
   PolicyOutput out;
   torch::Tensor h;
   if (fused_inference(window)) return forward_fused(window, mask, mode);
+  if (fused_training(window)) return forward_training(window, mask, mode);
   // Selective activation: only the path(s) of the mode run.
   if (mode == "dual") {
     const torch::Tensor hb = run_path("bi", window, mask);

@@ -65,6 +65,17 @@ class AttentionHeadImpl : public torch::nn::Module {
   // mask: B*T floats; window: [B, T, F] floats.
   Output forward_inference(const std::vector<Part>& parts, int64_t b, int64_t t, const float* mask,
                            const float* window);
+  // The training forward over the same parts (LibTorch tensors this time),
+  // by hand: one autograd function for the whole head, differentiable in
+  // every part's states, in the parts' projections, in the head's parameters
+  // and in newest (models/attention_train.cpp). Dropout draws as forward().
+  // Float CPU tensors only (the onednn backend's path; torch keeps forward()).
+  struct TrainPart {
+    torch::Tensor states;               // [B, T, W]
+    const torch::nn::Linear* project;   // nullptr: h_t = S_t
+    double weight;
+  };
+  Output forward_parts(const std::vector<TrainPart>& parts, const torch::Tensor& mask, const torch::Tensor& newest);
   void set_generator(const at::Generator& g) { generator_ = g; }
 
  private:
@@ -100,7 +111,13 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
  private:
   // Throws c10::Error unless window is [B, T, F] and mask [B, T].
   void check_inputs(const torch::Tensor& window, const torch::Tensor& mask) const;
-  torch::Tensor run_path(const std::string& name, const torch::Tensor& window, const torch::Tensor& mask);
+  // The path's states for the heads; without project, before its projection.
+  torch::Tensor run_path(const std::string& name, const torch::Tensor& window, const torch::Tensor& mask,
+                         bool project = true);
+  // model.gru_backend = onednn with gradients, float on the CPU, no autocast:
+  // the heads' own backward (AttentionHeadImpl::forward_parts).
+  bool fused_training(const torch::Tensor& window) const;
+  PolicyOutput forward_training(const torch::Tensor& window, const torch::Tensor& mask, const std::string& mode);
   // model.gru_backend = onednn without gradients: the fused inference path.
   bool fused_inference(const torch::Tensor& window) const;
   // The path's states before its projection (oneDNN's GRU, then LayerNorm in place).

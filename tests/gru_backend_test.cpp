@@ -91,42 +91,69 @@ INSTANTIATE_TEST_SUITE_P(Shapes, GruBackends,
                            return "B" + std::to_string(info.param.batch) + (info.param.bidirectional ? "bi" : "uni");
                          });
 
+// With gradients the onednn backend also runs the heads' own backward
+// (AttentionHeadImpl::forward_parts, the projection folded into the
+// attention): every parameter gradient, the window's gradient (saliency),
+// the outputs and the attention weights against LibTorch's ops, with
+// dropout drawing the same masks from equal generators, for every model and
+// mode, padded windows, at B = 1, 16 and 256.
 TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
   if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
-  for (const std::string kind : {"model1", "model3", "model4"}) {
-    models::ModelSpec s;
-    s.kind = kind;
-    s.hidden = 16;
-    s.window = 6;
-    s.mode = "dual";  // model4: both paths
-    torch::manual_seed(4);
-    auto ref = models::make_model(s);
-    s.gru_backend = "onednn";
-    auto fused = models::make_model(s);
-    copy_parameters(*ref, *fused);
-    const torch::Tensor mask = random_mask(32, 6);
-    const torch::Tensor w = torch::randn({32, 6, 4}) * mask.unsqueeze(-1);
-    auto loss = [&](models::ActorCriticImpl& m) {
-      m.zero_grad();
-      const auto out = m.forward(w, mask);
-      (torch::log_softmax(out.logits, -1).select(1, 0).sum() + out.value.pow(2).sum()).backward();
-      return out;
-    };
-    const auto a = loss(*ref);
-    const auto b = loss(*fused);
-    EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << kind;
-    EXPECT_LT(relative_error(b.value, a.value), 1e-5) << kind;
-    auto ref_params = ref->named_parameters();
-    for (const auto& p : fused->named_parameters()) {
-      const torch::Tensor& g = p.value().grad();
-      if (p.key().find("score.bias") != std::string::npos) {
-        // Softmax is shift-invariant: this gradient is zero but for rounding, in both.
-        EXPECT_LT(g.abs().max().item<double>(), 1e-5) << kind << " " << p.key();
-        continue;
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"model1", "uni"}, {"model3", "bi"}, {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}};
+  for (const auto& [kind, mode] : cases)
+    for (const int64_t batch : {1, 16, 256}) {
+      const std::string what = kind + " " + mode + " B" + std::to_string(batch);
+      models::ModelSpec s;
+      s.kind = kind;
+      s.hidden = 16;
+      s.window = 6;
+      s.mode = mode;
+      s.dropout = 0.1;
+      torch::manual_seed(4);
+      auto ref = models::make_model(s);
+      s.gru_backend = "onednn";
+      auto fused = models::make_model(s);
+      copy_parameters(*ref, *fused);
+      const torch::Tensor mask = random_mask(batch, 6);
+      const torch::Tensor w = torch::randn({batch, 6, 4}) * mask.unsqueeze(-1);
+      auto loss = [&](models::ActorCriticImpl& m) {
+        m.train();
+        m.set_generator(at::detail::createCPUGenerator(11));
+        m.zero_grad();
+        const torch::Tensor x = w.clone().requires_grad_();
+        auto out = m.forward(x, mask);
+        (torch::log_softmax(out.logits, -1).select(1, 0).sum() + out.value.pow(2).sum()).backward();
+        return std::make_pair(out, x.grad());
+      };
+      const auto [a, a_grad] = loss(*ref);
+      const auto [b, b_grad] = loss(*fused);
+      EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << what;
+      EXPECT_LT(relative_error(b.value, a.value), 1e-5) << what;
+      EXPECT_LT(relative_error(b_grad, a_grad), 1e-5) << what << " window gradient";
+      for (const auto& [head, ra, fa] : {std::make_tuple("actor", a.actor_attention, b.actor_attention),
+                                         std::make_tuple("critic", a.critic_attention, b.critic_attention)}) {
+        EXPECT_LT(relative_error(fa.temporal, ra.temporal), 1e-5) << what << " " << head;
+        EXPECT_LT(relative_error(fa.feature, ra.feature), 1e-5) << what << " " << head;
       }
-      EXPECT_LT(relative_error(g, ref_params[p.key()].grad()), 1e-5) << kind << " " << p.key();
+      for (const auto& [name, h] : a.hidden) EXPECT_LT(relative_error(b.hidden.at(name), h), 1e-5) << what;
+      auto ref_params = ref->named_parameters();
+      int64_t compared = 0;
+      for (const auto& p : fused->named_parameters()) {
+        const torch::Tensor& g = p.value().grad();
+        const torch::Tensor& r = ref_params[p.key()].grad();
+        EXPECT_EQ(g.defined(), r.defined()) << what << " " << p.key();
+        if (!g.defined() || !r.defined()) continue;  // the path that did not run
+        ++compared;
+        if (p.key().find("score.bias") != std::string::npos) {
+          // Softmax is shift-invariant: this gradient is zero but for rounding, in both.
+          EXPECT_LT(g.abs().max().item<double>(), 1e-5) << what << " " << p.key();
+          continue;
+        }
+        EXPECT_LT(relative_error(g, r), 1e-5) << what << " " << p.key();
+      }
+      EXPECT_GT(compared, 10) << what;
     }
-  }
 }
 
 TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {

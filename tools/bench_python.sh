@@ -6,11 +6,15 @@
 # figures from one run of this script compare).
 # usage: tools/bench_python.sh [model4|model1 ...]   (default: model4 model1)
 #   RUNS=5 STEPS=51200 BACKENDS="onednn torch"
+#   OLD_EXAC=/path/to/exac: also another build of exac (default backend) in
+#   the same alternation, e.g. the commit before a change (its row: exac-old)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${RUNS:-5}
 steps=${STEPS:-51200}
 backends=${BACKENDS:-onednn torch}
+old_exac=${OLD_EXAC:-}
+[ -z "$old_exac" ] || [ -x "$old_exac" ] || { echo "bench_python: OLD_EXAC=$old_exac is not an executable" >&2; exit 2; }
 models=("$@")
 [ ${#models[@]} -gt 0 ] || models=(model4 model1)
 [ -x build/exac ] || bash tools/setup.sh
@@ -33,6 +37,20 @@ timed() {
   echo "$(echo "$end - $start" | bc -l) $(echo "$user + $sys" | bc -l)" >>"$tmp/$name"
 }
 
+# The training loop's own rate (without the process start: loading LibTorch
+# or importing torch): exac's summary.json, the Python loop's JSON line.
+loop_rate() {  # name file key: file is one JSON object, or ends in a JSON line
+  /usr/bin/python3 - "$2" "$3" >>"$tmp/$1.loop" <<'PY'
+import json, sys
+text = open(sys.argv[1]).read()
+try:
+    record = json.loads(text)
+except ValueError:
+    record = json.loads(text.strip().splitlines()[-1])
+print(record[sys.argv[2]])
+PY
+}
+
 median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
 
 for model in "${models[@]}"; do
@@ -44,19 +62,29 @@ for model in "${models[@]}"; do
       timed "$model-exac-$backend" env EXAC_GRU_BACKEND="$backend" ./build/exac train \
         --config "models/configs/$model.toml" --out "$tmp/run" \
         --train.eval_every 0 --train.switch_every 0 --train.max_env_steps "$steps" --train.stop_reward 0
+      loop_rate "$model-exac-$backend" "$tmp/run/summary.json" env_steps_per_s
     done
+    if [ -n "$old_exac" ]; then
+      rm -rf "$tmp/run"
+      timed "$model-exac-old" "$old_exac" train \
+        --config "models/configs/$model.toml" --out "$tmp/run" \
+        --train.eval_every 0 --train.switch_every 0 --train.max_env_steps "$steps" --train.stop_reward 0
+      loop_rate "$model-exac-old" "$tmp/run/summary.json" env_steps_per_s
+    fi
     timed "$model-python" /usr/bin/python3 tests/bench/python_ppo.py --model "$model" --steps "$steps"
+    loop_rate "$model-python" "$tmp/out" steps_per_s
   done
 done
 
-echo "| model | loop | wall s (median of $runs) | CPU s | env steps/s | vs Python (wall) |"
-echo "| --- | --- | --- | --- | --- | --- |"
+echo "| model | loop | wall s (median of $runs) | CPU s | env steps/s | vs Python (wall) | in-loop env steps/s |"
+echo "| --- | --- | --- | --- | --- | --- | --- |"
 for model in "${models[@]}"; do
   py_wall=$(cut -d' ' -f1 "$tmp/$model-python" | median)
-  for loop in $(for b in $backends; do echo "exac-$b"; done) python; do
+  for loop in $(for b in $backends; do echo "exac-$b"; done) ${old_exac:+exac-old} python; do
     wall=$(cut -d' ' -f1 "$tmp/$model-$loop" | median)
     cpu=$(cut -d' ' -f2 "$tmp/$model-$loop" | median)
-    printf '| %s | %s | %.2f | %.2f | %.0f | %.2fx |\n' "$model" "$loop" "$wall" "$cpu" \
-      "$(echo "$steps / $wall" | bc -l)" "$(echo "$py_wall / $wall" | bc -l)"
+    rate=$(median <"$tmp/$model-$loop.loop")
+    printf '| %s | %s | %.2f | %.2f | %.0f | %.2fx | %.0f |\n' "$model" "$loop" "$wall" "$cpu" \
+      "$(echo "$steps / $wall" | bc -l)" "$(echo "$py_wall / $wall" | bc -l)" "$rate"
   done
 done

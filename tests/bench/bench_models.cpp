@@ -1,7 +1,8 @@
 // Model latency: acting (B = 1, 16) per model and mode, greedy acting
 // without the critic, one PPO minibatch update, and end-to-end PPO training
 // throughput, each on both GRU backends (the last argument: 0 torch,
-// 1 onednn). Run: tools/bench.sh
+// 1 onednn); and a training step's time stage by stage (training_stages).
+// Run: tools/bench.sh
 #include <benchmark/benchmark.h>
 #include <malloc.h>
 #include <torch/torch.h>
@@ -162,5 +163,51 @@ void encoder_inference(benchmark::State& state) {
   state.SetLabel(std::string(state.range(1) == 1 ? "bi " : "uni ") + kBackends[state.range(2)]);
 }
 BENCHMARK(encoder_inference)->ArgsProduct({{1, 16}, {1, 0}, {0, 1}})->Unit(benchmark::kMicrosecond);
+}  // namespace
+}  // namespace exac::models
+
+namespace exac::models {
+namespace {
+// Where a model4 `bi` training step's time goes (forward and backward of one
+// replica's half minibatch, B = 256, one thread), stage by stage:
+// 0 oneDNN's BiGRU, 1 + LayerNorm, 2 + LibTorch's projection and both
+// attention heads with autograd (the torch backend's ops), 3 + exac's heads
+// with their own backward and the projection folded in (the onednn backend's).
+void training_stages(benchmark::State& state) {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  at::set_num_threads(1);
+  torch::manual_seed(0);
+  const int64_t b = 256, t = 8, h = 64, f = 4;
+  WindowGRU gru(f, h, true, "onednn");
+  torch::nn::LayerNorm norm(torch::nn::LayerNormOptions({2 * h}));
+  torch::nn::Linear project(2 * h, h);
+  AttentionHead actor(h, f, 2, 0.1), critic(h, f, 1, 0.1);
+  const at::Generator generator = at::detail::createCPUGenerator(0);
+  actor->set_generator(generator);
+  critic->set_generator(generator);
+  const torch::Tensor w = torch::randn({b, t, f});
+  const torch::Tensor mask = torch::ones({b, t});
+  const torch::Tensor newest = w.select(1, t - 1);
+  const int64_t stage = state.range(0);
+  for (auto _ : state) {
+    torch::Tensor s = gru->forward(w, mask);
+    if (stage >= 1) s = norm(s);
+    torch::Tensor loss;
+    if (stage == 2) {
+      const torch::Tensor p = project(s);
+      loss = actor->forward(p, mask, newest).out.sum() + critic->forward(p, mask, newest).out.sum();
+    } else if (stage == 3) {
+      const std::vector<AttentionHeadImpl::TrainPart> parts{{s, &project, 1.0}};
+      loss = actor->forward_parts(parts, mask, newest).out.sum() + critic->forward_parts(parts, mask, newest).out.sum();
+    } else {
+      loss = s.sum();
+    }
+    loss.backward();
+  }
+  const char* names[] = {"BiGRU", "+ LayerNorm", "+ LibTorch heads", "+ exac heads"};
+  state.SetLabel(names[stage]);
+}
+BENCHMARK(training_stages)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace exac::models

@@ -1,0 +1,267 @@
+// The attention heads' training forward and backward by hand
+// (AttentionHeadImpl::forward_parts; docs/gru_kernels.md): one autograd
+// function per head instead of a few dozen LibTorch ops with autograd, with
+// the paths' projections folded into the attention as on the inference path.
+// The products go through at::mm (OpenBLAS), the loops over the window's
+// steps are plain loops over Eigen rows.
+#include <torch/torch.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <limits>
+
+#include "models/recurrent.hpp"
+
+namespace exac::models {
+namespace {
+
+using Row = Eigen::Map<Eigen::RowVectorXf>;
+using ConstRow = Eigen::Map<const Eigen::RowVectorXf>;
+
+// Inputs of HeadFunction, in its TensorList: the head's own tensors first,
+// then per part its states and, where it has one, its projection.
+enum Slot : size_t {
+  kNewest,   // [B, F]
+  kMask,     // [B, T] float, no gradient
+  kKeep,     // [B, H] dropout mask scaled by 1 / (1 - p), or [0] without dropout; no gradient
+  kScoreW,   // [1, H]
+  kScoreB,   // [1]
+  kFeatureW, // [F, H]
+  kFeatureB, // [F]
+  kHiddenW,  // [H, H + F]
+  kHiddenB,  // [H]
+  kOutW,     // [O, H]
+  kOutB,     // [O]
+  kParts     // states [B, T, W], then project weight [H, W] and bias [H] if it has one
+};
+
+struct PartLayout {
+  size_t states;   // index of the states in the inputs
+  size_t project;  // index of the projection's weight (its bias follows), or 0 for none
+  float weight;
+};
+
+std::vector<PartLayout> layout(const std::vector<int64_t>& has_project, const std::vector<double>& weights) {
+  std::vector<PartLayout> out;
+  size_t next = kParts;
+  for (size_t p = 0; p < weights.size(); ++p) {
+    PartLayout l{next, has_project[p] ? next + 1 : 0, static_cast<float>(weights[p])};
+    next += has_project[p] ? 3 : 1;
+    out.push_back(l);
+  }
+  return out;
+}
+
+// What a part's states are scored with: v = P^T w_a and c0 = w_a . b_P for a
+// projected part (w_a . (P s + b) = v . s + c0), else v = w_a and c0 = 0.
+std::pair<torch::Tensor, float> folded_score(const torch::autograd::variable_list& in, const PartLayout& l) {
+  const torch::Tensor wa = in[kScoreW].reshape({-1});
+  if (l.project == 0) return {wa, 0.0f};
+  return {at::mv(in[l.project].t(), wa).contiguous(), at::dot(in[l.project + 1], wa).item<float>()};
+}
+
+class HeadFunction : public torch::autograd::Function<HeadFunction> {
+ public:
+  // Returns {out [B, O], alpha [B, T], beta [B, F]}; alpha and beta carry no gradient.
+  static torch::autograd::variable_list forward(torch::autograd::AutogradContext* ctx, at::TensorList inputs,
+                                                const std::vector<int64_t>& has_project,
+                                                const std::vector<double>& weights) {
+    torch::autograd::variable_list in;
+    for (const auto& t : inputs) in.push_back(t.contiguous());
+    const auto parts = layout(has_project, weights);
+    const int64_t b = in[kMask].size(0), t = in[kMask].size(1), f = in[kNewest].size(1);
+    const float* mask = in[kMask].data_ptr<float>();
+    // eq. 17: alpha = softmax over real steps of b_a + sum_p weight_p (v_p . s_pt + c0_p).
+    torch::Tensor alpha = torch::full({b, t}, in[kScoreB].item<float>());
+    float* al = alpha.data_ptr<float>();
+    for (const auto& l : parts) {
+      const auto [v, c0] = folded_score(in, l);
+      const int64_t w = in[l.states].size(2);
+      const float* s = in[l.states].data_ptr<float>();
+      const ConstRow vr(v.data_ptr<float>(), w);
+      for (int64_t i = 0; i < b * t; ++i) al[i] += l.weight * (vr.dot(ConstRow(s + i * w, w)) + c0);
+    }
+    for (int64_t i = 0; i < b; ++i) {
+      float* a = al + i * t;
+      const float* m = mask + i * t;
+      float top = -std::numeric_limits<float>::infinity(), sum = 0;
+      for (int64_t j = 0; j < t; ++j)
+        if (m[j] > 0) top = std::max(top, a[j]);
+      for (int64_t j = 0; j < t; ++j) {
+        a[j] = m[j] > 0 ? std::exp(a[j] - top) : 0.0f;
+        sum += a[j];
+      }
+      for (int64_t j = 0; j < t; ++j) a[j] /= sum;
+    }
+    // eq. 18: c = sum_p weight_p P_p (sum_t alpha_t s_pt) + b_p (alpha sums to 1).
+    torch::autograd::variable_list pooled;
+    torch::Tensor c;
+    for (const auto& l : parts) {
+      const int64_t w = in[l.states].size(2);
+      torch::Tensor pool = torch::zeros({b, w});
+      const float* s = in[l.states].data_ptr<float>();
+      for (int64_t i = 0; i < b; ++i) {
+        Row out(pool.data_ptr<float>() + i * w, w);
+        for (int64_t j = 0; j < t; ++j)
+          if (al[i * t + j] != 0.0f) out += al[i * t + j] * ConstRow(s + (i * t + j) * w, w);
+      }
+      torch::Tensor cp = l.project ? at::addmm(in[l.project + 1], pool, in[l.project].t()) : pool;
+      if (l.weight != 1.0f) cp = cp * l.weight;
+      c = c.defined() ? c + cp : cp;
+      pooled.push_back(pool);
+    }
+    const bool dropout = in[kKeep].numel() > 0;
+    const torch::Tensor cd = dropout ? c * in[kKeep] : c;
+    const torch::Tensor beta = torch::softmax(at::addmm(in[kFeatureB], cd, in[kFeatureW].t()), -1);
+    const torch::Tensor z = torch::cat({cd, static_cast<double>(f) * beta * in[kNewest]}, -1);
+    const torch::Tensor a = torch::tanh(at::addmm(in[kHiddenB], z, in[kHiddenW].t()));
+    const torch::Tensor out = at::addmm(in[kOutB], a, in[kOutW].t());
+    torch::autograd::variable_list saved = in;
+    saved.insert(saved.end(), {alpha, beta, cd, z, a});
+    saved.insert(saved.end(), pooled.begin(), pooled.end());
+    ctx->save_for_backward(saved);
+    ctx->saved_data["inputs"] = static_cast<int64_t>(in.size());
+    ctx->saved_data["has_project"] = has_project;
+    ctx->saved_data["weights"] = weights;
+    ctx->mark_non_differentiable({alpha, beta});
+    return {out, alpha, beta};
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grad_outputs);
+};
+
+torch::autograd::variable_list HeadFunction::backward(torch::autograd::AutogradContext* ctx,
+                                                      torch::autograd::variable_list grad_outputs) {
+  const auto saved = ctx->get_saved_variables();
+  const auto n = static_cast<size_t>(ctx->saved_data["inputs"].toInt());
+  const torch::autograd::variable_list in(saved.begin(), saved.begin() + static_cast<std::ptrdiff_t>(n));
+  const torch::Tensor &alpha = saved[n], &beta = saved[n + 1], &cd = saved[n + 2], &z = saved[n + 3],
+                      &a = saved[n + 4];
+  const auto parts = layout(ctx->saved_data["has_project"].toIntVector(),
+                            ctx->saved_data["weights"].toDoubleVector());
+  const int64_t b = alpha.size(0), t = alpha.size(1), f = beta.size(1), h = cd.size(1);
+  torch::autograd::variable_list grads(n);
+  const torch::Tensor dout = grad_outputs[0].defined() ? grad_outputs[0].to(torch::kFloat).contiguous()
+                                                       : torch::zeros({b, in[kOutW].size(0)});
+  // The MLP: out = W_o tanh(W_h z + b_h) + b_o, z = [c, F beta newest].
+  grads[kOutW] = at::mm(dout.t(), a);
+  grads[kOutB] = dout.sum(0);
+  const torch::Tensor du = at::mm(dout, in[kOutW]) * (1 - a * a);
+  grads[kHiddenW] = at::mm(du.t(), z);
+  grads[kHiddenB] = du.sum(0);
+  const torch::Tensor dz = at::mm(du, in[kHiddenW]);
+  const torch::Tensor dgate = dz.slice(1, h) * static_cast<double>(f);  // d(F beta newest) * F
+  grads[kNewest] = dgate * beta;
+  const torch::Tensor dbeta = dgate * in[kNewest];
+  const torch::Tensor dlogit = beta * (dbeta - (dbeta * beta).sum(1, true));  // softmax backward
+  grads[kFeatureW] = at::mm(dlogit.t(), cd);
+  grads[kFeatureB] = dlogit.sum(0);
+  torch::Tensor dc = dz.slice(1, 0, h) + at::mm(dlogit, in[kFeatureW]);
+  if (in[kKeep].numel() > 0) dc = dc * in[kKeep];
+  // Through the context: dpooled_p = weight_p P_p^T dc, then the attention.
+  std::vector<torch::Tensor> dpooled;
+  for (size_t p = 0; p < parts.size(); ++p) {
+    const auto& l = parts[p];
+    const torch::Tensor dcp = l.weight != 1.0f ? dc * l.weight : dc;
+    if (l.project) {
+      grads[l.project] = at::mm(dcp.t(), saved[n + 5 + p]);
+      grads[l.project + 1] = dcp.sum(0);
+      dpooled.push_back(at::mm(dcp, in[l.project]).contiguous());
+    } else {
+      dpooled.push_back(dcp.contiguous());
+    }
+  }
+  // dalpha_t = sum_p dpooled_p . s_pt; dscore = alpha (dalpha - sum_t alpha dalpha).
+  const float* al = alpha.data_ptr<float>();
+  torch::Tensor dscore = torch::zeros({b, t});
+  float* ds = dscore.data_ptr<float>();
+  for (size_t p = 0; p < parts.size(); ++p) {
+    const int64_t w = in[parts[p].states].size(2);
+    const float *s = in[parts[p].states].data_ptr<float>(), *dp = dpooled[p].data_ptr<float>();
+    for (int64_t i = 0; i < b; ++i)
+      for (int64_t j = 0; j < t; ++j)
+        if (al[i * t + j] != 0.0f) ds[i * t + j] += ConstRow(dp + i * w, w).dot(ConstRow(s + (i * t + j) * w, w));
+  }
+  float dscore_sum = 0;
+  for (int64_t i = 0; i < b; ++i) {
+    float dot = 0;
+    for (int64_t j = 0; j < t; ++j) dot += al[i * t + j] * ds[i * t + j];
+    for (int64_t j = 0; j < t; ++j) {
+      ds[i * t + j] = al[i * t + j] * (ds[i * t + j] - dot);
+      dscore_sum += ds[i * t + j];
+    }
+  }
+  grads[kScoreB] = torch::full({1}, dscore_sum);
+  const torch::Tensor wa = in[kScoreW].reshape({-1});
+  torch::Tensor dwa = torch::zeros_like(wa);
+  // The states: ds_pt = alpha_t dpooled_p + weight_p dscore_t v_p; and v_p's own gradient.
+  for (size_t p = 0; p < parts.size(); ++p) {
+    const auto& l = parts[p];
+    const auto [v, c0] = folded_score(in, l);
+    (void)c0;
+    const int64_t w = in[l.states].size(2);
+    torch::Tensor dstates = torch::empty({b, t, w});
+    torch::Tensor dv = torch::zeros({w});
+    const float *s = in[l.states].data_ptr<float>(), *dp = dpooled[p].data_ptr<float>();
+    float* dst = dstates.data_ptr<float>();
+    const ConstRow vr(v.data_ptr<float>(), w);
+    Row dvr(dv.data_ptr<float>(), w);
+    for (int64_t i = 0; i < b; ++i)
+      for (int64_t j = 0; j < t; ++j) {
+        const int64_t k = i * t + j;
+        const float g = l.weight * ds[k];
+        Row(dst + k * w, w) = al[k] * ConstRow(dp + i * w, w) + g * vr;
+        if (g != 0.0f) dvr += g * ConstRow(s + k * w, w);
+      }
+    grads[l.states] = dstates;
+    const float dc0 = l.weight * dscore_sum;
+    if (l.project) {
+      // v = P^T w_a, c0 = w_a . b_P.
+      grads[l.project] += at::outer(wa, dv);
+      grads[l.project + 1] += dc0 * wa;
+      dwa += at::mv(in[l.project], dv) + dc0 * in[l.project + 1];
+    } else {
+      dwa += dv;
+    }
+  }
+  grads[kScoreW] = dwa.reshape_as(in[kScoreW]);
+  // One gradient per TensorList element, then none for the two vectors.
+  torch::autograd::variable_list out(grads.begin(), grads.end());
+  out[kMask] = torch::Tensor();
+  out[kKeep] = torch::Tensor();
+  out.push_back(torch::Tensor());
+  out.push_back(torch::Tensor());
+  return out;
+}
+
+}  // namespace
+
+AttentionHeadImpl::Output AttentionHeadImpl::forward_parts(const std::vector<TrainPart>& parts,
+                                                           const torch::Tensor& mask, const torch::Tensor& newest) {
+  TORCH_CHECK(!parts.empty(), "forward_parts: no parts");
+  const int64_t b = mask.size(0), h = score_->weight.size(1);
+  torch::Tensor keep = torch::empty({0});
+  if (is_training() && dropout_ > 0) {
+    // The same draw as forward(): inverted dropout from the trainer's generator.
+    keep = torch::bernoulli(torch::full({b, h}, 1.0 - dropout_), generator_) / (1.0 - dropout_);
+  }
+  std::vector<torch::Tensor> in{newest,           mask.to(torch::kFloat), keep,          score_->weight,
+                                score_->bias,     feature_->weight,       feature_->bias, hidden_->weight,
+                                hidden_->bias,    out_->weight,           out_->bias};
+  std::vector<int64_t> has_project;
+  std::vector<double> weights;
+  for (const auto& p : parts) {
+    in.push_back(p.states);
+    if (p.project) {
+      in.push_back((*p.project)->weight);
+      in.push_back((*p.project)->bias);
+    }
+    has_project.push_back(p.project != nullptr);
+    weights.push_back(p.weight);
+  }
+  const auto r = HeadFunction::apply(at::TensorList(in), has_project, weights);
+  return {r[0], {r[1], r[2]}};
+}
+
+}  // namespace exac::models
