@@ -50,6 +50,16 @@ void masked_softmax(float* v, const float* mask, int64_t n) {
   for (int64_t i = 0; i < n; ++i) v[i] /= sum;
 }
 
+// The heads' outputs into a forward pass's result.
+PolicyOutput with_heads(PolicyOutput out, const AttentionHeadImpl::Output& actor,
+                        const AttentionHeadImpl::Output& critic) {
+  out.logits = actor.out;
+  out.value = critic.out.squeeze(-1);
+  out.actor_attention = actor.attention;
+  out.critic_attention = critic.attention;
+  return out;
+}
+
 }  // namespace
 
 WindowGRUImpl::WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional, const std::string& backend)
@@ -280,11 +290,7 @@ PolicyOutput RecurrentActorCriticImpl::forward_training(const torch::Tensor& win
   const torch::Tensor newest = window.select(1, newest_step);
   auto actor = actor_->forward_parts(parts, mask, newest);
   auto critic = critic_->forward_parts(parts, mask, newest);
-  out.logits = actor.out;
-  out.value = critic.out.squeeze(-1);
-  out.actor_attention = actor.attention;
-  out.critic_attention = critic.attention;
-  return out;
+  return with_heads(std::move(out), actor, critic);
 }
 
 bool RecurrentActorCriticImpl::fused_inference(const torch::Tensor& window) const {
@@ -345,10 +351,7 @@ PolicyOutput RecurrentActorCriticImpl::forward_fused(const torch::Tensor& window
   out.logits = actor.out;
   if (!with_critic) return out;
   auto critic = critic_->forward_inference(parts, b, t, mask.data_ptr<float>(), window.data_ptr<float>());
-  out.value = critic.out.squeeze(-1);
-  out.actor_attention = actor.attention;
-  out.critic_attention = critic.attention;
-  return out;
+  return with_heads(std::move(out), actor, critic);
 }
 
 PolicyOutput RecurrentActorCriticImpl::forward(const torch::Tensor& window, const torch::Tensor& mask) {
@@ -390,11 +393,7 @@ PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window,
   const torch::Tensor newest = window.select(1, window.size(1) - 1);
   auto actor = actor_->forward(h, mask, newest);
   auto critic = critic_->forward(h, mask, newest);
-  out.logits = actor.out;
-  out.value = critic.out.squeeze(-1);
-  out.actor_attention = actor.attention;
-  out.critic_attention = critic.attention;
-  return out;
+  return with_heads(std::move(out), actor, critic);
 }
 
 }  // namespace exac::models
