@@ -7,9 +7,8 @@
 #include <torch/torch.h>
 
 #include <Eigen/Core>
-#include <cmath>
-#include <limits>
 
+#include "models/kernels.hpp"
 #include "models/recurrent.hpp"
 
 namespace exac::models {
@@ -74,25 +73,16 @@ class HeadFunction : public torch::autograd::Function<HeadFunction> {
     // eq. 17: alpha = softmax over real steps of b_a + sum_p weight_p (v_p . s_pt + c0_p).
     torch::Tensor alpha = torch::full({b, t}, in[kScoreB].item<float>());
     float* al = alpha.data_ptr<float>();
+    torch::autograd::variable_list folded;  // v_p, kept for the backward pass
     for (const auto& l : parts) {
       const auto [v, c0] = folded_score(in, l);
+      folded.push_back(v);
       const int64_t w = in[l.states].size(2);
       const float* s = in[l.states].data_ptr<float>();
       const ConstRow vr(v.data_ptr<float>(), w);
       for (int64_t i = 0; i < b * t; ++i) al[i] += l.weight * (vr.dot(ConstRow(s + i * w, w)) + c0);
     }
-    for (int64_t i = 0; i < b; ++i) {
-      float* a = al + i * t;
-      const float* m = mask + i * t;
-      float top = -std::numeric_limits<float>::infinity(), sum = 0;
-      for (int64_t j = 0; j < t; ++j)
-        if (m[j] > 0) top = std::max(top, a[j]);
-      for (int64_t j = 0; j < t; ++j) {
-        a[j] = m[j] > 0 ? std::exp(a[j] - top) : 0.0f;
-        sum += a[j];
-      }
-      for (int64_t j = 0; j < t; ++j) a[j] /= sum;
-    }
+    for (int64_t i = 0; i < b; ++i) masked_softmax(al + i * t, mask + i * t, t);
     // eq. 18: c = sum_p weight_p P_p (sum_t alpha_t s_pt) + b_p (alpha sums to 1).
     torch::autograd::variable_list pooled;
     torch::Tensor c;
@@ -119,6 +109,7 @@ class HeadFunction : public torch::autograd::Function<HeadFunction> {
     torch::autograd::variable_list saved = in;
     saved.insert(saved.end(), {alpha, beta, cd, z, a});
     saved.insert(saved.end(), pooled.begin(), pooled.end());
+    saved.insert(saved.end(), folded.begin(), folded.end());
     ctx->save_for_backward(saved);
     ctx->saved_data["inputs"] = static_cast<int64_t>(in.size());
     ctx->saved_data["has_project"] = has_project;
@@ -140,6 +131,9 @@ torch::autograd::variable_list HeadFunction::backward(torch::autograd::AutogradC
                       &a = saved[n + 4];
   const auto parts = layout(ctx->saved_data["has_project"].toIntVector(),
                             ctx->saved_data["weights"].toDoubleVector());
+  // After them, per part: its pooled states, then its folded score vector v_p.
+  const auto pooled = [&](size_t p) -> const torch::Tensor& { return saved[n + 5 + p]; };
+  const auto folded = [&](size_t p) -> const torch::Tensor& { return saved[n + 5 + parts.size() + p]; };
   const int64_t b = alpha.size(0), t = alpha.size(1), f = beta.size(1), h = cd.size(1);
   torch::autograd::variable_list grads(n);
   const torch::Tensor dout = grad_outputs[0].defined() ? grad_outputs[0].to(torch::kFloat).contiguous()
@@ -165,7 +159,7 @@ torch::autograd::variable_list HeadFunction::backward(torch::autograd::AutogradC
     const auto& l = parts[p];
     const torch::Tensor dcp = l.weight != 1.0f ? dc * l.weight : dc;
     if (l.project) {
-      grads[l.project] = at::mm(dcp.t(), saved[n + 5 + p]);
+      grads[l.project] = at::mm(dcp.t(), pooled(p));
       grads[l.project + 1] = dcp.sum(0);
       dpooled.push_back(at::mm(dcp, in[l.project]).contiguous());
     } else {
@@ -198,8 +192,7 @@ torch::autograd::variable_list HeadFunction::backward(torch::autograd::AutogradC
   // The states: ds_pt = alpha_t dpooled_p + weight_p dscore_t v_p; and v_p's own gradient.
   for (size_t p = 0; p < parts.size(); ++p) {
     const auto& l = parts[p];
-    const auto [v, c0] = folded_score(in, l);
-    (void)c0;
+    const torch::Tensor& v = folded(p);
     const int64_t w = in[l.states].size(2);
     torch::Tensor dstates = torch::empty({b, t, w});
     torch::Tensor dv = torch::zeros({w});

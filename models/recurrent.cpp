@@ -1,5 +1,6 @@
 #include "models/recurrent.hpp"
 
+#include "models/kernels.hpp"
 #include "models/onednn_gru.hpp"
 
 #include <ATen/autocast_mode.h>
@@ -36,19 +37,11 @@ void linear(const ConstMap& x, const torch::nn::Linear& l, MutableMap out) {
   out.rowwise() += b;
 }
 
-// Softmax of n scores in place; masked entries (mask <= 0) get 0, as
-// softmax over -inf does.
-void masked_softmax(float* v, const float* mask, int64_t n) {
-  float top = -std::numeric_limits<float>::infinity();
-  for (int64_t i = 0; i < n; ++i)
-    if (!mask || mask[i] > 0) top = std::max(top, v[i]);
-  float sum = 0;
-  for (int64_t i = 0; i < n; ++i) {
-    v[i] = (!mask || mask[i] > 0) ? std::exp(v[i] - top) : 0.0f;
-    sum += v[i];
-  }
-  for (int64_t i = 0; i < n; ++i) v[i] /= sum;
+// The paths a mode runs (dual: both) and the weight of each in the heads' input.
+std::vector<std::string> mode_paths(const std::string& mode) {
+  return mode == "dual" ? std::vector<std::string>{"bi", "uni"} : std::vector<std::string>{mode};
 }
+float path_weight(const std::string& mode) { return mode == "dual" ? 0.5f : 1.0f; }
 
 // The heads' outputs into a forward pass's result.
 PolicyOutput with_heads(PolicyOutput out, const AttentionHeadImpl::Output& actor,
@@ -61,6 +54,19 @@ PolicyOutput with_heads(PolicyOutput out, const AttentionHeadImpl::Output& actor
 }
 
 }  // namespace
+
+// models/kernels.hpp
+void masked_softmax(float* v, const float* mask, int64_t n) {
+  float top = -std::numeric_limits<float>::infinity();
+  for (int64_t i = 0; i < n; ++i)
+    if (!mask || mask[i] > 0) top = std::max(top, v[i]);
+  float sum = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    v[i] = (!mask || mask[i] > 0) ? std::exp(v[i] - top) : 0.0f;
+    sum += v[i];
+  }
+  for (int64_t i = 0; i < n; ++i) v[i] /= sum;
+}
 
 WindowGRUImpl::WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional, const std::string& backend)
     : bidirectional_(bidirectional), onednn_(backend == "onednn") {
@@ -275,15 +281,13 @@ bool RecurrentActorCriticImpl::fused_training(const torch::Tensor& window) const
 PolicyOutput RecurrentActorCriticImpl::forward_training(const torch::Tensor& window, const torch::Tensor& mask,
                                                         const std::string& mode) {
   TORCH_CHECK(mode == "dual" || paths_.count(mode) > 0, "model ", spec_.kind, " has no path '", mode, "'");
-  const std::vector<std::string> names = mode == "dual" ? std::vector<std::string>{"bi", "uni"}
-                                                        : std::vector<std::string>{mode};
   const int64_t newest_step = window.size(1) - 1;
   PolicyOutput out;
   std::vector<AttentionHeadImpl::TrainPart> parts;
-  for (const auto& name : names) {
+  for (const auto& name : mode_paths(mode)) {
     const torch::Tensor s = run_path(name, window, mask, /*project=*/false);
     Path& p = paths_.at(name);
-    parts.push_back({s, p.project ? &p.project : nullptr, mode == "dual" ? 0.5 : 1.0});
+    parts.push_back({s, p.project ? &p.project : nullptr, path_weight(mode)});
     const torch::Tensor newest = s.select(1, newest_step);
     out.hidden[name] = p.project ? p.project->forward(newest) : newest;
   }
@@ -325,13 +329,11 @@ PolicyOutput RecurrentActorCriticImpl::forward_fused(const torch::Tensor& window
   const torch::Tensor window = window_in.contiguous();
   const torch::Tensor mask = mask_in.to(torch::kFloat).contiguous();
   const int64_t b = window.size(0), t = window.size(1);
-  const std::vector<std::string> names = mode == "dual" ? std::vector<std::string>{"bi", "uni"}
-                                                        : std::vector<std::string>{mode};
-  const float weight = mode == "dual" ? 0.5f : 1.0f;
+  const float weight = path_weight(mode);
   std::vector<torch::Tensor> states;
   std::vector<AttentionHeadImpl::Part> parts;
   PolicyOutput out;
-  for (const auto& name : names) {
+  for (const auto& name : mode_paths(mode)) {
     states.push_back(run_path_inference(name, window, mask));
     const torch::Tensor& s = states.back();
     const Path& p = paths_.at(name);

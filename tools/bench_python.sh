@@ -53,24 +53,23 @@ PY
 
 median() { sort -n | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
 
+# One exac run: the shipped config, without evaluations and mode comparisons
+# (the Python loop has neither), for exactly STEPS env steps.
+exac_run() {  # name model exac [env assignments...]
+  local name=$1 model=$2 bin=$3
+  shift 3
+  rm -rf "$tmp/run"
+  timed "$name" env "$@" "$bin" train --config "models/configs/$model.toml" --out "$tmp/run" \
+    --train.eval_every 0 --train.switch_every 0 --train.max_env_steps "$steps" --train.stop_reward 0
+  loop_rate "$name" "$tmp/run/summary.json" env_steps_per_s
+}
+
 for model in "${models[@]}"; do
   for ((r = 1; r <= runs; r++)); do
     for backend in $backends; do
-      rm -rf "$tmp/run"
-      # The shipped config, without evaluations and mode comparisons (the
-      # Python loop has neither), for exactly STEPS env steps.
-      timed "$model-exac-$backend" env EXAC_GRU_BACKEND="$backend" ./build/exac train \
-        --config "models/configs/$model.toml" --out "$tmp/run" \
-        --train.eval_every 0 --train.switch_every 0 --train.max_env_steps "$steps" --train.stop_reward 0
-      loop_rate "$model-exac-$backend" "$tmp/run/summary.json" env_steps_per_s
+      exac_run "$model-exac-$backend" "$model" ./build/exac EXAC_GRU_BACKEND="$backend"
     done
-    if [ -n "$old_exac" ]; then
-      rm -rf "$tmp/run"
-      timed "$model-exac-old" "$old_exac" train \
-        --config "models/configs/$model.toml" --out "$tmp/run" \
-        --train.eval_every 0 --train.switch_every 0 --train.max_env_steps "$steps" --train.stop_reward 0
-      loop_rate "$model-exac-old" "$tmp/run/summary.json" env_steps_per_s
-    fi
+    [ -z "$old_exac" ] || exac_run "$model-exac-old" "$model" "$old_exac"
     timed "$model-python" /usr/bin/python3 tests/bench/python_ppo.py --model "$model" --steps "$steps"
     loop_rate "$model-python" "$tmp/out" steps_per_s
   done
