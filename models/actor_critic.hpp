@@ -26,6 +26,12 @@ struct PolicyOutput {
   std::map<std::string, torch::Tensor> hidden;
 };
 
+// What acting needs of a forward pass: the policy and the critic.
+struct PolicyValue {
+  torch::Tensor logits;  // [B, A]
+  torch::Tensor value;   // [B]
+};
+
 struct ModelSpec {
   std::string kind = "baseline";  // baseline | model1 | model2 | model3 | model4
   int64_t observation_size = 4;
@@ -62,6 +68,13 @@ class ActorCriticImpl : public torch::nn::Module {
   // comparisons): a model may skip its critic here. Same logits, bit for bit.
   virtual torch::Tensor forward_logits(const torch::Tensor& window, const torch::Tensor& mask) {
     return forward(window, mask).logits;
+  }
+  // The logits and value of forward(window, mask) alone, for callers that need
+  // no attention or hidden state (rollout collection, bootstrap values, value
+  // traces, exac act): a model may skip the rest here. Same tensors, bit for bit.
+  virtual PolicyValue forward_policy_value(const torch::Tensor& window, const torch::Tensor& mask) {
+    auto out = forward(window, mask);
+    return {out.logits, out.value};
   }
   // Forward through the named path whatever the current mode is.
   virtual PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask,

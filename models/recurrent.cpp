@@ -324,7 +324,7 @@ torch::Tensor RecurrentActorCriticImpl::run_path_inference(const std::string& na
 }
 
 PolicyOutput RecurrentActorCriticImpl::forward_fused(const torch::Tensor& window_in, const torch::Tensor& mask_in,
-                                                     const std::string& mode, bool with_critic) {
+                                                     const std::string& mode, Outputs outputs) {
   TORCH_CHECK(mode == "dual" || paths_.count(mode) > 0, "model ", spec_.kind, " has no path '", mode, "'");
   const torch::Tensor window = window_in.contiguous();
   const torch::Tensor mask = mask_in.to(torch::kFloat).contiguous();
@@ -338,7 +338,7 @@ PolicyOutput RecurrentActorCriticImpl::forward_fused(const torch::Tensor& window
     const torch::Tensor& s = states.back();
     const Path& p = paths_.at(name);
     parts.push_back({s.data_ptr<float>(), s.size(2), p.project ? &p.project : nullptr, weight});
-    if (!with_critic) continue;
+    if (outputs != Outputs::all) continue;
     // The newest step's state, projected (what PolicyOutput::hidden holds).
     const torch::Tensor newest = s.select(1, t - 1).contiguous();
     if (p.project) {
@@ -351,8 +351,12 @@ PolicyOutput RecurrentActorCriticImpl::forward_fused(const torch::Tensor& window
   }
   auto actor = actor_->forward_inference(parts, b, t, mask.data_ptr<float>(), window.data_ptr<float>());
   out.logits = actor.out;
-  if (!with_critic) return out;
+  if (outputs == Outputs::logits) return out;
   auto critic = critic_->forward_inference(parts, b, t, mask.data_ptr<float>(), window.data_ptr<float>());
+  if (outputs == Outputs::policy_value) {
+    out.value = critic.out.squeeze(-1);
+    return out;
+  }
   return with_heads(std::move(out), actor, critic);
 }
 
@@ -369,8 +373,15 @@ void RecurrentActorCriticImpl::check_inputs(const torch::Tensor& window, const t
 
 torch::Tensor RecurrentActorCriticImpl::forward_logits(const torch::Tensor& window, const torch::Tensor& mask) {
   check_inputs(window, mask);
-  if (fused_inference(window)) return forward_fused(window, mask, spec_.mode, /*with_critic=*/false).logits;
+  if (fused_inference(window)) return forward_fused(window, mask, spec_.mode, Outputs::logits).logits;
   return forward(window, mask).logits;  // LibTorch's path
+}
+
+PolicyValue RecurrentActorCriticImpl::forward_policy_value(const torch::Tensor& window, const torch::Tensor& mask) {
+  check_inputs(window, mask);
+  const PolicyOutput out = fused_inference(window) ? forward_fused(window, mask, spec_.mode, Outputs::policy_value)
+                                                   : forward(window, mask);  // LibTorch's path
+  return {out.logits, out.value};
 }
 
 PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window, const torch::Tensor& mask,

@@ -98,6 +98,7 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   explicit RecurrentActorCriticImpl(const ModelSpec& spec);
   PolicyOutput forward(const torch::Tensor& window, const torch::Tensor& mask) override;
   torch::Tensor forward_logits(const torch::Tensor& window, const torch::Tensor& mask) override;
+  PolicyValue forward_policy_value(const torch::Tensor& window, const torch::Tensor& mask) override;
   PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
                             const std::string& mode) override;
   const ModelSpec& spec() const override { return spec_; }
@@ -122,9 +123,11 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   bool fused_inference(const torch::Tensor& window) const;
   // The path's states before its projection (oneDNN's GRU, then LayerNorm in place).
   torch::Tensor run_path_inference(const std::string& name, const torch::Tensor& window, const torch::Tensor& mask);
-  // Without with_critic: the logits alone (no value, attention or hidden states).
+  // What the fused path computes: the logits alone (greedy play), the logits
+  // and the value (acting), or everything forward() returns.
+  enum class Outputs { logits, policy_value, all };
   PolicyOutput forward_fused(const torch::Tensor& window, const torch::Tensor& mask, const std::string& mode,
-                             bool with_critic = true);
+                             Outputs outputs = Outputs::all);
   ModelSpec spec_;
   std::map<std::string, Path> paths_;
   AttentionHead actor_{nullptr}, critic_{nullptr};

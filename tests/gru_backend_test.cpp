@@ -199,6 +199,13 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
       ref->set_mode(mode);
       EXPECT_TRUE(torch::equal(fused->forward_logits(w, mask), b.logits)) << what;
       EXPECT_TRUE(torch::equal(ref->forward_logits(w, mask), a.logits)) << what;
+      // So are the logits and value alone (rollout collection skips the attention weights and hidden states).
+      using Pair = std::pair<models::ActorCriticImpl*, const models::PolicyOutput*>;
+      for (const auto& [model, full] : {Pair{fused.get(), &b}, Pair{ref.get(), &a}}) {
+        const auto pv = model->forward_policy_value(w, mask);
+        EXPECT_TRUE(torch::equal(pv.logits, full->logits)) << what;
+        EXPECT_TRUE(torch::equal(pv.value, full->value)) << what;
+      }
     }
   }
 }

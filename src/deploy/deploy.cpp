@@ -230,7 +230,7 @@ int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& 
       input = torch::from_blob(normalized.data(), x.sizes());
       input = input * m.unsqueeze(-1);  // padding stays zero, as in training
     }
-    const auto o = ck.model->forward(input, m);
+    const auto o = ck.model->forward_policy_value(input, m);
     return std::make_pair(o.logits, o.value);
   };
   return act_loop(policy, ck.model->window_length(), f, ck.model->spec().num_actions, in, out, err, options);

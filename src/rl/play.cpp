@@ -38,7 +38,7 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
   // Without traces only the actions matter: the model may skip its critic.
   auto policy = [&model, traces](const torch::Tensor& x, const torch::Tensor& m) {
     if (traces == nullptr) return PolicyStep{model.forward_logits(x, m), {}};
-    auto out = model.forward(x, m);
+    auto out = model.forward_policy_value(x, m);
     return PolicyStep{out.logits, out.value};
   };
   auto rewards = play_episodes(policy, model.window_length(), model.spec().num_actions, normalizer, env,

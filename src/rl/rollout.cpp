@@ -73,11 +73,11 @@ void RolloutCollector::enable_reward_scaling(double gamma) {
   scratch_g_.assign(num_envs_, 0.0f);
 }
 
-models::PolicyOutput RolloutCollector::forward(models::ActorCriticImpl& model, const torch::Device& device,
-                                               float* windows, float* masks, int64_t rows) const {
+models::PolicyValue RolloutCollector::forward(models::ActorCriticImpl& model, const torch::Device& device,
+                                              float* windows, float* masks, int64_t rows) const {
   const torch::Tensor x = torch::from_blob(windows, {rows, window_, features_}).to(device);
   const torch::Tensor m = torch::from_blob(masks, {rows, window_}).to(device);
-  return model.forward(x, m);
+  return model.forward_policy_value(x, m);
 }
 
 void RolloutCollector::prepare(const float* raw, float* out, int rows, bool update_stats) {

@@ -100,8 +100,8 @@ class RolloutCollector {
 
  private:
   // windows [rows, T, F], masks [rows, T] (host memory, not copied on CPU)
-  models::PolicyOutput forward(models::ActorCriticImpl& model, const torch::Device& device, float* windows,
-                               float* masks, int64_t rows) const;
+  models::PolicyValue forward(models::ActorCriticImpl& model, const torch::Device& device, float* windows,
+                              float* masks, int64_t rows) const;
   void prepare(const float* raw, float* out, int rows, bool update_stats);
   // V of the window each env would see after `obs`, for the rows in envs_to_peek.
   void peek_values(models::ActorCriticImpl& model, const torch::Device& device,

@@ -1,5 +1,6 @@
 // Model latency: acting (B = 1, 16) per model and mode, greedy acting
-// without the critic, one PPO minibatch update, and end-to-end PPO training
+// without the critic, acting with logits and value alone (rollout
+// collection), one PPO minibatch update, and end-to-end PPO training
 // throughput, each on both GRU backends (the last argument: 0 torch,
 // 1 onednn); and a training step's time stage by stage (training_stages).
 // Run: tools/bench.sh
@@ -60,18 +61,31 @@ BENCHMARK_CAPTURE(act, model3, "model3")->ArgsProduct({{1, 16}, {0}, {0, 1}})->U
 BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {0, 1}})->Unit(benchmark::kMicrosecond);
 
 // Greedy play (exac evaluate, periodic evaluations, mode comparisons): the
-// logits alone, without the critic. args: batch, mode index, backend
-void act_logits(benchmark::State& state) {
+// logits alone, without the critic; rollout collection and exac act: the
+// logits and the value, without attention weights or hidden states.
+// args: batch, mode index, backend
+void act_model4(benchmark::State& state, bool with_value) {
   auto m = build("model4", static_cast<int>(state.range(1)), state.range(2));
   m->eval();
   const int64_t b = state.range(0);
   const torch::Tensor w = torch::randn({b, 8, 4});
   const torch::Tensor mask = torch::ones({b, 8});
   torch::NoGradGuard no_grad;
-  for (auto _ : state) benchmark::DoNotOptimize(m->forward_logits(w, mask).argmax(-1).data_ptr<int64_t>());
+  for (auto _ : state) {
+    if (with_value) {
+      const auto out = m->forward_policy_value(w, mask);
+      benchmark::DoNotOptimize(out.logits.argmax(-1).data_ptr<int64_t>());
+      benchmark::DoNotOptimize(out.value.data_ptr<float>());
+    } else {
+      benchmark::DoNotOptimize(m->forward_logits(w, mask).argmax(-1).data_ptr<int64_t>());
+    }
+  }
   state.SetLabel(label(state.range(1), state.range(2)));
 }
+void act_logits(benchmark::State& state) { act_model4(state, false); }
+void act_policy_value(benchmark::State& state) { act_model4(state, true); }
 BENCHMARK(act_logits)->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {1}})->Unit(benchmark::kMicrosecond);
+BENCHMARK(act_policy_value)->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {1}})->Unit(benchmark::kMicrosecond);
 
 // One PPO minibatch step (forward, backward, clip, Adam) at B = 512.
 void update(benchmark::State& state, const char* kind) {
