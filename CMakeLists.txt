@@ -30,6 +30,15 @@ add_library(exac_models STATIC models/baseline.cpp models/recurrent.cpp models/a
 add_library(exac::models ALIAS exac_models)
 target_include_directories(exac_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE Eigen3::Eigen exac_warnings)
+# The fused kernels' Eigen code for this machine's vector width, and only
+# here: GCC 12.2 vectorising exac's other code for AVX2/AVX-512 dropped a
+# double -> float rounding (envs/acrobot.cpp's reset), and Eigen objects
+# compiled for two vector widths must agree on heap alignment, so these
+# units keep the portable units' (malloc's 16 bytes). docs/gru_kernels.md.
+if(EXAC_NATIVE_FLAGS)
+  target_compile_options(exac_models PRIVATE ${EXAC_NATIVE_FLAGS} -ffp-contract=off)
+  target_compile_definitions(exac_models PRIVATE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 # oneDNN's fused GRU (models/onednn_gru.cpp, docs/gru_kernels.md): the default
 # GRU backend where libdnnl-dev is installed, LibTorch's GRU otherwise.
 if(EXAC_HAVE_ONEDNN)

@@ -13,3 +13,17 @@ if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
       ${CMAKE_COMMAND} -E env CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
       ${CCACHE_PROGRAM})
 endif()
+
+# models/ compiles for the build machine's processor (docs/gru_kernels.md,
+# "Native code"); -DEXAC_NATIVE=OFF builds a binary for any x86-64 processor.
+option(EXAC_NATIVE "Compile models/ for the build machine's processor (-march=native)" ON)
+set(EXAC_NATIVE_FLAGS "")
+if(EXAC_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native EXAC_HAVE_MARCH_NATIVE)
+  if(EXAC_HAVE_MARCH_NATIVE)
+    set(EXAC_NATIVE_FLAGS -march=native)
+  else()
+    message(STATUS "EXAC_NATIVE: the compiler does not take -march=native; models/ stays portable")
+  endif()
+endif()
