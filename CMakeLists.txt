@@ -37,7 +37,8 @@ target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE Eigen3::Eige
 # units keep the portable units' (malloc's 16 bytes). docs/gru_kernels.md.
 if(EXAC_NATIVE_FLAGS)
   target_compile_options(exac_models PRIVATE ${EXAC_NATIVE_FLAGS} -ffp-contract=off)
-  target_compile_definitions(exac_models PRIVATE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  target_compile_definitions(exac_models PRIVATE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MALLOC_ALREADY_ALIGNED=1
+                                                 EXAC_NATIVE_KERNELS=1)
 endif()
 # oneDNN's fused GRU (models/onednn_gru.cpp, docs/gru_kernels.md): the default
 # GRU backend where libdnnl-dev is installed, LibTorch's GRU otherwise.

@@ -1,6 +1,7 @@
 #pragma once
-// Small float loops shared by the heads' fused paths (models/recurrent.cpp:
-// inference; models/attention_train.cpp: training). No LibTorch here.
+// The models' kernels without LibTorch: small float loops shared by the
+// heads' fused paths (models/recurrent.cpp: inference;
+// models/attention_train.cpp: training), and what this build has.
 #include <cstdint>
 
 namespace exac::models {
@@ -8,5 +9,11 @@ namespace exac::models {
 // Softmax of n scores in place; masked entries (mask <= 0) get 0, as
 // softmax over -inf does. mask nullptr: every entry counts.
 void masked_softmax(float* v, const float* mask, int64_t n);
+
+// True when this exac was built with oneDNN (libdnnl-dev).
+bool onednn_available();
+// "native" when models/ was compiled for the build machine's processor
+// (EXAC_NATIVE, docs/gru_kernels.md "Native code"), "portable" otherwise.
+const char* kernels_target();
 
 }  // namespace exac::models

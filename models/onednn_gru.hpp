@@ -12,10 +12,9 @@
 #include <string>
 #include <vector>
 
-namespace exac::models {
+#include "models/kernels.hpp"  // onednn_available()
 
-// True when this exac was built with oneDNN (libdnnl-dev).
-bool onednn_available();
+namespace exac::models {
 
 // The four parameters of one direction, in PyTorch's layout:
 // weight_ih [3H, F], weight_hh [3H, H], bias_ih [3H], bias_hh [3H], gates (r, z, n).

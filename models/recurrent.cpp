@@ -56,6 +56,14 @@ PolicyOutput with_heads(PolicyOutput out, const AttentionHeadImpl::Output& actor
 }  // namespace
 
 // models/kernels.hpp
+const char* kernels_target() {
+#ifdef EXAC_NATIVE_KERNELS
+  return "native";
+#else
+  return "portable";
+#endif
+}
+
 void masked_softmax(float* v, const float* mask, int64_t n) {
   float top = -std::numeric_limits<float>::infinity();
   for (int64_t i = 0; i < n; ++i)

@@ -17,7 +17,10 @@ and once with oneDNN's (the `onednn-` rows, the default backend).
 
 Fingerprints are bit-exact for one machine kind, LibTorch build and BLAS
 kernel (the workplace pins OpenBLAS with OPENBLAS_CORETYPE=Haswell); on
-another processor, record a table first, then refactor.
+another processor, record a table first, then refactor. The `onednn-`
+training rows also depend on how models/ was compiled (`exac --version`:
+"model kernels: native" or "portable", cmake -DEXAC_NATIVE=OFF): a portable
+build compares with the rows named `...@portable`.
 """
 import argparse
 import json
@@ -69,6 +72,18 @@ RECURRENT = [n for n in [*TRAIN, *EVALUATE] if "baseline" not in n]
 ROWS = [*TRAIN, *EVALUATE, *("onednn-" + n for n in RECURRENT)]
 
 
+def kernels(exac):
+    """native | portable: how this exac's models/ was compiled (exac --version)."""
+    v = subprocess.run([exac, "--version"], capture_output=True, text=True).stdout
+    return "portable" if "model kernels: portable" in v else "native"
+
+
+def key(row, flavour):
+    """The table's name for a row: onednn training rows of a portable build carry @portable."""
+    trained = row.startswith("onednn-") and row[len("onednn-"):] in TRAIN
+    return row + "@portable" if flavour == "portable" and trained else row
+
+
 def run(cmd, backend):
     env = dict(os.environ, EXAC_GRU_BACKEND=backend)
     p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env)
@@ -103,17 +118,19 @@ def main():
             if line.strip() and not line.startswith("#"):
                 k, v = line.rstrip("\n").split("\t", 1)
                 expected[k] = v
+    flavour = kernels(a.exac)
     names = [n for n in ROWS if a.only in n]
     got = {}
     tmp = tempfile.mkdtemp(prefix="exac_crc_")
     failed = 0
     try:
         for n in names:
-            got[n] = fingerprint(a.exac, n, tmp)
-            want = expected.get(n)
-            ok = a.record or want == got[n]
+            k = key(n, flavour)
+            got[k] = fingerprint(a.exac, n, tmp)
+            want = expected.get(k)
+            ok = a.record or want == got[k]
             failed += not ok
-            print(f"{'ok  ' if ok else 'DIFF'} {n:31} {got[n]}" + ("" if ok else f"   expected {want}"),
+            print(f"{'ok  ' if ok else 'DIFF'} {k:31} {got[k]}" + ("" if ok else f"   expected {want}"),
                   flush=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -123,8 +140,9 @@ def main():
             f.write("# Fixed-seed fingerprints (tools/crc_table.py); rewrite with --record only when a\n"
                     "# change of results is intended, and say why in the commit.\n")
             for n in ROWS:
-                if n in expected:
-                    f.write(f"{n}\t{expected[n]}\n")
+                for k in dict.fromkeys([n, key(n, "portable")]):
+                    if k in expected:
+                        f.write(f"{k}\t{expected[k]}\n")
         os.replace(TABLE + ".tmp", TABLE)
         print(f"recorded {len(got)} rows in {os.path.relpath(TABLE, ROOT)}")
         return 0

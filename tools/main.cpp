@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "models/kernels.hpp"
 #include "src/io/config.hpp"
 #include "src/io/suggest.hpp"
 #include "src/version.hpp"
@@ -24,7 +25,10 @@ int main(int argc, char** argv) {
   std::signal(SIGXFSZ, SIG_IGN);
 
   CLI::App app{"exac: explainable actor-critic reinforcement learning on LibTorch", "exac"};
-  app.set_version_flag("--version", std::string("exac ") + exac::kVersion);
+  // What this build computes with (tools/crc_table.py reads the kernels).
+  app.set_version_flag("--version", std::string("exac ") + exac::kVersion + " (GRU backends: torch" +
+                                        (exac::models::onednn_available() ? ", onednn" : "") +
+                                        "; model kernels: " + exac::models::kernels_target() + ")");
   app.require_subcommand(1);
   app.get_formatter()->column_width(34);
   const std::vector<exac::tools::Command> commands = {
