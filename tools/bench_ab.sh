@@ -32,10 +32,10 @@ print(f"| benchmark | A (median) | B (median) | B / A |")
 print("| --- | --- | --- | --- |")
 for name in sorted(times):
     t = times[name]
-    if "A" not in t or "B" not in t:
-        continue
-    ma, mb = statistics.median(x for x, _ in t["A"]), statistics.median(x for x, _ in t["B"])
-    unit = t["A"][0][1]
-    print(f"| {name} | {ma:.2f} {unit} | {mb:.2f} {unit} | {mb / ma:.3f} |")
+    med = {k: statistics.median(x for x, _ in v) for k, v in t.items()}
+    unit = next(iter(t.values()))[0][1]
+    cell = lambda k: f"{med[k]:.2f} {unit}" if k in med else "-"  # a benchmark one build lacks
+    ratio = f"{med['B'] / med['A']:.3f}" if len(med) == 2 else "-"
+    print(f"| {name} | {cell('A')} | {cell('B')} | {ratio} |")
 PY
 rm -rf "$out"
