@@ -80,13 +80,21 @@ SparseP sparse_affinities(const Matrix& x, double perplexity, Lanes& lanes) {
   const int64_t k = std::min<int64_t>(n - 1, static_cast<int64_t>(3.0 * perplexity + 1.0));
   std::vector<int32_t> nn(n * k);
   std::vector<double> cond(n * k);
+  const Eigen::VectorXd norms = x.rowwise().squaredNorm();
   parallel_for(n, lanes, [&](int, int64_t begin, int64_t end) {
-    constexpr int64_t kBlock = 512;
+    // Squared distances of kBlock rows at a time, as squared_distances() computes them, into one buffer
+    // per thread: a fresh 20 MB matrix per block went to the kernel for pages every time.
+    constexpr int64_t kBlock = 64;
+    Matrix d(kBlock, n);
     std::vector<int32_t> order(n);
     std::vector<double> dk(k);
     for (int64_t b = begin; b < end; b += kBlock) {
       const int64_t e = std::min(end, b + kBlock);
-      const Matrix d = squared_distances(x, b, e);
+      auto block = d.topRows(e - b);
+      block.noalias() = -2.0 * x.middleRows(b, e - b) * x.transpose();
+      block.rowwise() += norms.transpose();
+      block.colwise() += norms.segment(b, e - b);
+      block = block.cwiseMax(0.0);
       for (int64_t i = b; i < e; ++i) {
         const double* di = d.row(i - b).data();
         std::iota(order.begin(), order.end(), 0);
