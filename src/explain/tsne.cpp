@@ -2,6 +2,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -25,10 +26,11 @@ struct Lanes {
   WorkerThreads workers;
 };
 
-// Runs f(thread, begin, end) over [0, n) on up to lanes.threads threads (thread < lanes.threads).
+// Runs f(thread, begin, end) over [0, n) on up to lanes.threads threads (thread < lanes.threads), each
+// with at least `grain` items.
 template <typename F>
-void parallel_for(int64_t n, Lanes& lanes, F&& f) {
-  const int threads = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(lanes.threads, n / 256)));
+void parallel_for(int64_t n, Lanes& lanes, F&& f, int64_t grain = 256) {
+  const int threads = static_cast<int>(std::max<int64_t>(1, std::min<int64_t>(lanes.threads, n / grain)));
   if (threads <= 1) {
     f(0, int64_t{0}, n);
     return;
@@ -160,11 +162,24 @@ Matrix dense_affinities(const Matrix& x, double perplexity, Lanes& lanes) {
   return p.cwiseMax(kEps);
 }
 
-// A quadtree over the embedding for the Barnes-Hut repulsive forces.
+// A quadtree over the embedding for the Barnes-Hut repulsive forces, walked
+// once per group of nearby points rather than once per point
+// (docs/gru_kernels.md, "exac explain's time"). A group's walk accepts a cell
+// only if the cell's side is under theta times its distance from the group's
+// bounding box, which implies the per-point criterion for each of the
+// group's points, and collects what it accepts into an interaction list that
+// the group's points then sum without branches. The storage is kept from one
+// iteration to the next.
 class QuadTree {
  public:
-  explicit QuadTree(const Matrix& y) : y_(y) {
+  static constexpr int32_t kGroup = 32;  // points that share one walk (at most)
+
+  // Rebuilds the tree over y's rows (y must outlive the next repulsion calls).
+  void build(const Matrix& y) {
+    y_ = &y;
     const int64_t n = y.rows();
+    order_.resize(static_cast<size_t>(n));
+    std::iota(order_.begin(), order_.end(), 0);
     double minx = y(0, 0), maxx = minx, miny = y(0, 1), maxy = miny;
     for (int64_t i = 1; i < n; ++i) {
       minx = std::min(minx, y(i, 0));
@@ -173,97 +188,158 @@ class QuadTree {
       maxy = std::max(maxy, y(i, 1));
     }
     const double half = std::max({maxx - minx, maxy - miny, 1e-12}) / 2.0 * (1.0 + 1e-6);
-    nodes_.reserve(static_cast<size_t>(4 * n));
-    nodes_.push_back(Node{(minx + maxx) / 2, (miny + maxy) / 2, half});
-    for (int64_t i = 0; i < n; ++i) insert(0, static_cast<int32_t>(i), 0);
+    nodes_.clear();
+    groups_.clear();
+    nodes_.push_back(Node{(minx + maxx) / 2, (miny + maxy) / 2, half, 0, 0, 0, static_cast<int32_t>(n)});
+    split(0, 0, n + 1);
   }
 
-  // Unnormalised repulsion on point i: sum_j q_ij^2 (y_i - y_j) with q = 1 / (1 + d^2), and sum_j q_ij.
-  void repulsion(int32_t i, double theta2, double& fx, double& fy, double& sum_q) const {
-    const double yx = y_(i, 0), yy = y_(i, 1);
-    int32_t stack[256];
+  // The cells whose walks cover every point once: the largest cells of at most kGroup points.
+  const std::vector<int32_t>& groups() const { return groups_; }
+
+  // A walk's interaction list: x, y and point count of what it accepted, padded with count 0.
+  struct List {
+    std::vector<double> x, y, count;
+  };
+
+  // For each point i of group g: sum_j q_ij^2 (y_i - y_j) with q = 1 / (1 + d^2) into (fx[i], fy[i]),
+  // and sum_j q_ij into sum_q[i] (j != i; points that coincide with i count, at distance 0).
+  void repulsion(int32_t g, double theta2, List& list, double* fx, double* fy, double* sum_q) const {
+    const Matrix& y = *y_;
+    const Node& group = nodes_[g];
+    double bx0 = y(order_[group.begin], 0), bx1 = bx0, by0 = y(order_[group.begin], 1), by1 = by0;
+    for (int32_t a = group.begin + 1; a < group.end; ++a) {
+      bx0 = std::min(bx0, y(order_[a], 0));
+      bx1 = std::max(bx1, y(order_[a], 0));
+      by0 = std::min(by0, y(order_[a], 1));
+      by1 = std::max(by1, y(order_[a], 1));
+    }
+    list.x.clear();
+    list.y.clear();
+    list.count.clear();
+    int32_t stack[512];
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
       const Node& node = nodes_[stack[--top]];
-      if (node.count == 0) continue;
-      const double dx = yx - node.mx, dy = yy - node.my, d2 = dx * dx + dy * dy;
-      const bool leaf = node.child[0] < 0;
-      if (leaf || (4.0 * node.half * node.half) < theta2 * d2) {
-        int64_t count = node.count;
-        // Not itself (points that coincide with it count, at distance 0).
-        if (leaf && (node.point == i ||
-                     (node.first_extra >= 0 && y_(node.point, 0) == yx && y_(node.point, 1) == yy)))
-          --count;
-        if (count == 0) continue;
-        const double q = 1.0 / (1.0 + d2), cq = static_cast<double>(count) * q;
-        sum_q += cq;
-        fx += cq * q * dx;
-        fy += cq * q * dy;
-      } else {
-        for (int c = 0; c < 4; ++c)
-          if (nodes_[node.child[c]].count > 0) stack[top++] = node.child[c];
+      if (node.children == 0) {
+        for (int32_t a = node.begin; a < node.end; ++a) {
+          list.x.push_back(y(order_[a], 0));
+          list.y.push_back(y(order_[a], 1));
+          list.count.push_back(1.0);
+        }
+        continue;
       }
+      const double dx = std::max({bx0 - node.mx, node.mx - bx1, 0.0});
+      const double dy = std::max({by0 - node.my, node.my - by1, 0.0});
+      // A cell that overlaps the group's box is opened whatever theta is, so that each point of the
+      // group meets itself in the list once, as a point.
+      const bool apart = node.cx + node.half < bx0 || node.cx - node.half > bx1 || node.cy + node.half < by0 ||
+                         node.cy - node.half > by1;
+      if (apart && 4.0 * node.half * node.half < theta2 * (dx * dx + dy * dy)) {
+        list.x.push_back(node.mx);
+        list.y.push_back(node.my);
+        list.count.push_back(static_cast<double>(node.end - node.begin));
+      } else {
+        for (int32_t c = 0; c < node.children; ++c) stack[top++] = node.child + c;
+      }
+    }
+    const size_t blocks = (list.x.size() + kLanes - 1) / kLanes;
+    list.x.resize(blocks * kLanes, 0.0);
+    list.y.resize(blocks * kLanes, 0.0);
+    list.count.resize(blocks * kLanes, 0.0);
+    // GCC's and Clang's vector extension: kLanes doubles per operation, in the registers the processor
+    // has (with SSE2, four of them); each lane sums apart, and the lanes are added in order at the end.
+    using Lanes8 = double __attribute__((vector_size(kLanes * sizeof(double))));
+    for (int32_t a = group.begin; a < group.end; ++a) {
+      const int32_t i = order_[a];
+      const double yx = y(i, 0), yy = y(i, 1);
+      Lanes8 sx = {}, sy = {}, sq = {};
+      for (size_t b = 0; b < blocks * kLanes; b += kLanes) {
+        Lanes8 bx, by, bc;
+        std::memcpy(&bx, list.x.data() + b, sizeof bx);
+        std::memcpy(&by, list.y.data() + b, sizeof by);
+        std::memcpy(&bc, list.count.data() + b, sizeof bc);
+        const Lanes8 ddx = yx - bx, ddy = yy - by;
+        const Lanes8 q = 1.0 / (1.0 + ddx * ddx + ddy * ddy), cq = bc * q;
+        sq += cq;
+        sx += cq * q * ddx;
+        sy += cq * q * ddy;
+      }
+      double tx = 0, ty = 0, tq = 0;
+      for (int l = 0; l < kLanes; ++l) {
+        tx += sx[l];
+        ty += sy[l];
+        tq += sq[l];
+      }
+      fx[i] = tx;
+      fy[i] = ty;
+      sum_q[i] = tq - 1.0;  // i itself is in its group's list, at distance 0
     }
   }
 
  private:
+  static constexpr int kLanes = 8;
+
   struct Node {
     double cx, cy, half;
-    double mx = 0, my = 0;  // centre of mass
-    int64_t count = 0;
-    int32_t child[4] = {-1, -1, -1, -1};
-    int32_t point = -1;        // a leaf's first point; duplicates share it
-    int32_t first_extra = -1;  // >= 0: the leaf holds several coinciding points
+    double mx, my;           // centre of mass
+    int32_t begin, end;      // the cell's points: order_[begin, end)
+    int32_t child = 0;       // the first of its consecutive non-empty children
+    int32_t children = 0;    // 0: a leaf
   };
 
-  void insert(int32_t at, int32_t i, int depth) {
-    const double px = y_(i, 0), py = y_(i, 1);
-    for (;;) {
-      Node& node = nodes_[at];
-      node.mx = (node.mx * static_cast<double>(node.count) + px) / static_cast<double>(node.count + 1);
-      node.my = (node.my * static_cast<double>(node.count) + py) / static_cast<double>(node.count + 1);
-      ++node.count;
-      if (node.child[0] < 0) {
-        if (node.count == 1) {
-          node.point = i;
-          return;
-        }
-        // A leaf that held one point: split it, unless the points coincide (or we are very deep).
-        const int32_t other = node.point;
-        if (depth > 60 || (y_(other, 0) == px && y_(other, 1) == py)) {
-          node.first_extra = i;  // duplicates stay together in this leaf
-          return;
-        }
-        split(at);
-        Node& n2 = nodes_[at];
-        const int32_t c = quadrant(n2, y_(other, 0), y_(other, 1));
-        Node& child = nodes_[n2.child[c]];
-        child.count = 1;
-        child.mx = y_(other, 0);
-        child.my = y_(other, 1);
-        child.point = other;
-        nodes_[at].point = -1;
+  // Splits node `at` into its non-empty quadrants, down to single points (or points that coincide, or
+  // depth 60), and sets the centres of mass.
+  void split(int32_t at, int depth, int64_t parent_count) {
+    const Matrix& y = *y_;
+    const int32_t begin = nodes_[at].begin, end = nodes_[at].end, count = end - begin;
+    if (count <= kGroup && parent_count > kGroup) groups_.push_back(at);
+    bool coincide = true;
+    for (int32_t a = begin + 1; a < end && coincide; ++a)
+      coincide = y(order_[a], 0) == y(order_[begin], 0) && y(order_[a], 1) == y(order_[begin], 1);
+    if (coincide || depth > 60) {
+      double sx = 0, sy = 0;
+      for (int32_t a = begin; a < end; ++a) {
+        sx += y(order_[a], 0);
+        sy += y(order_[a], 1);
       }
-      at = nodes_[at].child[quadrant(nodes_[at], px, py)];
-      ++depth;
+      nodes_[at].mx = sx / count;
+      nodes_[at].my = sy / count;
+      return;
     }
-  }
-
-  void split(int32_t at) {
-    const double h = nodes_[at].half / 2.0, cx = nodes_[at].cx, cy = nodes_[at].cy;
-    for (int c = 0; c < 4; ++c) {
-      nodes_[at].child[c] = static_cast<int32_t>(nodes_.size());
-      nodes_.push_back(Node{cx + ((c & 1) ? h : -h), cy + ((c & 2) ? h : -h), h});
+    // The four quadrants, (x > cx) + 2 (y > cy): x first, then y within each half.
+    const double cx = nodes_[at].cx, cy = nodes_[at].cy, h = nodes_[at].half / 2.0;
+    int32_t* o = order_.data();
+    int32_t* mid = std::partition(o + begin, o + end, [&](int32_t i) { return !(y(i, 0) > cx); });
+    int32_t* lo = std::partition(o + begin, mid, [&](int32_t i) { return !(y(i, 1) > cy); });
+    int32_t* hi = std::partition(mid, o + end, [&](int32_t i) { return !(y(i, 1) > cy); });
+    const int32_t bounds[4][2] = {{begin, static_cast<int32_t>(lo - o)},
+                                  {static_cast<int32_t>(mid - o), static_cast<int32_t>(hi - o)},
+                                  {static_cast<int32_t>(lo - o), static_cast<int32_t>(mid - o)},
+                                  {static_cast<int32_t>(hi - o), end}};
+    const int32_t first = static_cast<int32_t>(nodes_.size());
+    for (int c = 0; c < 4; ++c)
+      if (bounds[c][1] > bounds[c][0])
+        nodes_.push_back(Node{cx + ((c & 1) ? h : -h), cy + ((c & 2) ? h : -h), h, 0, 0, bounds[c][0], bounds[c][1]});
+    const int32_t children = static_cast<int32_t>(nodes_.size()) - first;
+    nodes_[at].child = first;
+    nodes_[at].children = children;
+    double sx = 0, sy = 0;
+    for (int32_t c = first; c < first + children; ++c) {
+      split(c, depth + 1, count);
+      const double k = nodes_[c].end - nodes_[c].begin;
+      sx += nodes_[c].mx * k;
+      sy += nodes_[c].my * k;
     }
+    nodes_[at].mx = sx / count;
+    nodes_[at].my = sy / count;
   }
 
-  static int32_t quadrant(const Node& n, double x, double y) {
-    return (x > n.cx ? 1 : 0) + (y > n.cy ? 2 : 0);
-  }
-
-  const Matrix& y_;
+  const Matrix* y_ = nullptr;
+  std::vector<int32_t> order_;
   std::vector<Node> nodes_;
+  std::vector<int32_t> groups_;
 };
 
 // Gradient of KL(P || Q) (factor 4, one degree of freedom) and, when asked, the KL itself.
@@ -300,21 +376,20 @@ double exact_gradient(const Matrix& p, double exaggeration, const Matrix& y, Mat
   return std::accumulate(kl.begin(), kl.end(), 0.0);
 }
 
-double barnes_hut_gradient(const SparseP& p, double exaggeration, const Matrix& y, double theta, Matrix& grad,
-                           bool want_kl, Lanes& lanes) {
+double barnes_hut_gradient(const SparseP& p, double exaggeration, const Matrix& y, double theta, QuadTree& tree,
+                           Matrix& grad, bool want_kl, Lanes& lanes) {
   const int64_t n = y.rows();
-  const QuadTree tree(y);
-  Matrix neg(n, 2);
-  std::vector<double> sum_q(n, 0.0);
-  parallel_for(n, lanes, [&](int, int64_t b, int64_t e) {
-    for (int64_t i = b; i < e; ++i) {
-      double fx = 0, fy = 0, s = 0;
-      tree.repulsion(static_cast<int32_t>(i), theta * theta, fx, fy, s);
-      neg(i, 0) = fx;
-      neg(i, 1) = fy;
-      sum_q[i] = s;
-    }
-  });
+  tree.build(y);
+  std::vector<double> neg_x(n), neg_y(n), sum_q(n);
+  const auto& groups = tree.groups();
+  parallel_for(
+      static_cast<int64_t>(groups.size()), lanes,
+      [&](int, int64_t b, int64_t e) {
+        QuadTree::List list;
+        for (int64_t g = b; g < e; ++g)
+          tree.repulsion(groups[g], theta * theta, list, neg_x.data(), neg_y.data(), sum_q.data());
+      },
+      8);
   const double z = std::max(std::accumulate(sum_q.begin(), sum_q.end(), 0.0), kEps);
   std::vector<double> kl(static_cast<size_t>(lanes.threads), 0.0);
   parallel_for(n, lanes, [&](int t, int64_t b, int64_t e) {
@@ -329,8 +404,8 @@ double barnes_hut_gradient(const SparseP& p, double exaggeration, const Matrix& 
         gy += pij * q * dy;
         if (want_kl) local += pij * std::log(std::max(pij, 1e-30) / std::max(q / z, 1e-30));
       }
-      grad(i, 0) = 4.0 * (gx - neg(i, 0) / z);
-      grad(i, 1) = 4.0 * (gy - neg(i, 1) / z);
+      grad(i, 0) = 4.0 * (gx - neg_x[i] / z);
+      grad(i, 1) = 4.0 * (gy - neg_y[i] / z);
     }
     kl[t] = local;
   });
@@ -373,13 +448,14 @@ Tsne tsne(const Matrix& x, const TsneOptions& o) {
 
   const double lr = o.learning_rate > 0 ? o.learning_rate : std::max(n / o.early_exaggeration / 4.0, 50.0);
   Matrix update = Matrix::Zero(n, 2), gains = Matrix::Ones(n, 2), grad(n, 2);
+  QuadTree tree;
   for (int it = 0; it < o.iterations; ++it) {
     const bool exploring = it < o.exaggeration_iterations;
     const double exaggeration = exploring ? o.early_exaggeration : 1.0;
     const double momentum = exploring ? 0.5 : 0.8;
     const bool want_kl = (it + 1) % 50 == 0 || it + 1 == o.iterations;
     const double kl = exact ? exact_gradient(pd, exaggeration, y, grad, want_kl, lanes)
-                            : barnes_hut_gradient(ps, exaggeration, y, o.theta, grad, want_kl, lanes);
+                            : barnes_hut_gradient(ps, exaggeration, y, o.theta, tree, grad, want_kl, lanes);
     if (want_kl) out.kl_history.emplace_back(it + 1, kl);
     // Delta-bar-delta gains and momentum (as scikit-learn's _gradient_descent).
     for (int64_t i = 0; i < n; ++i)
