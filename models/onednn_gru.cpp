@@ -13,6 +13,7 @@
 #include <tuple>
 
 #ifdef EXAC_HAVE_ONEDNN
+#include <Eigen/Core>
 #include <oneapi/dnnl/dnnl.hpp>
 #endif
 
@@ -232,6 +233,30 @@ Dims dims_of(const torch::Tensor& x, const GruWeights& w) {
   return {x.size(0), x.size(1), x.size(2), w.weight_hh.size(1)};
 }
 
+// Direction dir's sequence [T, B, width] from a window tensor's rows
+// [B, T, stride] (the `width` values from `offset` of each), and back (copied
+// or added).
+void to_sequence(const float* window, int64_t width, int64_t offset, int64_t stride, const TimeMap& map, int dir,
+                 const Dims& d, float* seq) {
+  for (int64_t b = 0; b < d.b; ++b)
+    for (int64_t q = 0; q < d.t; ++q)
+      std::memcpy(seq + (q * d.b + b) * width, window + (b * d.t + map(dir, b, q)) * stride + offset,
+                  sizeof(float) * static_cast<size_t>(width));
+}
+
+void to_window(const float* seq, int64_t width, int64_t offset, int64_t stride, const TimeMap& map, int dir,
+               const Dims& d, float* window, bool add) {
+  for (int64_t b = 0; b < d.b; ++b)
+    for (int64_t q = 0; q < d.t; ++q) {
+      float* row = window + (b * d.t + map(dir, b, q)) * stride + offset;
+      const float* from = seq + (q * d.b + b) * width;
+      if (add)
+        for (int64_t i = 0; i < width; ++i) row[i] += from[i];
+      else
+        std::memcpy(row, from, sizeof(float) * static_cast<size_t>(width));
+    }
+}
+
 void check_weights(const GruWeights& w, const Dims& d) {
   auto check = [](const torch::Tensor& t, std::vector<int64_t> shape, const char* what) {
     TORCH_CHECK(t.defined() && t.sizes().vec() == shape && t.scalar_type() == torch::kFloat && t.is_contiguous() &&
@@ -347,20 +372,13 @@ ForwardResult window_forward(const torch::Tensor& x_in, const std::vector<int64_
   for (int dir = 0; dir < nd; ++dir) {
     torch::Tensor src = floats({d.t, d.b, d.f}), dst = floats({d.t, d.b, d.h});
     float* s = src.data_ptr<float>();
-    for (int64_t b = 0; b < d.b; ++b)
-      for (int64_t q = 0; q < d.t; ++q)
-        std::memcpy(s + (q * d.b + b) * d.f, xs + (b * d.t + map(dir, b, q)) * d.f,
-                    sizeof(float) * static_cast<size_t>(d.f));
+    to_sequence(xs, d.f, 0, d.f, map, dir, d, s);
     torch::Tensor ws;
     if (training) ws = workspaces().take(p.forward_pd.workspace_desc().get_size());
     const GruWeights& w = *dirs[static_cast<size_t>(dir)];
     const auto packed = caches && !training ? caches[dir].impl().get(p, d, w) : pack(p, d, w);
     run_forward(p, *packed, s, dst.data_ptr<float>(), training ? ws.data_ptr() : nullptr);
-    const float* y = dst.data_ptr<float>();
-    for (int64_t b = 0; b < d.b; ++b)
-      for (int64_t q = 0; q < d.t; ++q)
-        std::memcpy(out + (b * d.t + map(dir, b, q)) * nd * d.h + dir * d.h, y + (q * d.b + b) * d.h,
-                    sizeof(float) * static_cast<size_t>(d.h));
+    to_window(dst.data_ptr<float>(), d.h, dir * d.h, nd * d.h, map, dir, d, out, false);
     if (training) r.saved.insert(r.saved.end(), {src, dst, ws});
   }
   return r;
@@ -417,10 +435,7 @@ torch::autograd::variable_list WindowGruFunction::backward(torch::autograd::Auto
     const torch::Tensor& ws = buffers[static_cast<size_t>(3 * dir + 2)];
     torch::Tensor ddst = floats({d.t, d.b, d.h}), dsrc = floats({d.t, d.b, d.f});
     float* dd = ddst.data_ptr<float>();
-    for (int64_t b = 0; b < d.b; ++b)
-      for (int64_t q = 0; q < d.t; ++q)
-        std::memcpy(dd + (q * d.b + b) * d.h, g + (b * d.t + map(static_cast<int>(dir), b, q)) * nd * d.h + dir * d.h,
-                    sizeof(float) * static_cast<size_t>(d.h));
+    to_sequence(g, d.h, dir * d.h, nd * d.h, map, static_cast<int>(dir), d, dd);
     pack_ldgoi(w.weight_ih, d.f, d.h, w_layer.data());
     pack_ldgoi(w.weight_hh, d.h, d.h, w_iter.data());
     pack_bias(w, d.h, bias.data());
@@ -444,13 +459,7 @@ torch::autograd::variable_list WindowGruFunction::backward(torch::autograd::Auto
          memory(pd.scratchpad_desc(), engine(), scratchpad(pd.scratchpad_desc().get_size()))}};
     p.backward.execute(stream(), args);
     stream().wait();
-    const float* ds = dsrc.data_ptr<float>();
-    for (int64_t b = 0; b < d.b; ++b)
-      for (int64_t q = 0; q < d.t; ++q) {
-        float* row = dxs + (b * d.t + map(static_cast<int>(dir), b, q)) * d.f;
-        const float* from = ds + (q * d.b + b) * d.f;
-        for (int64_t i = 0; i < d.f; ++i) row[i] += from[i];
-      }
+    to_window(dsrc.data_ptr<float>(), d.f, 0, d.f, map, static_cast<int>(dir), d, dxs, true);
     torch::Tensor gw_ih = floats({3 * d.h, d.f}), gw_hh = floats({3 * d.h, d.h});
     unpack_ldigo(dw_layer.data(), d.f, d.h, gw_ih);
     unpack_ldigo(dw_iter.data(), d.h, d.h, gw_hh);
@@ -471,6 +480,157 @@ torch::autograd::variable_list WindowGruFunction::backward(torch::autograd::Auto
   return out;
 }
 
+// With every weight frozen (saliency wants the window's gradient only), the
+// GRU is computed by hand (Eigen, for this machine's vector width): the
+// forward keeps each step's gates, and the backward computes the input's
+// gradient alone. oneDNN's backward always computes the weight gradients too,
+// and its bias gradient is a scalar loop (docs/gru_kernels.md, "exac
+// explain's time"); saliency runs two backwards per forward (policy, value),
+// which share the saved gates.
+using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using ConstMap = Eigen::Map<const RowMatrix>;
+using MutableMap = Eigen::Map<RowMatrix>;
+constexpr int64_t kFrozenRows = 128;  // rows per block (their gates for every step fit in the L2 cache)
+
+// Rows [b0, b0 + nb) of one direction forward over src [T, B, F]: dst
+// [T, B, H] and, per step, gates [T, B, 4H]: r, z, n and W_hn h + b_hn
+// (PyTorch's gates). A block of rows runs all its steps before the next
+// block starts, so that its gates stay in the cache for its next step.
+void frozen_forward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, const float* src, float* dst,
+                    float* gates) {
+  const int64_t h = d.h;
+  const ConstMap w_ih(w.weight_ih.data_ptr<float>(), 3 * h, d.f), w_hh(w.weight_hh.data_ptr<float>(), 3 * h, h);
+  const Eigen::Map<const Eigen::RowVectorXf> b_ih(w.bias_ih.data_ptr<float>(), 3 * h),
+      b_hh(w.bias_hh.data_ptr<float>(), 3 * h);
+  RowMatrix gi(nb, 3 * h), gh(nb, 3 * h);
+  for (int64_t t = 0; t < d.t; ++t) {
+    const int64_t row = t * d.b + b0, previous = (t - 1) * d.b + b0;
+    gi.noalias() = ConstMap(src + row * d.f, nb, d.f) * w_ih.transpose();
+    gi.rowwise() += b_ih;
+    if (t == 0) {
+      gh.rowwise() = b_hh;
+    } else {
+      gh.noalias() = ConstMap(dst + previous * h, nb, h) * w_hh.transpose();
+      gh.rowwise() += b_hh;
+    }
+    MutableMap g(gates + row * 4 * h, nb, 4 * h), out(dst + row * h, nb, h);
+    g.leftCols(2 * h) = (gi.leftCols(2 * h) + gh.leftCols(2 * h)).array().logistic();
+    g.rightCols(h) = gh.rightCols(h);
+    g.middleCols(2 * h, h) = (gi.rightCols(h).array() + g.leftCols(h).array() * gh.rightCols(h).array()).tanh();
+    const auto z = g.middleCols(h, h).array(), n = g.middleCols(2 * h, h).array();
+    if (t == 0)
+      out = ((1.0f - z) * n).matrix();
+    else
+      out = ((1.0f - z) * n + z * ConstMap(dst + previous * h, nb, h).array()).matrix();
+  }
+}
+
+// One row of one step of frozen_backward: from the gates (r, z, n, ghn), the
+// output's gradient and the previous output, the gradients of the input
+// gates (dgi) and of the hidden gates (dgh); carry goes in as the gradient
+// from the later step and comes out as its direct part (z dh). Restrict
+// pointers, so that the compiler vectorises the loop.
+void frozen_step_row(int64_t h, const float* __restrict g, const float* __restrict up, const float* __restrict hp,
+                     float* __restrict carry, float* __restrict dgi, float* __restrict dgh) {
+  for (int64_t u = 0; u < h; ++u) {
+    const float r = g[u], z = g[h + u], n = g[2 * h + u], ghn = g[3 * h + u];
+    const float dh = up[u] + carry[u];
+    const float dan = dh * (1.0f - z) * (1.0f - n * n);
+    const float dar = dan * ghn * r * (1.0f - r);
+    const float daz = dh * (hp[u] - n) * z * (1.0f - z);
+    dgi[u] = dar;
+    dgh[u] = dar;
+    dgi[h + u] = daz;
+    dgh[h + u] = daz;
+    dgi[2 * h + u] = dan;
+    dgh[2 * h + u] = dan * r;
+    carry[u] = dh * z;
+  }
+}
+
+// Rows [b0, b0 + nb) of the input's gradient dsrc [T, B, F] from the
+// output's, ddst [T, B, H]: h_t = (1 - z) n + z h_{t-1} with
+// n = tanh(gi_n + r ghn), r = sigmoid(gi_r + gh_r), z = sigmoid(gi_z + gh_z).
+void frozen_backward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, const float* dst,
+                     const float* gates, const float* ddst, float* dsrc) {
+  const int64_t h = d.h;
+  const ConstMap w_ih(w.weight_ih.data_ptr<float>(), 3 * h, d.f), w_hh(w.weight_hh.data_ptr<float>(), 3 * h, h);
+  RowMatrix dgi(nb, 3 * h), dgh(nb, 3 * h), carry = RowMatrix::Zero(nb, h);
+  const std::vector<float> zeros(static_cast<size_t>(h), 0.0f);  // h_{-1}
+  for (int64_t t = d.t - 1; t >= 0; --t) {
+    const int64_t row = t * d.b + b0;
+    for (int64_t i = 0; i < nb; ++i)
+      frozen_step_row(h, gates + (row + i) * 4 * h, ddst + (row + i) * h,
+                      t > 0 ? dst + (row - d.b + i) * h : zeros.data(), carry.row(i).data(), dgi.row(i).data(),
+                      dgh.row(i).data());
+    carry.noalias() += dgh * w_hh;
+    MutableMap(dsrc + row * d.f, nb, d.f).noalias() = dgi * w_ih;
+  }
+}
+
+class FrozenGruFunction : public torch::autograd::Function<FrozenGruFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const std::vector<int64_t>& lengths, at::TensorList weight_list) {
+    const torch::autograd::variable_list weights(weight_list.begin(), weight_list.end());
+    const torch::Tensor xc = x.contiguous();
+    const int64_t nd = static_cast<int64_t>(weights.size() / 4);
+    std::vector<GruWeights> w;
+    for (int64_t i = 0; i < nd; ++i) {
+      w.push_back({weights[4 * i].contiguous(), weights[4 * i + 1].contiguous(), weights[4 * i + 2].contiguous(),
+                   weights[4 * i + 3].contiguous()});
+    }
+    const Dims d = dims_of(xc, w[0]);
+    TORCH_CHECK(static_cast<int64_t>(lengths.size()) == d.b, "onednn_window_gru: ", lengths.size(),
+                " lengths for a batch of ", d.b);
+    for (const auto& wd : w) check_weights(wd, d);
+    const TimeMap map{d.t, lengths};
+    torch::Tensor out = floats({d.b, d.t, nd * d.h});
+    std::vector<torch::Tensor> saved;
+    for (int dir = 0; dir < nd; ++dir) {
+      torch::Tensor src = floats({d.t, d.b, d.f}), dst = floats({d.t, d.b, d.h}), gates = floats({d.t, d.b, 4 * d.h});
+      to_sequence(xc.data_ptr<float>(), d.f, 0, d.f, map, dir, d, src.data_ptr<float>());
+      for (int64_t b0 = 0; b0 < d.b; b0 += kFrozenRows)
+        frozen_forward(w[static_cast<size_t>(dir)], d, b0, std::min(kFrozenRows, d.b - b0), src.data_ptr<float>(),
+                       dst.data_ptr<float>(), gates.data_ptr<float>());
+      to_window(dst.data_ptr<float>(), d.h, dir * d.h, nd * d.h, map, dir, d, out.data_ptr<float>(), false);
+      saved.insert(saved.end(), {dst, gates});
+    }
+    ctx->save_for_backward(weights);
+    ctx->saved_data["lengths"] = lengths;
+    ctx->saved_data["buffers"] = saved;
+    ctx->saved_data["input_size"] = d.f;
+    return out;
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grad_outputs) {
+    const auto weights = ctx->get_saved_variables();
+    const auto lengths = ctx->saved_data["lengths"].toIntVector();
+    const auto buffers = ctx->saved_data["buffers"].toTensorVector();
+    const int64_t nd = static_cast<int64_t>(weights.size() / 4);
+    const torch::Tensor grad = grad_outputs[0].to(torch::kFloat).contiguous();
+    const Dims d{grad.size(0), grad.size(1), ctx->saved_data["input_size"].toInt(), weights[1].size(1)};
+    const TimeMap map{d.t, lengths};
+    torch::Tensor dx = torch::zeros({d.b, d.t, d.f}, torch::kFloat);
+    torch::Tensor ddst = floats({d.t, d.b, d.h}), dsrc = floats({d.t, d.b, d.f});
+    for (int dir = 0; dir < nd; ++dir) {
+      const GruWeights w{weights[4 * dir].contiguous(), weights[4 * dir + 1].contiguous(),
+                         weights[4 * dir + 2].contiguous(), weights[4 * dir + 3].contiguous()};
+      to_sequence(grad.data_ptr<float>(), d.h, dir * d.h, nd * d.h, map, dir, d, ddst.data_ptr<float>());
+      for (int64_t b0 = 0; b0 < d.b; b0 += kFrozenRows)
+        frozen_backward(w, d, b0, std::min(kFrozenRows, d.b - b0), buffers[static_cast<size_t>(2 * dir)].data_ptr<float>(),
+                        buffers[static_cast<size_t>(2 * dir + 1)].data_ptr<float>(), ddst.data_ptr<float>(),
+                        dsrc.data_ptr<float>());
+      to_window(dsrc.data_ptr<float>(), d.f, 0, d.f, map, dir, d, dx.data_ptr<float>(), true);
+    }
+    // forward's inputs: x, lengths, then the (frozen) weights.
+    torch::autograd::variable_list out{dx, torch::Tensor()};
+    out.resize(2 + weights.size());
+    return out;
+  }
+};
+
 }  // namespace
 
 torch::Tensor onednn_window_gru(const torch::Tensor& x, const std::vector<int64_t>& lengths,
@@ -480,9 +640,12 @@ torch::Tensor onednn_window_gru(const torch::Tensor& x, const std::vector<int64_
   torch::autograd::variable_list weights{forward.weight_ih, forward.weight_hh, forward.bias_ih, forward.bias_hh};
   if (backward)
     weights.insert(weights.end(), {backward->weight_ih, backward->weight_hh, backward->bias_ih, backward->bias_hh});
-  bool needs_grad = xf.requires_grad();
-  for (const auto& w : weights) needs_grad = needs_grad || w.requires_grad();
-  if (torch::GradMode::is_enabled() && needs_grad) return WindowGruFunction::apply(xf, lengths, at::TensorList(weights));
+  bool weights_need_grad = false;
+  for (const auto& w : weights) weights_need_grad = weights_need_grad || w.requires_grad();
+  if (torch::GradMode::is_enabled() && weights_need_grad)
+    return WindowGruFunction::apply(xf, lengths, at::TensorList(weights));
+  if (torch::GradMode::is_enabled() && xf.requires_grad())
+    return FrozenGruFunction::apply(xf, lengths, at::TensorList(weights));
   std::vector<const GruWeights*> dirs{&forward};
   if (backward) dirs.push_back(backward);
   return window_forward(xf, lengths, dirs, /*training=*/false, caches).out;

@@ -79,6 +79,21 @@ TEST_P(GruBackends, OneDnnMatchesLibTorchInOutputsAndEveryGradient) {
     ASSERT_TRUE(p.value().grad().defined()) << p.key();
     EXPECT_LT(relative_error(p.value().grad(), ref_params[p.key()].grad()), 1e-5) << p.key();
   }
+  // With every weight frozen (saliency) the window's gradient alone is computed, by hand: the same
+  // outputs and gradient, and a second backward through the same graph (policy, then value) too.
+  fused->zero_grad();
+  for (auto& p : fused->parameters()) p.requires_grad_(false);
+  {
+    torch::Tensor x = x0.clone().requires_grad_(true);
+    const torch::Tensor y = fused->forward(x, mask);
+    EXPECT_LT(relative_error(y * mask.unsqueeze(-1), y_ref), 1e-5);
+    const auto first = torch::autograd::grad({(y * weight).sum()}, {x}, {}, /*retain_graph=*/true)[0];
+    const auto second = torch::autograd::grad({(y * weight * 2).sum()}, {x})[0];
+    EXPECT_LT(relative_error(first, dx_ref), 1e-5);
+    EXPECT_LT(relative_error(second, dx_ref * 2), 1e-5);
+    for (const auto& p : fused->parameters())
+      EXPECT_TRUE(!p.grad().defined() || p.grad().abs().sum().item<double>() == 0) << "a frozen weight got a gradient";
+  }
   // Without gradients (acting, evaluation) the inference primitive gives the same outputs.
   torch::NoGradGuard no_grad;
   EXPECT_LT(relative_error(fused->forward(x0, mask) * mask.unsqueeze(-1), y_ref), 1e-5);

@@ -1,6 +1,7 @@
 // Model latency: acting (B = 1, 16) per model and mode, greedy acting
 // without the critic, acting with logits and value alone (rollout
-// collection), one PPO minibatch update, and end-to-end PPO training
+// collection), saliency's forward and two backwards, one PPO minibatch
+// update, and end-to-end PPO training
 // throughput, each on both GRU backends (the last argument: 0 torch,
 // 1 onednn); and a training step's time stage by stage (training_stages).
 // Run: tools/bench.sh
@@ -86,6 +87,31 @@ void act_logits(benchmark::State& state) { act_model4(state, false); }
 void act_policy_value(benchmark::State& state) { act_model4(state, true); }
 BENCHMARK(act_logits)->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK(act_policy_value)->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {1}})->Unit(benchmark::kMicrosecond);
+
+// Saliency (exac explain): 512 windows through the forward and two backward
+// passes for the window's gradient (policy, then value), as
+// src/explain/sanity.cpp's saliency_rows, with the weights frozen as there
+// (1) or requiring gradients (0: the full backward, which computes them too).
+// args: mode index, frozen; onednn backend.
+void saliency(benchmark::State& state) {
+  auto m = build("model4", static_cast<int>(state.range(0)), 1);
+  m->eval();
+  for (auto& p : m->parameters()) p.requires_grad_(state.range(1) == 0);
+  const torch::Tensor w = torch::randn({512, 8, 4});
+  const torch::Tensor mask = torch::ones({512, 8});
+  const torch::Tensor a = torch::randint(0, 2, {512, 1}, torch::kInt64);
+  for (auto _ : state) {
+    const torch::Tensor x = w.clone().requires_grad_(true);
+    const auto out = m->forward(x, mask);
+    const auto policy = torch::softmax(out.logits, -1).gather(1, a).sum();
+    const auto gp = torch::autograd::grad({policy}, {x}, {}, /*retain_graph=*/true)[0];
+    const auto gv = torch::autograd::grad({out.value.sum()}, {x})[0];
+    benchmark::DoNotOptimize(gp.data_ptr<float>());
+    benchmark::DoNotOptimize(gv.data_ptr<float>());
+  }
+  state.SetLabel(std::string(kModes[state.range(0)]) + (state.range(1) ? " frozen" : " full backward"));
+}
+BENCHMARK(saliency)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // One PPO minibatch step (forward, backward, clip, Adam) at B = 512.
 void update(benchmark::State& state, const char* kind) {
