@@ -67,6 +67,9 @@ target_link_libraries(exac_stats PUBLIC Boost::headers PRIVATE exac_warnings)
 
 # src/explain analyses: PCA, t-SNE, k-means (Eigen), no LibTorch.
 add_library(exac_analysis STATIC src/explain/analysis.cpp src/explain/tsne.cpp src/explain/probes.cpp)
+# t-SNE's repulsion sums have clones for AVX-512 and AVX2 (src/explain/tsne.cpp): none may fuse a
+# multiply and an add, so that every processor gets the same embedding.
+set_source_files_properties(src/explain/tsne.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 add_library(exac::analysis ALIAS exac_analysis)
 target_include_directories(exac_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_analysis PUBLIC Eigen3::Eigen exac::envs PRIVATE Threads::Threads exac_warnings)

@@ -162,6 +162,63 @@ Matrix dense_affinities(const Matrix& x, double perplexity, Lanes& lanes) {
   return p.cwiseMax(kEps);
 }
 
+constexpr int kLanes = 8;  // an interaction list is padded to a multiple of this
+
+// Over `count` entries (x, y, weight w), with q = 1 / (1 + |p - e|^2) for the
+// point p = (px, py): sums[0..1] = sum w q^k (p - e), k = 2 for the repulsion
+// (the weight: a cell's point count) and k = 1 for the attraction (the
+// weight: p_ij), and sums[2] = sum w q. Entry e is (xy[2 * at(e)],
+// xy[2 * at(e) + 1]) and its weight weights[e], where at is `index` or, if
+// null, the identity. GCC's and Clang's vector extension: kLanes entries per
+// operation, in the registers the processor has (the last block padded with
+// weight 0); each lane sums apart and the lanes are added in order, so every
+// clone (GCC compiles one for AVX-512, one for AVX2 and one for any x86-64,
+// and picks at load time) gives the same bits: no clone fuses a multiply and
+// an add (-ffp-contract=off, CMakeLists.txt).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
+void sum_list(const double* xy, const int32_t* index, const double* weights, int64_t count, double px, double py,
+              bool squared, double sums[3]) {
+  using Vec = double __attribute__((vector_size(kLanes * sizeof(double))));
+  Vec sx = {}, sy = {}, sq = {};
+  for (int64_t b = 0; b < count; b += kLanes) {
+    Vec bx, by, bw;
+    for (int l = 0; l < kLanes; ++l) {
+      const int64_t e = b + l;
+      const int64_t at = e < count ? (index ? index[e] : e) : -1;
+      bx[l] = at >= 0 ? xy[2 * at] : px;
+      by[l] = at >= 0 ? xy[2 * at + 1] : py;
+      bw[l] = at >= 0 ? weights[e] : 0.0;
+    }
+    const Vec dx = px - bx, dy = py - by;
+    const Vec q = 1.0 / (1.0 + dx * dx + dy * dy), wq = bw * q, f = squared ? wq * q : wq;
+    sq += wq;
+    sx += f * dx;
+    sy += f * dy;
+  }
+  sums[0] = sums[1] = sums[2] = 0.0;
+  for (int l = 0; l < kLanes; ++l) {
+    sums[0] += sx[l];
+    sums[1] += sy[l];
+    sums[2] += sq[l];
+  }
+}
+
+// A walk's interaction list for sum_list: coordinates in pairs, and weights.
+struct List {
+  std::vector<double> xy, weight;
+  void clear() {
+    xy.clear();
+    weight.clear();
+  }
+  void add(double ex, double ey, double w) {
+    xy.push_back(ex);
+    xy.push_back(ey);
+    weight.push_back(w);
+  }
+};
+
 // A quadtree over the embedding for the Barnes-Hut repulsive forces, walked
 // once per group of nearby points rather than once per point
 // (docs/gru_kernels.md, "exac explain's time"). A group's walk accepts a cell
@@ -197,11 +254,6 @@ class QuadTree {
   // The cells whose walks cover every point once: the largest cells of at most kGroup points.
   const std::vector<int32_t>& groups() const { return groups_; }
 
-  // A walk's interaction list: x, y and point count of what it accepted, padded with count 0.
-  struct List {
-    std::vector<double> x, y, count;
-  };
-
   // For each point i of group g: sum_j q_ij^2 (y_i - y_j) with q = 1 / (1 + d^2) into (fx[i], fy[i]),
   // and sum_j q_ij into sum_q[i] (j != i; points that coincide with i count, at distance 0).
   void repulsion(int32_t g, double theta2, List& list, double* fx, double* fy, double* sum_q) const {
@@ -214,20 +266,14 @@ class QuadTree {
       by0 = std::min(by0, y(order_[a], 1));
       by1 = std::max(by1, y(order_[a], 1));
     }
-    list.x.clear();
-    list.y.clear();
-    list.count.clear();
+    list.clear();
     int32_t stack[512];
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
       const Node& node = nodes_[stack[--top]];
       if (node.children == 0) {
-        for (int32_t a = node.begin; a < node.end; ++a) {
-          list.x.push_back(y(order_[a], 0));
-          list.y.push_back(y(order_[a], 1));
-          list.count.push_back(1.0);
-        }
+        for (int32_t a = node.begin; a < node.end; ++a) list.add(y(order_[a], 0), y(order_[a], 1), 1.0);
         continue;
       }
       const double dx = std::max({bx0 - node.mx, node.mx - bx1, 0.0});
@@ -237,50 +283,23 @@ class QuadTree {
       const bool apart = node.cx + node.half < bx0 || node.cx - node.half > bx1 || node.cy + node.half < by0 ||
                          node.cy - node.half > by1;
       if (apart && 4.0 * node.half * node.half < theta2 * (dx * dx + dy * dy)) {
-        list.x.push_back(node.mx);
-        list.y.push_back(node.my);
-        list.count.push_back(static_cast<double>(node.end - node.begin));
+        list.add(node.mx, node.my, static_cast<double>(node.end - node.begin));
       } else {
         for (int32_t c = 0; c < node.children; ++c) stack[top++] = node.child + c;
       }
     }
-    const size_t blocks = (list.x.size() + kLanes - 1) / kLanes;
-    list.x.resize(blocks * kLanes, 0.0);
-    list.y.resize(blocks * kLanes, 0.0);
-    list.count.resize(blocks * kLanes, 0.0);
-    // GCC's and Clang's vector extension: kLanes doubles per operation, in the registers the processor
-    // has (with SSE2, four of them); each lane sums apart, and the lanes are added in order at the end.
-    using Lanes8 = double __attribute__((vector_size(kLanes * sizeof(double))));
     for (int32_t a = group.begin; a < group.end; ++a) {
       const int32_t i = order_[a];
-      const double yx = y(i, 0), yy = y(i, 1);
-      Lanes8 sx = {}, sy = {}, sq = {};
-      for (size_t b = 0; b < blocks * kLanes; b += kLanes) {
-        Lanes8 bx, by, bc;
-        std::memcpy(&bx, list.x.data() + b, sizeof bx);
-        std::memcpy(&by, list.y.data() + b, sizeof by);
-        std::memcpy(&bc, list.count.data() + b, sizeof bc);
-        const Lanes8 ddx = yx - bx, ddy = yy - by;
-        const Lanes8 q = 1.0 / (1.0 + ddx * ddx + ddy * ddy), cq = bc * q;
-        sq += cq;
-        sx += cq * q * ddx;
-        sy += cq * q * ddy;
-      }
-      double tx = 0, ty = 0, tq = 0;
-      for (int l = 0; l < kLanes; ++l) {
-        tx += sx[l];
-        ty += sy[l];
-        tq += sq[l];
-      }
-      fx[i] = tx;
-      fy[i] = ty;
-      sum_q[i] = tq - 1.0;  // i itself is in its group's list, at distance 0
+      double sums[3];
+      sum_list(list.xy.data(), nullptr, list.weight.data(), static_cast<int64_t>(list.weight.size()), y(i, 0),
+               y(i, 1), /*squared=*/true, sums);
+      fx[i] = sums[0];
+      fy[i] = sums[1];
+      sum_q[i] = sums[2] - 1.0;  // i itself is in its group's list, at distance 0
     }
   }
 
  private:
-  static constexpr int kLanes = 8;
-
   struct Node {
     double cx, cy, half;
     double mx, my;           // centre of mass
@@ -385,7 +404,7 @@ double barnes_hut_gradient(const SparseP& p, double exaggeration, const Matrix& 
   parallel_for(
       static_cast<int64_t>(groups.size()), lanes,
       [&](int, int64_t b, int64_t e) {
-        QuadTree::List list;
+        List list;
         for (int64_t g = b; g < e; ++g)
           tree.repulsion(groups[g], theta * theta, list, neg_x.data(), neg_y.data(), sum_q.data());
       },
@@ -395,17 +414,19 @@ double barnes_hut_gradient(const SparseP& p, double exaggeration, const Matrix& 
   parallel_for(n, lanes, [&](int t, int64_t b, int64_t e) {
     double local = 0.0;
     for (int64_t i = b; i < e; ++i) {
-      double gx = 0, gy = 0;
-      for (int64_t a = p.row[i]; a < p.row[i + 1]; ++a) {
-        const int32_t j = p.col[a];
-        const double dx = y(i, 0) - y(j, 0), dy = y(i, 1) - y(j, 1);
-        const double q = 1.0 / (1.0 + dx * dx + dy * dy), pij = exaggeration * p.val[a];
-        gx += pij * q * dx;
-        gy += pij * q * dy;
-        if (want_kl) local += pij * std::log(std::max(pij, 1e-30) / std::max(q / z, 1e-30));
-      }
-      grad(i, 0) = 4.0 * (gx - neg_x[i] / z);
-      grad(i, 1) = 4.0 * (gy - neg_y[i] / z);
+      // The attraction: sum_j p_ij q_ij (y_i - y_j) over i's neighbours.
+      double sums[3];
+      sum_list(y.data(), p.col.data() + p.row[i], p.val.data() + p.row[i], p.row[i + 1] - p.row[i], y(i, 0), y(i, 1),
+               /*squared=*/false, sums);
+      grad(i, 0) = 4.0 * (exaggeration * sums[0] - neg_x[i] / z);
+      grad(i, 1) = 4.0 * (exaggeration * sums[1] - neg_y[i] / z);
+      if (want_kl)
+        for (int64_t a = p.row[i]; a < p.row[i + 1]; ++a) {
+          const int32_t j = p.col[a];
+          const double dx = y(i, 0) - y(j, 0), dy = y(i, 1) - y(j, 1);
+          const double q = 1.0 / (1.0 + dx * dx + dy * dy), pij = exaggeration * p.val[a];
+          local += pij * std::log(std::max(pij, 1e-30) / std::max(q / z, 1e-30));
+        }
     }
     kl[t] = local;
   });
