@@ -229,7 +229,7 @@ struct List {
 // iteration to the next.
 class QuadTree {
  public:
-  static constexpr int32_t kGroup = 32;  // points that share one walk (at most)
+  static constexpr int32_t kGroup = 64;  // points that share one walk (at most)
 
   // Rebuilds the tree over y's rows (y must outlive the next repulsion calls).
   void build(const Matrix& y) {
