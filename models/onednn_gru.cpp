@@ -481,9 +481,9 @@ torch::autograd::variable_list WindowGruFunction::backward(torch::autograd::Auto
 }
 
 // With every weight frozen (saliency wants the window's gradient only), the
-// GRU is computed by hand (Eigen, for this machine's vector width): the
-// forward keeps each step's gates, and the backward computes the input's
-// gradient alone. oneDNN's backward always computes the weight gradients too,
+// GRU is computed by hand (oneDNN's sgemm for the products, Eigen and plain
+// loops for the gates, for this machine's vector width): the forward keeps
+// each step's gates, and the backward computes the input's gradient alone. oneDNN's backward always computes the weight gradients too,
 // and its bias gradient is a scalar loop (docs/gru_kernels.md, "exac
 // explain's time"); saliency runs two backwards per forward (policy, value),
 // which share the saved gates.
@@ -492,6 +492,15 @@ using ConstMap = Eigen::Map<const RowMatrix>;
 using MutableMap = Eigen::Map<RowMatrix>;
 constexpr int64_t kFrozenRows = 128;  // rows per block (their gates for every step fit in the L2 cache)
 
+// C = op(A) op(B) + beta C, row-major, by oneDNN's sgemm (its JIT kernels
+// for this processor: 13% less time than Eigen's for saliency,
+// docs/gru_kernels.md).
+void sgemm(char ta, char tb, int64_t m, int64_t n, int64_t k, const float* a, int64_t lda, const float* b, int64_t ldb,
+           float beta, float* c, int64_t ldc) {
+  if (dnnl_sgemm(ta, tb, m, n, k, 1.0f, a, lda, b, ldb, beta, c, ldc) != dnnl_success)
+    throw std::runtime_error("oneDNN's sgemm failed");
+}
+
 // Rows [b0, b0 + nb) of one direction forward over src [T, B, F]: dst
 // [T, B, H] and, per step, gates [T, B, 4H]: r, z, n and W_hn h + b_hn
 // (PyTorch's gates). A block of rows runs all its steps before the next
@@ -499,19 +508,18 @@ constexpr int64_t kFrozenRows = 128;  // rows per block (their gates for every s
 void frozen_forward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, const float* src, float* dst,
                     float* gates) {
   const int64_t h = d.h;
-  const ConstMap w_ih(w.weight_ih.data_ptr<float>(), 3 * h, d.f), w_hh(w.weight_hh.data_ptr<float>(), 3 * h, h);
   const Eigen::Map<const Eigen::RowVectorXf> b_ih(w.bias_ih.data_ptr<float>(), 3 * h),
       b_hh(w.bias_hh.data_ptr<float>(), 3 * h);
   RowMatrix gi(nb, 3 * h), gh(nb, 3 * h);
   for (int64_t t = 0; t < d.t; ++t) {
     const int64_t row = t * d.b + b0, previous = (t - 1) * d.b + b0;
-    gi.noalias() = ConstMap(src + row * d.f, nb, d.f) * w_ih.transpose();
-    gi.rowwise() += b_ih;
+    gi.rowwise() = b_ih;
+    sgemm('N', 'T', nb, 3 * h, d.f, src + row * d.f, d.f, w.weight_ih.data_ptr<float>(), d.f, 1.0f, gi.data(), 3 * h);
     if (t == 0) {
       gh.rowwise() = b_hh;
     } else {
-      gh.noalias() = ConstMap(dst + previous * h, nb, h) * w_hh.transpose();
-      gh.rowwise() += b_hh;
+      gh.rowwise() = b_hh;
+      sgemm('N', 'T', nb, 3 * h, h, dst + previous * h, h, w.weight_hh.data_ptr<float>(), h, 1.0f, gh.data(), 3 * h);
     }
     MutableMap g(gates + row * 4 * h, nb, 4 * h), out(dst + row * h, nb, h);
     g.leftCols(2 * h) = (gi.leftCols(2 * h) + gh.leftCols(2 * h)).array().logistic();
@@ -554,7 +562,6 @@ void frozen_step_row(int64_t h, const float* __restrict g, const float* __restri
 void frozen_backward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, const float* dst,
                      const float* gates, const float* ddst, float* dsrc) {
   const int64_t h = d.h;
-  const ConstMap w_ih(w.weight_ih.data_ptr<float>(), 3 * h, d.f), w_hh(w.weight_hh.data_ptr<float>(), 3 * h, h);
   RowMatrix dgi(nb, 3 * h), dgh(nb, 3 * h), carry = RowMatrix::Zero(nb, h);
   const std::vector<float> zeros(static_cast<size_t>(h), 0.0f);  // h_{-1}
   for (int64_t t = d.t - 1; t >= 0; --t) {
@@ -563,8 +570,8 @@ void frozen_backward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb,
       frozen_step_row(h, gates + (row + i) * 4 * h, ddst + (row + i) * h,
                       t > 0 ? dst + (row - d.b + i) * h : zeros.data(), carry.row(i).data(), dgi.row(i).data(),
                       dgh.row(i).data());
-    carry.noalias() += dgh * w_hh;
-    MutableMap(dsrc + row * d.f, nb, d.f).noalias() = dgi * w_ih;
+    sgemm('N', 'N', nb, h, 3 * h, dgh.data(), 3 * h, w.weight_hh.data_ptr<float>(), h, 1.0f, carry.data(), h);
+    sgemm('N', 'N', nb, d.f, 3 * h, dgi.data(), 3 * h, w.weight_ih.data_ptr<float>(), d.f, 0.0f, dsrc + row * d.f, d.f);
   }
 }
 
