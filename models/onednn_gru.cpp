@@ -483,10 +483,11 @@ torch::autograd::variable_list WindowGruFunction::backward(torch::autograd::Auto
 // With every weight frozen (saliency wants the window's gradient only), the
 // GRU is computed by hand (oneDNN's sgemm for the products, Eigen and plain
 // loops for the gates, for this machine's vector width): the forward keeps
-// each step's gates, and the backward computes the input's gradient alone. oneDNN's backward always computes the weight gradients too,
-// and its bias gradient is a scalar loop (docs/gru_kernels.md, "exac
-// explain's time"); saliency runs two backwards per forward (policy, value),
-// which share the saved gates.
+// each step's gates, and the backward computes the input's gradient alone.
+// oneDNN's backward always computes the weight gradients too, and its bias
+// gradient is a scalar loop (docs/gru_kernels.md, "exac explain's time");
+// saliency runs two backwards per forward (policy, value), which share the
+// saved gates.
 using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using ConstMap = Eigen::Map<const RowMatrix>;
 using MutableMap = Eigen::Map<RowMatrix>;
@@ -515,12 +516,9 @@ void frozen_forward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, 
     const int64_t row = t * d.b + b0, previous = (t - 1) * d.b + b0;
     gi.rowwise() = b_ih;
     sgemm('N', 'T', nb, 3 * h, d.f, src + row * d.f, d.f, w.weight_ih.data_ptr<float>(), d.f, 1.0f, gi.data(), 3 * h);
-    if (t == 0) {
-      gh.rowwise() = b_hh;
-    } else {
-      gh.rowwise() = b_hh;
+    gh.rowwise() = b_hh;  // h_{-1} = 0
+    if (t > 0)
       sgemm('N', 'T', nb, 3 * h, h, dst + previous * h, h, w.weight_hh.data_ptr<float>(), h, 1.0f, gh.data(), 3 * h);
-    }
     MutableMap g(gates + row * 4 * h, nb, 4 * h), out(dst + row * h, nb, h);
     g.leftCols(2 * h) = (gi.leftCols(2 * h) + gh.leftCols(2 * h)).array().logistic();
     g.rightCols(h) = gh.rightCols(h);
@@ -591,6 +589,7 @@ class FrozenGruFunction : public torch::autograd::Function<FrozenGruFunction> {
     TORCH_CHECK(static_cast<int64_t>(lengths.size()) == d.b, "onednn_window_gru: ", lengths.size(),
                 " lengths for a batch of ", d.b);
     for (const auto& wd : w) check_weights(wd, d);
+    at::internal::lazy_init_num_threads();  // sgemm's OpenMP team follows at::set_num_threads
     const TimeMap map{d.t, lengths};
     torch::Tensor out = floats({d.b, d.t, nd * d.h});
     std::vector<torch::Tensor> saved;
@@ -618,6 +617,7 @@ class FrozenGruFunction : public torch::autograd::Function<FrozenGruFunction> {
     const int64_t nd = static_cast<int64_t>(weights.size() / 4);
     const torch::Tensor grad = grad_outputs[0].to(torch::kFloat).contiguous();
     const Dims d{grad.size(0), grad.size(1), ctx->saved_data["input_size"].toInt(), weights[1].size(1)};
+    at::internal::lazy_init_num_threads();
     const TimeMap map{d.t, lengths};
     torch::Tensor dx = torch::zeros({d.b, d.t, d.f}, torch::kFloat);
     torch::Tensor ddst = floats({d.t, d.b, d.h}), dsrc = floats({d.t, d.b, d.f});
@@ -625,9 +625,10 @@ class FrozenGruFunction : public torch::autograd::Function<FrozenGruFunction> {
       const GruWeights w{weights[4 * dir].contiguous(), weights[4 * dir + 1].contiguous(),
                          weights[4 * dir + 2].contiguous(), weights[4 * dir + 3].contiguous()};
       to_sequence(grad.data_ptr<float>(), d.h, dir * d.h, nd * d.h, map, dir, d, ddst.data_ptr<float>());
+      const float* dst = buffers[static_cast<size_t>(2 * dir)].data_ptr<float>();
+      const float* gates = buffers[static_cast<size_t>(2 * dir + 1)].data_ptr<float>();
       for (int64_t b0 = 0; b0 < d.b; b0 += kFrozenRows)
-        frozen_backward(w, d, b0, std::min(kFrozenRows, d.b - b0), buffers[static_cast<size_t>(2 * dir)].data_ptr<float>(),
-                        buffers[static_cast<size_t>(2 * dir + 1)].data_ptr<float>(), ddst.data_ptr<float>(),
+        frozen_backward(w, d, b0, std::min(kFrozenRows, d.b - b0), dst, gates, ddst.data_ptr<float>(),
                         dsrc.data_ptr<float>());
       to_window(dsrc.data_ptr<float>(), d.f, 0, d.f, map, dir, d, dx.data_ptr<float>(), true);
     }
