@@ -1,9 +1,9 @@
 #pragma once
-// A single-layer GRU over a right-aligned observation window computed by
-// oneDNN's fused linear-before-reset GRU (lbr_gru, exactly PyTorch's GRU),
-// forward and backward, as one autograd function. The weights are the
-// ordinary parameters of torch::nn::GRU modules (PyTorch's layout and gate
-// order); they are repacked for oneDNN on every call, so that Adam,
+// A single-layer GRU over a right-aligned observation window (exactly
+// PyTorch's GRU): without gradients, oneDNN's fused linear-before-reset GRU
+// (lbr_gru); with gradients (training, saliency), a hand GRU on oneDNN's
+// sgemm as one autograd function. The weights are the ordinary parameters of
+// torch::nn::GRU modules (PyTorch's layout and gate order), so that Adam,
 // checkpoints, replicas and exports see nothing new. docs/gru_kernels.md
 // has the layouts, the mapping and the measurements.
 #include <torch/types.h>
@@ -44,8 +44,8 @@ class GruWeightCache {
 // rotated so that its real steps come first, the backward direction reads it
 // newest first; outputs are put back in window order: [B, T, H] or [B, T, 2H]
 // (forward then backward). Outputs at padded positions are meaningless.
-// Differentiable in x and in every weight when grad mode is on; otherwise it
-// runs oneDNN's inference primitive. Throws std::runtime_error when oneDNN is
+// Differentiable in x and in every weight when grad mode is on (the hand
+// GRU); otherwise it runs oneDNN's inference primitive. Throws std::runtime_error when oneDNN is
 // not available. caches: one per direction (or nullptr: repack every call).
 torch::Tensor onednn_window_gru(const torch::Tensor& x, const std::vector<int64_t>& lengths,
                                 const GruWeights& forward, const GruWeights* backward,
