@@ -196,6 +196,19 @@ void check_weights(const GruWeights& w, const Dims& d) {
   check(w.bias_hh, {3 * d.h}, "bias_hh");
 }
 
+// The window's dimensions, after checking lengths and every direction's
+// weights against them; applies LibTorch's thread count to this thread's
+// OpenMP team, which oneDNN's primitives and sgemm use.
+Dims checked_dims(const torch::Tensor& x, const std::vector<int64_t>& lengths,
+                  const std::vector<const GruWeights*>& dirs) {
+  const Dims d = dims_of(x, *dirs[0]);
+  TORCH_CHECK(static_cast<int64_t>(lengths.size()) == d.b, "onednn_window_gru: ", lengths.size(),
+              " lengths for a batch of ", d.b);
+  for (const auto* w : dirs) check_weights(*w, d);
+  at::internal::lazy_init_num_threads();
+  return d;
+}
+
 // One direction's weights in the layouts a forward primitive wants.
 struct PackedWeights {
   memory w_layer, w_iter;
@@ -275,11 +288,7 @@ void run_forward(const Primitives& p, const PackedWeights& w, float* src, float*
 torch::Tensor window_inference(const torch::Tensor& x_in, const std::vector<int64_t>& lengths,
                                const std::vector<const GruWeights*>& dirs, GruWeightCache* caches) {
   const torch::Tensor x = x_in.contiguous();
-  const Dims d = dims_of(x, *dirs[0]);
-  TORCH_CHECK(static_cast<int64_t>(lengths.size()) == d.b, "onednn_window_gru: ", lengths.size(),
-              " lengths for a batch of ", d.b);
-  for (const auto* w : dirs) check_weights(*w, d);
-  at::internal::lazy_init_num_threads();  // this thread's OpenMP team follows at::set_num_threads
+  const Dims d = checked_dims(x, lengths, dirs);
   const Primitives& p = primitives({d.t, d.b, d.f, d.h});
   const int64_t nd = static_cast<int64_t>(dirs.size());
   torch::Tensor out = floats({d.b, d.t, nd * d.h});
@@ -294,7 +303,6 @@ torch::Tensor window_inference(const torch::Tensor& x_in, const std::vector<int6
   }
   return out;
 }
-
 
 // With gradients (training, saliency) the GRU runs by hand: oneDNN's sgemm
 // (its JIT kernels) for the products, Eigen and plain loops for the gates,
@@ -424,11 +432,9 @@ class HandGruFunction : public torch::autograd::Function<HandGruFunction> {
     const torch::Tensor xc = x.contiguous();
     const std::vector<GruWeights> w = contiguous_weights(weights);
     const int64_t nd = static_cast<int64_t>(w.size());
-    const Dims d = dims_of(xc, w[0]);
-    TORCH_CHECK(static_cast<int64_t>(lengths.size()) == d.b, "onednn_window_gru: ", lengths.size(),
-                " lengths for a batch of ", d.b);
-    for (const auto& wd : w) check_weights(wd, d);
-    at::internal::lazy_init_num_threads();  // sgemm's OpenMP team follows at::set_num_threads
+    std::vector<const GruWeights*> dirs;
+    for (const auto& wd : w) dirs.push_back(&wd);
+    const Dims d = checked_dims(xc, lengths, dirs);
     const TimeMap map{d.t, lengths};
     torch::Tensor out = floats({d.b, d.t, nd * d.h});
     std::vector<torch::Tensor> saved;  // per direction: src, dst, gates

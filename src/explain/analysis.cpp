@@ -15,12 +15,18 @@ namespace {
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 }  // namespace
 
-Matrix squared_distances(const Matrix& x, int64_t begin, int64_t end) {
-  const Eigen::VectorXd norms = x.rowwise().squaredNorm();
-  Matrix d = (-2.0 * x.middleRows(begin, end - begin) * x.transpose());
+void squared_distances(const Matrix& x, const Eigen::VectorXd& norms, int64_t begin, int64_t end, Matrix& out) {
+  auto d = out.topRows(end - begin);
+  d.noalias() = -2.0 * x.middleRows(begin, end - begin) * x.transpose();
   d.rowwise() += norms.transpose();
   d.colwise() += norms.segment(begin, end - begin);
-  return d.cwiseMax(0.0);
+  d = d.cwiseMax(0.0);
+}
+
+Matrix squared_distances(const Matrix& x, int64_t begin, int64_t end) {
+  Matrix d(end - begin, x.rows());
+  squared_distances(x, x.rowwise().squaredNorm(), begin, end, d);
+  return d;
 }
 
 Pca pca(const Matrix& x, int components, bool standardize) {

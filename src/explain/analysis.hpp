@@ -14,6 +14,9 @@ using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 
 // Squared Euclidean distances of rows [begin, end) of x to every row: [end - begin, n].
 Matrix squared_distances(const Matrix& x, int64_t begin, int64_t end);
+// The same into out's first end - begin rows (out: [>= end - begin, n]), with norms = each row's
+// squared norm: callers that compute many blocks keep one buffer (no fresh pages per block).
+void squared_distances(const Matrix& x, const Eigen::VectorXd& norms, int64_t begin, int64_t end, Matrix& out);
 
 // A copy of row-major float data [rows, cols] (a contiguous LibTorch tensor's layout).
 inline Matrix from_rows(const float* data, int64_t rows, int64_t cols) {
@@ -60,6 +63,8 @@ struct Tsne {
 
 // Perplexity must be in (0, n - 1). Throws std::invalid_argument.
 Tsne tsne(const Matrix& x, const TsneOptions& options = {});
+// The method tsne() runs for n points: "exact" or "barnes_hut" (auto: exact up to exact_max).
+std::string tsne_method(int64_t n, const TsneOptions& options);
 
 struct KMeans {
   std::vector<int> labels;  // per row, 0..k-1, ordered by cluster size (0 largest)

@@ -68,8 +68,9 @@ ExplainResult write_report(const std::string& checkpoint, const ExplainOptions& 
                            std::future<Tsne>& tsne_job, const std::function<void(const std::string&)>& progress);
 
 std::string tsne_name(const ExplainOptions& o, int64_t steps) {
-  if (o.tsne_method == "auto") return steps <= TsneOptions{}.exact_max ? "exact" : "Barnes-Hut";
-  return o.tsne_method == "barnes_hut" ? "Barnes-Hut" : o.tsne_method;
+  TsneOptions t;
+  t.method = o.tsne_method;
+  return tsne_method(steps, t) == "barnes_hut" ? "Barnes-Hut" : "exact";
 }
 
 }  // namespace

@@ -84,19 +84,15 @@ SparseP sparse_affinities(const Matrix& x, double perplexity, Lanes& lanes) {
   std::vector<double> cond(n * k);
   const Eigen::VectorXd norms = x.rowwise().squaredNorm();
   parallel_for(n, lanes, [&](int, int64_t begin, int64_t end) {
-    // Squared distances of kBlock rows at a time, as squared_distances() computes them, into one buffer
-    // per thread: a fresh 20 MB matrix per block went to the kernel for pages every time.
+    // Squared distances of kBlock rows at a time into one buffer per thread: a fresh 20 MB matrix per
+    // block went to the kernel for pages every time.
     constexpr int64_t kBlock = 64;
     Matrix d(kBlock, n);
     std::vector<int32_t> order(n);
     std::vector<double> dk(k);
     for (int64_t b = begin; b < end; b += kBlock) {
       const int64_t e = std::min(end, b + kBlock);
-      auto block = d.topRows(e - b);
-      block.noalias() = -2.0 * x.middleRows(b, e - b) * x.transpose();
-      block.rowwise() += norms.transpose();
-      block.colwise() += norms.segment(b, e - b);
-      block = block.cwiseMax(0.0);
+      squared_distances(x, norms, b, e, d);
       for (int64_t i = b; i < e; ++i) {
         const double* di = d.row(i - b).data();
         std::iota(order.begin(), order.end(), 0);
@@ -162,7 +158,7 @@ Matrix dense_affinities(const Matrix& x, double perplexity, Lanes& lanes) {
   return p.cwiseMax(kEps);
 }
 
-constexpr int kLanes = 8;  // an interaction list is padded to a multiple of this
+constexpr int kLanes = 8;  // doubles per vector operation in sum_list
 
 // Over `count` entries (x, y, weight w), with q = 1 / (1 + |p - e|^2) for the
 // point p = (px, py): sums[0..1] = sum w q^k (p - e), k = 2 for the repulsion
@@ -435,6 +431,11 @@ double barnes_hut_gradient(const SparseP& p, double exaggeration, const Matrix& 
 
 }  // namespace
 
+std::string tsne_method(int64_t n, const TsneOptions& o) {
+  if (o.method != "auto") return o.method;
+  return n <= o.exact_max ? "exact" : "barnes_hut";
+}
+
 Tsne tsne(const Matrix& x, const TsneOptions& o) {
   const int64_t n = x.rows();
   if (n < 4) throw std::invalid_argument("t-SNE needs at least 4 points, got " + std::to_string(n));
@@ -445,7 +446,7 @@ Tsne tsne(const Matrix& x, const TsneOptions& o) {
     throw std::invalid_argument("t-SNE method must be exact, barnes_hut or auto, got '" + o.method + "'");
   if (o.iterations < 1) throw std::invalid_argument("t-SNE iterations must be >= 1");
   Tsne out;
-  out.method = o.method == "auto" ? (n <= o.exact_max ? "exact" : "barnes_hut") : o.method;
+  out.method = tsne_method(n, o);
   const bool exact = out.method == "exact";
   Lanes lanes(o.threads);
   Matrix pd;
