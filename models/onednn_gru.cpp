@@ -4,17 +4,16 @@
 #include <torch/autograd.h>
 #include <torch/torch.h>
 
-#include <cstdlib>
 #include <cstring>
-#include <map>
 #include <memory>
 #include <mutex>
 #include <stdexcept>
-#include <tuple>
 
 #ifdef EXAC_HAVE_ONEDNN
 #include <Eigen/Core>
-#include <oneapi/dnnl/dnnl.hpp>
+#include <oneapi/dnnl/dnnl.h>  // dnnl_sgemm
+
+#include "models/packed_gru.hpp"
 #endif
 
 namespace exac::models {
@@ -38,83 +37,6 @@ bool onednn_available() { return true; }
 
 namespace {
 
-using dnnl::memory;
-using Tag = memory::format_tag;
-constexpr auto kF32 = memory::data_type::f32;
-
-// oneDNN's gate g is PyTorch's gate kTorchGate[g]: (u, r, o) = (z, r, n).
-constexpr int64_t kTorchGate[3] = {1, 0, 2};
-
-dnnl::engine& engine() {
-  static dnnl::engine e(dnnl::engine::kind::cpu, 0);
-  return e;
-}
-
-dnnl::stream& stream() {
-  thread_local dnnl::stream s(engine());
-  return s;
-}
-
-// 64-byte aligned bytes that are never zeroed (oneDNN writes before reading).
-struct Buffer {
-  explicit Buffer(size_t n) : size(n) {
-    if (posix_memalign(&data, 64, n > 0 ? n : 64) != 0) throw std::bad_alloc();
-  }
-  ~Buffer() { std::free(data); }
-  Buffer(const Buffer&) = delete;
-  Buffer& operator=(const Buffer&) = delete;
-  void* data = nullptr;
-  size_t size;
-};
-
-// The scratchpad is the caller's (scratchpad_mode::user), one per thread, so
-// that primitives shared by every thread may run concurrently.
-void* scratchpad(size_t bytes) {
-  thread_local std::unique_ptr<Buffer> buffer;
-  if (!buffer || buffer->size < bytes) buffer = std::make_unique<Buffer>(bytes);
-  return buffer->data;
-}
-
-struct Key {
-  int64_t t, n, f, h;
-  bool operator<(const Key& o) const { return std::tie(t, n, f, h) < std::tie(o.t, o.n, o.f, o.h); }
-};
-
-// One direction's inference primitive for one shape. Both directions share
-// it: the backward direction is the forward primitive run on the reversed
-// window. (Training and saliency run the hand GRU below.)
-struct Primitives {
-  dnnl::lbr_gru_forward::primitive_desc forward_pd;
-  dnnl::lbr_gru_forward forward;
-};
-
-const Primitives& primitives(const Key& k) {
-  // Creating a primitive costs milliseconds: one per shape, kept for the process.
-  static std::mutex mutex;
-  static auto* cache = new std::map<Key, std::unique_ptr<Primitives>>;
-  std::lock_guard<std::mutex> lock(mutex);
-  auto& slot = (*cache)[k];
-  if (slot) return *slot;
-  const memory::desc src({k.t, k.n, k.f}, kF32, Tag::tnc);
-  const memory::desc dst({k.t, k.n, k.h}, kF32, Tag::tnc);
-  const memory::desc none;  // zero initial state, no final state
-  const memory::desc bias({1, 1, 4, k.h}, kF32, Tag::ldgo);
-  dnnl::primitive_attr attr;
-  attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
-  auto p = std::make_unique<Primitives>();
-  // oneDNN chooses its weights layout (packed GEMM weights, made once per
-  // parameter version by GruWeightCache).
-  const memory::desc w_layer_any({1, 1, k.f, 3, k.h}, kF32, Tag::any);
-  const memory::desc w_iter_any({1, 1, k.h, 3, k.h}, kF32, Tag::any);
-  const dnnl::lbr_gru_forward::desc fd(dnnl::prop_kind::forward_inference,
-                                       dnnl::rnn_direction::unidirectional_left2right, src, none, w_layer_any,
-                                       w_iter_any, bias, dst, none);
-  p->forward_pd = dnnl::lbr_gru_forward::primitive_desc(fd, attr, engine());
-  p->forward = dnnl::lbr_gru_forward(p->forward_pd);
-  slot = std::move(p);
-  return *slot;
-}
-
 // Where position p of direction d's sequence reads row b of the window.
 struct TimeMap {
   int64_t t;
@@ -125,28 +47,6 @@ struct TimeMap {
     return (p + shift) % t;  // real steps first
   }
 };
-
-// PyTorch [3H, in] (gates r, z, n) -> oneDNN ldigo [in][3][H] (gates u, r, o).
-void pack_ldigo(const torch::Tensor& w, int64_t in, int64_t h, float* out) {
-  const float* src = w.data_ptr<float>();
-  for (int64_t g = 0; g < 3; ++g)
-    for (int64_t o = 0; o < h; ++o) {
-      const float* row = src + (kTorchGate[g] * h + o) * in;
-      for (int64_t i = 0; i < in; ++i) out[(i * 3 + g) * h + o] = row[i];
-    }
-}
-
-// lbr_gru's 4 bias rows: b_u and b_r summed over input and hidden, b_in, b_hn.
-void pack_bias(const GruWeights& w, int64_t h, float* out) {
-  const float* bi = w.bias_ih.data_ptr<float>();
-  const float* bh = w.bias_hh.data_ptr<float>();
-  for (int64_t o = 0; o < h; ++o) {
-    out[o] = bi[h + o] + bh[h + o];            // u = z
-    out[h + o] = bi[o] + bh[o];                // r
-    out[2 * h + o] = bi[2 * h + o];            // o: input part
-    out[3 * h + o] = bh[2 * h + o];            // o: hidden part, inside r * (.)
-  }
-}
 
 torch::Tensor floats(std::initializer_list<int64_t> shape) { return torch::empty(shape, torch::kFloat); }
 
@@ -198,7 +98,7 @@ void check_weights(const GruWeights& w, const Dims& d) {
 
 // The window's dimensions, after checking lengths and every direction's
 // weights against them; applies LibTorch's thread count to this thread's
-// OpenMP team, which oneDNN's primitives and sgemm use.
+// OpenMP team, which the inference kernel and oneDNN's sgemm use.
 Dims checked_dims(const torch::Tensor& x, const std::vector<int64_t>& lengths,
                   const std::vector<const GruWeights*>& dirs) {
   const Dims d = dims_of(x, *dirs[0]);
@@ -209,30 +109,9 @@ Dims checked_dims(const torch::Tensor& x, const std::vector<int64_t>& lengths,
   return d;
 }
 
-// One direction's weights in the layouts a forward primitive wants.
-struct PackedWeights {
-  memory w_layer, w_iter;
-  std::vector<float> bias;
-};
-
-std::shared_ptr<PackedWeights> pack(const Primitives& p, const Dims& d, const GruWeights& w) {
-  auto packed = std::make_shared<PackedWeights>();
-  const auto& pd = p.forward_pd;
-  auto to_layout = [&](const torch::Tensor& t, int64_t in, const memory::desc& want) {
-    const memory::desc plain({1, 1, in, 3, d.h}, kF32, Tag::ldigo);
-    memory user(plain, engine());
-    pack_ldigo(t, in, d.h, static_cast<float*>(user.get_data_handle()));
-    if (want == plain) return user;
-    memory out(want, engine());
-    dnnl::reorder(user, out).execute(stream(), user, out);
-    stream().wait();
-    return out;
-  };
-  packed->w_layer = to_layout(w.weight_ih, d.f, pd.weights_layer_desc());
-  packed->w_iter = to_layout(w.weight_hh, d.h, pd.weights_iter_desc());
-  packed->bias.resize(static_cast<size_t>(4 * d.h));
-  pack_bias(w, d.h, packed->bias.data());
-  return packed;
+std::shared_ptr<PackedGru> pack(const Dims& d, const GruWeights& w) {
+  return std::make_shared<PackedGru>(w.weight_ih.data_ptr<float>(), w.weight_hh.data_ptr<float>(),
+                                     w.bias_ih.data_ptr<float>(), w.bias_hh.data_ptr<float>(), d.f, d.h);
 }
 
 }  // namespace
@@ -241,26 +120,24 @@ struct GruWeightCache::Impl {
   std::mutex mutex;
   std::vector<const void*> storage;
   std::vector<int64_t> versions;
-  std::map<int64_t, std::shared_ptr<PackedWeights>> by_batch;  // the inference layout may depend on B
+  std::shared_ptr<PackedGru> packed;
 
-  std::shared_ptr<PackedWeights> get(const Primitives& p, const Dims& d, const GruWeights& w) {
+  std::shared_ptr<PackedGru> get(const Dims& d, const GruWeights& w) {
     const std::vector<const torch::Tensor*> ts{&w.weight_ih, &w.weight_hh, &w.bias_ih, &w.bias_hh};
     std::vector<const void*> now_storage;
     std::vector<int64_t> now_versions;
     for (const auto* t : ts) {
-      if (t->is_inference()) return pack(p, d, w);  // no version counter: never cached
+      if (t->is_inference()) return pack(d, w);  // no version counter: never cached
       now_storage.push_back(t->data_ptr());
       now_versions.push_back(t->_version());
     }
     std::lock_guard<std::mutex> lock(mutex);
-    if (now_storage != storage || now_versions != versions) {
+    if (!packed || now_storage != storage || now_versions != versions) {
       storage = now_storage;
       versions = now_versions;
-      by_batch.clear();
+      packed = pack(d, w);
     }
-    auto& slot = by_batch[d.b];
-    if (!slot) slot = pack(p, d, w);
-    return slot;
+    return packed;
   }
 };
 
@@ -268,41 +145,6 @@ GruWeightCache::GruWeightCache() : impl_(std::make_unique<Impl>()) {}
 GruWeightCache::~GruWeightCache() = default;
 
 namespace {
-
-// Runs one direction forward; fills dst [T, B, H] from src [T, B, F].
-void run_forward(const Primitives& p, const PackedWeights& w, float* src, float* dst) {
-  const auto& pd = p.forward_pd;
-  std::unordered_map<int, memory> args{
-      {DNNL_ARG_SRC_LAYER, memory(pd.src_layer_desc(), engine(), src)},
-      {DNNL_ARG_WEIGHTS_LAYER, w.w_layer},
-      {DNNL_ARG_WEIGHTS_ITER, w.w_iter},
-      {DNNL_ARG_BIAS, memory(pd.bias_desc(), engine(), const_cast<float*>(w.bias.data()))},
-      {DNNL_ARG_DST_LAYER, memory(pd.dst_layer_desc(), engine(), dst)},
-      {DNNL_ARG_SCRATCHPAD, memory(pd.scratchpad_desc(), engine(), scratchpad(pd.scratchpad_desc().get_size()))}};
-  p.forward.execute(stream(), args);
-  stream().wait();
-}
-
-// The whole window GRU's inference: per direction, gather, run, scatter.
-// Returns the output [B, T, D*H].
-torch::Tensor window_inference(const torch::Tensor& x_in, const std::vector<int64_t>& lengths,
-                               const std::vector<const GruWeights*>& dirs, GruWeightCache* caches) {
-  const torch::Tensor x = x_in.contiguous();
-  const Dims d = checked_dims(x, lengths, dirs);
-  const Primitives& p = primitives({d.t, d.b, d.f, d.h});
-  const int64_t nd = static_cast<int64_t>(dirs.size());
-  torch::Tensor out = floats({d.b, d.t, nd * d.h});
-  const TimeMap map{d.t, lengths};
-  torch::Tensor src = floats({d.t, d.b, d.f}), dst = floats({d.t, d.b, d.h});
-  for (int dir = 0; dir < nd; ++dir) {
-    to_sequence(x.data_ptr<float>(), d.f, 0, d.f, map, dir, d, src.data_ptr<float>());
-    const GruWeights& w = *dirs[static_cast<size_t>(dir)];
-    const auto packed = caches ? caches[dir].impl().get(p, d, w) : pack(p, d, w);
-    run_forward(p, *packed, src.data_ptr<float>(), dst.data_ptr<float>());
-    to_window(dst.data_ptr<float>(), d.h, dir * d.h, nd * d.h, map, dir, d, out.data_ptr<float>(), false);
-  }
-  return out;
-}
 
 // With gradients (training, saliency) the GRU runs by hand: oneDNN's sgemm
 // (its JIT kernels) for the products, Eigen and plain loops for the gates,
@@ -317,6 +159,7 @@ using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::Ro
 using ConstMap = Eigen::Map<const RowMatrix>;
 using MutableMap = Eigen::Map<RowMatrix>;
 constexpr int64_t kHandRows = 128;  // rows per block (their gates for every step fit in the L2 cache)
+constexpr int64_t kInferenceRows = 64;  // the fewest rows a thread of the inference GRU takes
 
 // C = op(A) op(B) + beta C, row-major, by oneDNN's sgemm.
 void sgemm(char ta, char tb, int64_t m, int64_t n, int64_t k, const float* a, int64_t lda, const float* b, int64_t ldb,
@@ -356,6 +199,32 @@ void hand_forward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, co
       out = ((1.0f - z) * n + z * ConstMap(dst + previous * h, nb, h).array()).matrix();
   }
 }
+
+// The whole window GRU's inference: per direction, gather, run, scatter.
+// Returns the output [B, T, D*H].
+torch::Tensor window_inference(const torch::Tensor& x_in, const std::vector<int64_t>& lengths,
+                               const std::vector<const GruWeights*>& dirs, GruWeightCache* caches) {
+  const torch::Tensor x = x_in.contiguous();
+  const Dims d = checked_dims(x, lengths, dirs);
+  const int64_t nd = static_cast<int64_t>(dirs.size());
+  torch::Tensor out = floats({d.b, d.t, nd * d.h});
+  const TimeMap map{d.t, lengths};
+  torch::Tensor src = floats({d.t, d.b, d.f}), dst = floats({d.t, d.b, d.h});
+  for (int dir = 0; dir < nd; ++dir) {
+    to_sequence(x.data_ptr<float>(), d.f, 0, d.f, map, dir, d, src.data_ptr<float>());
+    const GruWeights& w = *dirs[static_cast<size_t>(dir)];
+    const auto packed = caches ? caches[dir].impl().get(d, w) : pack(d, w);
+    const float* sp = src.data_ptr<float>();
+    float* dp = dst.data_ptr<float>();
+    // Rows are independent sequences: threads take whole rows, every step.
+    at::parallel_for(0, d.b, kInferenceRows, [&](int64_t begin, int64_t end) {
+      packed->run(sp, d.t, d.b, begin, end - begin, dp);
+    });
+    to_window(dst.data_ptr<float>(), d.h, dir * d.h, nd * d.h, map, dir, d, out.data_ptr<float>(), false);
+  }
+  return out;
+}
+
 
 // One row of one step of hand_backward: from the gates (r, z, n, ghn), the
 // output's gradient and the previous output, the gradients of the input

@@ -1,8 +1,8 @@
 #pragma once
 // A single-layer GRU over a right-aligned observation window (exactly
-// PyTorch's GRU): without gradients, oneDNN's fused linear-before-reset GRU
-// (lbr_gru); with gradients (training, saliency), a hand GRU on oneDNN's
-// sgemm as one autograd function. The weights are the ordinary parameters of
+// PyTorch's GRU): without gradients, exac's own kernel on packed weights
+// (models/packed_gru.hpp); with gradients (training, saliency), a hand GRU
+// on oneDNN's sgemm as one autograd function. The weights are the ordinary parameters of
 // torch::nn::GRU modules (PyTorch's layout and gate order), so that Adam,
 // checkpoints, replicas and exports see nothing new. docs/gru_kernels.md
 // has the layouts, the mapping and the measurements.
@@ -22,8 +22,8 @@ struct GruWeights {
   torch::Tensor weight_ih, weight_hh, bias_ih, bias_hh;
 };
 
-// One direction's weights repacked for oneDNN's inference primitive (its
-// preferred blocked layout), kept while the parameters are unchanged: their
+// One direction's weights repacked for the inference kernel (PackedGru),
+// kept while the parameters are unchanged: their
 // version counters and storage are the key, so an optimiser step or a
 // checkpoint load repacks on the next call. Thread-safe.
 class GruWeightCache {
@@ -45,8 +45,9 @@ class GruWeightCache {
 // newest first; outputs are put back in window order: [B, T, H] or [B, T, 2H]
 // (forward then backward). Outputs at padded positions are meaningless.
 // Differentiable in x and in every weight when grad mode is on (the hand
-// GRU); otherwise it runs oneDNN's inference primitive. Throws std::runtime_error when oneDNN is
-// not available. caches: one per direction (or nullptr: repack every call).
+// GRU); otherwise it runs the inference kernel, on at::get_num_threads()
+// threads for large batches. Throws std::runtime_error when oneDNN is not
+// available. caches: one per direction (or nullptr: repack every call).
 torch::Tensor onednn_window_gru(const torch::Tensor& x, const std::vector<int64_t>& lengths,
                                 const GruWeights& forward, const GruWeights* backward,
                                 GruWeightCache* caches = nullptr);

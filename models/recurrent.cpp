@@ -313,7 +313,7 @@ bool RecurrentActorCriticImpl::fused_inference(const torch::Tensor& window) cons
 torch::Tensor RecurrentActorCriticImpl::run_path_inference(const std::string& name, const torch::Tensor& window,
                                                            const torch::Tensor& mask) {
   Path& p = paths_.at(name);
-  torch::Tensor h = p.gru->forward(window, mask).contiguous();  // oneDNN's inference primitive
+  torch::Tensor h = p.gru->forward(window, mask).contiguous();  // the inference kernel (models/packed_gru.hpp)
   const int64_t rows = h.size(0) * h.size(1), width = h.size(2);
   if (p.norm) {
     // LayerNorm over the last dimension, in place (h is this call's own buffer).

@@ -121,7 +121,7 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   PolicyOutput forward_training(const torch::Tensor& window, const torch::Tensor& mask, const std::string& mode);
   // model.gru_backend = onednn without gradients: the fused inference path.
   bool fused_inference(const torch::Tensor& window) const;
-  // The path's states before its projection (oneDNN's GRU, then LayerNorm in place).
+  // The path's states before its projection (the inference GRU, then LayerNorm in place).
   torch::Tensor run_path_inference(const std::string& name, const torch::Tensor& window, const torch::Tensor& mask);
   // What the fused path computes: the logits alone (greedy play), the logits
   // and the value (acting: the newest states' projection for

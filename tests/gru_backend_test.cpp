@@ -1,4 +1,4 @@
-// oneDNN's fused GRU against LibTorch's, the reference: outputs, input
+// The onednn backend's GRU (exac's inference kernel, the hand GRU on oneDNN's sgemm) against LibTorch's, the reference: outputs, input
 // gradients and every parameter gradient, uni and bi, padded windows, at the
 // batch sizes exac runs (1 acting, 16 collecting, 256 training minibatches);
 // whole models; checkpoints across backends (docs/gru_kernels.md).
@@ -9,6 +9,7 @@
 
 #include "models/actor_critic.hpp"
 #include "models/onednn_gru.hpp"
+#include "models/packed_gru.hpp"
 #include "models/recurrent.hpp"
 #include "src/io/config.hpp"
 #include "src/rl/checkpoint.hpp"
@@ -94,7 +95,7 @@ TEST_P(GruBackends, OneDnnMatchesLibTorchInOutputsAndEveryGradient) {
     for (const auto& p : fused->parameters())
       EXPECT_TRUE(!p.grad().defined() || p.grad().abs().sum().item<double>() == 0) << "a frozen weight got a gradient";
   }
-  // Without gradients (acting, evaluation) the inference primitive gives the same outputs.
+  // Without gradients (acting, evaluation) the inference kernel gives the same outputs.
   torch::NoGradGuard no_grad;
   EXPECT_LT(relative_error(fused->forward(x0, mask) * mask.unsqueeze(-1), y_ref), 1e-5);
 }
@@ -173,7 +174,7 @@ TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
 
 TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
   // Without gradients in eval mode the onednn backend runs its fused path
-  // (oneDNN's inference GRU, then LayerNorm, projection and heads in Eigen).
+  // (exac's inference GRU, then LayerNorm, projection and heads in Eigen).
   if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
   for (const auto& [kind, mode] : std::vector<std::pair<std::string, std::string>>{
            {"model1", "uni"}, {"model3", "bi"}, {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}}) {
@@ -223,6 +224,69 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
       }
     }
   }
+}
+
+// The inference kernel (models/packed_gru.hpp) for hidden sizes that are
+// not whole blocks of 16 units, every row tile (8, 4, 2, 1 rows) and input
+// sizes other than CartPole's, against LibTorch's GRU; and every row's bits
+// independent of the rows beside it and of the thread count.
+TEST(GruBackends, InferenceKernelMatchesLibTorchForAnyShape) {
+  if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
+  const int64_t t = 6;
+  for (const int64_t h : {5, 16, 24, 72})
+    for (const int64_t f : {1, 7})
+      for (const bool bi : {false, true}) {
+        torch::manual_seed(h * 10 + f);
+        models::WindowGRU ref(f, h, bi, "torch"), fused(f, h, bi, "onednn");
+        copy_parameters(*ref, *fused);
+        torch::NoGradGuard no_grad;
+        for (const int64_t b : {1, 3, 15, 37}) {
+          const std::string what = "h " + std::to_string(h) + " f " + std::to_string(f) + (bi ? " bi" : " uni") +
+                                   " B" + std::to_string(b);
+          const torch::Tensor mask = random_mask(b, t);
+          const torch::Tensor x = torch::randn({b, t, f}) * mask.unsqueeze(-1);
+          const torch::Tensor y = fused->forward(x, mask);
+          EXPECT_LT(relative_error(y * mask.unsqueeze(-1), ref->forward(x, mask) * mask.unsqueeze(-1)), 1e-5) << what;
+          for (const int64_t i : {int64_t{0}, b - 1})
+            EXPECT_TRUE(torch::equal(fused->forward(x.slice(0, i, i + 1), mask.slice(0, i, i + 1)), y.slice(0, i, i + 1)))
+                << what << ": row " << i << " alone";
+        }
+      }
+  // Rows split over two threads (at least 64 each) give the bits of one thread.
+  models::WindowGRU gru(4, 64, true, "onednn");
+  torch::NoGradGuard no_grad;
+  const torch::Tensor mask = random_mask(300, 8);
+  const torch::Tensor x = torch::randn({300, 8, 4});
+  const int threads = at::get_num_threads();
+  at::set_num_threads(1);
+  const torch::Tensor one = gru->forward(x, mask);
+  at::set_num_threads(2);
+  const torch::Tensor two = gru->forward(x, mask);
+  at::set_num_threads(threads);
+  EXPECT_TRUE(torch::equal(one, two));
+}
+
+TEST(PackedWeight, MultiplyAddIsTheProductForAnyShape) {
+  for (const int64_t n : {1, 16, 37, 100})
+    for (const int64_t k : {1, 5, 64})
+      for (const int64_t rows : {1, 4, 9}) {
+        torch::manual_seed(n + k + rows);
+        const torch::Tensor w = torch::randn({n, k});
+        const models::PackedWeight packed(w.data_ptr<float>(), n, k);
+        ASSERT_EQ(packed.padded() % 16, 0);
+        ASSERT_GE(packed.padded(), n);
+        const int64_t lda = k + 3, ldo = packed.padded() + 16;  // strides wider than the rows
+        const torch::Tensor a = torch::randn({rows, lda});
+        torch::Tensor out = torch::randn({rows, ldo});
+        const torch::Tensor before = out.clone();
+        packed.multiply_add(a.data_ptr<float>(), lda, rows, out.data_ptr<float>(), ldo);
+        const std::string what = std::to_string(rows) + " x " + std::to_string(k) + " by " + std::to_string(n);
+        const torch::Tensor want = before.slice(1, 0, n) + a.slice(1, 0, k).matmul(w.t());
+        EXPECT_LT(relative_error(out.slice(1, 0, n), want), 1e-5) << what;
+        // The padding columns add zero; beyond padded() nothing is touched.
+        EXPECT_TRUE(torch::equal(out.slice(1, n, packed.padded()), before.slice(1, n, packed.padded()))) << what;
+        EXPECT_TRUE(torch::equal(out.slice(1, packed.padded()), before.slice(1, packed.padded()))) << what;
+      }
 }
 
 TEST(GruBackends, GreedyEpisodesOnTwoThreadsAreTheEpisodesOnOne) {

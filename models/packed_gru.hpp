@@ -1,0 +1,67 @@
+#pragma once
+// The GRU without gradients (acting, collection, evaluation, the explain
+// recording) as exac's own kernel, without LibTorch: PyTorch's GRU cell
+// (gates r, z, n; n = tanh(W_in x + b_in + r (W_hn h + b_hn))) over a
+// sequence, with the weights repacked once per parameter version into panels
+// of 16 output columns, and each step's product, gates and new state computed
+// in one pass while the products' sums are still in registers. General BLAS
+// calls pack their weights on every call, and at B = 16 that packing costs
+// about as much as the product (docs/gru_kernels.md, "The inference GRU").
+//
+// Every sum runs over k in order, with fused multiply-adds where the build's
+// processor has them (CMakeLists.txt), and the logistic and tanh are one
+// formula for every vector width: the same bits on every processor with
+// FMA, another rounding in a portable build (docs/gru_kernels.md).
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace exac::models {
+
+// W [n, k] (row-major, PyTorch's layout of a Linear's or a GRU's weight) for
+// products out += a W^T with few rows a: panel p holds columns 16p .. 16p + 15
+// as k rows of 16 floats. Columns beyond n are zero.
+class PackedWeight {
+ public:
+  static constexpr int64_t kLanes = 16;  // output columns per panel
+
+  PackedWeight() = default;
+  PackedWeight(const float* w, int64_t n, int64_t k);
+
+  int64_t n() const { return n_; }
+  int64_t k() const { return k_; }
+  int64_t padded() const { return panels_ * kLanes; }  // n rounded up to a multiple of 16
+  const float* panel(int64_t p) const { return data_.get() + p * k_ * kLanes; }
+
+  // out[rows, padded()] (row stride ldo) += a[rows, k] (row stride lda) W^T.
+  void multiply_add(const float* a, int64_t lda, int64_t rows, float* out, int64_t ldo) const;
+
+ private:
+  int64_t n_ = 0, k_ = 0, panels_ = 0;
+  std::shared_ptr<float> data_;  // panels_ x k_ x 16 floats, 64-byte aligned
+};
+
+// One direction of a GRU, input size f, hidden size h (any), from PyTorch's
+// weight_ih [3h, f], weight_hh [3h, h], bias_ih [3h], bias_hh [3h]. Hidden
+// units are taken 16 at a time (padded with units whose weights are zero),
+// and each block's three gates are neighbouring panels.
+class PackedGru {
+ public:
+  PackedGru(const float* weight_ih, const float* weight_hh, const float* bias_ih, const float* bias_hh, int64_t f,
+            int64_t h);
+
+  int64_t input_size() const { return f_; }
+  int64_t hidden_size() const { return h_; }
+
+  // Rows [b0, b0 + nb) of a batch of b sequences from h_{-1} = 0:
+  // src [t, b, f] -> dst [t, b, h], every step's state.
+  void run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst) const;
+
+ private:
+  int64_t f_, h_, blocks_;   // blocks_: hidden units / 16, rounded up
+  PackedWeight ih_, hh_;     // rows in block order: (block, gate, unit)
+  std::vector<float> bias_;  // the input gates' bias in that order: b_ir + b_hr, b_iz + b_hz, b_in
+  std::vector<float> bias_hn_;  // b_hn per padded unit
+};
+
+}  // namespace exac::models
