@@ -26,7 +26,8 @@ target_link_libraries(exac_envs PRIVATE exac_warnings)
 
 # models/: torch::nn modules.
 add_library(exac_models STATIC models/baseline.cpp models/recurrent.cpp models/attention_train.cpp
-                               models/onednn_gru.cpp models/packed_gru.cpp models/factory.cpp)
+                               models/onednn_gru.cpp models/packed_gru.cpp models/packed_gru_avx512.cpp
+                               models/packed_gru_avx2.cpp models/packed_gru_sse2.cpp models/factory.cpp)
 add_library(exac::models ALIAS exac_models)
 target_include_directories(exac_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE Eigen3::Eigen exac_warnings)
@@ -40,11 +41,17 @@ if(EXAC_NATIVE_FLAGS)
   target_compile_definitions(exac_models PRIVATE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MALLOC_ALREADY_ALIGNED=1
                                                  EXAC_NATIVE_KERNELS=1)
 endif()
-# The inference GRU's kernel (models/packed_gru.cpp) multiplies and adds in
-# one rounding where the processor can: fused multiply-adds made a B = 16 act
-# 15-30% faster on AVX-512 (docs/gru_kernels.md, "The inference GRU"). The
-# option follows the target's -ffp-contract=off, so it wins.
-set_source_files_properties(models/packed_gru.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=fast)
+# The inference GRU's kernels (models/packed_gru_kernels.hpp), once per
+# instruction set, chosen at run time (models/packed_gru.cpp) in native and
+# portable builds alike; each file's flags come after the target's
+# (-march=native, -ffp-contract=off), so they win. They multiply and add in
+# one rounding where the instruction set can: fused multiply-adds made the
+# B = 16 encoder 21% faster on AVX-512 (docs/gru_kernels.md, "The inference GRU").
+set_source_files_properties(models/packed_gru_avx512.cpp PROPERTIES COMPILE_OPTIONS
+  "-mavx512f;-mavx2;-mfma;-ffp-contract=fast")
+set_source_files_properties(models/packed_gru_avx2.cpp PROPERTIES COMPILE_OPTIONS
+  "-mno-avx512f;-mavx2;-mfma;-ffp-contract=fast")
+set_source_files_properties(models/packed_gru_sse2.cpp PROPERTIES COMPILE_OPTIONS "-mno-avx;-mno-fma")
 # oneDNN's fused GRU (models/onednn_gru.cpp, docs/gru_kernels.md): the default
 # GRU backend where libdnnl-dev is installed, LibTorch's GRU otherwise.
 if(EXAC_HAVE_ONEDNN)

@@ -10,7 +10,7 @@ source "$SRC/tests/lib.sh"
 # --- version and help ---------------------------------------------------------
 check "--version" bash -c "'$EXAC' --version | grep -q '^exac [0-9]'"
 check "--version names the GRU backends and the model kernels" bash -c \
-  "'$EXAC' --version | grep -Eq '\(GRU backends: torch(, onednn)?; model kernels: (native|portable)\)\$'"
+  "'$EXAC' --version | grep -Eq '\(GRU backends: torch(, onednn; model kernels: (native|portable); inference GRU: (avx512|avx2|sse2)|; model kernels: (native|portable))\)\$'"
 for sub in train evaluate rollout envs; do
   check "$sub --help" bash -c "'$EXAC' $sub --help | grep -q -- '--'"
 done

@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <cstdlib>
+#include <map>
 
 #include "models/actor_critic.hpp"
 #include "models/onednn_gru.hpp"
@@ -266,27 +267,58 @@ TEST(GruBackends, InferenceKernelMatchesLibTorchForAnyShape) {
   EXPECT_TRUE(torch::equal(one, two));
 }
 
-TEST(PackedWeight, MultiplyAddIsTheProductForAnyShape) {
-  for (const int64_t n : {1, 16, 37, 100})
-    for (const int64_t k : {1, 5, 64})
-      for (const int64_t rows : {1, 4, 9}) {
-        torch::manual_seed(n + k + rows);
-        const torch::Tensor w = torch::randn({n, k});
-        const models::PackedWeight packed(w.data_ptr<float>(), n, k);
-        ASSERT_EQ(packed.padded() % 16, 0);
-        ASSERT_GE(packed.padded(), n);
-        const int64_t lda = k + 3, ldo = packed.padded() + 16;  // strides wider than the rows
-        const torch::Tensor a = torch::randn({rows, lda});
-        torch::Tensor out = torch::randn({rows, ldo});
-        const torch::Tensor before = out.clone();
-        packed.multiply_add(a.data_ptr<float>(), lda, rows, out.data_ptr<float>(), ldo);
-        const std::string what = std::to_string(rows) + " x " + std::to_string(k) + " by " + std::to_string(n);
-        const torch::Tensor want = before.slice(1, 0, n) + a.slice(1, 0, k).matmul(w.t());
-        EXPECT_LT(relative_error(out.slice(1, 0, n), want), 1e-5) << what;
-        // The padding columns add zero; beyond padded() nothing is touched.
-        EXPECT_TRUE(torch::equal(out.slice(1, n, packed.padded()), before.slice(1, n, packed.padded()))) << what;
-        EXPECT_TRUE(torch::equal(out.slice(1, packed.padded()), before.slice(1, packed.padded()))) << what;
+// Every kernel this processor runs (avx512, avx2, sse2; packed_gru.cpp picks
+// the best) against LibTorch's GRU; avx512 and avx2 give the same bits.
+TEST(GruBackends, EveryInferenceKernelMatchesLibTorch) {
+  const int64_t t = 5, f = 3;
+  for (const int64_t h : {5, 24, 64})
+    for (const int64_t b : {1, 7, 16}) {
+      torch::manual_seed(h + b);
+      torch::nn::GRU gru(torch::nn::GRUOptions(f, h).batch_first(true));
+      torch::NoGradGuard no_grad;
+      const torch::Tensor x = torch::randn({b, t, f});
+      const torch::Tensor want = std::get<0>(gru->forward(x)).transpose(0, 1).contiguous();  // [T, B, H]
+      const torch::Tensor src = x.transpose(0, 1).contiguous();
+      const auto w = gru->all_weights();
+      std::map<std::string, torch::Tensor> got;
+      for (const auto& name : models::packed_kernels()) {
+        const models::PackedGru packed(w[0].data_ptr<float>(), w[1].data_ptr<float>(), w[2].data_ptr<float>(),
+                                       w[3].data_ptr<float>(), f, h, name);
+        ASSERT_EQ(std::string(packed.kernels()), name);
+        torch::Tensor dst = torch::empty({t, b, h});
+        packed.run(src.data_ptr<float>(), t, b, 0, b, dst.data_ptr<float>());
+        EXPECT_LT(relative_error(dst, want), 1e-5) << name << " h " << h << " B" << b;
+        got[name] = dst;
       }
+      if (got.count("avx512") && got.count("avx2")) EXPECT_TRUE(torch::equal(got["avx512"], got["avx2"])) << h << " " << b;
+    }
+  EXPECT_EQ(models::packed_kernels().back(), "sse2");
+  EXPECT_THROW(models::PackedWeight(nullptr, 0, 0, "neon"), std::invalid_argument);
+}
+
+TEST(PackedWeight, MultiplyAddIsTheProductForAnyShape) {
+  for (const auto& kernels : models::packed_kernels())
+    for (const int64_t n : {1, 16, 37, 100})
+      for (const int64_t k : {1, 5, 64})
+        for (const int64_t rows : {1, 4, 9}) {
+          torch::manual_seed(n + k + rows);
+          const torch::Tensor w = torch::randn({n, k});
+          const models::PackedWeight packed(w.data_ptr<float>(), n, k, kernels);
+          ASSERT_LT(packed.padded(), n + 16);  // whole panels of at most 16 columns
+          ASSERT_GE(packed.padded(), n);
+          const int64_t lda = k + 3, ldo = packed.padded() + 16;  // strides wider than the rows
+          const torch::Tensor a = torch::randn({rows, lda});
+          torch::Tensor out = torch::randn({rows, ldo});
+          const torch::Tensor before = out.clone();
+          packed.multiply_add(a.data_ptr<float>(), lda, rows, out.data_ptr<float>(), ldo);
+          const std::string what =
+              kernels + ": " + std::to_string(rows) + " x " + std::to_string(k) + " by " + std::to_string(n);
+          const torch::Tensor want = before.slice(1, 0, n) + a.slice(1, 0, k).matmul(w.t());
+          EXPECT_LT(relative_error(out.slice(1, 0, n), want), 1e-5) << what;
+          // The padding columns add zero; beyond padded() nothing is touched.
+          EXPECT_TRUE(torch::equal(out.slice(1, n, packed.padded()), before.slice(1, n, packed.padded()))) << what;
+          EXPECT_TRUE(torch::equal(out.slice(1, packed.padded()), before.slice(1, packed.padded()))) << what;
+        }
 }
 
 TEST(GruBackends, GreedyEpisodesOnTwoThreadsAreTheEpisodesOnOne) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "models/kernels.hpp"
+#include "models/packed_gru.hpp"  // packed_kernels()
 #include "src/io/config.hpp"
 #include "src/io/suggest.hpp"
 #include "src/version.hpp"
@@ -28,7 +29,11 @@ int main(int argc, char** argv) {
   // What this build computes with (tools/crc_table.py reads the kernels).
   app.set_version_flag("--version", std::string("exac ") + exac::kVersion + " (GRU backends: torch" +
                                         (exac::models::onednn_available() ? ", onednn" : "") +
-                                        "; model kernels: " + exac::models::kernels_target() + ")");
+                                        "; model kernels: " + exac::models::kernels_target() +
+                                        (exac::models::onednn_available()
+                                             ? "; inference GRU: " + exac::models::packed_kernels().front()
+                                             : std::string()) +
+                                        ")");
   app.require_subcommand(1);
   app.get_formatter()->column_width(34);
   const std::vector<exac::tools::Command> commands = {
