@@ -146,10 +146,10 @@ GruWeightCache::~GruWeightCache() = default;
 
 namespace {
 
-// With gradients (training, saliency) the GRU runs by hand: oneDNN's sgemm
-// (its JIT kernels) for the products, Eigen and plain loops for the gates,
-// for this machine's vector width. The forward keeps each step's gates, and
-// the backward computes the gradients autograd asks for: the input's for
+// With gradients (training, saliency) the GRU runs by hand: the forward on
+// the inference kernel (PackedGru), which keeps each step's gates; the
+// backward on oneDNN's sgemm (its JIT kernels) for the products and a plain
+// loop for the gates. The backward computes the gradients autograd asks for: the input's for
 // saliency (whose weights are frozen, and whose two backwards per forward,
 // policy then value, share the saved gates), the weights' for training.
 // oneDNN's own RNN backward always computed every gradient, with a scalar,
@@ -166,38 +166,6 @@ void sgemm(char ta, char tb, int64_t m, int64_t n, int64_t k, const float* a, in
            float beta, float* c, int64_t ldc) {
   if (dnnl_sgemm(ta, tb, m, n, k, 1.0f, a, lda, b, ldb, beta, c, ldc) != dnnl_success)
     throw std::runtime_error("oneDNN's sgemm failed");
-}
-
-// Rows [b0, b0 + nb) of one direction forward over src [T, B, F]: dst
-// [T, B, H] and, per step, gates [T, B, 4H]: r, z, n and W_hn h + b_hn
-// (PyTorch's gates). A block of rows runs all its steps before the next
-// block starts, so that its gates stay in the cache for its next step.
-void hand_forward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, const float* src, float* dst,
-                  float* gates) {
-  const int64_t h = d.h;
-  const Eigen::Map<const Eigen::RowVectorXf> b_ih(w.bias_ih.data_ptr<float>(), 3 * h),
-      b_hh(w.bias_hh.data_ptr<float>(), 3 * h);
-  RowMatrix gi(nb, 3 * h), gh(nb, 3 * h);
-  for (int64_t t = 0; t < d.t; ++t) {
-    const int64_t row = t * d.b + b0, previous = (t - 1) * d.b + b0;
-    gi.rowwise() = b_ih;
-    sgemm('N', 'T', nb, 3 * h, d.f, src + row * d.f, d.f, w.weight_ih.data_ptr<float>(), d.f, 1.0f, gi.data(),
-          3 * h);
-    gh.rowwise() = b_hh;  // h_{-1} = 0
-    if (t > 0)
-      sgemm('N', 'T', nb, 3 * h, h, dst + previous * h, h, w.weight_hh.data_ptr<float>(), h, 1.0f, gh.data(),
-            3 * h);
-    MutableMap g(gates + row * 4 * h, nb, 4 * h), out(dst + row * h, nb, h);
-    g.leftCols(2 * h) = (gi.leftCols(2 * h) + gh.leftCols(2 * h)).array().logistic();
-    g.rightCols(h) = gh.rightCols(h);
-    g.middleCols(2 * h, h) =
-        (gi.rightCols(h).array() + g.leftCols(h).array() * gh.rightCols(h).array()).tanh();
-    const auto z = g.middleCols(h, h).array(), n = g.middleCols(2 * h, h).array();
-    if (t == 0)
-      out = ((1.0f - z) * n).matrix();
-    else
-      out = ((1.0f - z) * n + z * ConstMap(dst + previous * h, nb, h).array()).matrix();
-  }
 }
 
 // The whole window GRU's inference: per direction, gather, run, scatter.
@@ -231,10 +199,11 @@ torch::Tensor window_inference(const torch::Tensor& x_in, const std::vector<int6
 // gates (dgi) and of the hidden gates (dgh); carry goes in as the gradient
 // from the later step and comes out as its direct part (z dh). Restrict
 // pointers, so that the compiler vectorises the loop.
-void hand_step_row(int64_t h, const float* __restrict g, const float* __restrict up, const float* __restrict hp,
-                   float* __restrict carry, float* __restrict dgi, float* __restrict dgh) {
+// The gates g are `units` apart (PackedGru::run's layout).
+void hand_step_row(int64_t h, int64_t units, const float* __restrict g, const float* __restrict up,
+                   const float* __restrict hp, float* __restrict carry, float* __restrict dgi, float* __restrict dgh) {
   for (int64_t u = 0; u < h; ++u) {
-    const float r = g[u], z = g[h + u], n = g[2 * h + u], ghn = g[3 * h + u];
+    const float r = g[u], z = g[units + u], n = g[2 * units + u], ghn = g[3 * units + u];
     const float dh = up[u] + carry[u];
     const float dan = dh * (1.0f - z) * (1.0f - n * n);
     const float dar = dan * ghn * r * (1.0f - r);
@@ -258,15 +227,16 @@ struct HandGrads {
 // Rows [b0, b0 + nb) of the backward from the output's gradient ddst
 // [T, B, H]: h_t = (1 - z) n + z h_{t-1} with n = tanh(gi_n + r ghn),
 // r = sigmoid(gi_r + gh_r), z = sigmoid(gi_z + gh_z).
+// gates: [T, B, 4 units], as PackedGru::run keeps them.
 void hand_backward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, const float* src, const float* dst,
-                   const float* gates, const float* ddst, const HandGrads& out) {
+                   const float* gates, int64_t units, const float* ddst, const HandGrads& out) {
   const int64_t h = d.h;
   RowMatrix dgi(nb, 3 * h), dgh(nb, 3 * h), carry = RowMatrix::Zero(nb, h);
   const std::vector<float> zeros(static_cast<size_t>(h), 0.0f);  // h_{-1}
   for (int64_t t = d.t - 1; t >= 0; --t) {
     const int64_t row = t * d.b + b0;
     for (int64_t i = 0; i < nb; ++i)
-      hand_step_row(h, gates + (row + i) * 4 * h, ddst + (row + i) * h,
+      hand_step_row(h, units, gates + (row + i) * 4 * units, ddst + (row + i) * h,
                     t > 0 ? dst + (row - d.b + i) * h : zeros.data(), carry.row(i).data(), dgi.row(i).data(),
                     dgh.row(i).data());
     if (out.weight_ih)
@@ -308,12 +278,15 @@ class HandGruFunction : public torch::autograd::Function<HandGruFunction> {
     torch::Tensor out = floats({d.b, d.t, nd * d.h});
     std::vector<torch::Tensor> saved;  // per direction: src, dst, gates
     for (int dir = 0; dir < nd; ++dir) {
+      // The inference kernel, keeping every step's gates (weights packed per
+      // call: they change with every optimiser step).
+      const auto packed = pack(d, w[static_cast<size_t>(dir)]);
       torch::Tensor src = floats({d.t, d.b, d.f}), dst = floats({d.t, d.b, d.h});
-      torch::Tensor gates = floats({d.t, d.b, 4 * d.h});
+      torch::Tensor gates = floats({d.t, d.b, 4 * packed->units()});
       to_sequence(xc.data_ptr<float>(), d.f, 0, d.f, map, dir, d, src.data_ptr<float>());
       for (int64_t b0 = 0; b0 < d.b; b0 += kHandRows)
-        hand_forward(w[static_cast<size_t>(dir)], d, b0, std::min(kHandRows, d.b - b0), src.data_ptr<float>(),
-                     dst.data_ptr<float>(), gates.data_ptr<float>());
+        packed->run(src.data_ptr<float>(), d.t, d.b, b0, std::min(kHandRows, d.b - b0), dst.data_ptr<float>(),
+                    gates.data_ptr<float>());
       to_window(dst.data_ptr<float>(), d.h, dir * d.h, nd * d.h, map, dir, d, out.data_ptr<float>(), false);
       saved.insert(saved.end(), {src, dst, gates});
     }
@@ -356,7 +329,8 @@ class HandGruFunction : public torch::autograd::Function<HandGruFunction> {
       const auto* saved = &buffers[3 * static_cast<size_t>(dir)];
       for (int64_t b0 = 0; b0 < d.b; b0 += kHandRows)
         hand_backward(w[static_cast<size_t>(dir)], d, b0, std::min(kHandRows, d.b - b0), saved[0].data_ptr<float>(),
-                      saved[1].data_ptr<float>(), saved[2].data_ptr<float>(), ddst.data_ptr<float>(), g);
+                      saved[1].data_ptr<float>(), saved[2].data_ptr<float>(), saved[2].size(2) / 4,
+                      ddst.data_ptr<float>(), g);
       if (want_x) to_window(dsrc.data_ptr<float>(), d.f, 0, d.f, map, dir, d, out[0].data_ptr<float>(), true);
     }
     return out;

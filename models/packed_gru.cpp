@@ -88,8 +88,8 @@ PackedGru::PackedGru(const float* weight_ih, const float* weight_hh, const float
   hh_ = PackedWeight(hh.data(), rows, h, kernels_->name);
 }
 
-void PackedGru::run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst) const {
-  const int64_t units = hh_.padded() / 3, width = 3 * units;
+void PackedGru::run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst, float* gates) const {
+  const int64_t units = this->units(), width = 3 * units;
   // The states go straight into dst when h is a whole number of blocks,
   // through a padded buffer otherwise.
   const bool direct = units == h_;
@@ -107,7 +107,7 @@ void PackedGru::run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t 
   }
   for (int64_t s = 0; s < t; ++s)
     kernels_->step(s > 0 ? state(s - 1) : nullptr, ldh, hh_.data_.get(), h_, blocks_, gi + s * nb * width, width,
-                   bias_hn_.data(), state(s), nb);
+                   bias_hn_.data(), state(s), nb, gates ? gates + (s * b + b0) * 4 * units : nullptr, units);
   if (!direct)
     for (int64_t s = 0; s < t; ++s)
       for (int64_t r = 0; r < nb; ++r)

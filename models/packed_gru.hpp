@@ -67,9 +67,14 @@ class PackedGru {
   int64_t hidden_size() const { return h_; }
   const char* kernels() const { return hh_.kernels(); }
 
+  int64_t units() const { return hh_.padded() / 3; }  // h rounded up to whole blocks
+
   // Rows [b0, b0 + nb) of a batch of b sequences from h_{-1} = 0:
-  // src [t, b, f] -> dst [t, b, h], every step's state.
-  void run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst) const;
+  // src [t, b, f] -> dst [t, b, h], every step's state. gates (or nullptr):
+  // [t, b, 4 units()], each step's r, z, n and W_hn h + b_hn (PyTorch's
+  // gates, units() apart), what the hand GRU's backward needs.
+  void run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst,
+           float* gates = nullptr) const;
 
  private:
   const PackedKernels* kernels_;

@@ -122,10 +122,13 @@ const ProductTile* const kProductTiles[kMaxRows] = {kProduct1.c, kProduct2.c, kP
 // prev: h_{t-1} (row stride ldh, all its units: the products need every
 // one), or nullptr for h_{-1} = 0; block: the first block's index; the other
 // pointers at the first block: w its r panel, gi [R, ...] (row stride ldg),
-// out h_t (row stride ldh).
+// out h_t (row stride ldh). gates (training, saliency: nullptr when acting):
+// each row's r, z, n and W_hn h + b_hn, `units` apart (row stride 4 units),
+// at the tile's first row, for the hand GRU's backward.
 template <int R, int J>
 void step_tile(const float* __restrict prev, int64_t ldh, const float* __restrict w, int64_t k, int64_t block,
-               const float* __restrict gi, int64_t ldg, const float* __restrict bias_hn, float* __restrict out) {
+               const float* __restrict gi, int64_t ldg, const float* __restrict bias_hn, float* __restrict out,
+               float* __restrict gates, int64_t units) {
   Vec acc[R][J][3];
 #pragma GCC unroll 8
   for (int r = 0; r < R; ++r)
@@ -159,11 +162,18 @@ void step_tile(const float* __restrict prev, int64_t ldh, const float* __restric
       const Vec n = tanh_of(load(gi + r * ldg + (3 * j + 2) * kLanes) + reset * acc[r][j][2]);
       const Vec h = prev ? load(prev + r * ldh + (block + j) * kLanes) : Vec{};
       store(out + r * ldh + j * kLanes, (1.0f - update) * n + update * h);
+      if (gates) {
+        float* g = gates + r * 4 * units + (block + j) * kLanes;
+        store(g, reset);
+        store(g + units, update);
+        store(g + 2 * units, n);
+        store(g + 3 * units, acc[r][j][2]);
+      }
     }
 }
 
 using StepTile = void (*)(const float*, int64_t, const float*, int64_t, int64_t, const float*, int64_t, const float*,
-                          float*);
+                          float*, float*, int64_t);
 
 constexpr int kStepRows[] = {8, 4, 2, 1};  // row tiles, largest first
 constexpr size_t kFirstShape = kAccumulators >= 24 ? 0 : 1;  // 8 rows need 24 accumulators
@@ -185,7 +195,7 @@ const StepTile* const kStepTiles[4] = {kStep8.j, kStep4.j, kStep2.j, kStep1.j}; 
 
 // rows [0, nb) of one step, every block: tiles of 8 (or 4), 4, 2, 1 rows.
 void step(const float* prev, int64_t ldh, const float* w, int64_t k, int64_t blocks, const float* gi, int64_t ldg,
-          const float* bias_hn, float* out, int64_t nb) {
+          const float* bias_hn, float* out, int64_t nb, float* gates, int64_t units) {
   int64_t r0 = 0;
   for (size_t shape = kFirstShape; shape < 4; ++shape) {
     const int rows = kStepRows[shape];
@@ -193,7 +203,8 @@ void step(const float* prev, int64_t ldh, const float* w, int64_t k, int64_t blo
       for (int64_t j0 = 0; j0 < blocks; j0 += blocks_for(rows)) {
         const int64_t j = blocks - j0 < blocks_for(rows) ? blocks - j0 : blocks_for(rows);
         kStepTiles[shape][j - 1](prev ? prev + r0 * ldh : nullptr, ldh, w + 3 * j0 * k * kLanes, k, j0,
-                                 gi + r0 * ldg + 3 * j0 * kLanes, ldg, bias_hn + j0 * kLanes, out + r0 * ldh + j0 * kLanes);
+                                 gi + r0 * ldg + 3 * j0 * kLanes, ldg, bias_hn + j0 * kLanes, out + r0 * ldh + j0 * kLanes,
+                                 gates ? gates + r0 * 4 * units : nullptr, units);
       }
   }
 }

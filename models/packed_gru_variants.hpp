@@ -12,9 +12,10 @@ struct PackedKernels {
   // out[rows, panels * lanes] (row stride ldo) += a[rows, k] (row stride lda) W^T, W packed from w.
   void (*product)(const float* a, int64_t lda, int64_t rows, const float* w, int64_t panels, int64_t k, float* out,
                   int64_t ldo);
-  // One GRU step for rows [0, nb) and every block (PackedGru::run).
+  // One GRU step for rows [0, nb) and every block (PackedGru::run); gates:
+  // nullptr, or each row's r, z, n, W_hn h + b_hn, `units` apart.
   void (*step)(const float* prev, int64_t ldh, const float* w, int64_t k, int64_t blocks, const float* gi,
-               int64_t ldg, const float* bias_hn, float* out, int64_t nb);
+               int64_t ldg, const float* bias_hn, float* out, int64_t nb, float* gates, int64_t units);
 };
 
 namespace avx512 {

@@ -253,6 +253,27 @@ TEST(GruBackends, InferenceKernelMatchesLibTorchForAnyShape) {
                 << what << ": row " << i << " alone";
         }
       }
+  // With gradients (the hand GRU: its forward on the same kernel, its gates
+  // `units` apart for hidden sizes that are not whole blocks) against LibTorch.
+  for (const int64_t h : {5, 24})
+    for (const bool bi : {false, true}) {
+      torch::manual_seed(h);
+      models::WindowGRU ref(3, h, bi, "torch"), fused(3, h, bi, "onednn");
+      copy_parameters(*ref, *fused);
+      const torch::Tensor mask = random_mask(9, t);
+      const torch::Tensor x0 = torch::randn({9, t, 3}) * mask.unsqueeze(-1);
+      const torch::Tensor weight = torch::randn({9, t, bi ? 2 * h : h}) * mask.unsqueeze(-1);
+      auto run = [&](models::WindowGRU& gru) {
+        torch::Tensor x = x0.clone().requires_grad_(true);
+        (gru->forward(x, mask) * weight).sum().backward();
+        return x.grad();
+      };
+      const std::string what = "h " + std::to_string(h) + (bi ? " bi" : " uni") + " with gradients";
+      EXPECT_LT(relative_error(run(fused), run(ref)), 1e-5) << what;
+      auto ref_params = ref->named_parameters();
+      for (const auto& p : fused->named_parameters())
+        EXPECT_LT(relative_error(p.value().grad(), ref_params[p.key()].grad()), 1e-5) << what << " " << p.key();
+    }
   // Rows split over two threads (at least 64 each) give the bits of one thread.
   models::WindowGRU gru(4, 64, true, "onednn");
   torch::NoGradGuard no_grad;
@@ -290,7 +311,9 @@ TEST(GruBackends, EveryInferenceKernelMatchesLibTorch) {
         EXPECT_LT(relative_error(dst, want), 1e-5) << name << " h " << h << " B" << b;
         got[name] = dst;
       }
-      if (got.count("avx512") && got.count("avx2")) EXPECT_TRUE(torch::equal(got["avx512"], got["avx2"])) << h << " " << b;
+      if (got.count("avx512") && got.count("avx2")) {
+        EXPECT_TRUE(torch::equal(got["avx512"], got["avx2"])) << h << " " << b;
+      }
     }
   EXPECT_EQ(models::packed_kernels().back(), "sse2");
   EXPECT_THROW(models::PackedWeight(nullptr, 0, 0, "neon"), std::invalid_argument);
