@@ -149,15 +149,14 @@ namespace {
 // With gradients (training, saliency) the GRU runs by hand: the forward on
 // the inference kernel (PackedGru), which keeps each step's gates; the
 // backward on oneDNN's sgemm (its JIT kernels) for the products and a plain
-// loop for the gates. The backward computes the gradients autograd asks for: the input's for
-// saliency (whose weights are frozen, and whose two backwards per forward,
-// policy then value, share the saved gates), the weights' for training.
+// loop for the gates. The backward computes the gradients autograd asks
+// for: the input's for saliency (whose weights are frozen, and whose two
+// backwards per forward, policy then value, share the saved gates), the
+// weights' for training.
 // oneDNN's own RNN backward always computed every gradient, with a scalar,
 // strided loop for the bias and a repacking of the weights on every call;
 // this one made a PPO update 19% faster (docs/gru_kernels.md, "The hand GRU").
 using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using ConstMap = Eigen::Map<const RowMatrix>;
-using MutableMap = Eigen::Map<RowMatrix>;
 constexpr int64_t kHandRows = 128;  // rows per block (their gates for every step fit in the L2 cache)
 constexpr int64_t kInferenceRows = 64;  // the fewest rows a thread of the inference GRU takes
 

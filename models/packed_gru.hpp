@@ -1,6 +1,7 @@
 #pragma once
-// The GRU without gradients (acting, collection, evaluation, the explain
-// recording) as exac's own kernel, without LibTorch: PyTorch's GRU cell
+// The GRU's forward as exac's own kernel, without LibTorch (acting,
+// collection, evaluation, the explain recording; and the hand GRU's forward
+// for training and saliency, which keeps the gates): PyTorch's GRU cell
 // (gates r, z, n; n = tanh(W_in x + b_in + r (W_hn h + b_hn))) over a
 // sequence, with the weights repacked once per parameter version into panels
 // of one vector register's width (16 floats with AVX-512), and each step's
