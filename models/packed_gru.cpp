@@ -22,10 +22,14 @@ std::vector<const PackedKernels*> supported() {
   return k;
 }
 
+const std::vector<const PackedKernels*>& available() {
+  static const std::vector<const PackedKernels*> kernels = supported();
+  return kernels;
+}
+
 const PackedKernels* choose(const std::string& name) {
-  static const std::vector<const PackedKernels*> available = supported();
-  if (name.empty()) return available.front();
-  for (const auto* k : available)
+  if (name.empty()) return available().front();
+  for (const auto* k : available())
     if (name == k->name) return k;
   throw std::invalid_argument("inference GRU kernel '" + name + "' does not run on this processor");
 }
@@ -41,7 +45,7 @@ float* aligned_floats(std::shared_ptr<float>& owner, size_t count) {
 
 std::vector<std::string> packed_kernels() {
   std::vector<std::string> names;
-  for (const auto* k : supported()) names.emplace_back(k->name);
+  for (const auto* k : available()) names.emplace_back(k->name);
   return names;
 }
 
@@ -66,8 +70,9 @@ void PackedWeight::multiply_add(const float* a, int64_t lda, int64_t rows, float
 
 PackedGru::PackedGru(const float* weight_ih, const float* weight_hh, const float* bias_ih, const float* bias_hh,
                      int64_t f, int64_t h, const std::string& kernels)
-    : kernels_(choose(kernels)), f_(f), h_(h) {
-  const int64_t lanes = kernels_->lanes;
+    : f_(f), h_(h) {
+  const PackedKernels* chosen = choose(kernels);
+  const int64_t lanes = chosen->lanes;
   blocks_ = (h + lanes - 1) / lanes;
   // Rows in block order: row (block j, gate g, lane l) is PyTorch's row
   // g h + lanes j + l, or zero beyond h units.
@@ -84,8 +89,8 @@ PackedGru::PackedGru(const float* weight_ih, const float* weight_hh, const float
         bias_[static_cast<size_t>(to)] = g < 2 ? bias_ih[from] + bias_hh[from] : bias_ih[from];
         if (g == 2) bias_hn_[static_cast<size_t>(j * lanes + l)] = bias_hh[from];
       }
-  ih_ = PackedWeight(ih.data(), rows, f, kernels_->name);
-  hh_ = PackedWeight(hh.data(), rows, h, kernels_->name);
+  ih_ = PackedWeight(ih.data(), rows, f, chosen->name);
+  hh_ = PackedWeight(hh.data(), rows, h, chosen->name);
 }
 
 void PackedGru::run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst, float* gates) const {
@@ -106,7 +111,7 @@ void PackedGru::run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t 
     ih_.multiply_add(src + (s * b + b0) * f_, f_, nb, g, width);
   }
   for (int64_t s = 0; s < t; ++s)
-    kernels_->step(s > 0 ? state(s - 1) : nullptr, ldh, hh_.data_.get(), h_, blocks_, gi + s * nb * width, width,
+    hh_.kernels_->step(s > 0 ? state(s - 1) : nullptr, ldh, hh_.data_.get(), h_, blocks_, gi + s * nb * width, width,
                    bias_hn_.data(), state(s), nb, gates ? gates + (s * b + b0) * 4 * units : nullptr, units);
   if (!direct)
     for (int64_t s = 0; s < t; ++s)

@@ -78,9 +78,8 @@ class PackedGru {
            float* gates = nullptr) const;
 
  private:
-  const PackedKernels* kernels_;
   int64_t f_, h_, blocks_ = 0;  // blocks_: hidden units / L, rounded up
-  PackedWeight ih_, hh_;        // rows in block order: (block, gate, unit)
+  PackedWeight ih_, hh_;        // rows in block order: (block, gate, unit); hh_'s kernels run the steps
   std::vector<float> bias_;     // the input gates' bias in that order: b_ir + b_hr, b_iz + b_hz, b_in
   std::vector<float> bias_hn_;  // b_hn per padded unit
 };

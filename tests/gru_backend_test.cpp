@@ -50,15 +50,18 @@ void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to) {
 struct GruCase {
   int64_t batch;
   bool bidirectional;
+  int64_t hidden = 16;  // 5 and 24: not whole blocks of the kernels' 16, 8 or 4 units (gates with padding)
 };
-void PrintTo(const GruCase& c, std::ostream* os) { *os << "B" << c.batch << (c.bidirectional ? " bi" : " uni"); }
+void PrintTo(const GruCase& c, std::ostream* os) {
+  *os << "B" << c.batch << (c.bidirectional ? " bi" : " uni") << " h" << c.hidden;
+}
 
 class GruBackends : public ::testing::TestWithParam<GruCase> {};
 
 TEST_P(GruBackends, OneDnnMatchesLibTorchInOutputsAndEveryGradient) {
   if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
-  const auto [b, bi] = GetParam();
-  const int64_t t = 8, f = 4, h = 16;
+  const auto [b, bi, h] = GetParam();
+  const int64_t t = 8, f = 4;
   torch::manual_seed(3);
   models::WindowGRU ref(f, h, bi, "torch"), fused(f, h, bi, "onednn");
   copy_parameters(*ref, *fused);
@@ -103,9 +106,12 @@ TEST_P(GruBackends, OneDnnMatchesLibTorchInOutputsAndEveryGradient) {
 
 INSTANTIATE_TEST_SUITE_P(Shapes, GruBackends,
                          ::testing::Values(GruCase{1, false}, GruCase{1, true}, GruCase{16, false},
-                                           GruCase{16, true}, GruCase{256, false}, GruCase{256, true}),
+                                           GruCase{16, true}, GruCase{256, false}, GruCase{256, true},
+                                           GruCase{9, false, 5}, GruCase{9, true, 5}, GruCase{9, false, 24},
+                                           GruCase{9, true, 24}),
                          [](const auto& info) {
-                           return "B" + std::to_string(info.param.batch) + (info.param.bidirectional ? "bi" : "uni");
+                           return "B" + std::to_string(info.param.batch) + (info.param.bidirectional ? "bi" : "uni") +
+                                  (info.param.hidden == 16 ? "" : "h" + std::to_string(info.param.hidden));
                          });
 
 // With gradients the onednn backend also runs the heads' own backward
@@ -253,27 +259,6 @@ TEST(GruBackends, InferenceKernelMatchesLibTorchForAnyShape) {
                 << what << ": row " << i << " alone";
         }
       }
-  // With gradients (the hand GRU: its forward on the same kernel, its gates
-  // `units` apart for hidden sizes that are not whole blocks) against LibTorch.
-  for (const int64_t h : {5, 24})
-    for (const bool bi : {false, true}) {
-      torch::manual_seed(h);
-      models::WindowGRU ref(3, h, bi, "torch"), fused(3, h, bi, "onednn");
-      copy_parameters(*ref, *fused);
-      const torch::Tensor mask = random_mask(9, t);
-      const torch::Tensor x0 = torch::randn({9, t, 3}) * mask.unsqueeze(-1);
-      const torch::Tensor weight = torch::randn({9, t, bi ? 2 * h : h}) * mask.unsqueeze(-1);
-      auto run = [&](models::WindowGRU& gru) {
-        torch::Tensor x = x0.clone().requires_grad_(true);
-        (gru->forward(x, mask) * weight).sum().backward();
-        return x.grad();
-      };
-      const std::string what = "h " + std::to_string(h) + (bi ? " bi" : " uni") + " with gradients";
-      EXPECT_LT(relative_error(run(fused), run(ref)), 1e-5) << what;
-      auto ref_params = ref->named_parameters();
-      for (const auto& p : fused->named_parameters())
-        EXPECT_LT(relative_error(p.value().grad(), ref_params[p.key()].grad()), 1e-5) << what << " " << p.key();
-    }
   // Rows split over two threads (at least 64 each) give the bits of one thread.
   models::WindowGRU gru(4, 64, true, "onednn");
   torch::NoGradGuard no_grad;
