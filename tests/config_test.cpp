@@ -1,5 +1,6 @@
 // Config: TOML, flags, validation, the resolved round trip.
 #include "src/io/config.hpp"
+#include "src/io/toml_text.hpp"
 
 #include <gtest/gtest.h>
 
@@ -55,6 +56,37 @@ TEST(Config, RejectsUnknownKeysBadValuesAndBadToml) {
   EXPECT_THROW(set_field(c, "train.nope", "1"), UsageError);
   c.train.algorithm = "sarsa";
   EXPECT_THROW(c.validate(), UsageError);
+}
+
+// UTF-8 in comments and strings reaches toml++ as ASCII with the same
+// meaning (src/io/toml_text.hpp); invalid UTF-8 is refused naming line and byte.
+TEST(Config, Utf8CommentsAndStringsAreAccepted) {
+  EXPECT_EQ(ascii_toml("\xEF\xBB\xBF[train] # caf\xC3\xA9\n", "a.toml"), "[train] # caf  \n");
+  EXPECT_EQ(ascii_toml("a = \"\xC3\xA9\xF0\x9F\x98\x80\"\n", "a.toml"), "a = \"\\u00E9\\U0001F600\"\n");
+  EXPECT_EQ(ascii_toml("a = 'c:\\x \"\xC3\xA9\"'\n", "a.toml"), "a = \"c:\\\\x \\\"\\u00E9\\\"\"\n");
+  EXPECT_EQ(ascii_toml("a = '''it''s'''\n", "a.toml"), "a = \"\"\"it''s\"\"\"\n");
+  EXPECT_EQ(ascii_toml("a = \"\\\"#\" # x\n", "a.toml"), "a = \"\\\"#\" # x\n");  // an escaped quote
+  const auto dir = exac::testing::temp_dir("config_utf8");
+  Config c = load_config_file(write(dir, "u.toml",
+                                    "\xEF\xBB\xBF# r\xC3\xA9glages\n[env]\nname = 'CartPole-v1' # \xE2\x9C\x93\n"
+                                    "[train]\nlr = 0.01  # \xD8\xA8\n"));
+  EXPECT_EQ(c.env.name, "CartPole-v1");
+  EXPECT_DOUBLE_EQ(c.train.lr, 0.01);
+  const auto message = [&](const std::string& text) {
+    try {
+      (void)ascii_toml(text, "b.toml");
+    } catch (const UsageError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message("[train]\nlr = 1 # \xFF\n"), "config file 'b.toml' line 2: byte 0xFF is not valid UTF-8");
+  EXPECT_EQ(message("# \xC0\xAF overlong\n"), "config file 'b.toml' line 1: byte 0xC0 is not valid UTF-8");
+  EXPECT_EQ(message("# \xED\xA0\x80 surrogate\n"), "config file 'b.toml' line 1: byte 0xED is not valid UTF-8");
+  EXPECT_EQ(message("# cut \xE2\x9C"), "config file 'b.toml' line 1: byte 0xE2 is not valid UTF-8");
+  EXPECT_NE(message("[\xEF\xBA\xBF" "e&").find("line 1: '\xEF\xBA\xBF' outside a comment or string"),
+            std::string::npos);
+  EXPECT_NE(message(std::string("a = 1\n\0", 7)).find("line 2: a NUL byte"), std::string::npos);
 }
 
 TEST(Config, ResolvedTomlAndJsonRoundTrip) {

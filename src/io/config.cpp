@@ -1,7 +1,10 @@
 #include "src/io/config.hpp"
 
+#include "src/io/files.hpp"
 #include "src/io/suggest.hpp"
+#include "src/io/toml_text.hpp"
 
+#include <fmt/format.h>
 #include <toml++/toml.h>
 
 #include <cerrno>
@@ -216,6 +219,9 @@ std::string gru_backend_override() {
   return v;
 }
 
+// The largest model.hidden (a 3H x H GRU weight of 4096 units is 192 MiB).
+constexpr int64_t kMaxHidden = 4096;
+
 void Config::validate() const {
   try {
     (void)env.resolve();
@@ -224,6 +230,11 @@ void Config::validate() const {
   }
   const auto& t = train;
   require(model.hidden > 0, "model.hidden must be > 0, got " + std::to_string(model.hidden));
+  // A bound that names the memory, before LibTorch's allocator fails with its own text.
+  require(model.hidden <= kMaxHidden,
+          fmt::format("model.hidden must be at most {}, got {}: one 3H x H GRU weight alone would need {:.3g} GiB",
+                      kMaxHidden, model.hidden,
+                      3.0 * static_cast<double>(model.hidden) * static_cast<double>(model.hidden) * 4.0 / (1 << 30)));
   require(model.layers > 0, "model.layers must be > 0, got " + std::to_string(model.layers));
   require(model.activation == "tanh" || model.activation == "relu",
           "model.activation must be tanh or relu, got '" + model.activation + "'");
@@ -341,29 +352,23 @@ std::string get_field(const Config& config, const std::string& key) {
 }
 
 Config load_config_file(const std::string& path, Config base) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UsageError("cannot read config file '" + path + "'");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return parse_config_text(buffer.str(), path, std::move(base));
+  std::string text;
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw UsageError("cannot read config file '" + path + "'");
+  }
+  try {
+    text = read_file(path);
+  } catch (const std::runtime_error& e) {
+    throw UsageError(std::string("config file: ") + e.what());
+  }
+  return parse_config_text(text, path, std::move(base));
 }
 
 Config parse_config_text(const std::string& text, const std::string& path, Config base) {
-  // ASCII only: Debian's toml++ 3.3 reaches TOML_UNREACHABLE (undefined
-  // behaviour) on some non-ASCII characters, valid UTF-8 included ("[\uFEBF",
-  // found by tools/fuzz.sh; crashers kept in tests/fuzz/crashes/config). Every
-  // key and value exac reads is ASCII.
-  for (size_t i = 0; i < text.size(); ++i) {
-    const auto c = static_cast<unsigned char>(text[i]);
-    if (c == 0 || c >= 0x80) {
-      const auto line = 1 + std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(i), '\n');
-      throw UsageError("config file '" + path + "' line " + std::to_string(line) + ": byte " +
-                       std::to_string(c) + " is not ASCII text (exac configs are ASCII)");
-    }
-  }
   toml::table table;
   try {
-    table = toml::parse(text, path);
+    table = toml::parse(ascii_toml(text, path), path);  // never raw non-ASCII (src/io/toml_text.hpp)
   } catch (const toml::parse_error& e) {
     const auto& where = e.source().begin;
     throw UsageError("config file '" + path + "' line " + std::to_string(where.line) + ", column " +
