@@ -63,15 +63,35 @@ void write_file_atomic(const std::string& path, const std::string& data) {
 }
 
 std::string read_file(const std::string& path) {
+  namespace fs = std::filesystem;
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec))
+  const fs::file_status st = fs::status(path, ec);
+  if (fs::is_directory(st))
     throw std::runtime_error("cannot read '" + path + "': it is a directory, not a file");
+  // A device (/dev/zero, /dev/urandom) never ends: name it before reading.
+  // A pipe (<(...)) is read like a file, up to the same size.
+  if (fs::exists(st) && !fs::is_regular_file(st) && !fs::is_fifo(st))
+    throw std::runtime_error("cannot read '" + path + "': not a regular file (" +
+                             (fs::is_character_file(st) ? "a character device"
+                              : fs::is_block_file(st)   ? "a block device"
+                              : fs::is_socket(st)       ? "a socket"
+                                                        : "not a file") +
+                             ")");
+  if (fs::is_regular_file(st) && fs::file_size(path, ec) > kMaxReadBytes)
+    throw std::runtime_error("cannot read '" + path + "': larger than " + std::to_string(kMaxReadBytes >> 30) +
+                             " GiB, more than any file exac writes");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read '" + path + "': " + std::strerror(errno));
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
+  std::string data;
+  char chunk[1 << 16];
+  while (in.read(chunk, sizeof(chunk)) || in.gcount() > 0) {
+    data.append(chunk, static_cast<size_t>(in.gcount()));
+    if (data.size() > kMaxReadBytes)
+      throw std::runtime_error("cannot read '" + path + "': larger than " + std::to_string(kMaxReadBytes >> 30) +
+                               " GiB, more than any file exac writes");
+  }
   if (in.bad()) throw std::runtime_error("cannot read '" + path + "'");
-  return buffer.str();
+  return data;
 }
 
 bool is_exac_checkpoint(const std::string& path) {

@@ -8,7 +8,9 @@ namespace exac::io {
 // Writes data to path.tmp.PID, flushes and fsyncs it, then renames it over
 // path (atomic on POSIX). Throws std::runtime_error naming the path.
 void write_file_atomic(const std::string& path, const std::string& data);
-// Throws std::runtime_error naming the path.
+// The whole file; std::runtime_error naming the path for a directory, a
+// device or socket, a file over kMaxReadBytes, or a read error.
+inline constexpr uint64_t kMaxReadBytes = uint64_t{4} << 30;
 std::string read_file(const std::string& path);
 
 uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
