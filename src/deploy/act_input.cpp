@@ -14,10 +14,28 @@ std::string trim(const std::string& s) {
   return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
 }
 
+std::string printable(const std::string& text, size_t max_chars) {
+  std::string out;
+  for (size_t i = 0; i < text.size() && out.size() < max_chars; ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c < 0x20 || c >= 0x7F)
+      out += fmt::format("\\x{:02X}", c);
+    else
+      out += static_cast<char>(c);
+  }
+  if (out.size() >= max_chars) out += "...";
+  return out;
+}
+
 bool parse_observation(const std::string& line, int64_t size, std::vector<float>& out, std::string& error) {
   std::vector<double> values;
   if (line.empty()) {
     error = "an empty line is not an observation";
+    return false;
+  }
+  // strtod stops at a NUL, so "0.1\0" "0.2" would read as 0.1: a line with one is not text.
+  if (line.find('\0') != std::string::npos) {
+    error = fmt::format("a NUL byte at column {}", line.find('\0') + 1);
     return false;
   }
   if (line.front() == '[') {
@@ -44,7 +62,7 @@ bool parse_observation(const std::string& line, int64_t size, std::vector<float>
       char* end = nullptr;
       const double v = std::strtod(token.c_str(), &end);
       if (end == token.c_str() || *end != '\0') {
-        error = "'" + token + "' is not a number";
+        error = "'" + printable(token) + "' is not a number";
         return false;
       }
       values.push_back(v);
