@@ -159,6 +159,31 @@ TEST(Evaluation, IsDeterministicAndChecksObservationSpace) {
   EXPECT_THROW(evaluate_checkpoint(dir + "/ck.pt", req), io::UsageError);
 }
 
+// Episodes run in chunks that end together: the estimate counts a running
+// episode's steps against the time limit, so 250 of 500 steps is half done
+// while no episode has finished (it read 0 and then jumped to the end).
+TEST(Evaluation, ProgressCountsTheStepsOfRunningEpisodes) {
+  EvaluationRequest req;
+  req.episodes = 512;
+  int64_t finished = -1;
+  double work = -1.0;
+  req.progress = [&](int64_t f, int64_t, double w) { finished = f, work = w; };
+  const auto observe = progress_observer(req);
+  std::vector<uint8_t> done(256, 0);
+  const torch::Tensor x, m;
+  const std::vector<std::unique_ptr<envs::Env>> pool;
+  for (int step = 0; step < 250; ++step) {
+    observe(StepView{0, 500, done, nullptr, nullptr, x, m, nullptr, pool});
+    observe(StepView{256, 500, done, nullptr, nullptr, x, m, nullptr, pool});
+  }
+  EXPECT_EQ(finished, 0);
+  EXPECT_DOUBLE_EQ(work, 0.5);
+  std::fill(done.begin(), done.begin() + 128, uint8_t{1});  // half of the first chunk ends at step 251
+  observe(StepView{0, 500, done, nullptr, nullptr, x, m, nullptr, pool});
+  EXPECT_EQ(finished, 128);
+  EXPECT_DOUBLE_EQ(work, (128 + 128 * 251.0 / 500 + 256 * 0.5) / 512);
+}
+
 TEST(Evaluation, ValueTracesPairEveryStepWithItsRewardAndChangeNoEpisode) {
   // A time limit of 10 steps: episodes of an untrained model end both ways. 300 episodes are two
   // chunks, played on two threads.

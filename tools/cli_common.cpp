@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -8,6 +9,7 @@
 #include <csignal>
 
 #include "src/io/config.hpp"
+#include "src/io/suggest.hpp"
 #include "src/rl/seeds.hpp"
 #include "tools/commands.hpp"
 
@@ -38,25 +40,42 @@ double now_s() {
 }
 }  // namespace
 
+double plain_progress_interval() {
+  const char* text = std::getenv("EXAC_PROGRESS_SECONDS");
+  if (text == nullptr || *text == '\0') return 5.0;
+  char* end = nullptr;
+  const double v = std::strtod(text, &end);
+  if (*end != '\0' || !(v >= 0) || v > 86400)
+    throw io::UsageError(std::string("EXAC_PROGRESS_SECONDS must be a number of seconds in [0, 86400], got '") +
+                         text + "'");
+  return v;
+}
+
 ProgressLine::ProgressLine(std::string what)
-    : what_(std::move(what)), tty_(::isatty(STDERR_FILENO) != 0), started_(now_s()), last_(started_) {}
+    : what_(std::move(what)),
+      tty_(::isatty(STDERR_FILENO) != 0),
+      interval_(tty_ ? 0.2 : plain_progress_interval()),
+      started_(now_s()),
+      last_(started_) {}
 
 ProgressLine::~ProgressLine() {
   if (live_) std::fputc('\n', stderr);
 }
 
-void ProgressLine::update(int64_t done, int64_t total) {
+void ProgressLine::update(int64_t done, int64_t total, double work) {
   const double t = now_s(), elapsed = t - started_;
   const bool last = done >= total;
   // The first line is due after one interval: work that ends sooner says nothing.
-  if (!printed_ && t - started_ < (tty_ ? 0.2 : 5.0)) return;
-  if (printed_ && t - last_ < (tty_ ? 0.2 : 5.0) && !last) return;
+  if (!printed_ && t - started_ < interval_) return;
+  if (printed_ && t - last_ < interval_ && !last) return;
   printed_ = true;
   last_ = t;
-  const double eta = done > 0 ? elapsed * static_cast<double>(total - done) / static_cast<double>(done) : -1;
+  const double share = work >= 0 ? std::min(1.0, work)
+                                  : static_cast<double>(done) / static_cast<double>(std::max<int64_t>(total, 1));
+  const double eta = share > 0 ? elapsed * (1.0 - share) / share : -1;
   const std::string text =
-      fmt::format("{}: {}/{} ({:.0f}%), {:.1f} s elapsed{}", what_, done, total, 100.0 * done / std::max<int64_t>(total, 1),
-                  elapsed, eta >= 0 && !last ? fmt::format(", about {:.0f} s left", eta) : std::string());
+      fmt::format("{}: {}/{} ({:.0f}%), {:.1f} s elapsed{}", what_, done, total, 100.0 * share, elapsed,
+                  eta >= 0 && !last ? fmt::format(", about {:.0f} s left", eta) : std::string());
   if (tty_) {
     fmt::print(stderr, "\r{}\x1b[K", text);
     live_ = !last;
@@ -65,6 +84,15 @@ void ProgressLine::update(int64_t done, int64_t total) {
     fmt::print(stderr, "{}\n", text);
   }
   std::fflush(stderr);
+}
+
+void StageProgress::update(const std::string& stage, int64_t done, int64_t total, double work) {
+  if (!line_ || stage != stage_) {
+    line_.reset();  // ends the last stage's live line first
+    line_ = std::make_unique<ProgressLine>(stage);
+    stage_ = stage;
+  }
+  line_->update(done, total, work);
 }
 
 CLI::Option* add_seed_option(CLI::App& cmd, uint64_t& seed, const std::string& help) {
@@ -84,6 +112,23 @@ CLI::Option* add_seed_option(CLI::App& cmd, uint64_t& seed, const std::string& h
           help)
       ->type_name("INT")
       ->default_str(std::to_string(seed));
+}
+
+std::string unknown_option_message(const CLI::App& cmd, const std::string& word) {
+  const std::string name = word.substr(0, word.find('='));  // --key=value
+  std::vector<std::string> options, env_options;
+  for (const auto* opt : cmd.get_options())
+    for (const auto& l : opt->get_lnames()) {
+      options.push_back("--" + l);
+      if (l.rfind("env.", 0) == 0) env_options.push_back("--" + l);
+    }
+  std::string hint = io::did_you_mean(name, options);
+  if (hint.empty() && name.rfind("--env.", 0) == 0 && !env_options.empty()) {
+    hint = "; environment options:";
+    for (const auto& o : env_options) hint += " " + o;
+  }
+  return fmt::format("unknown option '{}' for exac {}{} (see exac {} --help)", name, cmd.get_name(), hint,
+                     cmd.get_name());
 }
 
 void add_env_option_flags(CLI::App& cmd, std::map<std::string, std::string>& out) {

@@ -48,7 +48,7 @@ Command add_evaluate(CLI::App& app) {
       throw io::UsageError(
           "--values needs --checkpoint: an export does not keep the reward scale its critic learnt in");
     ProgressLine line("evaluating");
-    o->request.progress = [&line](int64_t done, int64_t total) { line.update(done, total); };
+    o->request.progress = [&line](int64_t done, int64_t total, double work) { line.update(done, total, work); };
     const rl::EvaluationResult r = o->model.empty() ? rl::evaluate_checkpoint(o->checkpoint, o->request)
                                                     : deploy::evaluate_export(o->model, o->request);
     const auto& x = r.rewards;

@@ -54,7 +54,8 @@ Command add_explain(CLI::App& app) {
                 "skip the sanity checks (model randomisation, deletion, agreement between methods)");
   cmd->add_option("--clusters", o->clusters, "k of k-means")->capture_default_str();
   cmd->add_option("--perplexity", o->perplexity, "t-SNE perplexity")->capture_default_str();
-  cmd->add_option("--tsne-method", o->tsne_method, "exact | barnes_hut | auto (exact up to 2000 steps)")
+  cmd->add_option("--tsne-method", o->tsne_method,
+                  fmt::format("exact | barnes_hut | auto (exact up to {} steps)", explain::tsne_exact_max()))
       ->capture_default_str();
   cmd->add_option("--tsne-iterations", o->tsne_iterations, "t-SNE iterations (250 of early exaggeration)")
       ->capture_default_str();
@@ -68,13 +69,18 @@ Command add_explain(CLI::App& app) {
       "Time grows with --episodes (steps): about 19 s for 10 episodes of a 500-step model4 agent on 2 cores.");
   auto run = [o, checkpoint]() -> int {
     const auto start = std::chrono::steady_clock::now();
-    ProgressLine line("recording episodes");
-    o->record.progress = [&line](int64_t done, int64_t total) { line.update(done, total); };
-    const auto r = explain::explain(*checkpoint, *o, [start](const std::string& line) {
+    StageProgress bars;
+    o->record.progress = [&bars](const std::string& stage, int64_t done, int64_t total, double work) {
+      bars.update(stage, done, total, work);
+    };
+    // Stage lines and bars go to stderr; stdout keeps the readings and the report's path.
+    const auto r = explain::explain(*checkpoint, *o, [start, &bars](const std::string& line) {
+      bars.end();
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      fmt::print("explain: [{:5.1f} s] {}\n", s, line);
-      std::fflush(stdout);
+      fmt::print(stderr, "explain: [{:5.1f} s] {}\n", s, line);
+      std::fflush(stderr);
     });
+    bars.end();
     for (const auto& reading : r.readings) fmt::print("  {}\n", reading);
     if (!r.render_hint.empty()) fmt::print(stderr, "exac: {}\n", r.render_hint);
     fmt::print("report: {} ({} files in {:.1f} s)\n", r.report, r.written.size(), r.seconds);
@@ -110,9 +116,12 @@ Command add_saliency(CLI::App& app) {
   auto run = [o]() -> int {
     o->record.gradients = o->method == "grad";
     o->record.integrated = o->method == "ig";
-    ProgressLine line("recording episodes");
-    o->record.progress = [&line](int64_t done, int64_t total) { line.update(done, total); };
+    StageProgress bars;
+    o->record.progress = [&bars](const std::string& stage, int64_t done, int64_t total, double work) {
+      bars.update(stage, done, total, work);
+    };
     const auto r = explain::record(o->checkpoint, o->record);
+    bars.end();
     const auto& s = o->method == "grad" ? (o->target == "policy" ? r.grad_policy : r.grad_value)
                                         : (o->target == "policy" ? r.ig_policy : r.ig_value);
     const auto imp = explain::importance(s, r.steps, r.window, r.features);

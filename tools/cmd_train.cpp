@@ -74,14 +74,22 @@ class ProgressSink : public rl::TrainerSink {
     const auto& [t0, e0] = samples_.front();
     const double episodes_per_s = p.wall_s > t0 && p.episodes > e0 ? (p.episodes - e0) / (p.wall_s - t0) : 0.0;
     const double eta = episodes_per_s > 0 ? (p.target_episodes - p.episodes) / episodes_per_s : -1;
-    return fmt::format(
-        "episode {}/{} | sampled reward (mean of last 20) {:.1f} | {:.0f} env steps/s | {} elapsed | ETA {}",
-        p.episodes, p.target_episodes, p.recent_mean, rate, clock_text(p.wall_s), clock_text(eta));
+    // Episodes end inside an update, several at once with many envs, and the
+    // run stops at the first update after the target: the count can pass it.
+    const std::string count = p.episodes <= p.target_episodes
+                                  ? fmt::format("episode {}/{}", p.episodes, p.target_episodes)
+                                  : fmt::format("episode {} (target {} reached)", p.episodes, p.target_episodes);
+    const std::string reward =
+        p.episodes > 0 ? fmt::format("sampled reward (mean of last {}) {:.1f}", std::min<int64_t>(20, p.episodes),
+                                     p.recent_mean)
+                       : std::string("no episode has ended yet");
+    return fmt::format("{} | {} | {:.0f} env steps/s | {} elapsed | ETA {}", count, reward, rate,
+                       clock_text(p.wall_s), clock_text(p.episodes < p.target_episodes ? eta : 0.0));
   }
   static constexpr double kEtaWindowS = 30.0;
   std::deque<std::pair<double, int64_t>> samples_;  // (wall_s, episodes) at each iteration
   bool tty_;
-  int64_t target_, every_, next_ = 0;
+  int64_t target_, every_, next_ = 1;  // plain lines: the first once an episode has ended
   bool live_ = false;
   std::chrono::steady_clock::time_point last_{};
 };

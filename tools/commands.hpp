@@ -5,6 +5,7 @@
 #include <atomic>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <cstdint>
 
@@ -31,23 +32,47 @@ const std::atomic<bool>& install_stop_handlers();
 int stop_signal();  // the signal that set the flag (0: none)
 
 // Progress of long work on stderr: on a terminal a live line redrawn at most
-// every 0.2 s, otherwise a plain line at most every 5 s (and the last one).
+// every 0.2 s, otherwise a plain line at most every 5 s (EXAC_PROGRESS_SECONDS
+// sets it; a log of a long run may want 60) and the last one. Throws
+// io::UsageError for a bad EXAC_PROGRESS_SECONDS.
+double plain_progress_interval();  // EXAC_PROGRESS_SECONDS, default 5; io::UsageError when bad
+
 class ProgressLine {
  public:
   explicit ProgressLine(std::string what);
   ~ProgressLine();
-  void update(int64_t done, int64_t total);  // "WHAT: done/total (pct) elapsed, ETA"
+  // "WHAT: done/total (pct), elapsed, ETA". `work` in [0, 1], where given,
+  // is the share of the work done, for the percentage and the estimate
+  // (work whose units do not take equal time: episodes that end together).
+  void update(int64_t done, int64_t total, double work = -1.0);
 
  private:
   std::string what_;
   bool tty_;
+  double interval_;
   bool live_ = false, printed_ = false;
   double started_, last_;
+};
+
+// A ProgressLine per stage of long work, named by the stage: a new stage
+// (or end()) closes the line of the one before.
+class StageProgress {
+ public:
+  void update(const std::string& stage, int64_t done, int64_t total, double work = -1.0);
+  void end() { line_.reset(); }
+
+ private:
+  std::string stage_;
+  std::unique_ptr<ProgressLine> line_;
 };
 
 // Adds --seed: an integer in [0, rl::kMaxEpisodeSeed]; a negative or larger
 // value is a usage error naming it (CLI11 alone would wrap -5 to 2^64 - 5).
 CLI::Option* add_seed_option(CLI::App& cmd, uint64_t& seed, const std::string& help);
+
+// "unknown option '--env.bogus' for exac train; did you mean ...?" with the
+// nearest of the command's long options, or, for --env.*, the list of them.
+std::string unknown_option_message(const CLI::App& cmd, const std::string& word);
 
 // Adds --env.KEY for every environment option; given values land in `out`.
 void add_env_option_flags(CLI::App& cmd, std::map<std::string, std::string>& out);

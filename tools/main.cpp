@@ -4,7 +4,10 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <csignal>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <iostream>
 #include <exception>
 #include <string>
 #include <vector>
@@ -15,6 +18,25 @@
 #include "src/io/suggest.hpp"
 #include "src/version.hpp"
 #include "tools/commands.hpp"
+
+namespace {
+
+// The command's exit code, or 1 with one line where its output did not
+// reach standard output (a full disk, a closed pipe): buffered output is
+// written at exit, where no write would otherwise be checked. A standard
+// output closed by the caller (>&-) with nothing written is not an error.
+int close_stdout(int rc) {
+  errno = 0;
+  std::cout.flush();
+  int error = 0;
+  if (std::fflush(stdout) != 0 || std::ferror(stdout) || std::cout.fail()) error = errno != 0 ? errno : EIO;
+  if (std::fclose(stdout) != 0 && error == 0 && errno != EBADF) error = errno;
+  if (error == 0) return rc;
+  std::fprintf(stderr, "exac: cannot write standard output: %s\n", std::strerror(error));
+  return rc != 0 ? rc : 1;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   // glibc's default mmap threshold makes batch timings swing 2-6x (docs/platform.md).
@@ -72,14 +94,26 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::ExtrasError& e) {
+    // A mistyped option: name it and the nearest one the command has, where
+    // CLI11 alone lists the unexpected words in reverse order.
+    for (const auto* sub : app.get_subcommands())
+      for (const auto& word : sub->remaining())
+        if (word.rfind("--", 0) == 0) {
+          std::fprintf(stderr, "exac: %s\n", exac::tools::unknown_option_message(*sub, word).c_str());
+          return 2;
+        }
+    std::fprintf(stderr, "exac: %s (see exac --help)\n", e.what());
+    return 2;
   } catch (const CLI::ParseError& e) {
     std::fprintf(stderr, "exac: %s (see exac --help)\n", e.what());
     return 2;
   }
   try {
     (void)exac::io::gru_backend_override();  // a bad EXAC_GRU_BACKEND fails before any work
+    (void)exac::tools::plain_progress_interval();  // and so does a bad EXAC_PROGRESS_SECONDS
     for (const auto& c : commands)
-      if (c.app->parsed()) return c.run();
+      if (c.app->parsed()) return close_stdout(c.run());
     return 2;
   } catch (const exac::io::UsageError& e) {
     std::fprintf(stderr, "exac: %s\n", e.what());

@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include "src/common/parallel.hpp"
@@ -102,11 +103,19 @@ void compute_saliency(models::ActorCriticImpl& model, const RecordOptions& o, Re
     copies.back()->eval();
   }
   const int64_t per = (n + threads - 1) / threads;
+  std::atomic<int64_t> rows_done{0};
+  if (o.progress) o.progress("saliency", 0, n, -1.0);
   run_parallel(threads, [&](int64_t k) {
     if (k > 0) at::set_num_threads(1);
     models::ActorCriticImpl& net = k == 0 ? model : *copies[k - 1];
-    saliency_rows(net, all, std::min(n, k * per), std::min(n, (k + 1) * per), o, maps);
+    // Every thread counts its rows; the caller's thread (k = 0) reports them.
+    const auto on_rows = [&, k](int64_t rows) {
+      rows_done += rows;
+      if (k == 0 && o.progress) o.progress("saliency", rows_done.load(), n, -1.0);
+    };
+    saliency_rows(net, all, std::min(n, k * per), std::min(n, (k + 1) * per), o, maps, on_rows);
   });
+  if (o.progress) o.progress("saliency", n, n, -1.0);
   r.grad_policy = std::move(maps.grad_policy);
   r.grad_value = std::move(maps.grad_value);
   r.ig_policy = std::move(maps.ig_policy);
@@ -131,7 +140,9 @@ SanityChecks sanity_checks(models::ActorCriticImpl& model, bool normalized, cons
     return out;
   };
   SaliencyMaps trained{subset(r.grad_policy), subset(r.grad_value), subset(r.ig_policy), subset(r.ig_value)};
+  if (o.progress) o.progress("sanity checks", 0, 2, -1.0);
   c.randomisation = randomisation_check(model, in, trained, cascade(model), o, o.seed);
+  if (o.progress) o.progress("sanity checks", 1, 2, -1.0);
   std::vector<float> replacement(f, 0.f);
   if (normalized) {
     c.replacement = "the normaliser's mean (0 in the model's input)";
@@ -144,6 +155,7 @@ SanityChecks sanity_checks(models::ActorCriticImpl& model, bool normalized, cons
   if (!trained.grad_policy.empty()) rankings.emplace_back("gradient", &trained.grad_policy);
   if (!trained.ig_policy.empty()) rankings.emplace_back("integrated_gradients", &trained.ig_policy);
   c.deletion = deletion_curves(model, in, rankings, replacement, o.seed);
+  if (o.progress) o.progress("sanity checks", 2, 2, -1.0);
   return c;
 }
 
@@ -175,6 +187,14 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
     return rl::PolicyStep{last.logits, last.value};
   };
   std::vector<int64_t> length(o.episodes, 0);
+  // Progress as exac evaluate estimates it (episodes that end together).
+  rl::EvaluationRequest request;
+  request.episodes = o.episodes;
+  if (o.progress)
+    request.progress = [&o](int64_t finished, int64_t episodes, double work) {
+      o.progress("recording episodes", finished, episodes, work);
+    };
+  const auto progress = rl::progress_observer(request);
   auto on_step = [&](const rl::StepView& v) {
     const int64_t b = static_cast<int64_t>(v.done.size());
     std::vector<int64_t> rows;
@@ -205,7 +225,7 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
       append(r.hidden[path], h.index_select(0, idx));
       r.hidden_size[path] = h.size(1);
     }
-    if (o.progress) o.progress(v.first_episode + (b - static_cast<int64_t>(rows.size())), o.episodes);
+    if (progress) progress(v);
   };
   {
     torch::NoGradGuard no_grad;
@@ -214,7 +234,7 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
                           o.episodes, o.seed, /*sample=*/false, 0, torch::Device(torch::kCPU), on_step);
   }
   r.steps = static_cast<int64_t>(r.action.size());
-  if (o.progress) o.progress(o.episodes, o.episodes);
+  if (o.progress) o.progress("recording episodes", o.episodes, o.episodes, 1.0);
   sort_by_episode(r);
   if (o.played) o.played(r);
   if (o.gradients || o.integrated) compute_saliency(model, o, r);

@@ -27,8 +27,12 @@ struct RecordOptions {
   // check_samples evenly spaced steps; they need both saliency methods.
   bool checks = false;
   int64_t check_samples = 256;
-  // Called as episodes finish while playing (often: throttle it): finished so far, of episodes.
-  std::function<void(int64_t finished, int64_t episodes)> progress;
+  // Progress of each stage (often: throttle it), from the calling thread:
+  // "recording episodes" (episodes finished, of o.episodes), "saliency"
+  // (recorded steps whose maps are done, of all) and "sanity checks" (parts
+  // done, of 2: model randomisation, deletion); `work`, the share done, as
+  // rl::EvaluationRequest::progress estimates it (-1: done / total).
+  std::function<void(const std::string& stage, int64_t done, int64_t total, double work)> progress;
   // Called once, when the episodes are played and sorted and before the
   // saliency: the recording without its saliency and checks (exac explain
   // starts its t-SNE of the states here, to run beside the saliency).

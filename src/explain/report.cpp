@@ -13,6 +13,7 @@
 #include "src/io/config.hpp"
 #include "src/io/figures.hpp"
 #include "src/io/files.hpp"
+#include "src/rl/checkpoint.hpp"
 #include "src/version.hpp"
 
 namespace exac::explain {
@@ -66,6 +67,9 @@ std::string episodes_reading(const std::string& checkpoint, const Recording& r) 
 ExplainResult write_report(const std::string& checkpoint, const ExplainOptions& o, const Recording& r,
                            const std::string& stage, std::chrono::steady_clock::time_point start,
                            std::future<Tsne>& tsne_job, const std::function<void(const std::string&)>& progress);
+ExplainResult explain_into(const std::string& checkpoint, const ExplainOptions& o, const std::string& stage,
+                           const std::string& target, std::chrono::steady_clock::time_point start,
+                           const std::function<void(const std::string&)>& progress);
 
 std::string tsne_name(const ExplainOptions& o, int64_t steps) {
   TsneOptions t;
@@ -74,6 +78,8 @@ std::string tsne_name(const ExplainOptions& o, int64_t steps) {
 }
 
 }  // namespace
+
+int tsne_exact_max() { return TsneOptions{}.exact_max; }
 
 std::vector<SaliencyRow> saliency_table(const Recording& r) {
   std::vector<SaliencyRow> rows(r.features);
@@ -95,6 +101,31 @@ ExplainResult explain(const std::string& checkpoint, const ExplainOptions& o,
   const auto start = std::chrono::steady_clock::now();
   validate(o);
   check_out_dir(o.out);
+  // A checkpoint that does not load fails here, before any stage line.
+  (void)rl::load_checkpoint(checkpoint);
+  // Everything is written into a staging folder beside --out, which then
+  // replaces --out whole: an earlier report never keeps stale files. It is
+  // made before any work, so that an --out that cannot be written is named
+  // at once (its parent missing, not a directory, not writable).
+  std::string target = o.out;
+  while (target.size() > 1 && target.back() == '/') target.pop_back();
+  const std::string stage = target + ".partial." + std::to_string(::getpid());
+  std::error_code ec;
+  std::filesystem::remove_all(stage, ec);
+  std::filesystem::create_directories(stage, ec);
+  if (ec) throw std::runtime_error("cannot write --out '" + o.out + "': " + ec.message());
+  try {
+    return explain_into(checkpoint, o, stage, target, start, progress);
+  } catch (...) {
+    std::filesystem::remove_all(stage, ec);
+    throw;
+  }
+}
+
+namespace {
+ExplainResult explain_into(const std::string& checkpoint, const ExplainOptions& o, const std::string& stage,
+                           const std::string& target, std::chrono::steady_clock::time_point start,
+                           const std::function<void(const std::string&)>& progress) {
   progress(fmt::format("recording {} greedy episodes of {} (seeds {}-{}) with saliency", o.record.episodes,
                        checkpoint, o.record.seed, o.record.seed + o.record.episodes - 1));
   // The t-SNE of the states needs only the played steps: it runs beside the
@@ -110,28 +141,18 @@ ExplainResult explain(const std::string& checkpoint, const ExplainOptions& o,
     });
   };
   const Recording r = record(checkpoint, ro);
-  if (r.steps < std::max<int64_t>(10, o.clusters))
-    throw io::UsageError(fmt::format("only {} steps were recorded; play more --episodes", r.steps));
-  // Everything is written into a staging folder beside --out, which then
-  // replaces --out whole: an earlier report never keeps stale files.
-  std::string target = o.out;
-  while (target.size() > 1 && target.back() == '/') target.pop_back();
-  const std::string stage = target + ".partial." + std::to_string(::getpid());
-  std::error_code ec;
-  std::filesystem::remove_all(stage, ec);
-  std::filesystem::create_directories(stage, ec);
-  if (ec) throw std::runtime_error("cannot create output directory '" + stage + "': " + ec.message());
-  try {
-    ExplainResult result = write_report(checkpoint, o, r, stage, start, tsne_job, progress);
-    io::replace_directory(stage, target);
-    return result;
-  } catch (...) {
-    std::filesystem::remove_all(stage, ec);
-    throw;
-  }
+  if (r.steps < o.clusters)
+    throw io::UsageError(fmt::format("--clusters {} needs at least {} recorded steps, {} were recorded; lower "
+                                     "--clusters or play more --episodes",
+                                     o.clusters, o.clusters, r.steps));
+  if (r.steps < 10)
+    throw io::UsageError(fmt::format("only {} steps were recorded (at least 10 are needed); play more --episodes",
+                                     r.steps));
+  ExplainResult result = write_report(checkpoint, o, r, stage, start, tsne_job, progress);
+  io::replace_directory(stage, target);
+  return result;
 }
 
-namespace {
 ExplainResult write_report(const std::string& checkpoint, const ExplainOptions& o, const Recording& r,
                            const std::string& stage, std::chrono::steady_clock::time_point start,
                            std::future<Tsne>& tsne_job, const std::function<void(const std::string&)>& progress) {

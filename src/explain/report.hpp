@@ -35,6 +35,9 @@ struct ExplainResult {
   double seconds = 0.0;
 };
 
+// Up to how many steps --tsne-method auto runs exact t-SNE (TsneOptions::exact_max).
+int tsne_exact_max();
+
 // progress receives one line per stage. Throws std::runtime_error (bad
 // checkpoint, unwritable output) or io::UsageError (bad options).
 ExplainResult explain(const std::string& checkpoint, const ExplainOptions& options,

@@ -45,7 +45,7 @@ uint64_t name_seed(uint64_t seed, const std::string& name) {
 }  // namespace
 
 void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_t begin, int64_t end,
-                   const RecordOptions& o, SaliencyMaps& out) {
+                   const RecordOptions& o, SaliencyMaps& out, const std::function<void(int64_t)>& on_rows) {
   // Only the window's gradient is wanted: with the parameters frozen,
   // autograd and the heads' own backward skip the weights' gradients (the
   // window's gradient is computed by the same operations either way).
@@ -86,6 +86,7 @@ void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_
       store(out.ig_policy, b * tf, x * sp / o.ig_steps);
       store(out.ig_value, b * tf, x * sv / o.ig_steps);
     }
+    if (on_rows) on_rows(e - b);
   }
 }
 

@@ -27,8 +27,9 @@ struct SaliencyMaps {
 
 // Maps of rows [begin, end) of `in`, written at those rows of `out` (sized by
 // the caller to rows * T * F for each method in o.gradients / o.integrated).
+// on_rows (may be empty) gets the rows of each finished batch.
 void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_t begin, int64_t end,
-                   const RecordOptions& o, SaliencyMaps& out);
+                   const RecordOptions& o, SaliencyMaps& out, const std::function<void(int64_t)>& on_rows = {});
 
 // The cascade of model randomisation, top down: stage k lists the parameter
 // names re-initialised at stage k (the stages before it stay randomised).

@@ -17,6 +17,12 @@ envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationR
                                  int64_t observation_size, int64_t num_actions) {
   if (request.episodes <= 0)
     throw io::UsageError("--episodes must be > 0, got " + std::to_string(request.episodes));
+  // Every episode's reward is kept (8 bytes), with --values every step's value and reward too.
+  const int64_t most = request.values ? kMaxValueEpisodes : kMaxEvaluationEpisodes;
+  if (request.episodes > most)
+    throw io::UsageError("--episodes must be at most " + std::to_string(most) +
+                         (request.values ? " with --values (it keeps every step of every episode)" : "") +
+                         ", got " + std::to_string(request.episodes));
   if (request.seed > kMaxEpisodeSeed - static_cast<uint64_t>(request.episodes))
     throw io::UsageError("--seed + --episodes must stay within " + std::to_string(kMaxEpisodeSeed));
   envs::EnvSettings env = own;
@@ -50,13 +56,28 @@ envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationR
 
 std::function<void(const StepView&)> progress_observer(const EvaluationRequest& request) {
   if (!request.progress) return {};
-  // Finished episodes per chunk (chunks may be played on several threads).
-  auto finished = std::make_shared<std::map<int64_t, int64_t>>();
-  return [&request, finished](const StepView& v) {
-    (*finished)[v.first_episode] = std::count(v.done.begin(), v.done.end(), uint8_t{1});
-    int64_t total = 0;
-    for (const auto& [first, n] : *finished) total += n;
-    request.progress(total, request.episodes);
+  // Per chunk (chunks may be played on several threads, one observer call
+  // at a time): its finished episodes, its rows and the steps it has played.
+  // A running episode counts steps / max_episode_steps of an episode done:
+  // an upper bound on its length, so the estimate errs on the slow side.
+  struct Chunk {
+    int64_t finished = 0, rows = 0, steps = 0;
+  };
+  auto chunks = std::make_shared<std::map<int64_t, Chunk>>();
+  return [&request, chunks](const StepView& v) {
+    Chunk& c = (*chunks)[v.first_episode];
+    c.finished = std::count(v.done.begin(), v.done.end(), uint8_t{1});
+    c.rows = static_cast<int64_t>(v.done.size());
+    ++c.steps;
+    const double limit = static_cast<double>(std::max<int64_t>(1, v.max_episode_steps));
+    int64_t finished = 0;
+    double work = 0.0;
+    for (const auto& [first, k] : *chunks) {
+      finished += k.finished;
+      work += static_cast<double>(k.finished) +
+              static_cast<double>(k.rows - k.finished) * std::min(1.0, static_cast<double>(k.steps) / limit);
+    }
+    request.progress(finished, request.episodes, work / static_cast<double>(request.episodes));
   };
 }
 
@@ -78,7 +99,7 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
   result.rewards = play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env, request.episodes,
                                  request.seed, request.sample, request.seed ^ kSamplingStream, device,
                                  progress_observer(request), kEvaluationThreads, request.values ? &traces : nullptr);
-  if (request.progress) request.progress(request.episodes, request.episodes);
+  if (request.progress) request.progress(request.episodes, request.episodes, 1.0);
   if (request.values) {
     result.gamma = ck.config.train.gamma;
     result.value_scale = critic_value_scale(ck.header);

@@ -23,9 +23,17 @@ struct EvaluationRequest {
   uint64_t seed = kEvaluateSeed;  // episode i is seeded seed + i
   bool sample = false;            // sample actions instead of the greedy argmax
   bool values = false;            // also fit the critic's values to the returns (checkpoints only)
-  // Called as episodes finish (often: throttle it): finished so far, of episodes.
-  std::function<void(int64_t finished, int64_t episodes)> progress;
+  // Called at every step (often: throttle it): episodes finished so far, of
+  // episodes, and the estimated share of the work done. Episodes run in
+  // batches that end together, so the share counts a running episode's
+  // steps against its time limit (progress_observer).
+  std::function<void(int64_t finished, int64_t episodes, double done)> progress;
 };
+
+// The most episodes one evaluation plays: 80 MB of rewards; with --values,
+// whose traces keep two floats per step, up to 0.4 GB at 500 steps.
+inline constexpr int64_t kMaxEvaluationEpisodes = 10'000'000;
+inline constexpr int64_t kMaxValueEpisodes = 100'000;
 
 // Threads that play greedy evaluations (chunks of 256 episodes each; the
 // results do not depend on it). Sampled evaluations run on one.

@@ -59,6 +59,7 @@ std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length,
   const int t = static_cast<int>(window_length);
   const int f = envs::observation_size(env);
   std::mutex observer;  // on_step is called from one thread at a time
+  const int64_t time_limit = envs::CommonOptions::from(env).max_episode_steps;
   auto play_chunk = [&](int64_t first) {
     const int b = static_cast<int>(std::min(kChunk, episodes - first));
     std::vector<std::unique_ptr<envs::Env>> pool;
@@ -109,7 +110,7 @@ std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length,
       }
       if (on_step) {
         std::lock_guard<std::mutex> lock(observer);
-        on_step(StepView{first, done, raw.data(), obs.data(), x, m, actions.data(), pool});
+        on_step(StepView{first, time_limit, done, raw.data(), obs.data(), x, m, actions.data(), pool});
       }
       for (int i = 0; i < b; ++i) {
         if (done[i]) continue;

@@ -25,6 +25,7 @@ using PolicyFn = std::function<PolicyStep(const torch::Tensor& window, const tor
 // after the actions are chosen and before the environments step.
 struct StepView {
   int64_t first_episode;             // the episode of row 0
+  int64_t max_episode_steps;         // the environments' time limit
   const std::vector<uint8_t>& done;  // rows whose episode has ended (they are not stepped)
   const float* raw;                  // [B, F] observations as the environments emitted them
   const float* obs;                  // [B, F] as the policy saw them (normalised)
