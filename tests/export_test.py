@@ -27,7 +27,8 @@ if len(cases) < 14:
 for case in cases:
     e = json.loads((case / "expected.json").read_text())
     m = torch.jit.load(str(case / "model.pt"))
-    for attr in ("model_kind", "mode", "window_length", "observation_names", "exac_version", "env_name"):
+    for attr in ("model_kind", "mode", "window_length", "observation_names", "exac_version", "env_name",
+                 "value_scale"):
         if not hasattr(m, attr):
             failures.append(f"{case.name}: no attribute {attr}")
     if m.model_kind != e["kind"] or m.mode != e["mode"]:
@@ -66,6 +67,9 @@ for name in ("model4-challenging", "baseline-challenging"):
         failures.append(f"weights/{path.name}: bad outputs {logits} {value}")
     if m.env_name != "ChallengingCartPole-v1":
         failures.append(f"weights/{path.name}: env {m.env_name}")
+    # value * value_scale is in reward units: model4 trained with reward scaling, the baseline without.
+    if not (m.value_scale > 1 if name.startswith("model4") else m.value_scale == 1.0):
+        failures.append(f"weights/{path.name}: value_scale {m.value_scale}")
 
 # An export made on Acrobot (3 actions, 6 observations, window 8) gives, in
 # PyTorch with a window kept as exac keeps it, the actions `exac act` prints.

@@ -31,7 +31,8 @@ Command add_export(CLI::App& app) {
       "newest at T-1, padding at the front, mask [B, T] with 1 for real steps. Methods: forward -> (logits,\n"
       "value), act -> greedy actions, attention -> the actor's (temporal, feature) weights, saliency ->\n"
       "|d log pi(a*|window) / d window|. Attributes: model_kind, mode, window_length, observation_names,\n"
-      "exac_version, env_name, env_options. Before writing, the export is checked against the native model.");
+      "exac_version, env_name, env_options, value_scale (forward's value times value_scale is in reward units).\n"
+      "Before writing, the export is checked against the native model.");
   auto run = [o]() -> int {
     io::check_output_file(o->out, "--out", o->force);
     const auto r = deploy::export_checkpoint(o->checkpoint, o->out, o->mode);
@@ -62,7 +63,12 @@ Command add_act(CLI::App& app) {
   checkpoint->excludes(model);
   cmd->add_option("--mode", o->mode, "with --checkpoint: model4's path, bi | uni | dual (default: the checkpoint's)")
       ->needs(checkpoint);
-  cmd->add_flag("--probs", o->act.probs, "also print the action probabilities and the value");
+  cmd->add_flag("--probs", o->act.probs,
+                "also print the action probabilities and the critic's value (in reward units, as exac evaluate "
+                "--values)");
+  cmd->add_flag("--trained-scale", o->act.trained_scale,
+                "print the value as the critic outputs it, in the scale it was trained in (train.normalize_rewards "
+                "divides returns by their std; the export's value_scale attribute converts)");
   cmd->add_flag("--json", o->act.json, "print one JSON object per line");
   cmd->footer(
       "Input: one observation per line, numbers separated by commas or spaces, or a JSON array.\n"

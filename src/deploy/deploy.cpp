@@ -77,7 +77,8 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
   rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
   torch::jit::Module module;
   try {
-    module = build_module(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, ck.env, mode);
+    module = build_module(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, ck.env, mode,
+                          rl::critic_value_scale(ck.header));
   } catch (const std::invalid_argument& e) {
     throw io::UsageError(e.what());
   }
@@ -143,8 +144,10 @@ namespace {
 // One forward on a raw window [1, T, F] and its mask: logits [1, A] and value [1].
 using ActPolicy = std::function<std::pair<torch::Tensor, torch::Tensor>(const torch::Tensor&, const torch::Tensor&)>;
 
+// value_scale: reward units per unit of the policy's value.
 int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observation_size, int64_t num_actions,
-                 std::istream& in, std::ostream& out, std::ostream& err, const ActOptions& options) {
+                 double value_scale, std::istream& in, std::ostream& out, std::ostream& err,
+                 const ActOptions& options) {
   at::set_num_threads(1);
   torch::NoGradGuard no_grad;
   const int t = static_cast<int>(window_length), f = static_cast<int>(observation_size);
@@ -163,6 +166,7 @@ int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observa
     }
     if (!parse_observation(line, f, obs, error)) {
       err << "exac act: line " << number << ": " << error << " (skipped)\n" << std::flush;
+      // error holds only printable ASCII (parse_observation), so dump() cannot meet invalid UTF-8.
       out << (options.json ? nlohmann::json{{"error", error}, {"line", number}}.dump() : std::string("error"))
           << '\n'
           << std::flush;
@@ -179,7 +183,7 @@ int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observa
       continue;
     }
     const torch::Tensor probs = torch::softmax(logits, -1).contiguous();
-    const double value = value_tensor.item<double>();
+    const double value = value_tensor.item<double>() * (options.trained_scale ? 1.0 : value_scale);
     std::vector<double> p(probs.data_ptr<float>(), probs.data_ptr<float>() + num_actions);
     if (options.json) {
       nlohmann::json j = {{"action", action}};
@@ -206,7 +210,11 @@ int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream
     const auto result = e.module.forward({x, m}).toTuple();
     return std::make_pair(result->elements()[0].toTensor(), result->elements()[1].toTensor());
   };
-  return act_loop(policy, e.window_length, e.observation_size, e.num_actions, in, out, err, options);
+  if (!e.has_value_scale && !options.trained_scale && (options.probs || options.json))
+    err << "exac act: note: " << model_path
+        << " records no value_scale (an export older than the attribute): values are in the trained scale\n";
+  return act_loop(policy, e.window_length, e.observation_size, e.num_actions, e.value_scale, in, out, err,
+                  options);
 }
 
 int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& mode, std::istream& in,
@@ -233,7 +241,8 @@ int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& 
     const auto o = ck.model->forward_policy_value(input, m);
     return std::make_pair(o.logits, o.value);
   };
-  return act_loop(policy, ck.model->window_length(), f, ck.model->spec().num_actions, in, out, err, options);
+  return act_loop(policy, ck.model->window_length(), f, ck.model->spec().num_actions,
+                  rl::critic_value_scale(ck.header), in, out, err, options);
 }
 
 }  // namespace exac::deploy

@@ -35,6 +35,10 @@ rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::Ev
 struct ActOptions {
   bool probs = false;  // also print the action probabilities and the value
   bool json = false;   // one JSON object per line instead of comma-separated values
+  // The value as the critic outputs it, in the scale it was trained in,
+  // instead of reward units (train.normalize_rewards scales returns; the
+  // export's value_scale attribute, exac evaluate --values' unit).
+  bool trained_scale = false;
 };
 
 // Reads raw observations from `in`, one per line (comma- or space-separated

@@ -208,7 +208,7 @@ T attribute(const torch::jit::Module& m, const std::string& name, const std::str
 }  // namespace
 
 torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
-                                const envs::EnvSettings& env, const std::string& mode_in) {
+                                const envs::EnvSettings& env, const std::string& mode_in, double value_scale) {
   const models::ModelSpec& spec = model.spec();
   std::string mode = mode_in.empty() ? model.mode() : mode_in;
   if (spec.kind == "model4") {
@@ -256,6 +256,8 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   m.register_attribute("observation_names", c10::ListType::ofStrings(), names);
   m.register_attribute("env_name", c10::StringType::get(), env.name);
   m.register_attribute("env_options", c10::StringType::get(), options.dump());
+  // forward's value times value_scale is in reward units (README.md, "Exporting a model").
+  m.register_attribute("value_scale", c10::FloatType::get(), value_scale);
 
   m.register_attribute("tensor_crc32", c10::IntType::get(), tensor_checksum(m));
   const std::string source =
@@ -299,6 +301,12 @@ LoadedExport load_export(const std::string& path) {
   e.num_actions = attribute<int64_t>(e.module, "num_actions", path);
   for (const auto& n : attribute<c10::List<std::string>>(e.module, "observation_names", path))
     e.observation_names.push_back(n);
+  if (e.module.hasattr("value_scale")) {
+    e.value_scale = attribute<double>(e.module, "value_scale", path);
+    e.has_value_scale = true;
+    if (!(e.value_scale > 0) || !std::isfinite(e.value_scale))
+      throw std::runtime_error("'" + path + "': invalid value_scale in the export");
+  }
   const auto env_name = attribute<std::string>(e.module, "env_name", path);
   const auto env_options = attribute<std::string>(e.module, "env_options", path);
   if (attribute<int64_t>(e.module, "tensor_crc32", path) != tensor_checksum(e.module))

@@ -15,9 +15,11 @@ namespace exac::deploy {
 // Builds the module for `model` in `mode` (empty: the model's own). The
 // normaliser (null: none) is baked in, so the module takes raw observations.
 // Methods: forward(window, mask) -> (logits, value), act, attention, saliency.
+// value_scale (attribute `value_scale`) turns forward's value, in the scale
+// the critic was trained in, into reward units (rl::critic_value_scale).
 // Throws std::invalid_argument for a mode the model does not have.
 torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
-                                const envs::EnvSettings& env, const std::string& mode);
+                                const envs::EnvSettings& env, const std::string& mode, double value_scale = 1.0);
 
 // An export read back, with its metadata checked.
 struct LoadedExport {
@@ -26,6 +28,10 @@ struct LoadedExport {
   int64_t window_length = 1, observation_size = 0, num_actions = 0;
   std::vector<std::string> observation_names;
   envs::EnvSettings env;  // the environment the model was trained on
+  // Reward units per unit of forward's value; an export made before the
+  // attribute existed has none (has_value_scale false, value_scale 1).
+  double value_scale = 1.0;
+  bool has_value_scale = false;
 };
 
 // Throws std::runtime_error with one line naming the path: missing, not
