@@ -23,7 +23,8 @@ constexpr uint64_t kEvalSeed = rl::kEvaluateSeed;  // every config is evaluated 
 
 struct Opts {
   std::vector<std::string> configs;
-  std::string env = envs::kDefaultEnv, out;
+  std::string env, out;  // env: --env, else the configs' own (they must agree)
+  bool train_steps_given = false;
   int64_t seeds = 5, train_episodes = 300, eval_episodes = 1000, jobs = 2, bootstrap = 10000;
   int64_t train_steps = 0, shift_window = 20;
   std::vector<std::string> sets;  // KEY=VALUE
@@ -42,14 +43,17 @@ std::vector<std::pair<std::string, std::string>> overrides(const Opts& o) {
 }
 
 // Checks the options and every config (so that a bad one fails now, not in
-// a child); returns the configs' labels (file stems).
-std::vector<std::string> validate(const Opts& o) {
+// a child); returns the configs' labels (file stems). Sets o.env to the
+// environment every run trains on: --env, else the one the configs (after
+// --set) agree on.
+std::vector<std::string> validate(Opts& o) {
   if (o.configs.size() < 2)
     throw io::UsageError("--configs needs at least two configs, got " + std::to_string(o.configs.size()));
   if (o.seeds <= 0) throw io::UsageError("--seeds must be > 0, got " + std::to_string(o.seeds));
   if (o.train_episodes <= 0)
     throw io::UsageError("--train-episodes must be > 0, got " + std::to_string(o.train_episodes));
-  if (o.train_steps < 0) throw io::UsageError("--train-steps must be >= 0, got " + std::to_string(o.train_steps));
+  if (o.train_steps_given && o.train_steps <= 0)
+    throw io::UsageError("--train-steps must be > 0, got " + std::to_string(o.train_steps));
   if (o.shift_window < 1)
     throw io::UsageError("--shift-window must be >= 1, got " + std::to_string(o.shift_window));
   if (o.eval_episodes <= 1)
@@ -58,21 +62,30 @@ std::vector<std::string> validate(const Opts& o) {
   if (o.bootstrap <= 0) throw io::UsageError("--bootstrap must be > 0, got " + std::to_string(o.bootstrap));
   // --out is new, empty, or an earlier comparison (which resumes): never a folder of other files.
   std::error_code ec;
-  if (fs::exists(o.out, ec) &&
-      (!fs::is_directory(o.out, ec) || (!fs::is_empty(o.out, ec) && !fs::exists(o.out + "/runs", ec))))
+  if (fs::exists(o.out, ec) && !fs::is_directory(o.out, ec))
+    throw io::UsageError("--out '" + o.out + "' exists and is not a directory; choose a new or empty directory");
+  if (fs::exists(o.out, ec) && !fs::is_empty(o.out, ec) && !fs::exists(o.out + "/runs", ec))
     throw io::UsageError("--out '" + o.out +
                          "' is not empty and holds no earlier exac compare; choose a new or empty directory");
   std::vector<std::string> labels;
+  std::vector<std::pair<std::string, std::string>> envs_of;  // config, its environment
   for (const auto& c : o.configs) {
     io::Config parsed = io::load_config_file(c);
-    io::set_field(parsed, "env.name", o.env);
+    if (!o.env.empty()) io::set_field(parsed, "env.name", o.env);
     for (const auto& [key, value] : overrides(o)) io::set_field(parsed, key, value);
     parsed.validate();
+    envs_of.emplace_back(c, parsed.env.name);
     const std::string label = fs::path(c).stem().string();
     if (std::find(labels.begin(), labels.end(), label) != labels.end())
       throw io::UsageError("two configs are named '" + label + "'; rename one");
     labels.push_back(label);
   }
+  for (const auto& [config, env] : envs_of)
+    if (env != envs_of.front().second)
+      throw io::UsageError("the configs train on different environments (" + envs_of.front().first + ": " +
+                           envs_of.front().second + ", " + config + ": " + env +
+                           "); say which with --env or --set env.name=NAME");
+  o.env = envs_of.front().second;
   return labels;
 }
 
@@ -89,14 +102,15 @@ Command add_compare(CLI::App& app) {
       ->expected(2, 64)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
       ->check(CLI::ExistingFile);
-  cmd->add_option("--env", o->env, "environment for every run")->capture_default_str();
+  cmd->add_option("--env", o->env,
+                  "environment for every run (default: the configs' env.name, which must then agree)");
   cmd->add_option("--seeds", o->seeds,
                   "training seeds 0 .. S-1 per config (a 95% interval across seeds needs at least 3; studies use 5 "
                   "or more)")
       ->capture_default_str();
   auto* episodes = cmd->add_option("--train-episodes", o->train_episodes, "training episodes per run (no early stop)")
                        ->capture_default_str();
-  cmd->add_option("--train-steps", o->train_steps,
+  auto* steps = cmd->add_option("--train-steps", o->train_steps,
                   "an equal budget of env steps per run instead of episodes (models' episodes differ in length); "
                   "learning curves over env steps")
       ->excludes(episodes);
@@ -119,8 +133,10 @@ Command add_compare(CLI::App& app) {
       "data and gnuplot scripts) and runs/ (one run directory per config and seed). Each run evaluates its "
       "final model (latest.pt).");
 
-  auto run = [o]() -> int {
-    const CompareSettings s{o->env,       validate(*o),   o->seeds,      o->train_episodes, o->eval_episodes,
+  auto run = [o, steps]() -> int {
+    o->train_steps_given = steps->count() > 0;
+    auto labels = validate(*o);  // first: it settles o->env
+    const CompareSettings s{o->env,       std::move(labels), o->seeds,      o->train_episodes, o->eval_episodes,
                             o->bootstrap, kEvalSeed,      o->train_steps, o->shift_window};
     fs::create_directories(o->out + "/runs");
     std::vector<CompareRun> runs;
