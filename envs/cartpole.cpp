@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cerrno>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <cstdlib>
 #include <sstream>
 #include <stdexcept>
@@ -31,14 +34,23 @@ std::vector<Regime> parse_regimes(const std::string& text) {
     r.param = entry.substr(colon + 1, eq - colon - 1);
     std::string val = entry.substr(eq + 1);
     char* end = nullptr;
+    errno = 0;
     r.episode = std::strtoll(ep.c_str(), &end, 10);
-    require(!ep.empty() && *end == '\0' && r.episode >= 0,
-            "regime '" + entry + "': episode must be a non-negative integer");
+    require(!ep.empty() && *end == '\0' && r.episode >= 0 && errno != ERANGE,
+            "regime '" + entry + "': episode must be an integer in [0, " +
+                std::to_string(std::numeric_limits<int64_t>::max()) + "]");
     r.value = std::strtod(val.c_str(), &end);
     require(!val.empty() && *end == '\0' && std::isfinite(r.value) && r.value > 0,
             "regime '" + entry + "': value must be a positive number");
     require(r.param == "masspole" || r.param == "length" || r.param == "force_mag",
             "regime '" + entry + "': parameter must be masspole, length or force_mag");
+    for (const auto& earlier : out) {
+      if (earlier.episode != r.episode || earlier.param != r.param) continue;
+      const std::string was = format_regimes({earlier});
+      require(false, "regime '" + entry + "': " + r.param + " is already set at episode " +
+                         std::to_string(r.episode) + " (to " + was.substr(was.find('=') + 1) +
+                         "); give each parameter one value per episode");
+    }
     out.push_back(r);
   }
   return out;

@@ -17,8 +17,17 @@ namespace {
 std::vector<int> parse_actions(const std::string& spec, int num_actions) {
   std::error_code ec;  // a long action list is no valid path: not an error
   const bool is_file = std::filesystem::is_regular_file(spec, ec);
+  // A word with a slash is a path, never a list of actions: name the file.
+  if (!is_file && spec.find('/') != std::string::npos)
+    throw io::UsageError("--actions: cannot read file '" + spec + "': " +
+                         (std::filesystem::exists(spec, ec) ? "not a regular file" : "no such file"));
   const std::string text = is_file ? io::read_file(spec) : spec;
-  return parse_action_list(text, num_actions, is_file ? " (in file " + spec + ")" : std::string());
+  try {
+    return parse_action_list(text, num_actions, is_file ? " (in file " + spec + ")" : std::string());
+  } catch (const io::UsageError& e) {
+    if (is_file || split_list(spec).size() != 1) throw;
+    throw io::UsageError(std::string(e.what()) + "; no file of that name exists either");  // a mistyped file name
+  }
 }
 
 }  // namespace
