@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -26,6 +27,34 @@ namespace {
 
 const std::string kModel4 = std::string(EXAC_SOURCE_DIR) + "/weights/model4-challenging.pt";
 const std::string kBaseline = std::string(EXAC_SOURCE_DIR) + "/weights/baseline-challenging.pt";
+
+// A reading's words follow from the numbers it cites: the case of a report
+// that said "rank the steps alike ... at mean Spearman -0.048" above a table
+// giving -0.66 for its leading variable.
+TEST(Readings, AgreementSaysWhatTheNumbersSay) {
+  const std::vector<std::string> vars = {"cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"};
+  const double nan = std::nan("");
+  const std::string mixed = agreement_phrase(vars, {0.35, 0.12, -0.66, nan});
+  EXPECT_EQ(mixed, "gradients and integrated gradients rank the steps alike for some variables and not for others "
+                   "(Spearman from -0.66 (pole_angle) to 0.35 (cart_position), mean -0.063; policy)");
+  EXPECT_EQ(mixed.find("alike for every"), std::string::npos);
+  EXPECT_NE(agreement_phrase(vars, {0.8, 0.95, 0.7, 0.99}).find("alike for every variable"), std::string::npos);
+  EXPECT_NE(agreement_phrase(vars, {0.1, -0.2, 0.29, 0.0}).find("differently for every variable"),
+            std::string::npos);
+  EXPECT_EQ(agreement_phrase(vars, {nan, nan, nan, nan}), "");
+  EXPECT_EQ(agreement_phrase(vars, {nan, 0.9, nan, nan}),
+            "gradients and integrated gradients rank the steps alike for every variable (Spearman 0.9 for "
+            "cart_velocity; policy)");
+}
+
+TEST(Readings, FlatFeatureAttentionFavoursNothing) {
+  const std::vector<std::string> vars = {"a", "b", "c"};
+  EXPECT_EQ(feature_attention_phrase(vars, {1.0, 0.999, 0.998}),
+            "its feature attention is flat (every variable's mean weight is 1.00 to 1.00), so it singles out no "
+            "variable");
+  EXPECT_EQ(feature_attention_phrase(vars, {0.2, 0.7, 0.1}),
+            "its feature attention favours b (mean weight 0.70, against 0.10 for c)");
+}
 
 TEST(Layout, EigenRowsAreLibTorchRows) {
   const torch::Tensor t = torch::arange(12, torch::kFloat).reshape({3, 4}).contiguous();

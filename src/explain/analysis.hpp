@@ -43,7 +43,10 @@ struct TsneOptions {
   double perplexity = 30.0;
   int iterations = 1000;
   std::string method = "auto";  // exact | barnes_hut | auto (exact up to exact_max points)
-  int exact_max = 2000;
+  // Exact t-SNE costs O(n^2) per iteration: at 1500 points it took 8.6 s of
+  // an explain run against Barnes-Hut's 4.1 s, at 500 both about 3.5 s
+  // (exac explain --episodes 1..3 of the shipped model4, 2 cores).
+  int exact_max = 500;
   double theta = 0.5;  // Barnes-Hut accuracy (0: exact forces)
   double early_exaggeration = 12.0;
   int exaggeration_iterations = 250;

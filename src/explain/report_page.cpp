@@ -13,7 +13,7 @@ constexpr const char* kStyle =
     ".table{overflow-x:auto;max-width:100%}"
     "table{border-collapse:collapse;margin:1em 0;font-size:.9em}td,th{border:1px solid #ccc;padding:.25em "
     ".6em}"
-    "td{text-align:right}th{background:#f4f4f4;text-align:left;vertical-align:bottom;overflow-wrap:anywhere;min-width:4em}td:first-child{text-"
+    "td{text-align:right}th{background:#f4f4f4;text-align:left;vertical-align:bottom;overflow-wrap:normal;word-break:normal;hyphens:manual;min-width:4em}td:first-child{text-"
     "align:left}"
     "img{max-width:100%}"
     ".reading{background:#f0f6ff;border-left:4px solid #2c7bb6;padding:.6em 1em}figcaption{color:#555;"

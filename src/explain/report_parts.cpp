@@ -39,6 +39,36 @@ std::string html_attribute(const std::string& s) {
   return o;
 }
 
+std::string agreement_phrase(const std::vector<std::string>& variables, const std::vector<double>& rho) {
+  int64_t lo = -1, hi = -1;
+  double sum = 0.0;
+  int n = 0;
+  for (size_t j = 0; j < rho.size(); ++j) {
+    if (!std::isfinite(rho[j])) continue;
+    if (lo < 0 || rho[j] < rho[lo]) lo = static_cast<int64_t>(j);
+    if (hi < 0 || rho[j] > rho[hi]) hi = static_cast<int64_t>(j);
+    sum += rho[j], ++n;
+  }
+  if (n == 0) return "";
+  const std::string verdict = rho[lo] >= 0.7   ? "rank the steps alike for every variable"
+                              : rho[hi] < 0.3 ? "rank the steps differently for every variable"
+                                              : "rank the steps alike for some variables and not for others";
+  const std::string range = n == 1 ? fmt::format("Spearman {} for {}", num(rho[lo], 2), variables[lo])
+                                   : fmt::format("Spearman from {} ({}) to {} ({}), mean {}", num(rho[lo], 2),
+                                                 variables[lo], num(rho[hi], 2), variables[hi], num(sum / n, 2));
+  return fmt::format("gradients and integrated gradients {} ({}; policy)", verdict, range);
+}
+
+std::string feature_attention_phrase(const std::vector<std::string>& variables, const std::vector<double>& mean) {
+  const auto [lo, hi] = std::minmax_element(mean.begin(), mean.end());
+  if (*hi - *lo < 0.05)
+    return fmt::format("its feature attention is flat (every variable's mean weight is {:.2f} to {:.2f}), so it "
+                       "singles out no variable",
+                       *lo, *hi);
+  return fmt::format("its feature attention favours {} (mean weight {:.2f}, against {:.2f} for {})",
+                     variables[hi - mean.begin()], *hi, *lo, variables[lo - mean.begin()]);
+}
+
 std::string argmax_name(const std::vector<std::string>& names, const std::vector<double>& v) {
   return names[std::max_element(v.begin(), v.end()) - v.begin()];
 }

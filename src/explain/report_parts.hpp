@@ -88,6 +88,18 @@ Section checks_section(const Recording& r, Output& out);
 // From the run's metrics.csv beside the checkpoint; empty key when there is none.
 Section learning_section(const std::string& checkpoint, Output& out);
 
+// Readings whose words follow from the numbers they cite (tested against
+// them in tests/explain_test.cpp), so that a sentence never contradicts its
+// own table:
+// the agreement of gradients with integrated gradients, per variable
+// (NaN: not available), with the range, the variables at its ends, and the
+// mean; "alike" only when every variable agrees at rho >= 0.7, "differently"
+// only when none reaches 0.3. Empty when no value is finite.
+std::string agreement_phrase(const std::vector<std::string>& variables, const std::vector<double>& rho);
+// Mean feature attention per variable: which variable it favours, or that
+// it is flat (highest and lowest mean weights within 0.05 of each other).
+std::string feature_attention_phrase(const std::vector<std::string>& variables, const std::vector<double>& mean);
+
 struct PageInfo {
   std::string checkpoint, model_kind, mode, env_name;
 };

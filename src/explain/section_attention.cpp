@@ -48,10 +48,8 @@ Section attention_section(const Recording& r, Output& out) {
        "Left: the actor's and the critic's temporal attention per window position, averaged over "
        "all steps (eq. 17). Right: the actor's feature attention over one episode.",
        {"attention_temporal.dat", "attention_feature.dat"}});
-  s.reading = fmt::format(
-      "The actor puts {} of its temporal attention on the newest step (the critic {}); its feature attention "
-      "favours {} (mean weight {:.2f}).",
-      pct(at[t - 1]), pct(ct[t - 1]), argmax_name(vars, af), *std::max_element(af.begin(), af.end()));
+  s.reading = fmt::format("The actor puts {} of its temporal attention on the newest step (the critic {}); {}.",
+                          pct(at[t - 1]), pct(ct[t - 1]), feature_attention_phrase(vars, af));
   return s;
 }
 

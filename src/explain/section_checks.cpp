@@ -127,15 +127,15 @@ std::string agreement_reading(const std::vector<AgreementRow>& rows, bool attent
   std::vector<double> gi, ga;
   for (const auto& row : rows) gi.push_back(row.v[0]), ga.push_back(row.v[1]);
   std::string s;
-  const double m = mean_finite(gi);
-  if (std::isfinite(m))
-    s += fmt::format("Agreement: gradients and integrated gradients rank the steps alike per variable at mean "
-                     "Spearman {} (policy)",
-                     num(m, 2));
+  std::vector<std::string> names;
+  for (const auto& row : rows) names.push_back(row.variable);
+  const std::string methods = agreement_phrase(names, gi);
+  if (!methods.empty()) s += "Agreement: " + methods;
   const double a = mean_finite(ga);
   if (attention && std::isfinite(a))
-    s += fmt::format("{}feature attention agrees with gradient saliency at {} (attention weights say where "
-                     "the head looks, not what changes the decision, so low agreement is common)",
+    s += fmt::format("{}the rank correlation of feature attention with gradient saliency is {} on average over "
+                     "the variables (attention weights say where the head looks, not what changes the "
+                     "decision, so low agreement is common)",
                      s.empty() ? "Agreement: " : "; ", num(a, 2));
   return s.empty() ? s : s + ".";
 }

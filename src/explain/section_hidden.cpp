@@ -45,7 +45,9 @@ std::string truth_label(const envs::GroundTruthVariable& v) {
   return v.name + (v.observed ? "" : " (unobserved)");
 }
 
-PathPca path_pca(const Recording& r, const StatesPca& s, const std::string& path, Table& tab) {
+// `tab` gets every correlation (hidden_pca.csv, .md); `page`, for the page,
+// the three strongest of each component, observation or true state, named.
+PathPca path_pca(const Recording& r, const StatesPca& s, const std::string& path, Table& tab, Table& page) {
   const int64_t n = r.steps, f = r.features, h = r.hidden_size.at(path);
   const auto vary = varying_truth(r);
   const Matrix truth = truth_matrix(r, vary);
@@ -59,17 +61,30 @@ PathPca path_pca(const Recording& r, const StatesPca& s, const std::string& path
     std::vector<double> corr;
     std::vector<std::string> row = {path, fmt::format("PC{}", c + 1), num(hp.explained_variance_ratio[c], 3),
                                     num(cum, 3)};
+    std::vector<std::pair<double, std::string>> named;  // (r, "what r")
     for (int64_t v = 0; v < f; ++v) {
       corr.push_back(correlation(hp.projections.col(static_cast<int64_t>(c)), s.states.col(v)));
       row.push_back(num(corr.back(), 2));
+      named.emplace_back(corr.back(), r.variables[v] + " (observed)");
     }
     json truth_corr = json::object();
     for (size_t v = 0; v < vary.size(); ++v) {
       const double rv = correlation(hp.projections.col(static_cast<int64_t>(c)), truth.col(static_cast<int64_t>(v)));
       truth_corr[r.truth_variables[vary[v]].name] = rv;
       row.push_back(num(rv, 2));
+      named.emplace_back(rv, r.truth_variables[vary[v]].name + " (true state" +
+                                 (r.truth_variables[vary[v]].observed ? "" : ", unobserved") + ")");
     }
-    if (c < 5) tab.rows.push_back(row);
+    std::stable_sort(named.begin(), named.end(),
+                     [](const auto& a, const auto& b) { return std::abs(a.first) > std::abs(b.first); });
+    std::string strongest;
+    for (size_t k = 0; k < std::min<size_t>(3, named.size()); ++k)
+      strongest += fmt::format("{}{} {}", k ? ", " : "", named[k].second, num(named[k].first, 2));
+    if (c < 5) {
+      tab.rows.push_back(row);
+      page.rows.push_back({path, fmt::format("PC{}", c + 1), num(hp.explained_variance_ratio[c], 3), num(cum, 3),
+                            strongest});
+    }
     comps.push_back({{"component", c + 1},
                      {"explained_variance_ratio", hp.explained_variance_ratio[c]},
                      {"cumulative", cum},
@@ -218,6 +233,9 @@ Section hidden_section(const Recording& r, const StatesPca& s, Output& out) {
   Table tab{{"path", "component", "explained variance ratio", "cumulative"}, {}};
   for (const auto& v : r.variables) tab.header.push_back("correlation with " + v);
   for (int64_t v : varying_truth(r)) tab.header.push_back("correlation with state " + truth_label(r.truth_variables[v]));
+  Table shown{{"path", "component", "explained variance ratio", "cumulative",
+               "strongest correlations (Pearson r with an observation or the true state)"},
+              {}};
   json j = json::object();
   std::string plots;
   Figure fig{"hidden_pca",
@@ -225,7 +243,7 @@ Section hidden_section(const Recording& r, const StatesPca& s, Output& out) {
              "The first principal components of each path's hidden state over one episode (fig. 8).",
              {}};
   for (const auto& [path, hs] : r.hidden) {
-    const PathPca p = path_pca(r, s, path, tab);
+    const PathPca p = path_pca(r, s, path, tab, shown);
     j[path] = p.j;
     sec.reading += p.sentence;
     out.write("hidden_pca_" + path + ".dat", p.dat);
@@ -237,7 +255,8 @@ Section hidden_section(const Recording& r, const StatesPca& s, Output& out) {
   Table probe_tab;
   json probe_json;
   sec.reading += probes(r, out, probe_tab, probe_json);
-  sec.table_html = tab.html();
+  sec.table_html = shown.html() +
+                   "<p>Every correlation of every component: <a href='hidden_pca.csv'>hidden_pca.csv</a>.</p>\n";
   if (!probe_tab.rows.empty())
     sec.table_html += "<p>Linear probes (ridge regression, fitted on alternate episodes, R^2 on the others) of "
                       "the environment's state from each path's hidden state, beside the same probe on the raw "

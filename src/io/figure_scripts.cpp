@@ -15,7 +15,7 @@ set style histogram clustered gap 1
 set style fill solid 0.8 border -1
 set ylabel 'share of saliency'
 set yrange [0:*]
-set key top right
+set key below
 set grid ytics
 set title 'Saliency per state variable (eq. 25): |gradient| and integrated gradients'
 plot 'saliency_bars.dat' using 2:xtic(1) title 'policy, gradient', '' using 3 title 'value, gradient', '' using 4 title 'policy, integrated gradients', '' using 5 title 'value, integrated gradients'
@@ -32,6 +32,7 @@ unset key
 plot 'saliency_heatmap.dat' matrix with image
 )"},
       {"attention", R"(set multiplot layout 1,2
+set key below
 set title 'Temporal attention (mean over steps)'
 set xlabel 'window step (0 oldest)'
 set ylabel 'weight'
@@ -46,7 +47,6 @@ set xlabel 'step'
 set xtics autofreq
 set yrange [0:1.05]
 set xrange [*:*]
-set key below
 plot {{plots}}
 unset multiplot
 )"},

@@ -1,6 +1,7 @@
 // report.html in a real browser: Debian's headless Chromium, driven by
 // playwright-core. Asserts no console error, every image loaded with a
-// non-zero size, no horizontal overflow at 1280 px, and every link resolving
+// non-zero size, no horizontal overflow at 1280 px, no table header broken
+// inside a word, and every link resolving
 // to a file; saves a screenshot beside the report.
 // usage: node report_test.mjs REPORT_DIR   (exit 77: the browser cannot start, skipped)
 import { existsSync } from "node:fs";
@@ -46,6 +47,17 @@ try {
     if (/^[a-z]+:/i.test(href)) continue;  // external links: none expected, not checked
     if (!existsSync(join(dir, decodeURIComponent(href)))) fail(`broken link: ${href}`);
   }
+  // A header that breaks inside a word ("compon|ent") is narrower than that word.
+  const broken = await page.$$eval("th", (ths) => {
+    const ctx = document.createElement("canvas").getContext("2d");
+    return ths.filter((t) => {
+      const s = getComputedStyle(t);
+      ctx.font = `${s.fontWeight} ${s.fontSize} ${s.fontFamily}`;
+      const inner = t.clientWidth - parseFloat(s.paddingLeft) - parseFloat(s.paddingRight);
+      return t.textContent.split(/\s+/).some((w) => ctx.measureText(w).width > inner + 1);
+    }).map((t) => t.textContent);
+  });
+  if (broken.length > 0) fail(`${broken.length} table header(s) break inside a word: ${broken.slice(0, 3).join(" | ")}`);
   const headers = await page.$$eval("th", (ths) => ths.map((t) => getComputedStyle(t).textAlign));
   if (headers.some((a) => a === "right")) fail("table header cells are right-aligned");
 
