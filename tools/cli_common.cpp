@@ -73,9 +73,11 @@ void ProgressLine::update(int64_t done, int64_t total, double work) {
   const double share = work >= 0 ? std::min(1.0, work)
                                   : static_cast<double>(done) / static_cast<double>(std::max<int64_t>(total, 1));
   const double eta = share > 0 ? elapsed * (1.0 - share) / share : -1;
-  const std::string text =
-      fmt::format("{}: {}/{} ({:.0f}%), {:.1f} s elapsed{}", what_, done, total, 100.0 * share, elapsed,
-                  eta >= 0 && !last ? fmt::format(", about {:.0f} s left", eta) : std::string());
+  // With a share of the work, the count is of units that end together (episodes): shown after it.
+  const std::string count = work >= 0 ? fmt::format("{:.0f}% ({}/{} finished)", 100.0 * share, done, total)
+                                      : fmt::format("{}/{} ({:.0f}%)", done, total, 100.0 * share);
+  const std::string text = fmt::format("{}: {}, {:.1f} s elapsed{}", what_, count, elapsed,
+                                       eta >= 0 && !last ? fmt::format(", about {:.0f} s left", eta) : std::string());
   if (tty_) {
     fmt::print(stderr, "\r{}\x1b[K", text);
     live_ = !last;

@@ -19,8 +19,10 @@ struct ClusterView {
   const KMeans* km;
 };
 
-// Table rows, JSON and (for t-SNE) the sentences of one clustering.
-json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, int k, Table& tab,
+// Table rows, JSON and (for t-SNE) the sentences of one clustering. `tab`
+// (clusters.csv, .md) has a column per mean and per std; `page`, for the
+// report, one per variable ("mean ± std"), so that it fits the page.
+json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, int k, Table& tab, Table& page,
                   std::string& sentences) {
   const int64_t n = r.steps, f = r.features;
   const Pca& sp = s.pca;
@@ -44,6 +46,9 @@ json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, 
                                     num(c.size / static_cast<double>(n), 3),
                                     top_name + " " + num(shares[top], 3),
                                     num(value / size, 4)};
+    std::vector<std::string> shown = row;
+    for (size_t j = 0; j < c.mean.size(); ++j) shown.push_back(num(c.mean[j], 3) + " \u00b1 " + num(c.std[j], 3));
+    page.rows.push_back(shown);
     for (double m : c.mean) row.push_back(num(m, 3));
     for (double sdv : c.std) row.push_back(num(sdv, 3));
     tab.rows.push_back(row);
@@ -133,6 +138,8 @@ Section clusters_section(const Recording& r, const StatesPca& s, const ExplainOp
   Table tab{{"embedding", "cluster", "steps", "share", "most chosen action (share)", "mean value"}, {}};
   for (const auto& v : r.variables) tab.header.push_back(v + " mean");
   for (const auto& v : r.variables) tab.header.push_back(v + " std");
+  Table page{std::vector<std::string>(tab.header.begin(), tab.header.begin() + 6), {}};
+  for (const auto& v : r.variables) page.header.push_back(v + " (mean \u00b1 std)");
   json j = {{"variables", r.variables},
             {"k", k},
             {"tsne",
@@ -142,9 +149,9 @@ Section clusters_section(const Recording& r, const StatesPca& s, const ExplainOp
               {"kl_divergence", ts.kl}}}};
   std::string sentences;
   const std::vector<ClusterView> views = {{"pca", &pc2, &kp}, {"tsne", &ts.embedding, &kt}};
-  for (const auto& v : views) j[v.name] = cluster_rows(r, s, v, k, tab, sentences);
+  for (const auto& v : views) j[v.name] = cluster_rows(r, s, v, k, tab, page, sentences);
   out.tables("clusters", tab, j);
-  sec.table_html = tab.html();
+  sec.table_html = page.html();
   if (sentences.size() > 2) sentences.resize(sentences.size() - 2);
   sec.reading = fmt::format(
       "t-SNE ({}, perplexity {:.0f}, {} iterations) reached a KL divergence of {:.3f}. k-means with k = {} "
