@@ -18,13 +18,15 @@ CFG="$SRC/models/configs/baseline.toml"
 "$EXAC" evaluate --checkpoint run/latest.pt --episodes 3 --json >ev.json
 printf '[model]\nkind = "baseline"\n' >ok.toml
 printf '[model\nkind = "baseline"\n' >syntax.toml
-printf '[model]\nkind = "baseline" # \xc3\xa9\n' >nonascii.toml
+printf '[model]\nkind = "baseline" # \xff\n' >badutf8.toml
+printf '[model]\nk\xc3\xa9y = "baseline"\n' >nonasciikey.toml
 printf '[model]\nkinds = "baseline"\n' >badkey.toml
 printf '[network]\nkind = "baseline"\n' >badsection.toml
 printf '{"rewards": []}\n' >empty.json
 printf '{"rewards": [1, 2, 1e999]}\n' >overflow.json
 printf '{"rewards": [1, "x"]}\n' >strings.json
 : >zero.pt
+: >emptyfile
 head -c 300 run/latest.pt >truncated.pt
 cp run/latest.pt flipped.pt
 printf '\x7f' | dd of=flipped.pt bs=1 seek=3000 conv=notrunc status=none
@@ -47,7 +49,8 @@ cases=$(cat <<'TABLE'
 2 | unknown command 'evalute';evaluate | evalute --checkpoint run/latest.pt
 2 | --config;does not exist;missing.toml | train --config missing.toml --out never
 2 | syntax.toml;line 1 | train --config syntax.toml --out never
-2 | nonascii.toml;not ASCII | train --config nonascii.toml --out never
+2 | badutf8.toml;line 2;byte 0xFF is not valid UTF-8 | train --config badutf8.toml --out never
+2 | nonasciikey.toml;line 2;outside a comment or string | train --config nonasciikey.toml --out never
 2 | unknown config key 'model.kinds';did you mean | train --config badkey.toml --out never
 2 | badsection.toml;unknown section | train --config badsection.toml --out never
 2 | --config was given 2 times | train --config ok.toml --config ok.toml --out never
@@ -65,6 +68,12 @@ cases=$(cat <<'TABLE'
 2 | env.drag_coef;for Acrobot-v1 | train --env Acrobot-v1 --env.drag_coef 1 --out never
 2 | regime 'x';EPISODE:PARAM=VALUE | train --env.regimes x --out never
 2 | regime;gravity | train --env.regimes 3:gravity=1 --out never
+2 | regime '99999999999999999999:length=1';episode must be an integer in [0, 9223372036854775807] | train --env.regimes 99999999999999999999:length=1 --out never
+2 | regime '0:length=0.6';length is already set at episode 0 (to 0.5) | train --env.regimes 0:length=0.5;0:length=0.6 --out never
+2 | model.hidden must be at most 4096, got 100000000;GiB | train --model.hidden 100000000 --out never
+2 | unknown option '--env.bogus' for exac train;environment options:;--env.noise_std | train --env.bogus 1 --out never
+2 | unknown option '--episodez' for exac train;did you mean '--episodes' | train --episodez 5 --out never
+2 | config file;/dev/zero;not a regular file (a character device) | train --config /dev/zero --out never
 2 | max_episode_steps must be > 0 | train --env MountainCar-v0 --env.max_episode_steps 0 --out never
 2 | train.seed must be in | train --seed -1 --out never
 2 | train.episodes | train --episodes 0 --out never
@@ -83,6 +92,12 @@ cases=$(cat <<'TABLE'
 1 | checksum | evaluate --checkpoint flipped.pt
 1 | not an exac checkpoint | evaluate --checkpoint ok.toml
 2 | episodes must be > 0 | evaluate --checkpoint run/latest.pt --episodes 0
+2 | --episodes must be at most 10000000, got 2000000000 | evaluate --checkpoint run/latest.pt --episodes 2000000000
+2 | --episodes must be at most 100000 with --values | evaluate --checkpoint run/latest.pt --episodes 200000 --values
+1 | /dev/zero;not a regular file | evaluate --checkpoint /dev/zero
+1 | /dev/urandom;not a regular file | evaluate --model /dev/urandom
+1 | /dev/zero;not a regular file | act --model /dev/zero
+1 | /dev/zero;not a regular file | export --checkpoint /dev/zero --out never.pt
 2 | trained on CartPole-v1;other dynamics | evaluate --checkpoint run/latest.pt --env Acrobot-v1
 2 | gives 2 observations;expects 4 | evaluate --checkpoint run/latest.pt --env.mask_velocity true
 2 | excludes | evaluate --model run.ts.pt --checkpoint run/latest.pt
@@ -91,13 +106,15 @@ cases=$(cat <<'TABLE'
 2 | --seed | evaluate --checkpoint run/latest.pt --seed 99999999999999999999
 2 | action 2 is '5';[0, 1] | rollout --env CartPole-v1 --actions 0,5
 2 | action 1 is '1.5' | rollout --env CartPole-v1 --actions 1.5
+2 | --actions;cannot read file '/nonexistent/file': no such file | rollout --env CartPole-v1 --actions /nonexistent/file
+2 | action 1 is 'acts.txt';no file of that name exists either | rollout --env CartPole-v1 --actions acts.txt
 2 | expected 4 values;CartPole-v1 | rollout --env CartPole-v1 --init 0,0 --actions 1
 2 | value 3 is 'nan';finite | rollout --env CartPole-v1 --init 0,0,nan,0 --actions 1
 2 | expected 4 values;theta1 | rollout --env Acrobot-v1 --init 0,0,0 --actions 1
 2 | expected 2 values;position,velocity | rollout --env MountainCar-v0 --init 0 --actions 1
 2 | --format | rollout --env CartPole-v1 --actions 1 --format json
 2 | --actions | rollout --env CartPole-v1
-2 | not expected;--bogus | envs --bogus
+2 | unknown option '--bogus' for exac envs | envs --bogus
 2 | two evaluation files;none | stats
 2 | two evaluation files;one | stats ev.json
 1 | cannot read;missing.json | stats ev.json missing.json
@@ -105,11 +122,14 @@ cases=$(cat <<'TABLE'
 1 | overflow.json | stats ev.json overflow.json
 1 | strings.json | stats ev.json strings.json
 1 | not JSON | stats ev.json ok.toml
+1 | /dev/zero;not a regular file | stats ev.json /dev/zero
 2 | --configs | compare --configs missing.toml ok.toml --out cmp_never
 2 | --seeds | compare --configs ok.toml ok.toml --seeds 0 --out cmp_never
 2 | --set expects KEY=VALUE | compare --configs ok.toml ok.toml --set env.mask_velocity --out cmp_never
-2 | --train-steps must be >= 0 | compare --configs ok.toml ok.toml --train-steps -5 --out cmp_never
-2 | ev.json;not empty | compare --configs ok.toml ok.toml --out ev.json
+2 | --train-steps must be > 0, got -5 | compare --configs ok.toml ok.toml --train-steps -5 --out cmp_never
+2 | --train-steps must be > 0, got 0 | compare --configs ok.toml ok.toml --train-steps 0 --out cmp_never
+2 | emptyfile;exists and is not a directory | compare --configs ok.toml ok.toml --out emptyfile
+2 | ev.json;exists and is not a directory | compare --configs ok.toml ok.toml --out ev.json
 2 | is an exac checkpoint;latest.pt | export --checkpoint run/latest.pt --out run/latest.pt
 2 | exists;--force | export --checkpoint run/latest.pt --out existing.ts.pt
 2 | directory | export --checkpoint run/latest.pt --out .
@@ -123,6 +143,7 @@ cases=$(cat <<'TABLE'
 1 | cannot read;missing.pt | explain --checkpoint missing.pt --out expl_never
 2 | episodes | explain --checkpoint run/latest.pt --episodes 0 --out expl_never
 2 | notes;not empty | explain --checkpoint run/latest.pt --out notes
+1 | cannot write --out '/proc/version/x';Not a directory | explain --checkpoint run/latest.pt --out /proc/version/x
 2 | --method | saliency --checkpoint run/latest.pt --method shap
 2 | --target | saliency --checkpoint run/latest.pt --target q
 2 | episodes must be in | saliency --checkpoint run/latest.pt --episodes 0

@@ -67,7 +67,12 @@ assert all(set(r) == {'episode','env_steps','mean_reward','std_reward'} for r in
 assert [r['episode'] for r in rows] == sorted(r['episode'] for r in rows)"
 expect_error 1 "cannot write report file" -- "$EXAC" train --episodes 5 --report /nonexistent/dir/r.jsonl --out run_report2
 check "a bad --report leaves no run directory" test ! -e run_report2
-check "plain progress lines when not a terminal" grep -q "episode .*/30 | sampled reward (mean of last 20)" train.out
+check "plain progress lines when not a terminal" grep -Eq "episode [0-9]+/30 \| sampled reward \(mean of last [0-9]+\)" train.out
+# Eight envs end their first episodes together: the line never shows a mean of no episode, nor 17/5.
+"$EXAC" train --config "$CFG" --env CartPole-v1 --episodes 5 --train.num_envs 8 --train.eval_every 0 --out run_count \
+  >count.out 2>&1
+check "progress: no reward before an episode ends, no count past the target ($(grep episode count.out | head -3))" \
+  bash -c "grep -q 'episode' count.out && ! grep -Eq 'episode 0/5|episode ([6-9]|[1-9][0-9]+)/5' count.out"
 
 # --- model4: switching files ----------------------------------------------------------------
 "$EXAC" train --config "$SRC/models/configs/model4.toml" --episodes 30 --train.num_envs 4 --train.n_steps 32 \
@@ -133,7 +138,46 @@ rc=$?
 check "act: bad lines are named and marked, the stream goes on aligned" bash -c "test $rc -eq 1 && test \$(wc -l <act2.out) -eq 4 && test \"\$(sed -n 2,3p act2.out | paste -sd,)\" = error,error && grep -q 'line 2: expected 4 numbers, got 3' act2.err && grep -q \"line 3: 'abc' is not a number\" act2.err"
 printf '1,2,3\n' | "$EXAC" act --model run1.ts.pt --json >act3.out 2>/dev/null
 check "act --json: a bad line is an error object" /usr/bin/python3 -c "import json; d=json.loads(open('act3.out').read()); assert d['line']==1 and 'expected 4 numbers' in d['error'], d"
+# Invalid UTF-8 and random bytes: every line gets its answer (an error object) and the stream goes on.
+printf '0.1,\xff,0.3,0.4\n0.01,0.02,0.03,0.04\n' | "$EXAC" act --model run1.ts.pt --json >act4.out 2>act4.err
+check "act --json: a line of invalid UTF-8 is an error object and the next line is answered ($(head -c 200 act4.err))" \
+  /usr/bin/python3 -c "
+import json; d=[json.loads(l) for l in open('act4.out')]
+assert len(d)==2 and d[0]['line']==1 and '\\\\xFF' in d[0]['error'] and d[1]['action'] in (0,1), d"
+/usr/bin/python3 -c "import random,sys; sys.stdout.buffer.write(random.Random(7).randbytes(3000))" >random.bin  # fixed bytes
+"$EXAC" act --checkpoint run1/latest.pt --json --probs <random.bin >act5.out 2>/dev/null
+check "act --json on 3000 random bytes: one JSON object per input line" /usr/bin/python3 -c "
+import json; d=[json.loads(l) for l in open('act5.out') if l.strip()]
+raw=open('random.bin','rb').read(); n=raw.count(b'\\n')+(0 if raw.endswith(b'\\n') else 1)
+blank=sum(1 for l in raw.split(b'\\n')[:n] if not l.strip(b' \\t\\r'))
+assert len(d)==n-blank, (len(d), n, blank)"
+printf '0.1\0000.2,0.3,0.4,0.5\n' | "$EXAC" act --model run1.ts.pt >act6.out 2>act6.err
+check "act: a line with a NUL byte is refused, not cut at the NUL ($(cat act6.err))" \
+  bash -c "test \"\$(cat act6.out)\" = error && grep -q 'NUL byte at column 4' act6.err"
 expect_error 1 "is an exac checkpoint" -- "$EXAC" act --model run1/latest.pt
+# The critic's value in reward units by default, as evaluate --values reports it; --trained-scale keeps the critic's own.
+"$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --json --probs <obs.txt >units.out
+"$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --json --probs --trained-scale <obs.txt >units_raw.out
+"$EXAC" act --model "$SRC/weights/model4-challenging.torchscript.pt" --json --probs <obs.txt >units_ts.out 2>units_ts.err
+"$EXAC" evaluate --checkpoint "$SRC/weights/model4-challenging.pt" --episodes 2 --values --json >units_ev.json
+check "act: values in reward units (value_scale of evaluate --values), --trained-scale, the export alike" /usr/bin/python3 -c "
+import json
+rows=lambda f: [json.loads(l) for l in open(f) if l.strip()]
+a, raw, ts = rows('units.out'), rows('units_raw.out'), rows('units_ts.out')
+scale=json.load(open('units_ev.json'))['value']['value_scale']; assert scale > 1, scale
+assert len(a)==len(raw)==len(ts)==3
+for x, y, z in zip(a, raw, ts):
+    assert abs(x['value'] - y['value']*scale) <= 1e-4*abs(x['value']), (x, y, scale)
+    assert abs(z['value'] - x['value']) <= 1e-3*abs(x['value']), (z, x)"
+check "the shipped export records its value_scale (no note on stderr)" test ! -s units_ts.err
+# Output that cannot be written is an error (it was exit 0 and an empty file).
+for args in "rollout --env CartPole-v1 --actions 1,1" "evaluate --checkpoint run1/latest.pt --episodes 2 --json"; do
+  # shellcheck disable=SC2086
+  "$EXAC" $args >/dev/full 2>full.err
+  rc=$?
+  check "exac $args >/dev/full: exit 1, one line ($(cat full.err))" bash -c \
+    "test $rc -eq 1 && test \$(wc -l <full.err) -eq 1 && grep -qx 'exac: cannot write standard output: No space left on device' full.err"
+done
 # The native path (exac's model, fused GRU kernels) against the portable export.
 "$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --probs <obs.txt >native.out 2>native.err
 rc=$?
@@ -172,14 +216,42 @@ check "explain: the checks section, state columns, checks in explain.json" bash 
 check "explain: values in reward units, as evaluate --values gives them" /usr/bin/python3 -c "
 import csv, json; d=json.load(open('expl/explain.json')); assert d['value_scale'] > 1, d['value_scale']
 v=[float(r['value']) for r in csv.DictReader(open('expl/steps.csv'))]; assert 50 < sum(v)/len(v) < 150, sum(v)/len(v)"
+# The readings the README quotes are what the README's command prints today.
+(cd "$SRC" && "$EXAC" explain --checkpoint weights/model4-challenging.pt --out "$TMP/why") >why.out 2>why.err
+check "the README's example readings are what exac explain prints ($(tail -1 why.err))" /usr/bin/python3 -c "
+import re
+text=open('$SRC/README.md').read()
+block=re.search(r'<!-- readings of: exac explain --checkpoint weights/model4-challenging.pt -->(.*?)<!-- end of readings -->', text, re.S)
+quoted=[l.strip().lstrip('>').strip() for l in block.group(1).splitlines()]
+quoted=[q for q in quoted if q]
+out=open('why.out').read()
+missing=[q for q in quoted if q not in out]
+assert len(quoted)==2 and not missing, missing"
+check "every reading of the README's explain run agrees with the numbers it cites" \
+  /usr/bin/python3 "$SRC/tests/readings_check.py" "$TMP/why"
+check "explain: plot keys below the bars, not on them" bash -c \
+  "grep -q '^set key below' '$TMP/why/saliency_bars.gp' && test \"\$(grep -m1 -n '^set key' '$TMP/why/attention.gp' | cut -d: -f2)\" = 'set key below'"
 "$EXAC" explain --checkpoint "$SRC/weights/baseline-challenging.pt" --episodes 1 --no-checks --out expl_nochecks >/dev/null 2>&1
+check "readings of a baseline without checks agree with their tables" /usr/bin/python3 "$SRC/tests/readings_check.py" expl_nochecks
 check "explain --no-checks" bash -c "test -s expl_nochecks/report.html && test ! -e expl_nochecks/checks_deletion.md && ! grep -q 'Can these explanations' expl_nochecks/report.html"
 expect_error 2 "--check-samples must be in" -- "$EXAC" explain --checkpoint run1/latest.pt --check-samples 0 --out expl_bad
 "$EXAC" train --config "$CFG" --episodes 10 --train.num_envs 4 --out run_expl >/dev/null 2>&1
 PATH=/nonexistent "$EXAC" explain --checkpoint run_expl/latest.pt --episodes 1 --out expl_nognuplot >ng.out 2>ng.err
 rc=$?
-check "explain without gnuplot: data, scripts, a hint, exit 0" bash -c "test $rc -eq 0 && test -s expl_nognuplot/saliency_bars.gp && test -s expl_nognuplot/saliency_bars.dat && test ! -e expl_nognuplot/saliency_bars.png && grep -q 'gnuplot is not installed' ng.err && test \$(wc -l <ng.err) -eq 1 && grep -q 'Not rendered' expl_nognuplot/report.html"
+check "explain without gnuplot: data, scripts, a hint, exit 0" bash -c "test $rc -eq 0 && test -s expl_nognuplot/saliency_bars.gp && test -s expl_nognuplot/saliency_bars.dat && test ! -e expl_nognuplot/saliency_bars.png && test \$(grep -c 'gnuplot is not installed' ng.err) -eq 1 && test \$(grep -vc '^explain: \[' ng.err) -eq 1 && grep -q 'Not rendered' expl_nognuplot/report.html"
 check "explain draws the run's learning curve" test -s expl_nognuplot/learning_curve.gp
+check "explain: stage lines on stderr, readings and the report's path on stdout" \
+  bash -c "grep -q '^explain: \[ *[0-9.]* s\] recording' expl.err && ! grep -q '^explain: \[' expl.out"
+"$EXAC" explain --checkpoint run_expl/latest.pt --episodes 1 --clusters 5000 --out expl_bad >clus.out 2>clus.err
+rc=$?
+check "explain --clusters 5000 on few steps names --clusters ($(tail -1 clus.err))" bash -c \
+  "test $rc -eq 2 && tail -1 clus.err | grep -Eq -- '--clusters 5000 needs at least 5000 recorded steps, [0-9]+ were recorded; lower --clusters' && test ! -e expl_bad"
+# Slow stages show progress on stderr (EXAC_PROGRESS_SECONDS=0: every update, as a log would get them every 5 s).
+EXAC_PROGRESS_SECONDS=0 "$EXAC" saliency --checkpoint "$SRC/weights/model4-challenging.pt" --episodes 1 --ig-steps 2 \
+  --method ig --checks --check-samples 16 >/dev/null 2>salp.err
+check "saliency: progress of recording, saliency and checks on stderr ($(head -c 300 salp.err))" bash -c \
+  "grep -q '^recording episodes: 100% (1/1 finished)' salp.err && grep -Eq '^saliency: [0-9]+/[0-9]+ \(100%\)' salp.err && grep -q '^sanity checks: 2/2 (100%)' salp.err"
+expect_error 2 "EXAC_PROGRESS_SECONDS must be a number" -- env EXAC_PROGRESS_SECONDS=soon "$EXAC" evaluate --checkpoint run1/latest.pt
 "$EXAC" saliency --checkpoint "$SRC/weights/baseline-challenging.pt" --episodes 2 --json >sal.json
 check "saliency --json" /usr/bin/python3 -c "
 import json; d=json.load(open('sal.json'))
@@ -236,6 +308,19 @@ assert c['mean_difference_ci95_over_seeds'] is None and c['mean_difference_ci95_
 assert d['configs']['small']['mean_of_seed_means_ci95'] is None
 assert all(len(s['training_rewards'])==12 for s in d['configs']['small']['per_seed'])"
 check "compare: n/a for an interval over 2 seeds, per-seed rows" bash -c "grep -q 'n/a (needs at least 3 seeds, got 2)' cmp/table.md && grep -q '^| wide | 1 |' cmp/table.md"
+# The configs' own environment is what runs and what the outputs name (it was ChallengingCartPole-v1 for any config).
+printf '[env]\nname = "Acrobot-v1"\n[model]\nkind = "baseline"\nhidden = 16\n[train]\nnum_envs = 4\neval_every = 0\n' >acro_a.toml
+printf '[env]\nname = "Acrobot-v1"\n[model]\nkind = "baseline"\nhidden = 32\n[train]\nnum_envs = 4\neval_every = 0\n' >acro_b.toml
+"$EXAC" compare --configs acro_a.toml acro_b.toml --seeds 1 --train-episodes 4 --eval-episodes 2 --out cmp_acro >cmp_acro.out 2>&1
+check "compare of two Acrobot configs runs Acrobot and says so ($(tail -c 300 cmp_acro.out))" /usr/bin/python3 -c "
+import json; d=json.load(open('cmp_acro/results.json')); assert d['env']=='Acrobot-v1', d['env']
+e=json.load(open('cmp_acro/runs/acro_a-seed0/eval.json')); assert e['env']=='Acrobot-v1', e['env']
+assert all(r < 0 for r in e['rewards']), e['rewards']
+assert 'Acrobot-v1' in open('cmp_acro/table.md').read() and 'ChallengingCartPole' not in open('cmp_acro/table.md').read()"
+if command -v gnuplot >/dev/null; then
+  check "compare of Acrobot configs draws its curves" test -s cmp_acro/learning_curves.png
+fi
+expect_error 2 "train on different environments (acro_a.toml: Acrobot-v1, small.toml: ChallengingCartPole-v1)" -- "$EXAC" compare --configs acro_a.toml small.toml --out cmp_bad
 # An equal env-step budget, a regime shift, the frame-stacked MLP, 3 seeds.
 printf '[env]\nregimes = "30:length=0.9"\n[model]\nkind = "baseline"\nhidden = 16\n[train]\nnum_envs = 2\neval_every = 0\n' >mlp1.toml
 printf '[env]\nregimes = "30:length=0.9"\n[model]\nkind = "framestack"\nwindow = 4\nhidden = 16\n[train]\nnum_envs = 2\neval_every = 0\n' >stack4.toml
@@ -352,8 +437,10 @@ expect_error 2 "train.num_envs must be in" -- "$EXAC" train --config "$CFG" --tr
 expect_error 2 "--config was given 2 times" -- "$EXAC" train --config "$CFG" --config "$CFG" --out never
 printf '[train]\nlrr = 0.1\n' >typo.toml
 expect_error 2 "unknown config key 'train.lrr'; did you mean 'train.lr'" -- "$EXAC" train --config typo.toml --out never
-printf '[train]\nlr = 0.1  # \xd8\xa8\n' >utf8.toml
-expect_error 2 "utf8.toml' line 2: byte 216 is not ASCII" -- "$EXAC" train --config utf8.toml --out never
+# A byte-order mark and UTF-8 in comments and strings are accepted; invalid UTF-8 is named (bad_input_test.sh).
+printf '\xef\xbb\xbf# r\xc3\xa9glages\n[model]\nkind = "baseline"  # \xd8\xa8\n[train]\nlr = 0.01\n' >utf8.toml
+"$EXAC" train --config utf8.toml --episodes 3 --train.num_envs 2 --out utf8run >/dev/null 2>utf8.err
+check "a config with a BOM and UTF-8 comments trains ($(head -c 200 utf8.err))" test -f utf8run/latest.pt
 expect_error 2 "train.seed must be in" -- "$EXAC" train --config "$CFG" --seed -5 --out never
 expect_error 2 "--seed must be an integer in \[0," -- "$EXAC" evaluate --checkpoint run1/latest.pt --seed -5
 expect_error 2 "--seed must be an integer in \[0," -- "$EXAC" evaluate --checkpoint run1/latest.pt --seed 99999999999999999999999
