@@ -1,7 +1,7 @@
 #pragma once
 // The one environment interface. Everything outside envs/ steps, saves and
 // describes an environment through it; only the registry (registry.cpp)
-// names the concrete classes. How to add one: README, "Adding an environment".
+// names the concrete classes. How to add one: docs/user-guide.md, "Adding an environment".
 //
 // An abstract class rather than a concept: the trainer, evaluation, explain
 // and export choose the environment at run time from a name in a config or a

@@ -20,6 +20,8 @@ set_tests_properties(cli PROPERTIES TIMEOUT 600)
 add_test(NAME bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.sh $<TARGET_FILE:exac>
   ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/bad_input_tmp)
 set_tests_properties(bad_input PROPERTIES TIMEOUT 600)
+# Every relative link and anchor of README.md and docs/ resolves.
+add_test(NAME links COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/links_test.py ${CMAKE_SOURCE_DIR})
 add_test(NAME cli_envs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_envs_test.sh $<TARGET_FILE:exac>
   ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_envs_tmp)
 set_tests_properties(cli_envs PROPERTIES TIMEOUT 600)

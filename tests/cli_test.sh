@@ -216,11 +216,11 @@ check "explain: the checks section, state columns, checks in explain.json" bash 
 check "explain: values in reward units, as evaluate --values gives them" /usr/bin/python3 -c "
 import csv, json; d=json.load(open('expl/explain.json')); assert d['value_scale'] > 1, d['value_scale']
 v=[float(r['value']) for r in csv.DictReader(open('expl/steps.csv'))]; assert 50 < sum(v)/len(v) < 150, sum(v)/len(v)"
-# The readings the README quotes are what the README's command prints today.
+# The readings the user guide quotes are what its command (the README's) prints today.
 (cd "$SRC" && "$EXAC" explain --checkpoint weights/model4-challenging.pt --out "$TMP/why") >why.out 2>why.err
-check "the README's example readings are what exac explain prints ($(tail -1 why.err))" /usr/bin/python3 -c "
-import re
-text=open('$SRC/README.md').read()
+check "the documented example readings are what exac explain prints ($(tail -1 why.err))" /usr/bin/python3 -c "
+import glob, re
+text=''.join(open(f).read() for f in ['$SRC/README.md'] + sorted(glob.glob('$SRC/docs/*.md')))
 block=re.search(r'<!-- readings of: exac explain --checkpoint weights/model4-challenging.pt -->(.*?)<!-- end of readings -->', text, re.S)
 quoted=[l.strip().lstrip('>').strip() for l in block.group(1).splitlines()]
 quoted=[q for q in quoted if q]

@@ -59,10 +59,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         description=__doc__.split("\n\n")[1].replace("\n", " "),
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         epilog="Several machines on one study: give each the same --study and a shared --storage, "
-        "e.g. postgresql://user:password@host/exac (see README, 'Hyperparameter search').",
+        "e.g. postgresql://user:password@host/exac (see docs/user-guide.md, 'Hyperparameter search').",
     )
     p.add_argument("--config", default=str(DEFAULT_BASE), help="base config (TOML) that each trial starts from")
-    p.add_argument("--space", help="search space, TOML or JSON (replaces the default space; see README)")
+    p.add_argument("--space", help="search space, TOML or JSON (replaces the default space; see docs/user-guide.md)")
     p.add_argument("--study", default="model2", help="study name")
     p.add_argument("--storage", help="Optuna storage URL (default: sqlite:///runs/tune/STUDY.db)")
     p.add_argument("--n-trials", type=int, default=20, help="trials this process runs (0: until --timeout)")

@@ -256,7 +256,7 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   m.register_attribute("observation_names", c10::ListType::ofStrings(), names);
   m.register_attribute("env_name", c10::StringType::get(), env.name);
   m.register_attribute("env_options", c10::StringType::get(), options.dump());
-  // forward's value times value_scale is in reward units (README.md, "Exporting a model").
+  // forward's value times value_scale is in reward units (docs/user-guide.md, "Exporting a model").
   m.register_attribute("value_scale", c10::FloatType::get(), value_scale);
 
   m.register_attribute("tensor_crc32", c10::IntType::get(), tensor_checksum(m));

@@ -1,8 +1,8 @@
 #pragma once
 // gnuplot scripts as templates, one per kind of figure, filled with
 // {{key}} values. Each script starts with the PNG terminal lines and is
-// written next to its data, so that a user can restyle it (docs: README,
-// "Explaining"). No LibTorch.
+// written next to its data, so that a user can restyle it
+// (docs/user-guide.md, "Explaining an agent"). No LibTorch.
 #include <map>
 #include <string>
 

@@ -8,7 +8,7 @@
 # (models/configs/NAME.toml), on an equal budget of env steps, SEEDS seeds,
 # greedy evaluation over EVAL unseen episodes (seeds 1000000 + i, the same
 # for every run). Acrobot runs add train.normalize_rewards = true for every
-# agent (model4 does not learn Acrobot without it; README, "Environments").
+# agent (model4 does not learn Acrobot without it; docs/user-guide.md, "Environments").
 #
 # Writes docs/studies/memory/: table.md and table.csv (the headline: every
 # agent on every task), and per task TASK/ with exac compare's table.md,
