@@ -32,6 +32,15 @@ struct PolicyValue {
   torch::Tensor value;   // [B]
 };
 
+// How a recurrent model's GRU is computed; the parameters are the same either
+// way. kReference: LibTorch's GRU, the paper's equations, what every fast
+// path is tested against. kFused: exac's own kernels (models/onednn_gru.hpp,
+// docs/gru_kernels.md). Config and checkpoint names: reference, fused (their
+// former names torch and onednn are read as these, in src/io/config.cpp).
+enum class GruBackend { kReference, kFused };
+const char* gru_backend_name(GruBackend backend);   // "reference" | "fused"
+GruBackend parse_gru_backend(const std::string& name);  // std::invalid_argument for another name
+
 struct ModelSpec {
   std::string kind = "baseline";  // baseline | model1 | model2 | model3 | model4
   int64_t observation_size = 4;
@@ -42,9 +51,7 @@ struct ModelSpec {
   int64_t window = 8;       // recurrent models: observations per window
   double dropout = 0.0;     // on the attention context
   std::string mode = "bi";  // model4: bi | uni | dual (dual: both paths averaged, an ablation)
-  // Recurrent models: how the GRU is computed, torch (LibTorch's GRU, the
-  // reference) | onednn (models/onednn_gru.hpp). Same parameters either way.
-  std::string gru_backend = "torch";
+  GruBackend gru_backend = GruBackend::kReference;  // recurrent models
 };
 
 class ActorCriticImpl : public torch::nn::Module {

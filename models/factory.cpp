@@ -8,6 +8,16 @@
 
 namespace exac::models {
 
+const char* gru_backend_name(GruBackend backend) {
+  return backend == GruBackend::kFused ? "fused" : "reference";
+}
+
+GruBackend parse_gru_backend(const std::string& name) {
+  if (name == "fused") return GruBackend::kFused;
+  if (name == "reference") return GruBackend::kReference;
+  throw std::invalid_argument("model.gru_backend must be fused or reference, got '" + name + "'");
+}
+
 void ActorCriticImpl::set_mode(const std::string& mode) {
   if (mode != this->mode())
     throw std::invalid_argument("model " + spec().kind + " has no mode '" + mode + "'");

@@ -76,12 +76,10 @@ void masked_softmax(float* v, const float* mask, int64_t n) {
   for (int64_t i = 0; i < n; ++i) v[i] /= sum;
 }
 
-WindowGRUImpl::WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional, const std::string& backend)
-    : bidirectional_(bidirectional), onednn_(backend == "onednn") {
-  if (backend != "torch" && backend != "onednn")
-    throw std::invalid_argument("model.gru_backend must be torch or onednn, got '" + backend + "'");
+WindowGRUImpl::WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional, GruBackend backend)
+    : bidirectional_(bidirectional), onednn_(backend == GruBackend::kFused) {
   if (onednn_ && !onednn_available())
-    throw std::invalid_argument("model.gru_backend = onednn: this exac was built without oneDNN");
+    throw std::invalid_argument("model.gru_backend = fused: this exac was built without oneDNN");
   if (onednn_) caches_.reset(new GruWeightCache[2]);
   forward_ =
       register_module("forward", torch::nn::GRU(torch::nn::GRUOptions(input, hidden).batch_first(true)));
@@ -282,8 +280,8 @@ torch::Tensor RecurrentActorCriticImpl::run_path(const std::string& name, const 
 }
 
 bool RecurrentActorCriticImpl::fused_training(const torch::Tensor& window) const {
-  return spec_.gru_backend == "onednn" && window.device().is_cpu() && window.scalar_type() == torch::kFloat &&
-         !at::autocast::is_cpu_enabled();
+  return spec_.gru_backend == GruBackend::kFused && window.device().is_cpu() &&
+         window.scalar_type() == torch::kFloat && !at::autocast::is_cpu_enabled();
 }
 
 PolicyOutput RecurrentActorCriticImpl::forward_training(const torch::Tensor& window, const torch::Tensor& mask,
@@ -306,7 +304,7 @@ PolicyOutput RecurrentActorCriticImpl::forward_training(const torch::Tensor& win
 }
 
 bool RecurrentActorCriticImpl::fused_inference(const torch::Tensor& window) const {
-  return spec_.gru_backend == "onednn" && !torch::GradMode::is_enabled() && !is_training() &&
+  return spec_.gru_backend == GruBackend::kFused && !torch::GradMode::is_enabled() && !is_training() &&
          window.device().is_cpu() && window.scalar_type() == torch::kFloat && !at::autocast::is_cpu_enabled();
 }
 

@@ -21,9 +21,8 @@ namespace exac::models {
 // window order. Outputs at padded positions are meaningless and must be masked.
 class WindowGRUImpl : public torch::nn::Module {
  public:
-  // backend: torch | onednn (throws std::invalid_argument for another, or
-  // for onednn where exac was built without it).
-  WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional, const std::string& backend = "torch");
+  // Throws std::invalid_argument for kFused where exac was built without oneDNN.
+  WindowGRUImpl(int64_t input, int64_t hidden, bool bidirectional, GruBackend backend = GruBackend::kReference);
   // x: [B, T, F], mask: [B, T] -> [B, T, H] or [B, T, 2H]
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask);
   int64_t calls() const { return calls_.load(); }  // forward passes so far (tests: selective activation)

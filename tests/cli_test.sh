@@ -10,7 +10,7 @@ source "$SRC/tests/lib.sh"
 # --- version and help ---------------------------------------------------------
 check "--version" bash -c "'$EXAC' --version | grep -q '^exac [0-9]'"
 check "--version names the GRU backends and the model kernels" bash -c \
-  "'$EXAC' --version | grep -Eq '\(GRU backends: torch(, onednn; model kernels: (native|portable); inference GRU: (avx512|avx2|sse2)|; model kernels: (native|portable))\)\$'"
+  "'$EXAC' --version | grep -Eq '\(GRU backends: reference(, fused; model kernels: (native|portable); inference GRU: (avx512|avx2|sse2)|; model kernels: (native|portable))\)\$'"
 for sub in train evaluate rollout envs; do
   check "$sub --help" bash -c "'$EXAC' $sub --help | grep -q -- '--'"
 done
@@ -188,15 +188,22 @@ assert $rc==0 and len(a)==len(b)==3, (a, b)
 for x, y in zip(a, b):
     assert x[0]==y[0], (x, y)
     assert all(abs(float(u)-float(v)) <= 1e-4*max(1, abs(float(v))) for u, v in zip(x[1:], y[1:])), (x, y)"
-for backend in torch onednn; do
+for backend in reference fused torch onednn; do  # the last two: the former names, still accepted
   EXAC_GRU_BACKEND=$backend "$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --mode uni <obs.txt >"act_$backend.out"
 done
-check "act --checkpoint --mode uni: the same actions with either GRU backend" cmp -s act_torch.out act_onednn.out
+check "act --checkpoint --mode uni: the same actions with either GRU backend, by either name" bash -c \
+  "cmp -s act_reference.out act_fused.out && cmp -s act_reference.out act_torch.out && cmp -s act_fused.out act_onednn.out"
+# A checkpoint written before the backends were renamed (model.gru_backend = "onednn", exac 0.1.0) loads,
+# reads as fused, and evaluates to the rewards it gave then.
+"$EXAC" evaluate --checkpoint "$SRC/tests/fixtures/model1-onednn-0.1.0.pt" --episodes 20 --json >old_ck.json
+check "an exac 0.1.0 checkpoint (gru_backend onednn) evaluates to its recorded rewards" /usr/bin/python3 -c "
+import json; a=json.load(open('old_ck.json')); b=json.load(open('$SRC/tests/fixtures/model1-onednn-0.1.0.eval.json'))
+assert a['rewards']==b['rewards'] and a['env']==b['env'], (a['rewards'], b['rewards'])"
 expect_error 2 "needs --model FILE" -- "$EXAC" act
 expect_error 2 "excludes" -- "$EXAC" act --model run1.ts.pt --checkpoint run1/latest.pt
 expect_error 2 "has no mode 'tri'" -- "$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --mode tri
-expect_error 2 "EXAC_GRU_BACKEND must be torch or onednn, got 'fast'" -- env EXAC_GRU_BACKEND=fast "$EXAC" envs
-expect_error 2 "model.gru_backend must be torch or onednn" -- "$EXAC" train --out gb --model.kind model1 --model.gru_backend cudnn
+expect_error 2 "EXAC_GRU_BACKEND must be fused or reference (or their former names onednn and torch), got 'fast'" -- env EXAC_GRU_BACKEND=fast "$EXAC" envs
+expect_error 2 "model.gru_backend must be fused or reference" -- "$EXAC" train --out gb --model.kind model1 --model.gru_backend cudnn
 expect_error 1 "not a valid TorchScript export" -- "$EXAC" evaluate --model "$CFG"
 expect_error 2 "is an exac checkpoint" -- "$EXAC" export --checkpoint run1/latest.pt --out run1/latest.pt
 expect_error 2 "only model4 has modes" -- "$EXAC" export --checkpoint run1/latest.pt --out x.pt --mode bi

@@ -63,7 +63,7 @@ TEST_P(GruBackends, OneDnnMatchesLibTorchInOutputsAndEveryGradient) {
   const auto [b, bi, h] = GetParam();
   const int64_t t = 8, f = 4;
   torch::manual_seed(3);
-  models::WindowGRU ref(f, h, bi, "torch"), fused(f, h, bi, "onednn");
+  models::WindowGRU ref(f, h, bi, models::GruBackend::kReference), fused(f, h, bi, models::GruBackend::kFused);
   copy_parameters(*ref, *fused);
   const torch::Tensor mask = random_mask(b, t);
   const torch::Tensor x0 = torch::randn({b, t, f}) * mask.unsqueeze(-1);
@@ -135,7 +135,7 @@ TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
       s.dropout = 0.1;
       torch::manual_seed(4);
       auto ref = models::make_model(s);
-      s.gru_backend = "onednn";
+      s.gru_backend = models::GruBackend::kFused;
       auto fused = models::make_model(s);
       copy_parameters(*ref, *fused);
       const torch::Tensor mask = random_mask(batch, 6);
@@ -193,7 +193,7 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
       s.dropout = 0.1;
       torch::manual_seed(6);
       auto ref = models::make_model(s);
-      s.gru_backend = "onednn";
+      s.gru_backend = models::GruBackend::kFused;
       {
         // Away from the initialisation (zero biases), the same for both.
         torch::NoGradGuard no_grad;
@@ -244,7 +244,7 @@ TEST(GruBackends, InferenceKernelMatchesLibTorchForAnyShape) {
     for (const int64_t f : {1, 7})
       for (const bool bi : {false, true}) {
         torch::manual_seed(h * 10 + f);
-        models::WindowGRU ref(f, h, bi, "torch"), fused(f, h, bi, "onednn");
+        models::WindowGRU ref(f, h, bi, models::GruBackend::kReference), fused(f, h, bi, models::GruBackend::kFused);
         copy_parameters(*ref, *fused);
         torch::NoGradGuard no_grad;
         for (const int64_t b : {1, 3, 15, 37}) {
@@ -260,7 +260,7 @@ TEST(GruBackends, InferenceKernelMatchesLibTorchForAnyShape) {
         }
       }
   // Rows split over two threads (at least 64 each) give the bits of one thread.
-  models::WindowGRU gru(4, 64, true, "onednn");
+  models::WindowGRU gru(4, 64, true, models::GruBackend::kFused);
   torch::NoGradGuard no_grad;
   const torch::Tensor mask = random_mask(300, 8);
   const torch::Tensor x = torch::randn({300, 8, 4});
@@ -332,8 +332,8 @@ TEST(PackedWeight, MultiplyAddIsTheProductForAnyShape) {
 TEST(GruBackends, GreedyEpisodesOnTwoThreadsAreTheEpisodesOnOne) {
   // 600 episodes are 3 chunks of at most 256; on two threads the chunks run
   // concurrently through one model (the fused path, its weight cache).
-  for (const std::string backend : {"torch", "onednn"}) {
-    if (backend == "onednn" && !models::onednn_available()) continue;
+  for (const auto backend : {models::GruBackend::kReference, models::GruBackend::kFused}) {
+    if (backend == models::GruBackend::kFused && !models::onednn_available()) continue;
     models::ModelSpec s;
     s.kind = "model4";
     s.hidden = 16;
@@ -343,12 +343,13 @@ TEST(GruBackends, GreedyEpisodesOnTwoThreadsAreTheEpisodesOnOne) {
     const auto env = envs::resolve_env("CartPole-v1", {});
     const auto one = rl::play_episodes(*m, nullptr, env, 600, 11, false, 0, torch::kCPU, {}, 1);
     const auto two = rl::play_episodes(*m, nullptr, env, 600, 11, false, 0, torch::kCPU, {}, 2);
-    EXPECT_EQ(one, two) << backend;
+    EXPECT_EQ(one, two) << models::gru_backend_name(backend);
   }
 }
 
 TEST(GruBackends, RefusesAnUnknownBackend) {
-  EXPECT_THROW(models::WindowGRU(4, 8, true, "cudnn"), std::invalid_argument);
+  EXPECT_THROW(models::parse_gru_backend("cudnn"), std::invalid_argument);
+  EXPECT_THROW(models::parse_gru_backend("onednn"), std::invalid_argument);  // former names: read at the edges only
   io::Config c;
   c.model.gru_backend = "fast";
   EXPECT_THROW(c.validate(), io::UsageError);
@@ -366,16 +367,17 @@ TEST(GruBackends, ACheckpointTrainedWithOneLoadsInTheOther) {
   c.train.episodes = 6;
   c.train.eval_every = 0;
   c.train.switch_every = 0;
-  c.model.gru_backend = "onednn";
+  c.model.gru_backend = "onednn";  // the former name of fused, still accepted
   rl::Trainer t(c);
   t.run();
   t.save_checkpoint(dir + "/ck.pt");
   auto fused = rl::load_checkpoint(dir + "/ck.pt");
-  EXPECT_EQ(fused.model->spec().gru_backend, "onednn");
-  setenv("EXAC_GRU_BACKEND", "torch", 1);
+  EXPECT_EQ(fused.model->spec().gru_backend, models::GruBackend::kFused);
+  EXPECT_EQ(fused.config.model.gru_backend, "fused");
+  setenv("EXAC_GRU_BACKEND", "torch", 1);  // the former name of reference
   auto ref = rl::load_checkpoint(dir + "/ck.pt");
   unsetenv("EXAC_GRU_BACKEND");
-  EXPECT_EQ(ref.model->spec().gru_backend, "torch");
+  EXPECT_EQ(ref.model->spec().gru_backend, models::GruBackend::kReference);
   torch::manual_seed(5);
   const torch::Tensor mask = random_mask(8, c.model.window);
   const torch::Tensor w = torch::randn({8, c.model.window, 4}) * mask.unsqueeze(-1);

@@ -41,7 +41,7 @@ TEST(ObservationWindow, KeepsTheLastStepsNewestLastWithFrontPadding) {
 }
 
 struct Case {
-  std::string kind, mode, backend = "torch";
+  std::string kind, mode, backend = "reference";
 };
 void PrintTo(const Case& c, std::ostream* os) {
   *os << c.kind << (c.mode.empty() ? "" : " " + c.mode) << " " << c.backend;
@@ -49,8 +49,8 @@ void PrintTo(const Case& c, std::ostream* os) {
 // Every recurrent case on both GRU backends.
 std::vector<Case> all_cases() {
   std::vector<Case> cases{{"baseline", ""}, {"framestack", ""}};
-  for (const std::string backend : {"torch", "onednn"}) {
-    if (backend == "onednn" && !models::onednn_available()) continue;
+  for (const std::string backend : {"reference", "fused"}) {
+    if (backend == "fused" && !models::onednn_available()) continue;
     for (const auto& [kind, mode] : std::vector<std::pair<std::string, std::string>>{
              {"model1", ""}, {"model2", ""}, {"model3", ""}, {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}})
       cases.push_back({kind, mode, backend});
@@ -61,7 +61,7 @@ std::vector<Case> all_cases() {
 std::shared_ptr<models::ActorCriticImpl> make(const Case& c, int64_t window = 6) {
   torch::manual_seed(1);
   ModelSpec s;
-  s.gru_backend = c.backend;
+  s.gru_backend = models::parse_gru_backend(c.backend);
   s.kind = c.kind;
   s.window = window;
   s.hidden = 16;

@@ -3,12 +3,12 @@
 # (5000 steps: recording, gradient and integrated-gradient saliency, PCA,
 # Barnes-Hut t-SNE, k-means, 7 figures, report), median of 3 runs per GRU
 # backend, the backends alternating (docs/gru_kernels.md).
-# usage: tools/bench_explain.sh [CHECKPOINT]   (BACKENDS="onednn torch")
+# usage: tools/bench_explain.sh [CHECKPOINT]   (BACKENDS="fused reference")
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh >/dev/null
 ck=${1:-weights/model4-challenging.pt}
-backends=${BACKENDS:-onednn torch}
+backends=${BACKENDS:-fused reference}
 declare -A times
 for i in 1 2 3; do
   for b in $backends; do

@@ -5,14 +5,14 @@
 # env steps per second (this machine's speed drifts between hours, so only
 # figures from one run of this script compare).
 # usage: tools/bench_python.sh [model4|model1 ...]   (default: model4 model1)
-#   RUNS=5 STEPS=51200 BACKENDS="onednn torch"
+#   RUNS=5 STEPS=51200 BACKENDS="fused reference"
 #   OLD_EXAC=/path/to/exac: also another build of exac (default backend) in
 #   the same alternation, e.g. the commit before a change (its row: exac-old)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${RUNS:-5}
 steps=${STEPS:-51200}
-backends=${BACKENDS:-onednn torch}
+backends=${BACKENDS:-fused reference}
 old_exac=${OLD_EXAC:-}
 [ -z "$old_exac" ] || [ -x "$old_exac" ] || { echo "bench_python: OLD_EXAC=$old_exac is not an executable" >&2; exit 2; }
 models=("$@")

@@ -381,9 +381,9 @@ Table5 table5(const CompareSettings& s, const std::map<std::string, ConfigResult
   for (size_t c = 1; c < s.labels.size(); ++c)
     pair_rows(s, data.at(s.labels[0]), data.at(s.labels[c]), s.labels[c], rng, t);
   t.md +=
-      "Statistics follow scipy.stats defaults (docs/user-guide.md, "Comparing two evaluations"): population std, biased skewness and excess "
-      "kurtosis, Welch's two-sided t-test, Mann-Whitney U of the first config, two-sided, normal "
-      "approximation "
+      "Statistics follow scipy.stats defaults (docs/user-guide.md, \"Comparing two evaluations\"): population "
+      "std, biased skewness and excess kurtosis, Welch's two-sided t-test, Mann-Whitney U of the first config, "
+      "two-sided, normal approximation "
       "with tie and continuity correction. Convergence episode: the first episode after which the 20-episode "
       "moving average of training reward stays within 5% of its final value. The confidence interval "
       "resamples "

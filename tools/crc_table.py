@@ -11,13 +11,14 @@ live in tests/crc_table.tsv.
     /usr/bin/python3 tools/crc_table.py --record        # rewrite tests/crc_table.tsv
     /usr/bin/python3 tools/crc_table.py --only model4   # rows whose name contains "model4"
 
-Recurrent rows run twice: once with LibTorch's GRU (EXAC_GRU_BACKEND=torch,
-the reference: these rows predate the fused kernels and must never change)
-and once with oneDNN's (the `onednn-` rows, the default backend).
+Recurrent rows run twice: once with LibTorch's GRU (EXAC_GRU_BACKEND=reference,
+formerly `torch`: these rows predate the fused kernels and must never change)
+and once with exac's fused kernels (the `fused-` rows, formerly `onednn-`,
+the default backend).
 
 Fingerprints are bit-exact for one machine kind, LibTorch build and BLAS
 kernel (the workplace pins OpenBLAS with OPENBLAS_CORETYPE=Haswell); on
-another processor, record a table first, then refactor. The `onednn-`
+another processor, record a table first, then refactor. The `fused-`
 training rows also depend on how models/ was compiled (`exac --version`:
 "model kernels: native" or "portable", cmake -DEXAC_NATIVE=OFF): a portable
 build compares with the rows named `...@portable`.
@@ -69,7 +70,7 @@ EVALUATE = {
 
 
 RECURRENT = [n for n in [*TRAIN, *EVALUATE] if "baseline" not in n]
-ROWS = [*TRAIN, *EVALUATE, *("onednn-" + n for n in RECURRENT)]
+ROWS = [*TRAIN, *EVALUATE, *("fused-" + n for n in RECURRENT)]
 
 
 def kernels(exac):
@@ -79,8 +80,8 @@ def kernels(exac):
 
 
 def key(row, flavour):
-    """The table's name for a row: onednn training rows of a portable build carry @portable."""
-    trained = row.startswith("onednn-") and row[len("onednn-"):] in TRAIN
+    """The table's name for a row: fused training rows of a portable build carry @portable."""
+    trained = row.startswith("fused-") and row[len("fused-"):] in TRAIN
     return row + "@portable" if flavour == "portable" and trained else row
 
 
@@ -93,7 +94,7 @@ def run(cmd, backend):
 
 
 def fingerprint(exac, row, tmp):
-    backend, name = ("onednn", row[len("onednn-"):]) if row.startswith("onednn-") else ("torch", row)
+    backend, name = ("fused", row[len("fused-"):]) if row.startswith("fused-") else ("reference", row)
     if name in TRAIN:
         out = os.path.join(tmp, row)
         run([exac, "train", *TRAIN[name].split(), "--train.checkpoint_every_s", "1000000", "--out", out], backend)

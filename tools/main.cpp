@@ -49,8 +49,8 @@ int main(int argc, char** argv) {
 
   CLI::App app{"exac: explainable actor-critic reinforcement learning on LibTorch", "exac"};
   // What this build computes with (tools/crc_table.py reads the kernels).
-  app.set_version_flag("--version", std::string("exac ") + exac::kVersion + " (GRU backends: torch" +
-                                        (exac::models::onednn_available() ? ", onednn" : "") +
+  app.set_version_flag("--version", std::string("exac ") + exac::kVersion + " (GRU backends: reference" +
+                                        (exac::models::onednn_available() ? ", fused" : "") +
                                         "; model kernels: " + exac::models::kernels_target() +
                                         (exac::models::onednn_available()
                                              ? "; inference GRU: " + exac::models::packed_kernels().front()

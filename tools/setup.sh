@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 packages=(
   g++ cmake ninja-build ccache python3
   libtorch-dev libopenblas0-openmp  # without OpenBLAS LibTorch uses the reference BLAS (~5x slower)
-  libdnnl-dev     # oneDNN: the fused GRU kernels (model.gru_backend = onednn, docs/gru_kernels.md)
+  libdnnl-dev     # oneDNN: the fused GRU kernels (model.gru_backend = fused, docs/gru_kernels.md)
   libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev libtomlplusplus-dev libboost-math-dev
   libgtest-dev libbenchmark-dev
   gnuplot-nox

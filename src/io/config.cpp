@@ -44,8 +44,9 @@ std::vector<Field> fields(Config& c) {
       {"model.dropout", "recurrent models: dropout on the attention context", &m.dropout},
       {"model.mode", "model4: initial path, bi | uni, or dual (both paths fused, no switching)", &m.mode},
       {"model.gru_backend",
-       "recurrent models: onednn (fused kernels, the default where built with oneDNN) | torch "
-       "(LibTorch's GRU, the reference); checkpoints load in either (docs/gru_kernels.md)",
+       "recurrent models: fused (exac's kernels, the default where built with oneDNN) | reference "
+       "(LibTorch's GRU); onednn and torch, their former names, are read as these; checkpoints load in "
+       "either (docs/gru_kernels.md)",
        &m.gru_backend},
       {"train.algorithm", "episodic (paper: Monte-Carlo returns, one env) | a2c | ppo (GAE over a VectorEnv)",
        &t.algorithm},
@@ -198,25 +199,33 @@ Device device_of(const TrainConfig& t) {
 
 std::string default_gru_backend() {
 #ifdef EXAC_HAVE_ONEDNN
-  return "onednn";
+  return "fused";
 #else
-  return "torch";
+  return "reference";
 #endif
+}
+
+std::string canonical_gru_backend(const std::string& name) {
+  if (name == "onednn") return "fused";  // the names before 2026-12-17: configs and checkpoints keep them
+  if (name == "torch") return "reference";
+  return name;
 }
 
 // One check for model.gru_backend and EXAC_GRU_BACKEND: a known backend, built in.
 static void check_gru_backend(const std::string& value, const std::string& what) {
-  if (value != "torch" && value != "onednn")
-    throw UsageError(what + " must be torch or onednn, got '" + value + "'");
-  if (value == "onednn" && default_gru_backend() != "onednn")
-    throw UsageError(what + " = onednn: this exac was built without oneDNN (install libdnnl-dev and rebuild)");
+  const std::string name = canonical_gru_backend(value);
+  if (name != "reference" && name != "fused")
+    throw UsageError(what + " must be fused or reference (or their former names onednn and torch), got '" +
+                     value + "'");
+  if (name == "fused" && default_gru_backend() != "fused")
+    throw UsageError(what + " = fused: this exac was built without oneDNN (install libdnnl-dev and rebuild)");
 }
 
 std::string gru_backend_override() {
   const char* v = std::getenv("EXAC_GRU_BACKEND");
   if (v == nullptr || *v == 0) return "";
   check_gru_backend(v, "EXAC_GRU_BACKEND");
-  return v;
+  return canonical_gru_backend(v);
 }
 
 // The largest model.hidden (a 3H x H GRU weight of 4096 units is 192 MiB).
@@ -335,6 +344,8 @@ void set_field(Config& config, const std::string& key, const std::string& text) 
   for (const auto& f : fields(config)) {
     if (key == f.key) {
       parse_into(f.ptr, key, text);
+      // The edge where a backend's former name becomes its name (validate() checks it).
+      if (key == "model.gru_backend") config.model.gru_backend = canonical_gru_backend(config.model.gru_backend);
       return;
     }
   }

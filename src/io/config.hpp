@@ -27,11 +27,15 @@ struct EnvConfig {
   envs::EnvSettings resolve() const { return envs::resolve_env(name, overrides); }
 };
 
-// "onednn" where this exac was built with oneDNN, else "torch".
+// "fused" where this exac was built with oneDNN, else "reference".
 std::string default_gru_backend();
-// EXAC_GRU_BACKEND from the environment ("" when unset): it replaces
-// model.gru_backend in every model exac builds, also from checkpoints.
-// Throws UsageError naming a value other than torch or onednn.
+// A backend's name for one of its former names (onednn: fused, torch:
+// reference), any other string as it is.
+std::string canonical_gru_backend(const std::string& name);
+// EXAC_GRU_BACKEND from the environment ("" when unset), as canonical_gru_backend
+// names it: it replaces model.gru_backend in every model exac builds, also
+// from checkpoints. Throws UsageError naming a value other than fused,
+// reference, onednn or torch.
 std::string gru_backend_override();
 
 struct ModelConfig {

@@ -29,7 +29,8 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   s.dropout = config.model.dropout;
   s.mode = config.model.mode;
   const std::string forced = io::gru_backend_override();
-  s.gru_backend = forced.empty() ? config.model.gru_backend : forced;
+  const std::string backend = forced.empty() ? config.model.gru_backend : forced;
+  s.gru_backend = models::parse_gru_backend(io::canonical_gru_backend(backend));
   return s;
 }
 
@@ -67,8 +68,8 @@ LoadedCheckpoint load_checkpoint(const std::string& path) {
     ck.header = nlohmann::json::parse(blob.header);
     ck.config = io::from_json(ck.header.at("config").dump());
     // The backend computes, it is not part of the model: a checkpoint trained
-    // with oneDNN loads where exac was built without it (docs/gru_kernels.md).
-    if (io::default_gru_backend() != "onednn") ck.config.model.gru_backend = "torch";
+    // with the fused kernels loads where exac was built without them (docs/gru_kernels.md).
+    if (io::default_gru_backend() != "fused") ck.config.model.gru_backend = "reference";
     ck.config.validate();
     ck.env = ck.config.env.resolve();
     ck.normalizer = normalizer_from_json(ck.header.at("normalizer"));

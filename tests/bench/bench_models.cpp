@@ -2,8 +2,8 @@
 // without the critic, acting with logits and value alone (rollout
 // collection), saliency's forward and two backwards, one PPO minibatch
 // update, and end-to-end PPO training
-// throughput, each on both GRU backends (the last argument: 0 torch,
-// 1 onednn); and a training step's time stage by stage (training_stages).
+// throughput, each on both GRU backends (the last argument: 0 reference,
+// 1 fused); and a training step's time stage by stage (training_stages).
 // Run: tools/bench.sh
 #include <benchmark/benchmark.h>
 #include <malloc.h>
@@ -19,7 +19,7 @@ namespace exac::models {
 namespace {
 
 const char* kModes[] = {"", "bi", "uni", "dual"};
-const char* kBackends[] = {"torch", "onednn"};
+const char* kBackends[] = {"reference", "fused"};
 
 std::string label(int64_t mode, int64_t backend) {
   return std::string(kModes[mode]) + (mode > 0 ? " " : "") + kBackends[backend];
@@ -36,7 +36,7 @@ std::shared_ptr<ActorCriticImpl> build(const std::string& kind, int mode, int64_
   spec.window = 8;
   spec.hidden = 64;
   spec.dropout = kind == "model4" ? 0.1 : 0.0;
-  spec.gru_backend = kBackends[backend];
+  spec.gru_backend = models::parse_gru_backend(kBackends[backend]);
   auto m = make_model(spec);
   if (mode > 0) m->set_mode(kModes[mode]);
   return m;
@@ -219,7 +219,7 @@ void training_stages(benchmark::State& state) {
   at::set_num_threads(1);
   torch::manual_seed(0);
   const int64_t b = 256, t = 8, h = 64, f = 4;
-  WindowGRU gru(f, h, true, "onednn");
+  WindowGRU gru(f, h, true, GruBackend::kFused);
   torch::nn::LayerNorm norm(torch::nn::LayerNormOptions({2 * h}));
   torch::nn::Linear project(2 * h, h);
   AttentionHead actor(h, f, 2, 0.1), critic(h, f, 1, 0.1);
