@@ -175,7 +175,7 @@ namespace {
 void encoder(benchmark::State& state) {
   at::set_num_threads(1);
   torch::manual_seed(0);
-  WindowGRU gru(4, 64, state.range(0) == 1, kBackends[state.range(1)]);
+  WindowGRU gru(4, 64, state.range(0) == 1, parse_gru_backend(kBackends[state.range(1)]));
   const torch::Tensor w = torch::randn({512, 8, 4});
   const torch::Tensor mask = torch::ones({512, 8});
   for (auto _ : state) {
@@ -194,7 +194,7 @@ namespace {
 void encoder_inference(benchmark::State& state) {
   at::set_num_threads(1);
   torch::manual_seed(0);
-  WindowGRU gru(4, 64, state.range(1) == 1, kBackends[state.range(2)]);
+  WindowGRU gru(4, 64, state.range(1) == 1, parse_gru_backend(kBackends[state.range(2)]));
   const int64_t b = state.range(0);
   const torch::Tensor w = torch::randn({b, 8, 4});
   const torch::Tensor mask = torch::ones({b, 8});
