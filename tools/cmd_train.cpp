@@ -14,6 +14,7 @@
 #include "src/rl/run_directory.hpp"
 #include "src/rl/trainer.hpp"
 #include "tools/commands.hpp"
+#include "src/io/run_files.hpp"
 
 namespace exac::tools {
 namespace {
@@ -132,7 +133,7 @@ std::unique_ptr<rl::Trainer> resume_trainer(const TrainOpts& o) {
       throw io::UsageError("--resume uses the run's saved config; only --episodes may be given, not " + key);
   if (!o.env_options.empty())
     throw io::UsageError("--resume uses the run's saved config; environment options cannot change");
-  const std::string latest = o.resume + "/latest.pt";
+  const std::string latest = o.resume + "/" + io::run_files::kLatest;
   if (!std::filesystem::exists(latest))
     throw std::runtime_error("run directory '" + o.resume + "' has no latest.pt to resume from");
   auto trainer = rl::Trainer::resume(latest);
@@ -170,7 +171,7 @@ int report_outcome(const rl::Trainer& trainer, rl::Trainer::Outcome outcome, con
     fmt::print(stderr,
                "exac: interrupted by {} at episode {}; checkpoint {} written; continue with: exac train "
                "--resume {}\n",
-               sig == SIGTERM ? "SIGTERM" : "SIGINT", p.episodes, run_dir.path("latest.pt"), dir);
+               sig == SIGTERM ? "SIGTERM" : "SIGINT", p.episodes, run_dir.path(io::run_files::kLatest), dir);
     return 128 + (sig ? sig : SIGINT);
   }
   fmt::print("{} after {} episodes, {} env steps, {:.1f} s ({:.0f} env steps/s)\n",
@@ -179,10 +180,11 @@ int report_outcome(const rl::Trainer& trainer, rl::Trainer::Outcome outcome, con
   if (p.evals > 0) fmt::print("evaluation: best mean reward {:.1f}, last {:.1f}\n", p.best_eval, p.last_eval);
   if (p.comparisons > 0)
     fmt::print("modes: {} comparisons, {} switches, now {}\n", p.comparisons, p.switches, p.mode);
-  fmt::print("checkpoint: {}\n", run_dir.path("latest.pt"));
-  if (std::filesystem::exists(run_dir.path("best.pt")))
-    fmt::print("best:       {}\n", run_dir.path("best.pt"));
-  fmt::print("metrics:    {}\nsummary:    {}\n", run_dir.path("metrics.csv"), run_dir.path("summary.json"));
+  fmt::print("checkpoint: {}\n", run_dir.path(io::run_files::kLatest));
+  if (std::filesystem::exists(run_dir.path(io::run_files::kBest)))
+    fmt::print("best:       {}\n", run_dir.path(io::run_files::kBest));
+  fmt::print("metrics:    {}\nsummary:    {}\n", run_dir.path(io::run_files::kMetrics),
+             run_dir.path(io::run_files::kSummary));
   return 0;
 }
 

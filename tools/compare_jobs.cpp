@@ -16,6 +16,7 @@
 #include <stdexcept>
 
 #include "src/io/files.hpp"
+#include "src/io/run_files.hpp"
 
 extern char** environ;
 
@@ -48,11 +49,11 @@ constexpr int64_t kUnboundedEpisodes = 1000000000;
 // The command a run needs next: train (or resume), then evaluate.
 std::vector<std::string> next_step(const CompareRun& r, const CompareJobs& j) {
   const std::string episodes = std::to_string(j.train_steps > 0 ? kUnboundedEpisodes : j.train_episodes);
-  const bool trained = fs::exists(r.dir + "/summary.json") && [&] {
-    const auto s = nlohmann::json::parse(io::read_file(r.dir + "/summary.json"));
+  const bool trained = fs::exists(r.dir + "/" + io::run_files::kSummary) && [&] {
+    const auto s = nlohmann::json::parse(io::read_file(r.dir + "/" + io::run_files::kSummary));
     return s.value("status", "") != "interrupted";
   }();
-  if (!trained && fs::exists(r.dir + "/latest.pt"))
+  if (!trained && fs::exists(r.dir + "/" + io::run_files::kLatest))
     return {j.exe, "train", "--resume", r.dir, "--episodes", episodes};
   if (!trained) {
     // A run directory without a checkpoint holds nothing worth keeping.
@@ -82,7 +83,7 @@ std::vector<std::string> next_step(const CompareRun& r, const CompareJobs& j) {
     return args;
   }
   return {j.exe,          "evaluate",
-          "--checkpoint", r.dir + "/latest.pt",
+          "--checkpoint", r.dir + "/" + io::run_files::kLatest,
           "--episodes",   std::to_string(j.eval_episodes),
           "--seed",       std::to_string(j.eval_seed),
           "--json"};
@@ -90,7 +91,7 @@ std::vector<std::string> next_step(const CompareRun& r, const CompareJobs& j) {
 
 }  // namespace
 
-bool CompareRun::done() const { return fs::exists(dir + "/eval.json"); }
+bool CompareRun::done() const { return fs::exists(dir + "/" + io::run_files::kCompareEval); }
 
 std::string self_exe() {
   std::error_code ec;
@@ -109,7 +110,7 @@ bool run_compare_jobs(const std::vector<CompareRun>& runs, const CompareJobs& j,
   auto launch = [&](size_t k) {
     const auto args = next_step(runs[k], j);
     const bool evaluating = args[1] == "evaluate";
-    const std::string target = evaluating ? runs[k].dir + "/eval.json.part" : runs[k].log;
+    const std::string target = evaluating ? runs[k].dir + "/" + io::run_files::kCompareEval + ".part" : runs[k].log;
     if (evaluating) std::remove(target.c_str());
     active[spawn(args, target, runs[k].log)] = k;  // an evaluation's JSON alone in its file, its stderr in the log
     stage[k] = evaluating ? 2 : 1;
@@ -142,7 +143,8 @@ bool run_compare_jobs(const std::vector<CompareRun>& runs, const CompareJobs& j,
           fmt::format("run {} (seed {}) failed; see {}", runs[k].label, runs[k].seed, runs[k].log));
     }
     if (stage[k] == 2) {
-      fs::rename(runs[k].dir + "/eval.json.part", runs[k].dir + "/eval.json");
+      const std::string eval = runs[k].dir + "/" + io::run_files::kCompareEval;
+      fs::rename(eval + ".part", eval);
       fmt::print("done: {} seed {} ({}/{})\n", runs[k].label, runs[k].seed, ++finished, runs.size());
       std::fflush(stdout);
     } else {

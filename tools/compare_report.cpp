@@ -13,6 +13,7 @@
 #include "src/io/files.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/stats_output.hpp"
+#include "src/io/run_files.hpp"
 
 namespace exac::tools {
 namespace {
@@ -318,16 +319,16 @@ std::map<std::string, ConfigResults> read_compare_results(const std::vector<Comp
   std::map<std::string, ConfigResults> data;
   for (const auto& r : runs) {
     auto& d = data[r.label];
-    d.rewards.push_back(read_rewards(r.dir + "/eval.json"));
+    d.rewards.push_back(read_rewards(r.dir + "/" + io::run_files::kCompareEval));
     d.pooled.insert(d.pooled.end(), d.rewards.back().begin(), d.rewards.back().end());
-    const auto s = json::parse(io::read_file(r.dir + "/summary.json"));
+    const auto s = json::parse(io::read_file(r.dir + "/" + io::run_files::kSummary));
     d.train_time.push_back(s.at("wall_s").get<double>());
     d.env_steps.push_back(s.at("env_steps").get<double>());
     if (s.contains("switches_per_100_episodes")) d.switch_freq.push_back(s["switches_per_100_episodes"]);
     // Training stops at the first update after the budget (train_episodes
     // episodes, or train_steps env steps); curves and convergence use exactly
     // the episodes within it.
-    const std::string metrics = r.dir + "/metrics.csv";
+    const std::string metrics = r.dir + "/" + io::run_files::kMetrics;
     const std::string text = io::read_file(metrics);
     const std::string header = text.substr(0, text.find('\n'));
     const bool with_regime = header.find(",regime") != std::string::npos;

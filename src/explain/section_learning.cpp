@@ -7,11 +7,12 @@
 #include "src/io/csv.hpp"
 #include "src/io/figure_scripts.hpp"
 #include "src/stats/stats.hpp"
+#include "src/io/run_files.hpp"
 
 namespace exac::explain {
 
 Section learning_section(const std::string& checkpoint, Output& out) {
-  const std::filesystem::path metrics = std::filesystem::path(checkpoint).parent_path() / "metrics.csv";
+  const std::filesystem::path metrics = std::filesystem::path(checkpoint).parent_path() / io::run_files::kMetrics;
   if (!std::filesystem::exists(metrics)) return {};
   const auto cols = io::read_csv_columns(metrics.string(), {"episode", "reward"}, /*stop_at_bad_row=*/true);
   const auto& episodes = cols[0];

@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "src/io/config.hpp"
+#include "src/io/run_files.hpp"
 
 namespace exac::io {
 namespace {
@@ -105,8 +106,7 @@ bool is_exac_checkpoint(const std::string& path) {
 }
 
 bool is_run_file_name(const std::string& name) {
-  for (const char* f : {"config.toml", "metrics.csv", "updates.csv", "evals.csv", "switches.csv",
-                        "summary.json", "latest.pt", "best.pt"})
+  for (const char* f : run_files::kAll)
     if (name == f) return true;
   return false;
 }
@@ -124,8 +124,8 @@ void check_not_protected(const std::string& path, const std::string& flag) {
     throw UsageError(flag + " '" + path +
                      "' is an exac checkpoint; it is never overwritten, choose another file");
   const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
-  const bool in_run = fs::exists(dir / "config.toml", ec) && fs::exists(dir / "metrics.csv", ec);
-  if (p.filename() == "config.toml" || (in_run && is_run_file_name(p.filename().string())))
+  const bool in_run = fs::exists(dir / run_files::kConfig, ec) && fs::exists(dir / run_files::kMetrics, ec);
+  if (p.filename() == run_files::kConfig || (in_run && is_run_file_name(p.filename().string())))
     throw UsageError(flag + " '" + path +
                      "' belongs to a run directory; it is never overwritten, choose another file");
 }

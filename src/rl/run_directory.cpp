@@ -8,6 +8,7 @@
 
 #include "src/io/files.hpp"
 #include "src/version.hpp"
+#include "src/io/run_files.hpp"
 
 namespace exac::rl {
 namespace fs = std::filesystem;
@@ -45,7 +46,7 @@ void RunDirectory::check_fresh(const std::string& dir) {
   if (!fs::exists(dir, ec)) return;
   if (!fs::is_directory(dir, ec))
     throw io::UsageError("--out '" + dir + "' exists and is not a directory");
-  if (fs::exists(dir + "/config.toml", ec) || fs::exists(dir + "/latest.pt", ec)) return;
+  if (fs::exists(dir + "/" + io::run_files::kConfig, ec) || fs::exists(dir + "/" + io::run_files::kLatest, ec)) return;
   for (const auto& entry : fs::directory_iterator(dir, ec))
     if (entry.path().filename() != ".exac.lock")
       throw io::UsageError("--out '" + dir + "' is not empty and holds no exac run (it has '" +
@@ -56,7 +57,7 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
     : dir_(std::move(dir)), every_s_(trainer.config().train.checkpoint_every_s) {
   std::error_code ec;
   if (!resuming) {
-    if (fs::exists(path("config.toml")) || fs::exists(path("latest.pt")))
+    if (fs::exists(path(io::run_files::kConfig)) || fs::exists(path(io::run_files::kLatest)))
       throw io::UsageError("run directory '" + dir_ + "' already holds a run; continue it with --resume " +
                            dir_ + " or choose another --out");
     fs::create_directories(dir_, ec);
@@ -68,7 +69,7 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
     for (const auto& entry : fs::directory_iterator(dir_, ec))
       if (entry.path().filename().string().find(".tmp.") != std::string::npos) fs::remove(entry.path(), ec);
   // A resumed run may have a new target (--episodes): config.toml says it.
-  io::write_file_atomic(path("config.toml"), io::to_toml(trainer.config()));
+  io::write_file_atomic(path(io::run_files::kConfig), io::to_toml(trainer.config()));
   const Progress p = trainer.progress();
   with_mode_ = !p.mode.empty() && trainer.config().model.kind == "model4";
   // A regime schedule: each episode's regime index, for studies of adaptation.
@@ -77,8 +78,8 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   with_regime_ = regimes != env.options.end() && !regimes->second.empty();
   // A run begun before metrics.csv had a regime column keeps its own columns
   // when resumed (one header for every row).
-  if (with_regime_ && resuming && fs::exists(path("metrics.csv"))) {
-    std::istringstream in(io::read_file(path("metrics.csv")));
+  if (with_regime_ && resuming && fs::exists(path(io::run_files::kMetrics))) {
+    std::istringstream in(io::read_file(path(io::run_files::kMetrics)));
     std::string header;
     std::getline(in, header);
     const std::string suffix = ",regime";
@@ -87,16 +88,16 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   }
   const std::string metrics_header =
       std::string(kMetricsHeader) + (with_mode_ ? ",mode" : "") + (with_regime_ ? ",regime" : "");
-  cut_csv(path("metrics.csv"), metrics_header.c_str(), resuming ? p.episodes : 0);
+  cut_csv(path(io::run_files::kMetrics), metrics_header.c_str(), resuming ? p.episodes : 0);
   if (with_mode_) {
-    cut_csv(path("switches.csv"), kSwitchesHeader, resuming ? p.comparisons : 0);
-    switches_ = open_append(path("switches.csv"));
+    cut_csv(path(io::run_files::kSwitches), kSwitchesHeader, resuming ? p.comparisons : 0);
+    switches_ = open_append(path(io::run_files::kSwitches));
   }
-  cut_csv(path("updates.csv"), kUpdatesHeader, resuming ? p.updates : 0);
-  cut_csv(path("evals.csv"), kEvalsHeader, resuming ? p.evals : 0);
-  metrics_ = open_append(path("metrics.csv"));
-  updates_ = open_append(path("updates.csv"));
-  evals_ = open_append(path("evals.csv"));
+  cut_csv(path(io::run_files::kUpdates), kUpdatesHeader, resuming ? p.updates : 0);
+  cut_csv(path(io::run_files::kEvals), kEvalsHeader, resuming ? p.evals : 0);
+  metrics_ = open_append(path(io::run_files::kMetrics));
+  updates_ = open_append(path(io::run_files::kUpdates));
+  evals_ = open_append(path(io::run_files::kEvals));
   last_checkpoint_ = std::chrono::steady_clock::now();
 }
 
@@ -113,7 +114,7 @@ void RunDirectory::on_update(const UpdateRecord& r) {
 void RunDirectory::on_eval(const EvalRecord& r, const Trainer& trainer) {
   evals_ << fmt::format("{},{},{},{:.6g},{}\n", r.episode, r.env_steps, r.mean_reward, r.std_reward,
                         r.improved ? 1 : 0);
-  if (r.improved) trainer.save_checkpoint(path("best.pt"));
+  if (r.improved) trainer.save_checkpoint(path(io::run_files::kBest));
 }
 
 void RunDirectory::on_switch(const SwitchRecord& r) {
@@ -128,7 +129,7 @@ void RunDirectory::checkpoint(const Trainer& trainer) {
   if (with_mode_) switches_.flush();
   if (!metrics_ || !updates_ || !evals_ || (with_mode_ && !switches_))
     throw std::runtime_error("cannot write the CSV files in '" + dir_ + "'");
-  trainer.save_checkpoint(path("latest.pt"));
+  trainer.save_checkpoint(path(io::run_files::kLatest));
   last_checkpoint_ = std::chrono::steady_clock::now();
 }
 
@@ -170,14 +171,14 @@ void RunDirectory::finish(const Trainer& trainer, Trainer::Outcome outcome) {
     s["switches_per_100_episodes"] = p.episodes > 0 ? 100.0 * p.switches / p.episodes : 0.0;
   }
   s["parameters_crc32"] = fmt::format("{:08x}", trainer.parameters_crc());
-  s["files"] = {{"config", path("config.toml")},
-                {"metrics", path("metrics.csv")},
-                {"updates", path("updates.csv")},
-                {"evals", path("evals.csv")},
-                {"latest", path("latest.pt")}};
-  if (fs::exists(path("best.pt"))) s["files"]["best"] = path("best.pt");
-  if (with_mode_) s["files"]["switches"] = path("switches.csv");
-  io::write_file_atomic(path("summary.json"), s.dump(2) + "\n");
+  s["files"] = {{"config", path(io::run_files::kConfig)},
+                {"metrics", path(io::run_files::kMetrics)},
+                {"updates", path(io::run_files::kUpdates)},
+                {"evals", path(io::run_files::kEvals)},
+                {"latest", path(io::run_files::kLatest)}};
+  if (fs::exists(path(io::run_files::kBest))) s["files"]["best"] = path(io::run_files::kBest);
+  if (with_mode_) s["files"]["switches"] = path(io::run_files::kSwitches);
+  io::write_file_atomic(path(io::run_files::kSummary), s.dump(2) + "\n");
 }
 
 }  // namespace exac::rl
