@@ -341,8 +341,8 @@ TEST(GruBackends, GreedyEpisodesOnTwoThreadsAreTheEpisodesOnOne) {
     torch::manual_seed(7);
     auto m = models::make_model(s);
     const auto env = envs::resolve_env("CartPole-v1", {});
-    const auto one = rl::play_episodes(*m, nullptr, env, 600, 11, false, 0, torch::kCPU, {}, 1);
-    const auto two = rl::play_episodes(*m, nullptr, env, 600, 11, false, 0, torch::kCPU, {}, 2);
+    const auto one = rl::play_episodes(*m, nullptr, env, rl::PlayOptions(600, 11));
+    const auto two = rl::play_episodes(*m, nullptr, env, rl::PlayOptions(600, 11).parallel(2));
     EXPECT_EQ(one, two) << models::gru_backend_name(backend);
   }
 }

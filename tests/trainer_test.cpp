@@ -194,8 +194,8 @@ TEST(Evaluation, ValueTracesPairEveryStepWithItsRewardAndChangeNoEpisode) {
   auto m = models::make_model(spec);
   const auto env = envs::resolve_env("CartPole-v1", {{"max_episode_steps", "10"}});
   std::vector<ValueTrace> traces;
-  const auto plain = play_episodes(*m, nullptr, env, 300, 21, false, 0, torch::kCPU, {}, 2);
-  const auto traced = play_episodes(*m, nullptr, env, 300, 21, false, 0, torch::kCPU, {}, 2, &traces);
+  const auto plain = play_episodes(*m, nullptr, env, PlayOptions(300, 21).parallel(2));
+  const auto traced = play_episodes(*m, nullptr, env, PlayOptions(300, 21).parallel(2).trace(&traces));
   EXPECT_EQ(plain, traced);
   ASSERT_EQ(traces.size(), 300u);
   int truncated = 0, terminated = 0;

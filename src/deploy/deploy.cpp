@@ -129,9 +129,7 @@ rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::Ev
     return rl::PolicyStep{out->elements()[0].toTensor(), out->elements()[1].toTensor()};
   };
   const auto rewards =
-      rl::play_episodes(policy, e.window_length, e.num_actions, nullptr, env, request.episodes, request.seed,
-                        request.sample, request.seed ^ rl::kSamplingStream, torch::Device(torch::kCPU),
-                        rl::progress_observer(request), rl::kEvaluationThreads);
+      rl::play_episodes(policy, e.window_length, e.num_actions, nullptr, env, rl::evaluation_play(request));
   if (request.progress) request.progress(request.episodes, request.episodes, 1.0);
   rl::EvaluationResult result;
   result.env_name = env.name;

@@ -231,7 +231,7 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
     torch::NoGradGuard no_grad;
     r.episode_rewards =
         rl::play_episodes(policy, t, r.actions, ck.env.normalize ? &ck.normalizer : nullptr, ck.env,
-                          o.episodes, o.seed, /*sample=*/false, 0, torch::Device(torch::kCPU), on_step);
+                          rl::PlayOptions(o.episodes, o.seed).observe(on_step));
   }
   r.steps = static_cast<int64_t>(r.action.size());
   if (o.progress) o.progress("recording episodes", o.episodes, o.episodes, 1.0);

@@ -81,6 +81,12 @@ std::function<void(const StepView&)> progress_observer(const EvaluationRequest& 
   };
 }
 
+PlayOptions evaluation_play(const EvaluationRequest& request) {
+  PlayOptions play(request.episodes, request.seed);
+  if (request.sample) play.sampled(request.seed ^ kSamplingStream);
+  return play.observe(progress_observer(request)).parallel(kEvaluationThreads);
+}
+
 double critic_value_scale(const nlohmann::json& header) {
   if (!header.contains("reward_scaling")) return 1.0;
   const auto stats = normalizer_from_json(header.at("reward_scaling").at("return_stats"));
@@ -96,9 +102,8 @@ EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const E
   std::vector<ValueTrace> traces;
   EvaluationResult result;
   result.env_name = env.name;
-  result.rewards = play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env, request.episodes,
-                                 request.seed, request.sample, request.seed ^ kSamplingStream, device,
-                                 progress_observer(request), kEvaluationThreads, request.values ? &traces : nullptr);
+  result.rewards = play_episodes(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, env,
+                                 evaluation_play(request).on(device).trace(request.values ? &traces : nullptr));
   if (request.progress) request.progress(request.episodes, request.episodes, 1.0);
   if (request.values) {
     result.gamma = ck.config.train.gamma;

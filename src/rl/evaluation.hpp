@@ -42,6 +42,10 @@ inline constexpr int64_t kEvaluationThreads = 2;
 // The step observer that turns play_episodes' steps into progress calls.
 struct StepView;
 std::function<void(const StepView&)> progress_observer(const EvaluationRequest& request);
+// How an evaluation plays (episodes, seeds, greedy or sampled, threads,
+// progress): one place for a checkpoint's and an export's evaluation.
+struct PlayOptions;
+PlayOptions evaluation_play(const EvaluationRequest& request);
 
 struct EvaluationResult {
   std::string env_name;

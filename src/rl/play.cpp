@@ -29,9 +29,8 @@ void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng
 }
 
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
-                                  const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
-                                  uint64_t sample_seed, const torch::Device& device, const StepFn& on_step,
-                                  int64_t threads, std::vector<ValueTrace>* traces) {
+                                  const envs::EnvSettings& env, const PlayOptions& options) {
+  std::vector<ValueTrace>* traces = options.traces;
   const bool was_training = model.is_training();
   model.eval();
   c10::InferenceMode inference;
@@ -41,21 +40,24 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
     auto out = model.forward_policy_value(x, m);
     return PolicyStep{out.logits, out.value};
   };
-  auto rewards = play_episodes(policy, model.window_length(), model.spec().num_actions, normalizer, env,
-                               episodes, seed, sample, sample_seed, device, on_step, threads, traces);
+  auto rewards = play_episodes(policy, model.window_length(), model.spec().num_actions, normalizer, env, options);
   if (was_training) model.train();
   return rewards;
 }
 
 std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
-                                  int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
-                                  const torch::Device& device, const StepFn& on_step, int64_t threads,
-                                  std::vector<ValueTrace>* traces) {
+                                  const PlayOptions& options) {
+  const int64_t episodes = options.episodes;
+  const uint64_t seed = options.seed;
+  const bool sample = options.sample;
+  const torch::Device& device = options.device;
+  const StepFn& on_step = options.on_step;
+  std::vector<ValueTrace>* traces = options.traces;
   constexpr int64_t kChunk = 256;
   std::vector<double> rewards(episodes, 0.0);
   if (traces != nullptr) traces->assign(episodes, ValueTrace{});
-  envs::Rng rng(sample_seed);
+  envs::Rng rng(options.sample_seed);
   const int t = static_cast<int>(window_length);
   const int f = envs::observation_size(env);
   std::mutex observer;  // on_step is called from one thread at a time
@@ -132,7 +134,7 @@ std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length,
   const int64_t chunks = (episodes + kChunk - 1) / kChunk;
   // Greedy chunks are independent (and the same chunks either way), so they
   // may run on several threads; sampled ones share one generator, in order.
-  const int64_t lanes = sample || !device.is_cpu() ? 1 : std::max<int64_t>(1, std::min(threads, chunks));
+  const int64_t lanes = sample || !device.is_cpu() ? 1 : std::max<int64_t>(1, std::min(options.threads, chunks));
   if (lanes == 1) {
     for (int64_t c = 0; c < chunks; ++c) play_chunk(c * kChunk);
   } else {

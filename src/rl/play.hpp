@@ -36,28 +36,63 @@ struct StepView {
 };
 using StepFn = std::function<void(const StepView&)>;
 
-// Episode i is seeded seed + i; normalizer (may be null) is applied frozen;
-// the policy sees windows of window_length observations. on_step (may be
-// empty) sees every step. Returns the reward of each episode, in order.
-// With traces (may be null; the policy must then give values), traces[i]
-// gets episode i's values and rewards, and the value of its final window
-// where the time limit ended it (one more forward, never an env step).
-// Episodes are played in chunks of 256 at once; greedy chunks run on up to
-// `threads` threads (policy must then be safe to call concurrently; on_step
-// is called from one thread at a time, each chunk with its first_episode),
-// with the same results as on one.
+// Which episodes play_episodes plays and how: greedy on the CPU on one
+// thread unless a setter says otherwise, as LibTorch's options objects read:
+// PlayOptions(100, seed).sampled(seed ^ kSamplingStream).parallel(2).
+struct PlayOptions {
+  PlayOptions(int64_t episodes, uint64_t seed) : episodes(episodes), seed(seed) {}
+  // Sample actions from the policy, with a generator seeded sampler_seed (greedy: the argmax).
+  PlayOptions& sampled(uint64_t sampler_seed) {
+    sample = true;
+    sample_seed = sampler_seed;
+    return *this;
+  }
+  PlayOptions& on(const torch::Device& d) {
+    device = d;
+    return *this;
+  }
+  // on_step sees every step (StepView), from one thread at a time.
+  PlayOptions& observe(StepFn fn) {
+    on_step = std::move(fn);
+    return *this;
+  }
+  // Greedy chunks run on up to n threads (the policy must then be safe to call concurrently).
+  PlayOptions& parallel(int64_t n) {
+    threads = n;
+    return *this;
+  }
+  // traces[i] gets episode i's values and rewards (the policy must give values).
+  PlayOptions& trace(std::vector<ValueTrace>* t) {
+    traces = t;
+    return *this;
+  }
+
+  int64_t episodes;
+  uint64_t seed;  // episode i is seeded seed + i
+  bool sample = false;
+  uint64_t sample_seed = 0;
+  torch::Device device = torch::kCPU;
+  StepFn on_step;
+  int64_t threads = 1;
+  std::vector<ValueTrace>* traces = nullptr;
+};
+
+// Plays options.episodes episodes; normalizer (may be null) is applied
+// frozen; the policy sees windows of window_length observations. Returns the
+// reward of each episode, in order. With traces, traces[i] also gets the
+// value of episode i's final window where the time limit ended it (one more
+// forward, never an env step). Episodes are played in chunks of 256 at once;
+// greedy chunks run on up to options.threads threads (on_step is called from
+// one thread at a time, each chunk with its first_episode), with the same
+// results as on one.
 std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
-                                  int64_t episodes, uint64_t seed, bool sample, uint64_t sample_seed,
-                                  const torch::Device& device, const StepFn& on_step = {}, int64_t threads = 1,
-                                  std::vector<ValueTrace>* traces = nullptr);
+                                  const PlayOptions& options);
 
 // The same with a model, in eval mode and InferenceMode. Safe to call from
 // several threads on distinct models.
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
-                                  const envs::EnvSettings& env, int64_t episodes, uint64_t seed, bool sample,
-                                  uint64_t sample_seed, const torch::Device& device, const StepFn& on_step = {},
-                                  int64_t threads = 1, std::vector<ValueTrace>* traces = nullptr);
+                                  const envs::EnvSettings& env, const PlayOptions& options);
 
 // Samples one action per row of probs [B, A] (CPU, contiguous float) with u ~ U[0,1).
 void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out);

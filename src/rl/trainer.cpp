@@ -112,9 +112,10 @@ struct Trainer::Impl {
 
   void evaluate_now() {
     auto& p = counters.progress;
-    const auto rewards = play_episodes(learner.model(), collector.normalizer(), env, cfg.train.eval_episodes,
-                                       periodic_eval_seed(static_cast<uint64_t>(cfg.train.seed)), false, 0,
-                                       learner.device());
+    const auto rewards =
+        play_episodes(learner.model(), collector.normalizer(), env,
+                      PlayOptions(cfg.train.eval_episodes, periodic_eval_seed(static_cast<uint64_t>(cfg.train.seed)))
+                          .on(learner.device()));
     const stats::Summary s = stats::summarize(rewards);  // population std, as everywhere
     const EvalRecord rec{p.episodes, collector.env_steps(), s.mean, s.std, p.evals == 0 || s.mean > p.best_eval};
     ++p.evals;
@@ -146,7 +147,7 @@ struct Trainer::Impl {
         switcher.compare(counters.progress.episodes, current, other,
                          [&](const std::string& mode, uint64_t first, int64_t count) {
                            const auto r = play_episodes(*copies.at(mode), live ? &frozen : nullptr, now,
-                                                        count, first, false, 0, torch::Device(torch::kCPU));
+                                                        PlayOptions(count, first));
                            return std::accumulate(r.begin(), r.end(), 0.0) / static_cast<double>(r.size());
                          });
     ++counters.progress.comparisons;
