@@ -62,7 +62,7 @@ endif()
 # src/io config and files: no LibTorch (toml++ stays private here, so that its
 # macros do not reach the targets that share exac_core's precompiled header).
 add_library(exac_io STATIC src/io/config.cpp src/io/files.cpp src/io/figures.cpp src/io/figure_scripts.cpp
-  src/io/csv.cpp src/io/suggest.cpp src/io/toml_text.cpp)
+  src/io/csv.cpp src/io/suggest.cpp src/io/toml_text.cpp src/io/printable.cpp)
 add_library(exac::io ALIAS exac_io)
 if(EXAC_HAVE_ONEDNN)
   target_compile_definitions(exac_io PRIVATE EXAC_HAVE_ONEDNN=1)  # model.gru_backend's default

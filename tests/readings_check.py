@@ -105,9 +105,8 @@ if m:
     best = curves.get("gradient") or curves["integrated_gradients"]
     claim(int(m.group(1)) == pct(best["flips"][0]), "deletion: the first input's share")
     claim(int(m.group(2)) == pct(curves["random"]["flips"][0]), "deletion: the random input's share")
-    better = any(c["flip_area"] > curves["random"]["flip_area"] + 0.02 or
-                 c["drop_area"] > curves["random"]["drop_area"] + 0.02
-                 for k, c in curves.items() if k == ("gradient" if "gradient" in curves else "integrated_gradients"))
+    rnd = curves["random"]
+    better = best["flip_area"] > rnd["flip_area"] + 0.02 or best["drop_area"] > rnd["drop_area"] + 0.02
     claim((m.group(4) == "finds") == better, "deletion: the verdict against the areas")
 
 clusters = load("clusters.json")

@@ -24,7 +24,6 @@ constexpr uint64_t kEvalSeed = rl::kEvaluateSeed;  // every config is evaluated 
 struct Opts {
   std::vector<std::string> configs;
   std::string env, out;  // env: --env, else the configs' own (they must agree)
-  bool train_steps_given = false;
   int64_t seeds = 5, train_episodes = 300, eval_episodes = 1000, jobs = 2, bootstrap = 10000;
   int64_t train_steps = 0, shift_window = 20;
   std::vector<std::string> sets;  // KEY=VALUE
@@ -52,8 +51,6 @@ std::vector<std::string> validate(Opts& o) {
   if (o.seeds <= 0) throw io::UsageError("--seeds must be > 0, got " + std::to_string(o.seeds));
   if (o.train_episodes <= 0)
     throw io::UsageError("--train-episodes must be > 0, got " + std::to_string(o.train_episodes));
-  if (o.train_steps_given && o.train_steps <= 0)
-    throw io::UsageError("--train-steps must be > 0, got " + std::to_string(o.train_steps));
   if (o.shift_window < 1)
     throw io::UsageError("--shift-window must be >= 1, got " + std::to_string(o.shift_window));
   if (o.eval_episodes <= 1)
@@ -134,7 +131,8 @@ Command add_compare(CLI::App& app) {
       "final model (latest.pt).");
 
   auto run = [o, steps]() -> int {
-    o->train_steps_given = steps->count() > 0;
+    if (steps->count() > 0 && o->train_steps <= 0)  // 0 is the default's "no step budget", never a budget
+      throw io::UsageError("--train-steps must be > 0, got " + std::to_string(o->train_steps));
     auto labels = validate(*o);  // first: it settles o->env
     const CompareSettings s{o->env,       std::move(labels), o->seeds,      o->train_episodes, o->eval_episodes,
                             o->bootstrap, kEvalSeed,      o->train_steps, o->shift_window};

@@ -20,13 +20,13 @@ mkdir -p build-fuzz
 flags=(-std=c++17 -O1 -g -DNDEBUG -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -I.
   -I/usr/include/eigen3)
 envs=(envs/env.cpp envs/cartpole.cpp envs/acrobot.cpp envs/mountain_car.cpp envs/registry.cpp envs/vector_env.cpp)
-io=(src/io/config.cpp src/io/suggest.cpp src/io/files.cpp "${envs[@]}")
+io=(src/io/config.cpp src/io/suggest.cpp src/io/files.cpp src/io/toml_text.cpp src/io/printable.cpp "${envs[@]}")
 declare -A sources=(
   [config]="tests/fuzz/fuzz_config.cpp ${io[*]}"
   [checkpoint]="tests/fuzz/fuzz_checkpoint.cpp ${io[*]}"
   [regimes]="tests/fuzz/fuzz_regimes.cpp ${envs[*]}"
   [rewards]="tests/fuzz/fuzz_rewards.cpp tools/stats_output.cpp src/stats/stats.cpp ${io[*]} -lfmt"
-  [act_line]="tests/fuzz/fuzz_act_line.cpp src/deploy/act_input.cpp -lfmt"
+  [act_line]="tests/fuzz/fuzz_act_line.cpp src/deploy/act_input.cpp src/io/printable.cpp -lfmt"
   [rollout_input]="tests/fuzz/fuzz_rollout_input.cpp tools/rollout_input.cpp ${io[*]} -lfmt"
   [export]="tests/fuzz/fuzz_export.cpp src/deploy/export_check.cpp src/io/files.cpp -Wl,--start-group build/libexac_deploy.a build/libexac_core.a
     build/libexac_models.a build/libexac_io.a build/libexac_envs.a build/libexac_stats.a -Wl,--end-group -ltomlplusplus

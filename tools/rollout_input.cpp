@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "src/io/config.hpp"
+#include "src/io/printable.hpp"
 
 namespace exac::tools {
 
@@ -32,11 +33,8 @@ std::vector<int> parse_action_list(const std::string& text, int num_actions, con
     const std::string& item = items[k];
     const bool digit = item.size() == 1 && item[0] >= '0' && item[0] < '0' + num_actions;
     if (!digit) {
-      // Printable bytes only: the message is one line of text whatever the input.
-      std::string shown;
-      for (char c : item.substr(0, 40)) shown += (c >= 0x20 && c < 0x7f) ? c : '?';
       throw io::UsageError(fmt::format("--actions: action {} is '{}', expected an integer in [0, {}]{}", k + 1,
-                                       shown, num_actions - 1, origin));
+                                       io::printable(item), num_actions - 1, origin));
     }
     actions.push_back(item[0] - '0');
   }
@@ -58,9 +56,8 @@ std::vector<double> parse_initial_state(const std::string& text, const std::vect
     errno = 0;
     state[k] = std::strtod(items[k].c_str(), &end);
     if (*end != '\0' || !std::isfinite(state[k])) {
-      std::string shown;
-      for (char c : items[k].substr(0, 40)) shown += (c >= 0x20 && c < 0x7f) ? c : '?';
-      throw io::UsageError(fmt::format("--init: value {} is '{}', expected a finite number", k + 1, shown));
+      throw io::UsageError(
+          fmt::format("--init: value {} is '{}', expected a finite number", k + 1, io::printable(items[k])));
     }
   }
   return state;

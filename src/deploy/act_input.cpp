@@ -6,25 +6,14 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "src/io/printable.hpp"
+
 namespace exac::deploy {
 
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t\r");
   if (b == std::string::npos) return "";
   return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
-}
-
-std::string printable(const std::string& text, size_t max_chars) {
-  std::string out;
-  for (size_t i = 0; i < text.size() && out.size() < max_chars; ++i) {
-    const auto c = static_cast<unsigned char>(text[i]);
-    if (c < 0x20 || c >= 0x7F)
-      out += fmt::format("\\x{:02X}", c);
-    else
-      out += static_cast<char>(c);
-  }
-  if (out.size() >= max_chars) out += "...";
-  return out;
 }
 
 bool parse_observation(const std::string& line, int64_t size, std::vector<float>& out, std::string& error) {
@@ -62,7 +51,7 @@ bool parse_observation(const std::string& line, int64_t size, std::vector<float>
       char* end = nullptr;
       const double v = std::strtod(token.c_str(), &end);
       if (end == token.c_str() || *end != '\0') {
-        error = "'" + printable(token) + "' is not a number";
+        error = "'" + io::printable(token) + "' is not a number";
         return false;
       }
       values.push_back(v);

@@ -10,10 +10,6 @@ namespace exac::deploy {
 // The line without leading and trailing blanks (spaces, tabs, CR).
 std::string trim(const std::string& s);
 
-// `text` with control and non-ASCII bytes as \xNN, cut to about max_chars:
-// safe for a terminal and for JSON, whatever bytes a user sent.
-std::string printable(const std::string& text, size_t max_chars = 40);
-
 // One observation of `size` finite numbers, comma/blank separated or a JSON
 // array, into `out`; false with a one-line reason in `error` otherwise. An
 // empty line is not an observation (act treats it as an episode boundary).

@@ -13,7 +13,6 @@
 #include "src/io/config.hpp"
 #include "src/io/figures.hpp"
 #include "src/io/files.hpp"
-#include "src/rl/checkpoint.hpp"
 #include "src/version.hpp"
 
 namespace exac::explain {
@@ -101,8 +100,6 @@ ExplainResult explain(const std::string& checkpoint, const ExplainOptions& o,
   const auto start = std::chrono::steady_clock::now();
   validate(o);
   check_out_dir(o.out);
-  // A checkpoint that does not load fails here, before any stage line.
-  (void)rl::load_checkpoint(checkpoint);
   // Everything is written into a staging folder beside --out, which then
   // replaces --out whole: an earlier report never keeps stale files. It is
   // made before any work, so that an --out that cannot be written is named
@@ -126,13 +123,20 @@ namespace {
 ExplainResult explain_into(const std::string& checkpoint, const ExplainOptions& o, const std::string& stage,
                            const std::string& target, std::chrono::steady_clock::time_point start,
                            const std::function<void(const std::string&)>& progress) {
-  progress(fmt::format("recording {} greedy episodes of {} (seeds {}-{}) with saliency", o.record.episodes,
-                       checkpoint, o.record.seed, o.record.seed + o.record.episodes - 1));
+  RecordOptions ro = o.record;
+  // The first stage line waits for the first played step, so that a
+  // checkpoint that does not load fails with its one error line alone.
+  ro.progress = [&, announced = false](const std::string& what, int64_t done, int64_t total, double work) mutable {
+    if (!announced)
+      progress(fmt::format("recording {} greedy episodes of {} (seeds {}-{}) with saliency", o.record.episodes,
+                           checkpoint, o.record.seed, o.record.seed + o.record.episodes - 1));
+    announced = true;
+    if (o.record.progress) o.record.progress(what, done, total, work);
+  };
   // The t-SNE of the states needs only the played steps: it runs beside the
   // saliency and the checks, which need the model (docs/gru_kernels.md,
   // "exac explain's time").
   std::future<Tsne> tsne_job;
-  RecordOptions ro = o.record;
   ro.played = [&](const Recording& played) {
     if (played.steps < std::max<int64_t>(10, o.clusters)) return;  // refused below
     progress(fmt::format("t-SNE of {} states ({}), beside the saliency", played.steps, tsne_name(o, played.steps)));

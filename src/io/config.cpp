@@ -12,7 +12,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <algorithm>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <variant>
@@ -364,12 +363,8 @@ std::string get_field(const Config& config, const std::string& key) {
 
 Config load_config_file(const std::string& path, Config base) {
   std::string text;
-  {
-    std::ifstream probe(path, std::ios::binary);
-    if (!probe) throw UsageError("cannot read config file '" + path + "'");
-  }
   try {
-    text = read_file(path);
+    text = read_file(path);  // names the path and why: missing, a directory, a device
   } catch (const std::runtime_error& e) {
     throw UsageError(std::string("config file: ") + e.what());
   }

@@ -76,20 +76,20 @@ std::string read_file(const std::string& path) {
                              (fs::is_character_file(st) ? "a character device"
                               : fs::is_block_file(st)   ? "a block device"
                               : fs::is_socket(st)       ? "a socket"
-                                                        : "not a file") +
+                                                        : "another kind of file") +
                              ")");
-  if (fs::is_regular_file(st) && fs::file_size(path, ec) > kMaxReadBytes)
-    throw std::runtime_error("cannot read '" + path + "': larger than " + std::to_string(kMaxReadBytes >> 30) +
-                             " GiB, more than any file exac writes");
+  const auto too_large = [&path] {
+    return std::runtime_error("cannot read '" + path + "': larger than " + std::to_string(kMaxReadBytes >> 30) +
+                              " GiB, more than any file exac writes");
+  };
+  if (fs::is_regular_file(st) && fs::file_size(path, ec) > kMaxReadBytes) throw too_large();  // before reading it
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read '" + path + "': " + std::strerror(errno));
   std::string data;
   char chunk[1 << 16];
   while (in.read(chunk, sizeof(chunk)) || in.gcount() > 0) {
     data.append(chunk, static_cast<size_t>(in.gcount()));
-    if (data.size() > kMaxReadBytes)
-      throw std::runtime_error("cannot read '" + path + "': larger than " + std::to_string(kMaxReadBytes >> 30) +
-                               " GiB, more than any file exac writes");
+    if (data.size() > kMaxReadBytes) throw too_large();  // a pipe
   }
   if (in.bad()) throw std::runtime_error("cannot read '" + path + "'");
   return data;

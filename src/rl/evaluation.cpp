@@ -57,27 +57,33 @@ envs::EnvSettings evaluation_env(const envs::EnvSettings& own, const EvaluationR
 std::function<void(const StepView&)> progress_observer(const EvaluationRequest& request) {
   if (!request.progress) return {};
   // Per chunk (chunks may be played on several threads, one observer call
-  // at a time): its finished episodes, its rows and the steps it has played.
-  // A running episode counts steps / max_episode_steps of an episode done:
-  // an upper bound on its length, so the estimate errs on the slow side.
+  // at a time) the steps it has played and what it last added to the
+  // totals: each call changes the totals by its own chunk's delta instead of
+  // summing over every chunk so far (10 M episodes are 39 k chunks). A
+  // running episode counts steps / max_episode_steps of an episode done (an
+  // upper bound on its length, so the estimate errs on the slow side); work
+  // is counted in steps, integers, so that the deltas add up exactly.
   struct Chunk {
-    int64_t finished = 0, rows = 0, steps = 0;
+    int64_t steps = 0, finished = 0, work = 0;
   };
-  auto chunks = std::make_shared<std::map<int64_t, Chunk>>();
-  return [&request, chunks](const StepView& v) {
-    Chunk& c = (*chunks)[v.first_episode];
-    c.finished = std::count(v.done.begin(), v.done.end(), uint8_t{1});
-    c.rows = static_cast<int64_t>(v.done.size());
+  struct Tally {
+    std::map<int64_t, Chunk> chunks;  // by first episode
+    int64_t finished = 0, work = 0;
+  };
+  auto tally = std::make_shared<Tally>();
+  return [&request, tally](const StepView& v) {
+    Chunk& c = tally->chunks[v.first_episode];
     ++c.steps;
-    const double limit = static_cast<double>(std::max<int64_t>(1, v.max_episode_steps));
-    int64_t finished = 0;
-    double work = 0.0;
-    for (const auto& [first, k] : *chunks) {
-      finished += k.finished;
-      work += static_cast<double>(k.finished) +
-              static_cast<double>(k.rows - k.finished) * std::min(1.0, static_cast<double>(k.steps) / limit);
-    }
-    request.progress(finished, request.episodes, work / static_cast<double>(request.episodes));
+    const int64_t limit = std::max<int64_t>(1, v.max_episode_steps);
+    const auto finished = static_cast<int64_t>(std::count(v.done.begin(), v.done.end(), uint8_t{1}));
+    const int64_t running = static_cast<int64_t>(v.done.size()) - finished;
+    const int64_t work = finished * limit + running * std::min(limit, c.steps);
+    tally->finished += finished - c.finished;
+    tally->work += work - c.work;
+    c.finished = finished;
+    c.work = work;
+    request.progress(tally->finished, request.episodes,
+                     static_cast<double>(tally->work) / static_cast<double>(limit * request.episodes));
   };
 }
 
