@@ -43,9 +43,11 @@ struct TsneOptions {
   double perplexity = 30.0;
   int iterations = 1000;
   std::string method = "auto";  // exact | barnes_hut | auto (exact up to exact_max points)
-  // Exact t-SNE costs O(n^2) per iteration: at 1500 points it took 8.6 s of
-  // an explain run against Barnes-Hut's 4.1 s, at 500 both about 3.5 s
-  // (exac explain --episodes 1..3 of the shipped model4, 2 cores).
+  // Exact t-SNE costs O(n^2) per iteration. Whole explain runs of the shipped
+  // model4, medians of 3 alternating rounds (tools/bench_tsne_method.sh,
+  // 2026-12-17 08:47, 2 cores): 1500 steps 11.14 s exact against 5.59 s
+  // Barnes-Hut, 1000 steps 5.88 against 4.15, 500 steps 4.08 against 3.32.
+  // Up to 500 steps exact keeps its exact gradients for under a second more.
   int exact_max = 500;
   double theta = 0.5;  // Barnes-Hut accuracy (0: exact forces)
   double early_exaggeration = 12.0;
