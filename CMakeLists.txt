@@ -24,13 +24,20 @@ add_library(exac::envs ALIAS exac_envs)
 target_include_directories(exac_envs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_envs PRIVATE exac_warnings)
 
-# models/: torch::nn modules.
-add_library(exac_models STATIC models/baseline.cpp models/recurrent.cpp models/attention_train.cpp
-                               models/onednn_gru.cpp models/packed_gru.cpp models/packed_gru_avx512.cpp
-                               models/packed_gru_avx2.cpp models/packed_gru_sse2.cpp models/factory.cpp)
+# models/model_spec.cpp: the typed model description, no LibTorch (the config reads it too).
+add_library(exac_model_spec STATIC models/model_spec.cpp)
+target_include_directories(exac_model_spec PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exac_model_spec PRIVATE exac_warnings)
+
+# models/: the reference torch::nn modules; models/executors/: their fast executors.
+add_library(exac_models STATIC models/baseline.cpp models/baseline_script.cpp models/recurrent.cpp
+  models/recurrent_script.cpp models/factory.cpp
+  models/executors/fused_model.cpp models/executors/head_inference.cpp models/executors/head_training.cpp
+  models/executors/kernels.cpp models/executors/fused_gru.cpp models/executors/packed_gru.cpp
+  models/executors/packed_gru_avx512.cpp models/executors/packed_gru_avx2.cpp models/executors/packed_gru_sse2.cpp)
 add_library(exac::models ALIAS exac_models)
 target_include_directories(exac_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} PRIVATE Eigen3::Eigen exac_warnings)
+target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} exac_model_spec PRIVATE Eigen3::Eigen fmt::fmt exac_warnings)
 # The fused kernels' Eigen code for this machine's vector width, and only
 # here: GCC 12.2 vectorising exac's other code for AVX2/AVX-512 dropped a
 # double -> float rounding (envs/acrobot.cpp's reset), and Eigen objects
@@ -41,18 +48,18 @@ if(EXAC_NATIVE_FLAGS)
   target_compile_definitions(exac_models PRIVATE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MALLOC_ALREADY_ALIGNED=1
                                                  EXAC_NATIVE_KERNELS=1)
 endif()
-# The inference GRU's kernels (models/packed_gru_kernels.hpp), once per
-# instruction set, chosen at run time (models/packed_gru.cpp) in native and
+# The inference GRU's kernels (models/executors/packed_gru_kernels.hpp), once per
+# instruction set, chosen at run time (models/executors/packed_gru.cpp) in native and
 # portable builds alike; each file's flags come after the target's
 # (-march=native, -ffp-contract=off), so they win. They multiply and add in
 # one rounding where the instruction set can: fused multiply-adds made the
 # B = 16 encoder 21% faster on AVX-512 (docs/gru_kernels.md, "The inference GRU").
-set_source_files_properties(models/packed_gru_avx512.cpp PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(models/executors/packed_gru_avx512.cpp PROPERTIES COMPILE_OPTIONS
   "-mavx512f;-mavx2;-mfma;-ffp-contract=fast")
-set_source_files_properties(models/packed_gru_avx2.cpp PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(models/executors/packed_gru_avx2.cpp PROPERTIES COMPILE_OPTIONS
   "-mno-avx512f;-mavx2;-mfma;-ffp-contract=fast")
-set_source_files_properties(models/packed_gru_sse2.cpp PROPERTIES COMPILE_OPTIONS "-mno-avx;-mno-fma")
-# oneDNN's fused GRU (models/onednn_gru.cpp, docs/gru_kernels.md): the default
+set_source_files_properties(models/executors/packed_gru_sse2.cpp PROPERTIES COMPILE_OPTIONS "-mno-avx;-mno-fma")
+# oneDNN's fused GRU (models/executors/fused_gru.cpp, docs/gru_kernels.md): the default
 # GRU backend where libdnnl-dev is installed, LibTorch's GRU otherwise.
 if(EXAC_HAVE_ONEDNN)
   target_link_libraries(exac_models PRIVATE DNNL::dnnl)
@@ -61,14 +68,14 @@ endif()
 
 # src/io config and files: no LibTorch (toml++ stays private here, so that its
 # macros do not reach the targets that share exac_core's precompiled header).
-add_library(exac_io STATIC src/io/config.cpp src/io/files.cpp src/io/figures.cpp src/io/figure_scripts.cpp
-  src/io/csv.cpp src/io/suggest.cpp src/io/toml_text.cpp src/io/printable.cpp)
+add_library(exac_io STATIC src/io/config.cpp src/io/config_checks.cpp src/io/files.cpp src/io/figures.cpp src/io/figure_scripts.cpp
+  src/io/csv.cpp src/io/suggest.cpp src/io/toml_text.cpp src/io/printable.cpp src/io/table.cpp)
 add_library(exac::io ALIAS exac_io)
 if(EXAC_HAVE_ONEDNN)
   target_compile_definitions(exac_io PRIVATE EXAC_HAVE_ONEDNN=1)  # model.gru_backend's default
 endif()
 target_include_directories(exac_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(exac_io PUBLIC exac::envs PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt
+target_link_libraries(exac_io PUBLIC exac::envs exac_model_spec PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt
   exac_warnings)
 
 # src/stats: descriptive statistics and tests (Boost.Math), no LibTorch.
@@ -78,10 +85,12 @@ target_include_directories(exac_stats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_stats PUBLIC Boost::headers PRIVATE exac_warnings)
 
 # src/explain analyses: PCA, t-SNE, k-means (Eigen), no LibTorch.
-add_library(exac_analysis STATIC src/explain/analysis.cpp src/explain/tsne.cpp src/explain/probes.cpp)
+add_library(exac_analysis STATIC src/explain/analysis.cpp src/explain/tsne.cpp src/explain/tsne_affinities.cpp
+  src/explain/probes.cpp)
 # t-SNE's repulsion sums have clones for AVX-512 and AVX2 (src/explain/tsne.cpp): none may fuse a
 # multiply and an add, so that every processor gets the same embedding.
-set_source_files_properties(src/explain/tsne.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(src/explain/tsne.cpp src/explain/tsne_affinities.cpp PROPERTIES COMPILE_OPTIONS
+  -ffp-contract=off)
 add_library(exac::analysis ALIAS exac_analysis)
 target_include_directories(exac_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_analysis PUBLIC Eigen3::Eigen exac::envs PRIVATE Threads::Threads exac_warnings)
@@ -119,7 +128,7 @@ target_link_libraries(exac_explain PUBLIC exac::core exac::analysis PRIVATE exac
 # tools/: the exac program (no LibTorch headers: it compiles fast).
 add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
   tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/rollout_input.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp
-  tools/cmd_compare.cpp tools/compare_jobs.cpp tools/compare_report.cpp tools/stats_output.cpp tools/cmd_deploy.cpp tools/cmd_explain.cpp)
+  tools/cmd_compare.cpp tools/compare_jobs.cpp tools/compare_report.cpp tools/compare_outputs.cpp tools/stats_output.cpp tools/cmd_deploy.cpp tools/cmd_explain.cpp)
 target_link_libraries(exac PRIVATE exac::deploy exac::explain exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
 
 if(EXAC_BUILD_TESTS)

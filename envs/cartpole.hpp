@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "envs/env.hpp"
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 
 namespace exac::envs {
 

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 
 namespace exac::envs {
 

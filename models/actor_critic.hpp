@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "models/model_spec.hpp"
+
 namespace exac::models {
 
 // Attention weights of one head (actor or critic).
@@ -32,28 +34,6 @@ struct PolicyValue {
   torch::Tensor value;   // [B]
 };
 
-// How a recurrent model's GRU is computed; the parameters are the same either
-// way. kReference: LibTorch's GRU, the paper's equations, what every fast
-// path is tested against. kFused: exac's own kernels (models/onednn_gru.hpp,
-// docs/gru_kernels.md). Config and checkpoint names: reference, fused (their
-// former names torch and onednn are read as these, in src/io/config.cpp).
-enum class GruBackend { kReference, kFused };
-const char* gru_backend_name(GruBackend backend);   // "reference" | "fused"
-GruBackend parse_gru_backend(const std::string& name);  // std::invalid_argument for another name
-
-struct ModelSpec {
-  std::string kind = "baseline";  // baseline | model1 | model2 | model3 | model4
-  int64_t observation_size = 4;
-  int64_t num_actions = 2;
-  int64_t hidden = 64;
-  int64_t layers = 2;  // baseline: hidden layers per MLP
-  std::string activation = "tanh";
-  int64_t window = 8;       // recurrent models: observations per window
-  double dropout = 0.0;     // on the attention context
-  std::string mode = "bi";  // model4: bi | uni | dual (dual: both paths averaged, an ablation)
-  GruBackend gru_backend = GruBackend::kReference;  // recurrent models
-};
-
 class ActorCriticImpl : public torch::nn::Module {
  public:
   // window: [B, T, F] normalised observations, oldest first, newest at T-1;
@@ -64,9 +44,10 @@ class ActorCriticImpl : public torch::nn::Module {
   virtual int64_t window_length() const { return 1; }
 
   // Paths that dynamic mode switching chooses between (empty: none).
-  virtual std::vector<std::string> switchable_modes() const { return {}; }
-  virtual std::string mode() const { return ""; }
-  virtual void set_mode(const std::string& mode);  // throws std::invalid_argument
+  virtual std::vector<PathMode> switchable_modes() const { return {}; }
+  // The path(s) that forward() runs (kNone: a model without paths).
+  virtual PathMode mode() const { return PathMode::kNone; }
+  virtual void set_mode(PathMode mode);  // throws std::invalid_argument for a mode the model lacks
   // The generator that dropout draws from (never the global one).
   virtual void set_generator(const at::Generator& /*generator*/) {}
 
@@ -83,14 +64,20 @@ class ActorCriticImpl : public torch::nn::Module {
     auto out = forward(window, mask);
     return {out.logits, out.value};
   }
+  // The model's TorchScript source, kept beside its reference code
+  // (models/*_script.cpp) for src/deploy's export: a method
+  //   policy(self, x: Tensor, mask: Tensor) -> Tuple[logits, value, temporal, feature]
+  // over normalised float windows (attention: empty tensors where the model
+  // has none), in `mode`, reading the parameters script_uses() keeps as
+  // attributes named as named_parameters() with '.' replaced by '_'.
+  virtual std::string script_source(PathMode mode) const = 0;
+  virtual bool script_uses(const std::string& /*parameter*/, PathMode /*mode*/) const { return true; }
   // Forward through the named path whatever the current mode is.
   virtual PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
-                                    const std::string& mode);
+                                    PathMode mode);
 };
 
-// Throws std::invalid_argument for an unknown kind (listing the known ones).
 std::shared_ptr<ActorCriticImpl> make_model(const ModelSpec& spec);
-std::vector<std::string> model_kinds();
 // A new model of the same spec and mode with the same parameters and buffers.
 std::shared_ptr<ActorCriticImpl> copy_model(ActorCriticImpl& model);
 

@@ -14,7 +14,7 @@ namespace {
 // gain sqrt(2) in hidden layers, `out_gain` on the output layer.
 torch::nn::Sequential mlp(const ModelSpec& s, int64_t out, double out_gain) {
   torch::nn::Sequential seq;
-  int64_t in = s.observation_size * (s.kind == "framestack" ? s.window : 1);
+  int64_t in = s.observation_size * (s.kind == ModelKind::kFramestack ? s.window : 1);
   const double hidden_gain = std::sqrt(2.0);
   auto linear = [](int64_t a, int64_t b, double gain) {
     torch::nn::Linear l(a, b);
@@ -50,7 +50,7 @@ PolicyOutput BaselineImpl::forward(const torch::Tensor& window, const torch::Ten
   TORCH_CHECK(mask.dim() == 2 && mask.size(0) == window.size(0) && mask.size(1) == window.size(1),
               "expected mask [B, T], got ", mask.sizes());
   torch::Tensor obs;
-  if (spec_.kind == "framestack") {
+  if (spec_.kind == ModelKind::kFramestack) {
     TORCH_CHECK(window.size(1) == spec_.window, "expected a window of ", spec_.window, " steps, got ",
                 window.size(1));
     obs = (window * mask.unsqueeze(2)).reshape({window.size(0), window.size(1) * window.size(2)});  // [B, T*F]

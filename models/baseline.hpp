@@ -14,7 +14,8 @@ class BaselineImpl : public ActorCriticImpl {
   explicit BaselineImpl(const ModelSpec& spec);
   PolicyOutput forward(const torch::Tensor& window, const torch::Tensor& mask) override;
   const ModelSpec& spec() const override { return spec_; }
-  int64_t window_length() const override { return spec_.kind == "framestack" ? spec_.window : 1; }
+  std::string script_source(PathMode mode) const override;  // models/baseline_script.cpp
+  int64_t window_length() const override { return spec_.kind == ModelKind::kFramestack ? spec_.window : 1; }
 
  private:
   ModelSpec spec_;

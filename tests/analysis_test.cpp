@@ -4,7 +4,7 @@
 #include <cmath>
 #include <set>
 
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 #include "src/explain/analysis.hpp"
 
 namespace exac::explain {
@@ -12,7 +12,7 @@ namespace {
 
 // n points per blob around k well-separated centres in d dimensions; labels out.
 Matrix blobs(int k, int n, int d, double spread, uint64_t seed, std::vector<int>* labels = nullptr) {
-  envs::Rng rng(seed);
+  Rng rng(seed);
   Matrix x(k * n, d);
   for (int c = 0; c < k; ++c)
     for (int i = 0; i < n; ++i) {
@@ -187,7 +187,7 @@ struct Synthetic {
   std::vector<int64_t> episode;
 };
 Synthetic synthetic() {
-  envs::Rng rng(7);
+  Rng rng(7);
   const int episodes = 10, steps = 80, units = 16;
   Synthetic s{Matrix(episodes * steps, units), Matrix(episodes * steps, units), Matrix(episodes * steps, 1), {}};
   for (int e = 0; e < episodes; ++e) {

@@ -201,7 +201,7 @@ import json; a=json.load(open('old_ck.json')); b=json.load(open('$SRC/tests/fixt
 assert a['rewards']==b['rewards'] and a['env']==b['env'], (a['rewards'], b['rewards'])"
 expect_error 2 "needs --model FILE" -- "$EXAC" act
 expect_error 2 "excludes" -- "$EXAC" act --model run1.ts.pt --checkpoint run1/latest.pt
-expect_error 2 "has no mode 'tri'" -- "$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --mode tri
+expect_error 2 "--mode must be bi, uni or dual for model4, got 'tri'" -- "$EXAC" act --checkpoint "$SRC/weights/model4-challenging.pt" --mode tri
 expect_error 2 "EXAC_GRU_BACKEND must be fused or reference (or their former names onednn and torch), got 'fast'" -- env EXAC_GRU_BACKEND=fast "$EXAC" envs
 expect_error 2 "model.gru_backend must be fused or reference" -- "$EXAC" train --out gb --model.kind model1 --model.gru_backend cudnn
 expect_error 1 "not a valid TorchScript export" -- "$EXAC" evaluate --model "$CFG"

@@ -37,17 +37,17 @@ struct Built {
 Built build(const Case& c) {
   torch::manual_seed(3);
   models::ModelSpec spec;
-  spec.kind = c.kind;
+  spec.kind = models::parse_model_kind(c.kind);
   spec.hidden = 16;
   spec.window = 5;
   spec.dropout = 0.1;  // must be off in the export
   Built b;
   b.model = models::make_model(spec);
-  if (!c.mode.empty()) b.model->set_mode(c.mode);
+  if (!c.mode.empty()) b.model->set_mode(models::parse_path_mode(c.mode));
   b.model->eval();
   b.env = envs::resolve_env("ChallengingCartPole-v1", {});
   b.normalizer.set_statistics({0.1, -0.2, 0.01, 0.3}, {0.5, 2.0, 0.01, 4.0}, 100.0);
-  torch::jit::Module m = deploy::build_module(*b.model, c.normalize ? &b.normalizer : nullptr, b.env, "");
+  torch::jit::Module m = deploy::build_module(*b.model, c.normalize ? &b.normalizer : nullptr, b.env, b.model->mode());
   std::stringstream bytes;
   m.save(bytes);
   b.module = torch::jit::load(bytes);
@@ -139,7 +139,7 @@ TEST_P(EveryExport, CarriesItsMetadataAndWritesFixtures) {
   b.module.save(path);
   const deploy::LoadedExport e = deploy::load_export(path);
   EXPECT_EQ(e.model_kind, c.kind);
-  EXPECT_EQ(e.mode, b.model->mode());
+  EXPECT_EQ(e.mode, models::path_mode_name(b.model->mode()));
   EXPECT_EQ(e.window_length, b.model->window_length());
   EXPECT_EQ(e.observation_size, 4);
   EXPECT_EQ(e.num_actions, 2);
@@ -158,7 +158,7 @@ TEST_P(EveryExport, CarriesItsMetadataAndWritesFixtures) {
   torch::NoGradGuard no_grad;
   const auto native = b.model->forward(normalized(b, c, raw), mask);
   nlohmann::json j = {{"kind", c.kind},
-                      {"mode", b.model->mode()},
+                      {"mode", models::path_mode_name(b.model->mode())},
                       {"window_shape", raw.sizes().vec()},
                       {"window", flat(raw)},
                       {"mask", flat(mask)},
@@ -192,12 +192,13 @@ INSTANTIATE_TEST_SUITE_P(Models, EveryExport, ::testing::ValuesIn(cases()),
 
 TEST(Export, OneModeOfModel4CarriesOnlyThatPath) {
   Built b = build({"model4", "bi", false});
-  torch::jit::Module uni = deploy::build_module(*b.model, nullptr, b.env, "uni");
+  torch::jit::Module uni = deploy::build_module(*b.model, nullptr, b.env, models::PathMode::kUni);
   for (const auto& p : uni.named_parameters()) EXPECT_EQ(p.name.rfind("bi_", 0), std::string::npos) << p.name;
   EXPECT_EQ(uni.attr("mode").toStringRef(), "uni");
-  EXPECT_THROW(deploy::build_module(*b.model, nullptr, b.env, "sideways"), std::invalid_argument);
+  EXPECT_THROW(deploy::resolve_mode(*b.model, "sideways"), std::invalid_argument);
+  EXPECT_EQ(deploy::resolve_mode(*b.model, ""), models::PathMode::kBi);
   Built m1 = build({"model1", "", false});
-  EXPECT_THROW(deploy::build_module(*m1.model, nullptr, m1.env, "bi"), std::invalid_argument);
+  EXPECT_THROW(deploy::resolve_mode(*m1.model, "bi"), std::invalid_argument);
 }
 
 TEST(Export, FilesThatAreNotExportsGetOneClearError) {

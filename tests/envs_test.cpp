@@ -8,7 +8,7 @@
 
 #include "envs/cartpole.hpp"
 #include "envs/registry.hpp"
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 #include "envs/vector_env.hpp"
 
 namespace exac::envs {

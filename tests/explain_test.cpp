@@ -270,7 +270,7 @@ TEST(Recorder, StateColumnsAreTheEnvironmentsState) {
 
 models::ModelSpec mlp_spec(int64_t features) {
   models::ModelSpec spec;
-  spec.kind = "baseline";
+  spec.kind = models::ModelKind::kBaseline;
   spec.observation_size = features;
   spec.num_actions = 2;
   return spec;

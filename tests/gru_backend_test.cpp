@@ -9,8 +9,8 @@
 #include <map>
 
 #include "models/actor_critic.hpp"
-#include "models/onednn_gru.hpp"
-#include "models/packed_gru.hpp"
+#include "models/executors/fused_gru.hpp"
+#include "models/executors/packed_gru.hpp"
 #include "models/recurrent.hpp"
 #include "src/io/config.hpp"
 #include "src/rl/checkpoint.hpp"
@@ -128,10 +128,10 @@ TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
     for (const int64_t batch : {1, 16, 256}) {
       const std::string what = kind + " " + mode + " B" + std::to_string(batch);
       models::ModelSpec s;
-      s.kind = kind;
+      s.kind = models::parse_model_kind(kind);
       s.hidden = 16;
       s.window = 6;
-      s.mode = mode;
+      s.mode = models::parse_path_mode(mode);
       s.dropout = 0.1;
       torch::manual_seed(4);
       auto ref = models::make_model(s);
@@ -187,7 +187,7 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
            {"model1", "uni"}, {"model3", "bi"}, {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}}) {
     for (const int64_t batch : {1, 16, 64}) {
       models::ModelSpec s;
-      s.kind = kind;
+      s.kind = models::parse_model_kind(kind);
       s.hidden = 32;
       s.window = 8;
       s.dropout = 0.1;
@@ -206,8 +206,8 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
       const torch::Tensor mask = random_mask(batch, 8);
       const torch::Tensor w = torch::randn({batch, 8, 4}) * mask.unsqueeze(-1);
       c10::InferenceMode inference;
-      const auto a = ref->forward_mode(w, mask, mode);
-      const auto b = fused->forward_mode(w, mask, mode);
+      const auto a = ref->forward_mode(w, mask, models::parse_path_mode(mode));
+      const auto b = fused->forward_mode(w, mask, models::parse_path_mode(mode));
       const std::string what = kind + " " + mode + " B" + std::to_string(batch);
       EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << what;
       EXPECT_LT(relative_error(b.value, a.value), 1e-5) << what;
@@ -218,8 +218,8 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
       ASSERT_EQ(a.hidden.size(), b.hidden.size()) << what;
       for (const auto& [name, h] : a.hidden) EXPECT_LT(relative_error(b.hidden.at(name), h), 1e-5) << what << " " << name;
       // The logits alone (greedy evaluation skips the critic) are the logits, bit for bit, on either backend.
-      fused->set_mode(mode);
-      ref->set_mode(mode);
+      fused->set_mode(models::parse_path_mode(mode));
+      ref->set_mode(models::parse_path_mode(mode));
       EXPECT_TRUE(torch::equal(fused->forward_logits(w, mask), b.logits)) << what;
       EXPECT_TRUE(torch::equal(ref->forward_logits(w, mask), a.logits)) << what;
       // So are the logits and value alone (rollout collection skips the attention weights and hidden states).
@@ -233,7 +233,7 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
   }
 }
 
-// The inference kernel (models/packed_gru.hpp) for hidden sizes that are
+// The inference kernel (models/executors/packed_gru.hpp) for hidden sizes that are
 // not whole blocks of 16 units, every row tile (8, 4, 2, 1 rows) and input
 // sizes other than CartPole's, against LibTorch's GRU; and every row's bits
 // independent of the rows beside it and of the thread count.
@@ -335,7 +335,7 @@ TEST(GruBackends, GreedyEpisodesOnTwoThreadsAreTheEpisodesOnOne) {
   for (const auto backend : {models::GruBackend::kReference, models::GruBackend::kFused}) {
     if (backend == models::GruBackend::kFused && !models::onednn_available()) continue;
     models::ModelSpec s;
-    s.kind = "model4";
+    s.kind = models::ModelKind::kModel4;
     s.hidden = 16;
     s.gru_backend = backend;
     torch::manual_seed(7);
@@ -383,8 +383,8 @@ TEST(GruBackends, ACheckpointTrainedWithOneLoadsInTheOther) {
   const torch::Tensor w = torch::randn({8, c.model.window, 4}) * mask.unsqueeze(-1);
   torch::NoGradGuard no_grad;
   for (const std::string mode : {"bi", "uni"}) {
-    const auto a = ref.model->forward_mode(w, mask, mode);
-    const auto b = fused.model->forward_mode(w, mask, mode);
+    const auto a = ref.model->forward_mode(w, mask, models::parse_path_mode(mode));
+    const auto b = fused.model->forward_mode(w, mask, models::parse_path_mode(mode));
     EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << mode;
     EXPECT_LT(relative_error(b.value, a.value), 1e-5) << mode;
   }

@@ -133,7 +133,7 @@ TEST(EverySchedule, FiresOncePerPeriodAndSkipsWhatWasJumped) {
 // A baseline whose critic is the constant c: V(s) = c for every state.
 std::shared_ptr<models::ActorCriticImpl> constant_critic(float c) {
   models::ModelSpec spec;
-  spec.kind = "baseline";
+  spec.kind = models::ModelKind::kBaseline;
   spec.hidden = 8;
   auto model = models::make_model(spec);
   torch::NoGradGuard no_grad;
@@ -157,7 +157,7 @@ TEST(RolloutCollector, BootstrapsOnTruncationAndNeverOnTermination) {
   const envs::EnvSettings env = envs::resolve_env("CartPole-v1", {{"max_episode_steps", "30"}});
   RolloutCollector collector(env, /*num_envs=*/3, /*seed=*/11, /*window=*/1);
   collector.reset();
-  envs::Rng rng(5);
+  Rng rng(5);
   Rollout r;
   int episodes = 0;
   collector.collect(*model, torch::Device(torch::kCPU), 200, false, rng, r,
@@ -223,7 +223,7 @@ TEST(WorkerThreads, RethrowTheLowestFailingTaskAfterAllFinished) {
 TEST(Replicas, TwoSlicesGiveTheGradientOfTheWholeMinibatch) {
   torch::manual_seed(1);
   models::ModelSpec spec;
-  spec.kind = "model1";
+  spec.kind = models::ModelKind::kModel1;
   spec.hidden = 8;
   spec.window = 4;
   auto model = models::make_model(spec);

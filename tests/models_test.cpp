@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "models/actor_critic.hpp"
-#include "models/onednn_gru.hpp"
+#include "models/executors/fused_gru.hpp"
 #include "models/recurrent.hpp"
 #include "src/io/files.hpp"
 #include "src/rl/checkpoint.hpp"
@@ -62,11 +62,11 @@ std::shared_ptr<models::ActorCriticImpl> make(const Case& c, int64_t window = 6)
   torch::manual_seed(1);
   ModelSpec s;
   s.gru_backend = models::parse_gru_backend(c.backend);
-  s.kind = c.kind;
+  s.kind = models::parse_model_kind(c.kind);
   s.window = window;
   s.hidden = 16;
   auto m = models::make_model(s);
-  if (!c.mode.empty()) m->set_mode(c.mode);
+  if (!c.mode.empty()) m->set_mode(models::parse_path_mode(c.mode));
   m->eval();
   return m;
 }
@@ -159,14 +159,28 @@ TEST(Model4, SelectiveActivationRunsOnlyTheActivePath) {
   const auto w = torch::randn({2, 6, 4});
   const auto mask = torch::ones({2, 6});
   m->forward(w, mask);
-  EXPECT_EQ(m->path_encoder("bi").calls(), 1);
-  EXPECT_EQ(m->path_encoder("uni").calls(), 0);
-  m->set_mode("uni");
+  EXPECT_EQ(m->path_encoder(models::PathMode::kBi).calls(), 1);
+  EXPECT_EQ(m->path_encoder(models::PathMode::kUni).calls(), 0);
+  m->set_mode(models::PathMode::kUni);
   m->forward(w, mask);
-  EXPECT_EQ(m->path_encoder("bi").calls(), 1);
-  EXPECT_EQ(m->path_encoder("uni").calls(), 1);
-  EXPECT_THROW(m->set_mode("tri"), std::invalid_argument);
-  EXPECT_EQ(m->switchable_modes(), (std::vector<std::string>{"bi", "uni"}));
+  EXPECT_EQ(m->path_encoder(models::PathMode::kBi).calls(), 1);
+  EXPECT_EQ(m->path_encoder(models::PathMode::kUni).calls(), 1);
+  EXPECT_THROW(m->set_mode(models::PathMode::kNone), std::invalid_argument);
+  EXPECT_THROW(make({"model1", ""})->set_mode(models::PathMode::kBi), std::invalid_argument);
+  EXPECT_EQ(m->switchable_modes(), (std::vector<models::PathMode>{models::PathMode::kBi, models::PathMode::kUni}));
+}
+
+TEST(ModelSpec, NamesParseBackToTheirValues) {
+  for (const auto& name : models::model_kinds())
+    EXPECT_EQ(models::model_kind_name(models::parse_model_kind(name)), name);
+  for (const char* name : {"bi", "uni", "dual"})
+    EXPECT_EQ(models::path_mode_name(models::parse_path_mode(name)), std::string(name));
+  for (const char* name : {"fused", "reference"})
+    EXPECT_EQ(models::gru_backend_name(models::parse_gru_backend(name)), std::string(name));
+  EXPECT_THROW(models::parse_model_kind("cnn"), std::invalid_argument);
+  EXPECT_THROW(models::parse_path_mode("tri"), std::invalid_argument);
+  EXPECT_THROW(models::parse_path_mode(""), std::invalid_argument);
+  EXPECT_EQ(models::path_mode_name(models::PathMode::kNone), std::string());
 }
 
 TEST(ModeSwitcher, SwitchesAtFivePercentAndNotBelow) {
@@ -179,12 +193,13 @@ TEST(ModeSwitcher, SwitchesAtFivePercentAndNotBelow) {
   EXPECT_FALSE(rl::ModeSwitcher::should_switch(-200.0, -205.0, 0.05));  // worse: (1.05) * -200 = -210 would pass it
   for (double other : {104.9, 105.1}) {
     std::mutex mu;
-    std::vector<std::tuple<std::string, uint64_t, int64_t>> calls;
+    std::vector<std::tuple<models::PathMode, uint64_t, int64_t>> calls;
     const rl::ModeSwitcher sw(0.05, 5, 777);
-    const auto rec = sw.compare(40, "bi", "uni", [&](const std::string& mode, uint64_t seed, int64_t n) {
+    const auto rec = sw.compare(40, models::PathMode::kBi, models::PathMode::kUni,
+                                [&](models::PathMode mode, uint64_t seed, int64_t n) {
       std::lock_guard<std::mutex> lock(mu);
       calls.emplace_back(mode, seed, n);
-      return mode == "bi" ? 100.0 : other;
+      return mode == models::PathMode::kBi ? 100.0 : other;
     });
     EXPECT_EQ(rec.switched, other > 105.0);
     EXPECT_EQ(rec.current_mean, 100.0);
@@ -295,15 +310,15 @@ TEST(Model4, CheckpointKeepsTheMode) {
   rl::Trainer t(c);
   t.run();
   t.save_checkpoint(dir + "/ck.pt");
-  EXPECT_EQ(rl::load_checkpoint(dir + "/ck.pt").model->mode(), "bi");
+  EXPECT_EQ(rl::load_checkpoint(dir + "/ck.pt").model->mode(), models::PathMode::kBi);
   // The mode in the file wins over the config's initial mode.
   auto blob = io::decode_checkpoint(io::read_file(dir + "/ck.pt"), "ck");
   auto header = nlohmann::json::parse(blob.header);
   header["model"]["mode"] = "uni";
   blob.header = header.dump();
   io::write_file_atomic(dir + "/uni.pt", io::encode_checkpoint(blob));
-  EXPECT_EQ(rl::load_checkpoint(dir + "/uni.pt").model->mode(), "uni");
-  EXPECT_EQ(rl::Trainer::resume(dir + "/uni.pt")->progress().mode, "uni");
+  EXPECT_EQ(rl::load_checkpoint(dir + "/uni.pt").model->mode(), models::PathMode::kUni);
+  EXPECT_EQ(rl::Trainer::resume(dir + "/uni.pt")->progress().mode, models::PathMode::kUni);
 }
 
 TEST(Training, BfloatAutocastOnCpuRuns) {

@@ -189,7 +189,7 @@ TEST(Evaluation, ValueTracesPairEveryStepWithItsRewardAndChangeNoEpisode) {
   // chunks, played on two threads.
   torch::manual_seed(5);
   models::ModelSpec spec;
-  spec.kind = "model1";
+  spec.kind = models::ModelKind::kModel1;
   spec.hidden = 8;
   auto m = models::make_model(spec);
   const auto env = envs::resolve_env("CartPole-v1", {{"max_episode_steps", "10"}});
@@ -258,8 +258,7 @@ TEST(Models, BaselineForwardShapesAndUnknownKind) {
   EXPECT_EQ(out.logits.sizes(), (std::vector<int64_t>{5, 2}));
   EXPECT_EQ(out.value.sizes(), (std::vector<int64_t>{5}));
   EXPECT_THROW(m->forward(torch::randn({5, 4}), torch::ones({5, 1})), c10::Error);
-  spec.kind = "transformer";
-  EXPECT_THROW(models::make_model(spec), std::invalid_argument);
+  EXPECT_THROW(models::parse_model_kind("transformer"), std::invalid_argument);
 }
 
 }  // namespace

@@ -136,8 +136,8 @@ Command add_saliency(CLI::App& app) {
     }
     fmt::print("{} saliency of the {} ({} over {} steps of {} episodes):\n",
                o->method == "grad" ? "gradient" : "integrated-gradients",
-               o->target == "policy" ? "chosen action's log-probability" : "value", r.model_kind, r.steps,
-               o->record.episodes);
+               o->target == "policy" ? "chosen action's log-probability" : "value",
+               models::model_kind_name(r.model_kind), r.steps, o->record.episodes);
     for (size_t j = 0; j < imp.size(); ++j)
       fmt::print("  {:<24} {:6.1f}%  {}\n", r.variables[j], 100.0 * imp[j],
                  std::string(static_cast<size_t>(std::lround(40.0 * imp[j])), '#'));

@@ -43,18 +43,18 @@ Command add_stats(CLI::App& app) {
     }
     fmt::print("| statistic | A | B |\n| --- | --- | --- |\n");
     fmt::print("| episodes | {} | {} |\n", c.a.n, c.b.n);
-    fmt::print("| max reward | {} | {} |\n", cell(c.a.max), cell(c.b.max));
-    fmt::print("| mean reward | {} | {} |\n", cell(c.a.mean), cell(c.b.mean));
-    fmt::print("| std | {} | {} |\n", cell(c.a.std), cell(c.b.std));
-    fmt::print("| skewness | {} | {} |\n", cell(c.a.skewness), cell(c.b.skewness));
-    fmt::print("| kurtosis | {} | {} |\n", cell(c.a.kurtosis), cell(c.b.kurtosis));
+    fmt::print("| max reward | {} | {} |\n", num(c.a.max), num(c.b.max));
+    fmt::print("| mean reward | {} | {} |\n", num(c.a.mean), num(c.b.mean));
+    fmt::print("| std | {} | {} |\n", num(c.a.std), num(c.b.std));
+    fmt::print("| skewness | {} | {} |\n", num(c.a.skewness), num(c.b.skewness));
+    fmt::print("| kurtosis | {} | {} |\n", num(c.a.kurtosis), num(c.b.kurtosis));
     fmt::print("\n| comparison (A against B) | value |\n| --- | --- |\n");
-    fmt::print("| mean difference | {} |\n", cell(c.mean_difference));
-    fmt::print("| relative improvement (%) | {} |\n", cell(c.relative_improvement_pct));
-    fmt::print("| variance ratio | {} |\n", cell(c.variance_ratio));
-    fmt::print("| Welch's t | {} (p = {}) |\n", cell(c.welch_t.statistic), cell(c.welch_t.p_value));
-    fmt::print("| Mann-Whitney U | {} (p = {}) |\n", cell(c.mann_whitney.statistic),
-               cell(c.mann_whitney.p_value));
+    fmt::print("| mean difference | {} |\n", num(c.mean_difference));
+    fmt::print("| relative improvement (%) | {} |\n", num(c.relative_improvement_pct));
+    fmt::print("| variance ratio | {} |\n", num(c.variance_ratio));
+    fmt::print("| Welch's t | {} (p = {}) |\n", num(c.welch_t.statistic), num(c.welch_t.p_value));
+    fmt::print("| Mann-Whitney U | {} (p = {}) |\n", num(c.mann_whitney.statistic),
+               num(c.mann_whitney.p_value));
     return 0;
   };
   return {cmd, run};

@@ -41,7 +41,8 @@ class ProgressSink : public rl::TrainerSink {
   void on_switch(const rl::SwitchRecord& r) override {
     if (!r.switched) return;
     end_line();
-    fmt::print("mode switch at episode {}: {} -> {} ({:.1f} vs {:.1f})\n", r.episode, r.current, r.other,
+    fmt::print("mode switch at episode {}: {} -> {} ({:.1f} vs {:.1f})\n", r.episode,
+               models::path_mode_name(r.current), models::path_mode_name(r.other),
                r.other_mean, r.current_mean);
     std::fflush(stdout);
   }
@@ -179,7 +180,8 @@ int report_outcome(const rl::Trainer& trainer, rl::Trainer::Outcome outcome, con
              p.episodes, p.env_steps, p.wall_s, p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0);
   if (p.evals > 0) fmt::print("evaluation: best mean reward {:.1f}, last {:.1f}\n", p.best_eval, p.last_eval);
   if (p.comparisons > 0)
-    fmt::print("modes: {} comparisons, {} switches, now {}\n", p.comparisons, p.switches, p.mode);
+    fmt::print("modes: {} comparisons, {} switches, now {}\n", p.comparisons, p.switches,
+               models::path_mode_name(p.mode));
   fmt::print("checkpoint: {}\n", run_dir.path(io::run_files::kLatest));
   if (std::filesystem::exists(run_dir.path(io::run_files::kBest)))
     fmt::print("best:       {}\n", run_dir.path(io::run_files::kBest));

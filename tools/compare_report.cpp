@@ -6,10 +6,8 @@
 #include <cmath>
 #include <numeric>
 
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 #include "src/io/csv.hpp"
-#include "src/io/figure_scripts.hpp"
-#include "src/io/figures.hpp"
 #include "src/io/files.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/stats_output.hpp"
@@ -19,10 +17,6 @@ namespace exac::tools {
 namespace {
 
 using nlohmann::json;
-
-double mean_of(const std::vector<double>& x) {
-  return x.empty() ? NAN : std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
-}
 
 json config_json(const ConfigResults& d) {
   json per_seed = json::array();
@@ -36,7 +30,7 @@ json config_json(const ConfigResults& d) {
                           {"reward_after", sh.after},
                           {"episodes_to_recover", json_number(sh.recovery)}});
     per_seed.push_back({{"seed", k},
-                        {"mean", json_number(mean_of(d.rewards[k]))},
+                        {"mean", json_number(stats::mean(d.rewards[k]))},
                         {"rewards", d.rewards[k]},
                         {"training_time_s", d.train_time[k]},
                         {"env_steps", d.env_steps[k]},
@@ -47,7 +41,7 @@ json config_json(const ConfigResults& d) {
   }
   json summary = summary_json(stats::summarize(d.pooled));
   std::vector<double> seed_means;
-  for (const auto& r : d.rewards) seed_means.push_back(mean_of(r));
+  for (const auto& r : d.rewards) seed_means.push_back(stats::mean(r));
   if (seed_means.size() >= 3) {
     const auto ci = stats::t_mean_ci95(seed_means);
     summary["mean_of_seed_means_ci95"] = {json_number(ci.low), json_number(ci.high)};
@@ -55,11 +49,11 @@ json config_json(const ConfigResults& d) {
     summary["mean_of_seed_means_ci95"] = nullptr;
     summary["mean_of_seed_means_ci95_note"] = fmt::format("needs at least 3 seeds, got {}", seed_means.size());
   }
-  summary["env_steps"] = mean_of(d.env_steps);
-  summary["convergence_episode"] = mean_of(d.convergence);
-  summary["training_time_s"] = mean_of(d.train_time);
+  summary["env_steps"] = stats::mean(d.env_steps);
+  summary["convergence_episode"] = stats::mean(d.convergence);
+  summary["training_time_s"] = stats::mean(d.train_time);
   summary["switches_per_100_episodes"] =
-      d.switch_freq.empty() ? json(nullptr) : json_number(mean_of(d.switch_freq));
+      d.switch_freq.empty() ? json(nullptr) : json_number(stats::mean(d.switch_freq));
   summary["per_seed"] = per_seed;
   return summary;
 }
@@ -69,11 +63,8 @@ void config_rows(const CompareSettings& s, const json& configs, Table5& t) {
   t.csv = "metric";
   for (const auto& l : s.labels) t.csv += "," + l;
   t.csv += "\n";
-  t.md += "| metric";
-  for (const auto& l : s.labels) t.md += " | " + l;
-  t.md += " |\n| ---";
-  for (size_t k = 0; k < s.labels.size(); ++k) t.md += " | ---";
-  t.md += " |\n";
+  io::Table md{{"metric"}, {}};
+  md.header.insert(md.header.end(), s.labels.begin(), s.labels.end());
   const std::vector<std::pair<const char*, const char*>> rows = {
       {"max reward", "max"},
       {"mean reward", "mean"},
@@ -85,29 +76,28 @@ void config_rows(const CompareSettings& s, const json& configs, Table5& t) {
       {"training time (s, mean over seeds)", "training_time_s"},
       {"mode switches per 100 episodes", "switches_per_100_episodes"}};
   for (const auto& [name, key] : rows) {
-    t.md += std::string("| ") + name;
+    md.rows.push_back({name});
     t.csv += name;
     for (const auto& l : s.labels) {
       const auto& v = configs[l][key];
       const double x = v.is_null() ? NAN : v.get<double>();
-      t.md += " | " + cell(x);
+      md.rows.back().push_back(num(x));
       t.csv += "," + (std::isfinite(x) ? fmt::format("{}", x) : std::string());
     }
-    t.md += " |\n";
     t.csv += "\n";
   }
   // The mean over seeds of each seed's mean, with Student's t interval across seeds.
-  t.md += "| mean of seed means, 95% CI across seeds";
+  md.rows.push_back({"mean of seed means, 95% CI across seeds"});
   t.csv += "mean_of_seed_means_ci95_lo,";
   std::string hi = "mean_of_seed_means_ci95_hi,", note;
   for (size_t k = 0; k < s.labels.size(); ++k) {
     const auto& ci = configs[s.labels[k]]["mean_of_seed_means_ci95"];
     if (ci.is_null()) {
-      t.md += " | n/a";
+      md.rows.back().push_back("n/a");
       note = configs[s.labels[k]]["mean_of_seed_means_ci95_note"].get<std::string>();
     } else {
       const double lo = ci[0].is_null() ? NAN : ci[0].get<double>(), up = ci[1].is_null() ? NAN : ci[1].get<double>();
-      t.md += fmt::format(" | [{}, {}]", cell(lo), cell(up));
+      md.rows.back().push_back(fmt::format("[{}, {}]", num(lo), num(up)));
       t.csv += fmt::format("{}", lo);
       hi += fmt::format("{}", up);
     }
@@ -116,23 +106,26 @@ void config_rows(const CompareSettings& s, const json& configs, Table5& t) {
       hi += ",";
     }
   }
-  t.md += " |\n\n";
+  t.md += md.md() + "\n";
   t.csv += "\n" + hi + "\n";
-  if (!note.empty()) t.md += "The interval across seeds is n/a: it " + note + " (an interval of 1 or 2 seeds says nothing).\n\n";
+  if (!note.empty())
+    t.md +=
+        "The interval across seeds is n/a: it " + note + " (an interval of 1 or 2 seeds says nothing).\n\n";
 }
 
 // Per seed, every config: what pooled numbers hide.
 void seed_rows(const CompareSettings& s, const std::map<std::string, ConfigResults>& data, Table5& t) {
-  t.md += "## Per seed\n\n| config | seed | mean evaluation reward | min | training time (s) | env steps | "
-          "convergence episode |\n| --- | --- | --- | --- | --- | --- | --- |\n";
+  io::Table md{{"config", "seed", "mean evaluation reward", "min", "training time (s)", "env steps",
+                "convergence episode"},
+               {}};
   for (const auto& label : s.labels) {
     const auto& d = data.at(label);
     for (size_t k = 0; k < d.rewards.size(); ++k)
-      t.md += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", label, k, cell(mean_of(d.rewards[k])),
-                          cell(*std::min_element(d.rewards[k].begin(), d.rewards[k].end())),
-                          cell(d.train_time[k], 3), cell(d.env_steps[k], 8), cell(d.convergence[k], 6));
+      md.rows.push_back({label, std::to_string(k), num(stats::mean(d.rewards[k])),
+                         num(*std::min_element(d.rewards[k].begin(), d.rewards[k].end())), num(d.train_time[k], 3),
+                         num(d.env_steps[k], 8), num(d.convergence[k], 6)});
   }
-  t.md += "\n";
+  t.md += "## Per seed\n\n" + md.md() + "\n";
 }
 
 // Adaptation to regime shifts, when the runs had a schedule.
@@ -147,9 +140,9 @@ void shift_rows(const CompareSettings& s, const std::map<std::string, ConfigResu
       "## Regime shifts\n\nPer shift k (training episodes of regime k follow those of k - 1): the mean "
       "training reward of the last {0} episodes before it and of the first {0} after it, and the episodes "
       "of the new regime until the mean of the last {0} comes within 5% of the level before ({0} at the "
-      "earliest); means over seeds, with how many seeds recovered.\n\n| config | shift | reward before | "
-      "reward after | episodes to recover | seeds recovered |\n| --- | --- | --- | --- | --- | --- |\n",
+      "earliest); means over seeds, with how many seeds recovered.\n\n",
       w);
+  io::Table md{{"config", "shift", "reward before", "reward after", "episodes to recover", "seeds recovered"}, {}};
   for (const auto& label : s.labels) {
     const auto& d = data.at(label);
     for (int64_t k = 1; k <= regimes; ++k) {
@@ -164,16 +157,16 @@ void shift_rows(const CompareSettings& s, const std::map<std::string, ConfigResu
             if (std::isfinite(sh.recovery)) recovery.push_back(sh.recovery);
           }
       if (seeds == 0) continue;
-      t.md += fmt::format("| {} | {} | {} | {} | {} | {} of {} |\n", label, k, cell(mean_of(before)),
-                          cell(mean_of(after)), cell(mean_of(recovery)), recovery.size(), seeds);
+      md.rows.push_back({label, std::to_string(k), num(stats::mean(before)), num(stats::mean(after)),
+                         num(stats::mean(recovery)), fmt::format("{} of {}", recovery.size(), seeds)});
     }
   }
-  t.md += "\n";
+  t.md += md.md() + "\n";
 }
 
 // The first config against config c: pooled tests, per-seed tests, and a bootstrap over seeds.
 void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigResults& b,
-               const std::string& lb, envs::Rng& rng, Table5& t) {
+               const std::string& lb, Rng& rng, Table5& t) {
   const std::string& la = s.labels[0];
   const auto pooled = stats::compare(a.pooled, b.pooled);
   std::vector<double> diffs;
@@ -197,25 +190,23 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
   if (!enough) pair["mean_difference_ci95_note"] = fmt::format("needs at least 3 seeds, got {}", diffs.size());
   pair["per_seed"] = per_seed;
   t.results["comparisons"].push_back(pair);
-  t.md +=
-      fmt::format("## {} against {} (pooled over seeds)\n\n| statistic | value |\n| --- | --- |\n", la, lb);
-  t.md += fmt::format("| mean difference | {} |\n", cell(pooled.mean_difference));
-  t.md += enough ? fmt::format("| 95% bootstrap CI of the mean difference across seeds | [{}, {}] |\n",
-                               cell(ci.low), cell(ci.high))
-                 : fmt::format("| 95% bootstrap CI of the mean difference across seeds | n/a (needs at least 3 "
-                               "seeds, got {}) |\n",
-                               diffs.size());
-  t.md += fmt::format("| relative improvement (%) | {} |\n", cell(pooled.relative_improvement_pct));
-  t.md += fmt::format("| variance ratio | {} |\n", cell(pooled.variance_ratio));
-  t.md += fmt::format("| Welch's t | {} (p = {}) |\n", cell(pooled.welch_t.statistic),
-                      cell(pooled.welch_t.p_value));
-  t.md += fmt::format("| Mann-Whitney U | {} (p = {}) |\n\n", cell(pooled.mann_whitney.statistic, 8),
-                      cell(pooled.mann_whitney.p_value));
-  t.md += "| seed | mean difference | Welch's p | Mann-Whitney p |\n| --- | --- | --- | --- |\n";
+  const io::Table pooled_md{
+      {"statistic", "value"},
+      {{"mean difference", num(pooled.mean_difference)},
+       {"95% bootstrap CI of the mean difference across seeds",
+        enough ? fmt::format("[{}, {}]", num(ci.low), num(ci.high))
+               : fmt::format("n/a (needs at least 3 seeds, got {})", diffs.size())},
+       {"relative improvement (%)", num(pooled.relative_improvement_pct)},
+       {"variance ratio", num(pooled.variance_ratio)},
+       {"Welch's t", fmt::format("{} (p = {})", num(pooled.welch_t.statistic), num(pooled.welch_t.p_value))},
+       {"Mann-Whitney U",
+        fmt::format("{} (p = {})", num(pooled.mann_whitney.statistic, 8), num(pooled.mann_whitney.p_value))}}};
+  io::Table seeds_md{{"seed", "mean difference", "Welch's p", "Mann-Whitney p"}, {}};
   for (size_t k = 0; k < seeds.size(); ++k)
-    t.md += fmt::format("| {} | {} | {} | {} |\n", k, cell(seeds[k].mean_difference),
-                        cell(seeds[k].welch_t.p_value), cell(seeds[k].mann_whitney.p_value));
-  t.md += "\n";
+    seeds_md.rows.push_back({std::to_string(k), num(seeds[k].mean_difference), num(seeds[k].welch_t.p_value),
+                             num(seeds[k].mann_whitney.p_value)});
+  t.md += fmt::format("## {} against {} (pooled over seeds)\n\n", la, lb) + pooled_md.md() + "\n" +
+          seeds_md.md() + "\n";
   const std::vector<std::pair<const char*, double>> csv = {
       {"mean_difference", pooled.mean_difference},
       {"relative_improvement_pct", pooled.relative_improvement_pct},
@@ -227,54 +218,6 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
       {"mean_difference_ci95_lo", ci.low},
       {"mean_difference_ci95_hi", ci.high}};
   for (const auto& [name, v] : csv) t.csv += fmt::format("{}_vs_{}_{},{}\n", la, lb, name, v);
-}
-
-// The 20-episode moving average of training reward per episode: mean, min and max over seeds.
-std::string curve_over_episodes(const ConfigResults& d) {
-  size_t len = d.curves[0].size();
-  for (const auto& cv : d.curves) len = std::min(len, cv.size());
-  std::vector<std::vector<double>> ma;
-  for (const auto& cv : d.curves) ma.push_back(stats::moving_average(cv, 20));
-  std::string dat = "# episode mean min max (20-episode moving average over seeds)\n";
-  for (size_t e = 0; e < len; ++e) {
-    double sum = 0, lo = INFINITY, hi = -INFINITY;
-    for (const auto& m : ma) {
-      sum += m[e];
-      lo = std::min(lo, m[e]);
-      hi = std::max(hi, m[e]);
-    }
-    dat += fmt::format("{} {} {} {}\n", e + 1, sum / ma.size(), lo, hi);
-  }
-  return dat;
-}
-
-// The same over env steps, on 100 points of the budget: at each, every seed's
-// mean reward of its last 20 episodes ended by then; points before every seed
-// has ended an episode are left out.
-std::string curve_over_steps(const ConfigResults& d, int64_t budget) {
-  constexpr int kPoints = 100;
-  std::string dat = "# env_steps mean min max (mean of the last 20 episodes ended by then; over seeds)\n";
-  std::vector<size_t> ended(d.curves.size(), 0);
-  for (int p = 1; p <= kPoints; ++p) {
-    const double at = static_cast<double>(budget) * p / kPoints;
-    double sum = 0, lo = INFINITY, hi = -INFINITY;
-    bool all = true;
-    for (size_t k = 0; k < d.curves.size(); ++k) {
-      while (ended[k] < d.curve_steps[k].size() && d.curve_steps[k][ended[k]] <= at) ++ended[k];
-      if (ended[k] == 0) {
-        all = false;
-        continue;
-      }
-      const size_t from = ended[k] > 20 ? ended[k] - 20 : 0;
-      const double m = mean_of(std::vector<double>(d.curves[k].begin() + static_cast<std::ptrdiff_t>(from),
-                                                   d.curves[k].begin() + static_cast<std::ptrdiff_t>(ended[k])));
-      sum += m;
-      lo = std::min(lo, m);
-      hi = std::max(hi, m);
-    }
-    if (all) dat += fmt::format("{} {} {} {}\n", static_cast<int64_t>(at), sum / d.curves.size(), lo, hi);
-  }
-  return dat;
 }
 
 }  // namespace
@@ -296,7 +239,7 @@ std::vector<ShiftResult> regime_shifts(const std::vector<double>& rewards, const
     ShiftResult r;
     r.regime = k;
     r.episode = episodes.front() + 1;
-    r.before = mean_of(std::vector<double>(pre.end() - static_cast<std::ptrdiff_t>(w), pre.end()));
+    r.before = stats::mean(std::vector<double>(pre.end() - static_cast<std::ptrdiff_t>(w), pre.end()));
     double sum = 0;
     r.recovery = NAN;
     const double level = r.before - 0.05 * std::abs(r.before);
@@ -378,7 +321,7 @@ Table5 table5(const CompareSettings& s, const std::map<std::string, ConfigResult
   config_rows(s, t.results["configs"], t);
   seed_rows(s, data, t);
   shift_rows(s, data, t);
-  envs::Rng rng(12345);
+  Rng rng(12345);
   for (size_t c = 1; c < s.labels.size(); ++c)
     pair_rows(s, data.at(s.labels[0]), data.at(s.labels[c]), s.labels[c], rng, t);
   t.md +=
@@ -390,41 +333,6 @@ Table5 table5(const CompareSettings& s, const std::map<std::string, ConfigResult
       "resamples "
       "seeds (with replacement) and averages their per-seed mean differences.\n";
   return t;
-}
-
-std::string write_compare_outputs(const std::string& dir, const CompareSettings& s, const Table5& t,
-                                  const std::map<std::string, ConfigResults>& data) {
-  io::write_file_atomic(dir + "/table.md", t.md);
-  io::write_file_atomic(dir + "/table.csv", t.csv);
-  io::write_file_atomic(dir + "/results.json", t.results.dump(1) + "\n");
-  std::string curves, dists;
-  for (size_t c = 0; c < s.labels.size(); ++c) {
-    const auto& label = s.labels[c];
-    const auto& d = data.at(label);
-    const std::string dat = s.train_steps > 0 ? curve_over_steps(d, s.train_steps) : curve_over_episodes(d);
-    io::write_file_atomic(dir + "/curve_" + label + ".dat", dat);
-    std::map<int, int> bins;
-    for (double v : d.pooled) ++bins[static_cast<int>(std::floor(v / 10.0))];
-    std::string hist = "# bin_center count (bins of 10)\n";
-    for (const auto& [bin, count] : bins) hist += fmt::format("{} {}\n", bin * 10 + 5, count);
-    io::write_file_atomic(dir + "/rewards_" + label + ".dat", hist);
-    curves += fmt::format(
-        "{}'curve_{}.dat' using 1:3:4 with filledcurves lc {} fs transparent solid 0.2 notitle, '' using 1:2 "
-        "with "
-        "lines lw 2 lc {} title '{}'",
-        c ? ", " : "", label, c + 1, c + 1, label);
-    dists += fmt::format("{}'rewards_{}.dat' using 1:2:(10) with boxes lc {} title '{}'", c ? ", " : "",
-                         label, c + 1, label);
-  }
-  io::write_file_atomic(dir + "/learning_curves.gp",
-                        io::figure_script("compare_curves", "learning_curves", 900, 540,
-                                          {{"plots", curves},
-                                           {"xlabel", s.train_steps > 0 ? "env steps" : "training episode"}}));
-  io::write_file_atomic(
-      dir + "/reward_distribution.gp",
-      io::figure_script("compare_distribution", "reward_distribution", 900, 540, {{"plots", dists}}));
-  const auto failed = io::render_figures(dir, {"learning_curves.gp", "reward_distribution.gp"});
-  return failed.empty() ? std::string() : io::render_hint(dir, failed);
 }
 
 }  // namespace exac::tools

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "models/kernels.hpp"
-#include "models/packed_gru.hpp"  // packed_kernels()
+#include "models/executors/kernels.hpp"
+#include "models/executors/packed_gru.hpp"  // packed_kernels()
 #include "src/io/config.hpp"
 #include "src/io/suggest.hpp"
 #include "src/version.hpp"

@@ -61,8 +61,4 @@ nlohmann::json comparison_json(const stats::Comparison& c) {
           {"mann_whitney_u", test_json(c.mann_whitney)}};
 }
 
-std::string cell(double v, int digits) {
-  return std::isfinite(v) ? fmt::format("{:.{}g}", v, digits) : "n/a";
-}
-
 }  // namespace exac::tools

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "src/io/table.hpp"
 #include "src/stats/stats.hpp"
 
 namespace exac::tools {
@@ -20,6 +21,6 @@ nlohmann::json summary_json(const stats::Summary& s);  // n, mean, std, min, max
 nlohmann::json test_json(const stats::TestResult& t);  // statistic, p_value
 // mean_difference, relative_improvement_pct, variance_ratio, welch_t, mann_whitney_u
 nlohmann::json comparison_json(const stats::Comparison& c);
-std::string cell(double v, int digits = 4);  // a table cell; "n/a" where not finite
+using io::num;  // a table cell: %g with 4 significant digits, "n/a" where not finite
 
 }  // namespace exac::tools

@@ -54,7 +54,7 @@ std::pair<torch::Tensor, torch::Tensor> check_inputs(const rl::LoadedCheckpoint&
 
 // What the native pipeline computes on raw windows: normalise, then forward.
 std::pair<torch::Tensor, torch::Tensor> native_outputs(rl::LoadedCheckpoint& ck, const torch::Tensor& raw,
-                                                       const torch::Tensor& mask, const std::string& mode) {
+                                                       const torch::Tensor& mask, models::PathMode mode) {
   torch::Tensor x = raw.contiguous().clone();
   if (ck.env.normalize) {
     const int rows = static_cast<int>(x.size(0) * x.size(1));
@@ -62,21 +62,23 @@ std::pair<torch::Tensor, torch::Tensor> native_outputs(rl::LoadedCheckpoint& ck,
   }
   ck.model->eval();
   torch::NoGradGuard no_grad;
-  const auto out = ck.model->forward_mode(x, mask, mode.empty() ? ck.model->mode() : mode);
+  const auto out = ck.model->forward_mode(x, mask, mode);
   return {out.logits, out.value};
 }
 
 }  // namespace
 
 ExportResult export_checkpoint(const std::string& checkpoint, const std::string& out,
-                               const std::string& mode) {
+                               const std::string& mode_flag) {
   if (out.empty()) throw io::UsageError("--out must name a file");
   std::error_code ec;
   if (fs::exists(out, ec) && fs::equivalent(out, checkpoint, ec))
     throw io::UsageError("--out '" + out + "' is the checkpoint itself; choose another file");
   rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
   torch::jit::Module module;
+  models::PathMode mode = models::PathMode::kNone;
   try {
+    mode = resolve_mode(*ck.model, mode_flag);
     module = build_module(*ck.model, ck.env.normalize ? &ck.normalizer : nullptr, ck.env, mode,
                           rl::critic_value_scale(ck.header));
   } catch (const std::invalid_argument& e) {
@@ -220,9 +222,10 @@ int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& 
   rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
   if (!mode.empty()) {
     try {
-      ck.model->set_mode(mode);
+      ck.model->set_mode(resolve_mode(*ck.model, mode));
     } catch (const std::invalid_argument& e) {
-      throw io::UsageError(std::string("--mode: ") + e.what());
+      const std::string what = e.what();
+      throw io::UsageError(what.rfind("--mode", 0) == 0 ? what : "--mode: " + what);
     }
   }
   ck.model->eval();

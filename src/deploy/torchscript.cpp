@@ -34,34 +34,6 @@ def prepare(self, window: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor]:
         x = torch.clamp(z, -self.obs_clip, self.obs_clip).float()
     return x, mask.float()
 
-def gru(self, x: Tensor, w_ih: Tensor, w_hh: Tensor, b_ih: Tensor, b_hh: Tensor) -> Tensor:
-    hx = torch.zeros([1, x.size(0), w_hh.size(1)], dtype=x.dtype, device=x.device)
-    out, hn = torch.gru(x, hx, [w_ih, w_hh, b_ih, b_hh], True, 1, 0.0, False, False, True)
-    return out
-
-def window_gru(self, x: Tensor, mask: Tensor, w_ih: Tensor, w_hh: Tensor, b_ih: Tensor, b_hh: Tensor) -> Tensor:
-    b = x.size(0)
-    t = x.size(1)
-    length = mask.sum(1).long()
-    if int(length.min()) == t:
-        return self.gru(x, w_ih, w_hh, b_ih, b_hh)
-    shift = (t - length).unsqueeze(1)
-    steps = torch.arange(t, device=x.device).unsqueeze(0)
-    to_left = (steps + shift).remainder(t)
-    to_right = (steps - shift + t).remainder(t)
-    left = x.gather(1, to_left.unsqueeze(-1).expand([b, t, x.size(2)]))
-    out_left = self.gru(left, w_ih, w_hh, b_ih, b_hh)
-    return out_left.gather(1, to_right.unsqueeze(-1).expand([b, t, out_left.size(2)]))
-
-def head(self, h: Tensor, mask: Tensor, newest: Tensor, score_w: Tensor, score_b: Tensor, feature_w: Tensor, feature_b: Tensor, hidden_w: Tensor, hidden_b: Tensor, out_w: Tensor, out_b: Tensor) -> Tuple[Tensor, Tensor, Tensor]:
-    scores = torch.linear(h, score_w, score_b).squeeze(-1).float().masked_fill(mask <= 0, float("-inf"))
-    alpha = torch.softmax(scores, 1)
-    c = (alpha.unsqueeze(-1) * h.float()).sum(1)
-    beta = torch.softmax(torch.linear(c, feature_w, feature_b).float(), -1)
-    z = torch.cat([c, float(newest.size(1)) * beta * newest], -1)
-    out = torch.linear(torch.tanh(torch.linear(z, hidden_w, hidden_b)), out_w, out_b).float()
-    return out, alpha, beta
-
 def forward(self, window: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor]:
     x, m = self.prepare(window, mask)
     logits, value, temporal, feature = self.policy(x, m)
@@ -101,88 +73,6 @@ std::string attr(const std::string& parameter) {
   return s;
 }
 
-std::string gru_args(const std::string& prefix) {
-  return fmt::format("self.{0}_weight_ih_l0, self.{0}_weight_hh_l0, self.{0}_bias_ih_l0, self.{0}_bias_hh_l0",
-                     prefix);
-}
-
-std::string head_args(const std::string& name) {
-  std::string s;
-  for (const char* layer : {"score", "feature", "hidden", "out"})
-    s += fmt::format(", self.{0}_{1}_weight, self.{0}_{1}_bias", name, layer);
-  return s;
-}
-
-// The statements of encode() for one path of a recurrent model.
-std::string path_source(const std::string& path, bool bidirectional, bool norm, bool project,
-                        const std::string& out) {
-  std::string s =
-      fmt::format("    {} = self.window_gru(x, mask, {})\n", out, gru_args(path + "_gru_forward"));
-  if (bidirectional)
-    s += fmt::format("    {0} = torch.cat([{0}, self.gru(x.flip([1]), {1}).flip([1])], -1)\n", out,
-                     gru_args(path + "_gru_backward"));
-  if (norm)
-    s += fmt::format(
-        "    {0} = torch.layer_norm({0}, [{0}.size(-1)], self.{1}_norm_weight, self.{1}_norm_bias, 1e-05)\n",
-        out, path);
-  if (project)
-    s += fmt::format("    {0} = torch.linear({0}, self.{1}_project_weight, self.{1}_project_bias)\n", out,
-                     path);
-  return s;
-}
-
-std::string baseline_source(const models::ModelSpec& spec) {
-  const std::string act = spec.activation == "relu" ? "torch.relu" : "torch.tanh";
-  auto mlp = [&](const std::string& name, const std::string& var) {
-    std::string s = fmt::format("    {} = s\n", var);
-    for (int64_t i = 0; i < spec.layers; ++i)
-      s += fmt::format("    {0} = {1}(torch.linear({0}, self.{2}_{3}_weight, self.{2}_{3}_bias))\n", var, act,
-                       name, 2 * i);
-    s += fmt::format("    {0} = torch.linear({0}, self.{1}_{2}_weight, self.{1}_{2}_bias)\n", var, name,
-                     2 * spec.layers);
-    return s;
-  };
-  return std::string("def policy(self, x: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor, Tensor, Tensor]:\n") +
-         (spec.kind == "framestack" ? "    s = (x * mask.unsqueeze(2)).reshape([x.size(0), x.size(1) * x.size(2)])\n"
-                                    : "    s = x.select(1, x.size(1) - 1)\n") +
-         mlp("actor", "a") + mlp("critic", "v") +
-         "    none = torch.empty([0], dtype=x.dtype, device=x.device)\n"
-         "    return a, v.squeeze(-1), none, none\n";
-}
-
-std::string recurrent_source(const models::ModelSpec& spec, const std::string& mode) {
-  std::string encode = "def encode(self, x: Tensor, mask: Tensor) -> Tensor:\n";
-  if (spec.kind == "model1" || spec.kind == "model2") {
-    encode += path_source("uni", false, false, false, "h");
-  } else if (spec.kind == "model3") {
-    encode += path_source("bi", true, false, false, "h");
-  } else if (mode == "bi") {
-    encode += path_source("bi", true, true, true, "h");
-  } else if (mode == "uni") {
-    encode += path_source("uni", false, true, false, "h");
-  } else {
-    encode += path_source("bi", true, true, true, "hb") + path_source("uni", false, true, false, "hu") +
-              "    h = 0.5 * (hb + hu)\n";
-  }
-  encode += "    return h\n";
-  return encode + fmt::format(R"TS(
-def policy(self, x: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor, Tensor, Tensor]:
-    h = self.encode(x, mask)
-    newest = x.select(1, x.size(1) - 1)
-    logits, temporal, feature = self.head(h, mask, newest{})
-    value, critic_temporal, critic_feature = self.head(h, mask, newest{})
-    return logits, value.squeeze(-1), temporal, feature
-)TS",
-                              head_args("actor"), head_args("critic"));
-}
-
-// Parameters the exported mode uses (model4 in one mode needs one path).
-bool used(const std::string& parameter, const models::ModelSpec& spec, const std::string& mode) {
-  if (spec.kind != "model4" || mode == "dual") return true;
-  const std::string other = mode == "bi" ? "uni_" : "bi_";
-  return parameter.rfind(other, 0) != 0;
-}
-
 // CRC-32 over every parameter's and buffer's name and bytes: a zip archive
 // with flipped bytes in a tensor loads silently otherwise (docs/platform.md).
 int64_t tensor_checksum(const torch::jit::Module& m) {
@@ -207,21 +97,26 @@ T attribute(const torch::jit::Module& m, const std::string& name, const std::str
 
 }  // namespace
 
-torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
-                                const envs::EnvSettings& env, const std::string& mode_in, double value_scale) {
-  const models::ModelSpec& spec = model.spec();
-  std::string mode = mode_in.empty() ? model.mode() : mode_in;
-  if (spec.kind == "model4") {
-    if (mode != "bi" && mode != "uni" && mode != "dual")
-      throw std::invalid_argument("--mode must be bi, uni or dual for model4, got '" + mode + "'");
-  } else if (!mode_in.empty() && mode_in != model.mode()) {
-    throw std::invalid_argument("model " + spec.kind + " has no mode '" + mode_in +
+models::PathMode resolve_mode(const models::ActorCriticImpl& model, const std::string& mode) {
+  if (mode.empty()) return model.mode();
+  const models::ModelKind kind = model.spec().kind;
+  if (!models::has_path_modes(kind))
+    throw std::invalid_argument(std::string("model ") + models::model_kind_name(kind) + " has no mode '" + mode +
                                 "' (only model4 has modes)");
+  try {
+    return models::parse_path_mode(mode);
+  } catch (const std::invalid_argument&) {
+    throw std::invalid_argument("--mode must be bi, uni or dual for model4, got '" + mode + "'");
   }
+}
+
+torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
+                                const envs::EnvSettings& env, models::PathMode mode, double value_scale) {
+  const models::ModelSpec& spec = model.spec();
 
   torch::jit::Module m("exac.ExportedPolicy");
   for (const auto& p : model.named_parameters()) {
-    if (!used(p.key(), spec, mode)) continue;
+    if (!model.script_uses(p.key(), mode)) continue;
     m.register_parameter(attr(p.key()), p.value().detach().to(torch::kCPU).clone().set_requires_grad(false),
                          /*is_buffer=*/false);
   }
@@ -247,9 +142,8 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   nlohmann::json options = nlohmann::json::object();
   for (const auto& [key, value] : env.options) options[key] = value;
   m.register_attribute("exac_version", c10::StringType::get(), std::string(kVersion));
-  m.register_attribute("model_kind", c10::StringType::get(), spec.kind);
-  const bool mlp = spec.kind == "baseline" || spec.kind == "framestack";
-  m.register_attribute("mode", c10::StringType::get(), mlp ? std::string() : mode);
+  m.register_attribute("model_kind", c10::StringType::get(), std::string(models::model_kind_name(spec.kind)));
+  m.register_attribute("mode", c10::StringType::get(), std::string(models::path_mode_name(mode)));
   m.register_attribute("window_length", c10::IntType::get(), model.window_length());
   m.register_attribute("observation_size", c10::IntType::get(), f);
   m.register_attribute("num_actions", c10::IntType::get(), spec.num_actions);
@@ -260,8 +154,7 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   m.register_attribute("value_scale", c10::FloatType::get(), value_scale);
 
   m.register_attribute("tensor_crc32", c10::IntType::get(), tensor_checksum(m));
-  const std::string source =
-      (mlp ? baseline_source(spec) : recurrent_source(spec, mode)) + kCommonSource;
+  const std::string source = model.script_source(mode) + kCommonSource;
   try {
     m.define(source);
   } catch (const std::exception& e) {

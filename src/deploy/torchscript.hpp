@@ -12,14 +12,18 @@
 
 namespace exac::deploy {
 
-// Builds the module for `model` in `mode` (empty: the model's own). The
+// --mode for `model`: empty, the model's own mode; else one of its modes.
+// Throws std::invalid_argument naming the value.
+models::PathMode resolve_mode(const models::ActorCriticImpl& model, const std::string& mode);
+
+// Builds the module for `model` in `mode` (resolve_mode's). The
 // normaliser (null: none) is baked in, so the module takes raw observations.
 // Methods: forward(window, mask) -> (logits, value), act, attention, saliency.
 // value_scale (attribute `value_scale`) turns forward's value, in the scale
 // the critic was trained in, into reward units (rl::critic_value_scale).
 // Throws std::invalid_argument for a mode the model does not have.
 torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
-                                const envs::EnvSettings& env, const std::string& mode, double value_scale = 1.0);
+                                const envs::EnvSettings& env, models::PathMode mode, double value_scale = 1.0);
 
 // An export read back, with its metadata checked.
 struct LoadedExport {

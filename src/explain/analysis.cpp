@@ -7,7 +7,7 @@
 #include <numeric>
 #include <stdexcept>
 
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 #include "src/common/parallel.hpp"
 
 namespace exac::explain {
@@ -67,7 +67,7 @@ namespace {
 // k-means++ seeding (Arthur and Vassilvitskii 2007): each next centre is a
 // point drawn with probability proportional to its squared distance to the
 // nearest centre so far. dist: [n] scratch, left holding those distances.
-Matrix kmeans_plus_plus(const Matrix& x, int k, envs::Rng& rng, std::vector<double>& dist) {
+Matrix kmeans_plus_plus(const Matrix& x, int k, Rng& rng, std::vector<double>& dist) {
   const int64_t n = x.rows();
   Matrix centers(k, x.cols());
   centers.row(0) = x.row(static_cast<int64_t>(rng.uniform() * static_cast<double>(n)) % n);
@@ -95,7 +95,7 @@ KMeans kmeans(const Matrix& x, int k, uint64_t seed, int n_init, int max_iterati
   if (k < 1 || k > n)
     throw std::invalid_argument("k-means needs 1 <= k <= n = " + std::to_string(n) +
                                 ", got k = " + std::to_string(k));
-  envs::Rng rng(seed);
+  Rng rng(seed);
   KMeans best;
   best.inertia = std::numeric_limits<double>::infinity();
   std::vector<double> dist(n);

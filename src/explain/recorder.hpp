@@ -10,19 +10,19 @@
 #include <vector>
 
 #include "envs/env.hpp"
+#include "models/model_spec.hpp"
+#include "src/explain/checks.hpp"
 #include "src/rl/seeds.hpp"
 
 namespace exac::explain {
 
 struct Recording;
 
-struct RecordOptions {
+// What to record; the saliency methods and threads (SaliencyOptions) are
+// what src/explain/sanity.hpp reads of it.
+struct RecordOptions : SaliencyOptions {
   int64_t episodes = 10;
   uint64_t seed = rl::kExplainSeed;  // episode i is seeded seed + i (unseen in training and evaluation)
-  bool gradients = true;             // saliency by the absolute gradient
-  bool integrated = true;            // saliency by integrated gradients
-  int ig_steps = 50;                 // integrated gradients: midpoint Riemann steps from the zero baseline
-  int threads = 2;                   // saliency batches run on this many model copies
   // Sanity checks of the saliency maps (model randomisation, deletion) on
   // check_samples evenly spaced steps; they need both saliency methods.
   bool checks = false;
@@ -39,39 +39,11 @@ struct RecordOptions {
   std::function<void(const Recording& played)> played;
 };
 
-// Model randomisation (Adebayo et al. 2018): layers re-initialised in a
-// cascade from the heads down to the encoder; after each stage, the mean
-// Spearman rank correlation between the trained and the randomised |maps|
-// (per step, over the real window entries; steps where either map is
-// constant, such as a constant critic's zero gradient, are left out).
-struct RankAgreement {
-  double rho = 0;     // NaN: not computed, or no step counted
-  int64_t steps = 0;  // steps counted
-};
-struct RandomisationStage {
-  std::string randomised;  // the modules this stage re-initialised (the earlier stages' stay random)
-  RankAgreement grad_policy, grad_value, ig_policy, ig_value;
-};
-
-// Deletion: the top-k inputs by |saliency| (or k random ones) replaced, k = 1..T*F.
-struct DeletionCurve {
-  std::string ranking;        // gradient | integrated_gradients | random
-  std::vector<double> flips;  // [T*F]: share of steps whose greedy action changes
-  std::vector<double> drop;   // [T*F]: mean drop of the chosen action's probability
-  double flip_area = 0, drop_area = 0;  // means over k (normalised areas under the curves)
-};
-
-struct SanityChecks {
-  std::vector<int64_t> rows;          // the recorded steps the checks ran on
-  std::string replacement;            // what a deleted input becomes
-  std::vector<RandomisationStage> randomisation;
-  std::vector<DeletionCurve> deletion;
-  bool empty() const { return rows.empty(); }
-};
-
 // Row-major arrays; N = steps recorded, T = window, F = variables, A = actions.
 struct Recording {
-  std::string checkpoint, model_kind, mode, env_name;
+  std::string checkpoint, env_name;
+  models::ModelKind model_kind = models::ModelKind::kBaseline;
+  models::PathMode mode = models::PathMode::kNone;
   std::vector<std::string> variables;  // F observation names
   std::vector<std::string> action_names;  // A, the environment's
   int64_t steps = 0, window = 1, features = 0, actions = 0;

@@ -58,8 +58,9 @@ std::string episodes_reading(const std::string& checkpoint, const Recording& r) 
       "The {} agent ({}{}) played {} greedy episodes of {} on unseen seeds: mean reward {:.1f} (min {:.0f}, "
       "max "
       "{:.0f}), {} steps recorded.",
-      r.model_kind, r.model_kind == "model4" ? "mode " + r.mode + ", " : "", checkpoint, rw.size(),
-      r.env_name, std::accumulate(rw.begin(), rw.end(), 0.0) / rw.size(),
+      models::model_kind_name(r.model_kind),
+      models::has_path_modes(r.model_kind) ? fmt::format("mode {}, ", models::path_mode_name(r.mode)) : "",
+      checkpoint, rw.size(), r.env_name, std::accumulate(rw.begin(), rw.end(), 0.0) / rw.size(),
       *std::min_element(rw.begin(), rw.end()), *std::max_element(rw.begin(), rw.end()), r.steps);
 }
 
@@ -79,21 +80,6 @@ std::string tsne_name(const ExplainOptions& o, int64_t steps) {
 }  // namespace
 
 int tsne_exact_max() { return TsneOptions{}.exact_max; }
-
-std::vector<SaliencyRow> saliency_table(const Recording& r) {
-  std::vector<SaliencyRow> rows(r.features);
-  auto fill = [&](const std::vector<float>& v, double SaliencyRow::*field) {
-    if (v.empty()) return;
-    const auto share = importance(v, r.steps, r.window, r.features);
-    for (int64_t j = 0; j < r.features; ++j) rows[j].*field = share[j];
-  };
-  for (int64_t j = 0; j < r.features; ++j) rows[j].variable = r.variables[j];
-  fill(r.grad_policy, &SaliencyRow::grad_policy);
-  fill(r.grad_value, &SaliencyRow::grad_value);
-  fill(r.ig_policy, &SaliencyRow::ig_policy);
-  fill(r.ig_value, &SaliencyRow::ig_value);
-  return rows;
-}
 
 ExplainResult explain(const std::string& checkpoint, const ExplainOptions& o,
                       const std::function<void(const std::string&)>& progress) {
@@ -202,8 +188,9 @@ ExplainResult write_report(const std::string& checkpoint, const ExplainOptions& 
     if (std::find(result.unrendered.begin(), result.unrendered.end(), script) == result.unrendered.end())
       out.written.push_back(script.substr(0, script.size() - 3) + ".png");
 
-  out.write("report.html",
-            report_page({checkpoint, r.model_kind, r.mode, r.env_name}, sections, result.unrendered));
+  out.write("report.html", report_page({checkpoint, models::model_kind_name(r.model_kind),
+                                        models::path_mode_name(r.mode), r.env_name},
+                                       sections, result.unrendered));
   json readings = json::object();
   for (const auto& s : sections)
     if (!s.key.empty()) {
@@ -213,8 +200,8 @@ ExplainResult write_report(const std::string& checkpoint, const ExplainOptions& 
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto& rw = r.episode_rewards;
   const json summary = {{"checkpoint", checkpoint},
-                        {"model", r.model_kind},
-                        {"mode", r.mode},
+                        {"model", models::model_kind_name(r.model_kind)},
+                        {"mode", models::path_mode_name(r.mode)},
                         {"env", r.env_name},
                         {"episodes", rw.size()},
                         {"steps", r.steps},

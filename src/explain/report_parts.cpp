@@ -9,29 +9,7 @@
 
 namespace exac::explain {
 
-std::string num(double v, int digits) {
-  if (!std::isfinite(v)) return "nan";
-  return fmt::format("{:.{}g}", v, digits);
-}
-
 std::string pct(double share) { return fmt::format("{:.0f}%", 100.0 * share); }
-
-std::string html_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '<')
-      o += "&lt;";
-    else if (c == '>')
-      o += "&gt;";
-    else if (c == '&')
-      o += "&amp;";
-    else if (c == '"')
-      o += "&quot;";
-    else
-      o += c;
-  }
-  return o;
-}
 
 std::string html_attribute(const std::string& s) {
   std::string o;
@@ -93,42 +71,6 @@ double window_sum(const std::vector<float>& map, const Recording& r, int64_t i, 
   double sum = 0;
   for (int64_t k = 0; k < r.window; ++k) sum += std::abs(map[(i * r.window + k) * r.features + j]);
   return sum;
-}
-
-std::string Table::csv() const {
-  auto line = [](const std::vector<std::string>& r) {
-    std::string s;
-    for (size_t i = 0; i < r.size(); ++i) s += (i ? "," : "") + r[i];
-    return s + "\n";
-  };
-  std::string s = line(header);
-  for (const auto& r : rows) s += line(r);
-  return s;
-}
-
-std::string Table::md() const {
-  auto line = [](const std::vector<std::string>& r) {
-    std::string s = "|";
-    for (const auto& c : r) s += " " + c + " |";
-    return s + "\n";
-  };
-  std::string s = line(header) + "|";
-  for (size_t i = 0; i < header.size(); ++i) s += " --- |";
-  s += "\n";
-  for (const auto& r : rows) s += line(r);
-  return s;
-}
-
-std::string Table::html() const {
-  std::string s = "<div class='table'><table><tr>";
-  for (const auto& h : header) s += "<th>" + html_escape(h) + "</th>";
-  s += "</tr>\n";
-  for (const auto& r : rows) {
-    s += "<tr>";
-    for (const auto& c : r) s += "<td>" + html_escape(c) + "</td>";
-    s += "</tr>\n";
-  }
-  return s + "</table></div>\n";
 }
 
 void Output::write(const std::string& name, const std::string& text) {

@@ -12,12 +12,14 @@
 #include "src/explain/analysis.hpp"
 #include "src/explain/recorder.hpp"
 #include "src/explain/report.hpp"
+#include "src/io/table.hpp"
 
 namespace exac::explain {
 
-std::string num(double v, int digits = 4);      // %g with `digits` significant digits; "nan" when not finite
+using io::html_escape;                          // text: < > & "
+using io::num;                                  // %g with `digits` significant digits; "n/a" when not finite
+using io::Table;                                // a table written as CSV, Markdown and HTML
 std::string pct(double share);                  // 0.25 -> "25%"
-std::string html_escape(const std::string& s);  // text: < > & "
 std::string html_attribute(const std::string& s);  // a value inside single quotes: also '
 std::string argmax_name(const std::vector<std::string>& names, const std::vector<double>& v);
 double correlation(const Eigen::VectorXd& a, const Eigen::VectorXd& b);  // Pearson's r (0 for a constant)
@@ -25,15 +27,6 @@ Matrix matrix(const std::vector<float>& v, int64_t rows, int64_t cols);  // row-
 std::pair<int64_t, int64_t> first_episode(const Recording& r);           // rows [begin, end) of episode 0
 // |map| of variable j summed over the window at recorded step i (map: [N, T, F]).
 double window_sum(const std::vector<float>& map, const Recording& r, int64_t i, int64_t j);
-
-// A table written as CSV, Markdown and HTML.
-struct Table {
-  std::vector<std::string> header;
-  std::vector<std::vector<std::string>> rows;
-  std::string csv() const;
-  std::string md() const;
-  std::string html() const;
-};
 
 // The output folder: every file written goes through here and is listed.
 class Output {

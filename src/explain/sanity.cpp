@@ -10,7 +10,7 @@
 #include <numeric>
 #include <set>
 
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 #include "src/common/parallel.hpp"
 #include "src/explain/analysis.hpp"
 
@@ -45,7 +45,7 @@ uint64_t name_seed(uint64_t seed, const std::string& name) {
 }  // namespace
 
 void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_t begin, int64_t end,
-                   const RecordOptions& o, SaliencyMaps& out, const std::function<void(int64_t)>& on_rows) {
+                   const SaliencyOptions& o, SaliencyMaps& out, const std::function<void(int64_t)>& on_rows) {
   // Only the window's gradient is wanted: with the parameters frozen,
   // autograd and the heads' own backward skip the weights' gradients (the
   // window's gradient is computed by the same operations either way).
@@ -150,7 +150,7 @@ void randomise(models::ActorCriticImpl& model, const std::vector<std::string>& p
 std::vector<RandomisationStage> randomisation_check(models::ActorCriticImpl& model, const CheckInputs& in,
                                                     const SaliencyMaps& trained,
                                                     const std::vector<CascadeStage>& stages,
-                                                    const RecordOptions& o, uint64_t seed) {
+                                                    const SaliencyOptions& o, uint64_t seed) {
   const int64_t s = in.windows.size(0), t = in.windows.size(1), f = in.windows.size(2);
   const std::vector<float> masks(in.masks.data_ptr<float>(), in.masks.data_ptr<float>() + s * t);
   std::vector<RandomisationStage> out(stages.size());
@@ -227,7 +227,7 @@ std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const
     orders.emplace_back(name, std::move(per));
   }
   {
-    envs::Rng rng(seed);
+    Rng rng(seed);
     std::vector<std::vector<int64_t>> per(s);
     for (int64_t i = 0; i < s; ++i) {
       per[i] = real_entries(i);

@@ -6,11 +6,12 @@
 #include <torch/types.h>
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "models/actor_critic.hpp"
-#include "src/explain/recorder.hpp"
+#include "src/explain/checks.hpp"
 
 namespace exac::explain {
 
@@ -29,7 +30,7 @@ struct SaliencyMaps {
 // the caller to rows * T * F for each method in o.gradients / o.integrated).
 // on_rows (may be empty) gets the rows of each finished batch.
 void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_t begin, int64_t end,
-                   const RecordOptions& o, SaliencyMaps& out, const std::function<void(int64_t)>& on_rows = {});
+                   const SaliencyOptions& o, SaliencyMaps& out, const std::function<void(int64_t)>& on_rows = {});
 
 // The cascade of model randomisation, top down: stage k lists the parameter
 // names re-initialised at stage k (the stages before it stay randomised).
@@ -54,7 +55,7 @@ void randomise(models::ActorCriticImpl& model, const std::vector<std::string>& p
 std::vector<RandomisationStage> randomisation_check(models::ActorCriticImpl& model, const CheckInputs& in,
                                                     const SaliencyMaps& trained,
                                                     const std::vector<CascadeStage>& stages,
-                                                    const RecordOptions& o, uint64_t seed);
+                                                    const SaliencyOptions& o, uint64_t seed);
 
 // Deletion curves: for each ranking (a name and its maps [S, T, F]; higher
 // |value| first) and for k random real inputs (drawn with `seed`), the top-k

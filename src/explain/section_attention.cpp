@@ -7,6 +7,30 @@
 #include "src/io/figure_scripts.hpp"
 
 namespace exac::explain {
+namespace {
+
+// The gnuplot script of attention.png (io::figure_script fills its {{key}} values).
+constexpr const char* kAttentionFigure = R"(set multiplot layout 1,2
+set key below
+set title 'Temporal attention (mean over steps)'
+set xlabel 'window step (0 oldest)'
+set ylabel 'weight'
+set yrange [0:*]
+set style fill solid 0.7
+set boxwidth 0.4
+set xrange [-0.6:{{xmax}}]
+set xtics 1
+plot 'attention_temporal.dat' using ($1-0.2):2 with boxes title 'actor', '' using ($1+0.2):3 with boxes title 'critic'
+set title 'Actor feature attention over episode {{episode}}'
+set xlabel 'step'
+set xtics autofreq
+set yrange [0:1.05]
+set xrange [*:*]
+plot {{plots}}
+unset multiplot
+)";
+
+}  // namespace
 
 Section attention_section(const Recording& r, Output& out) {
   if (r.actor_temporal.empty()) return {};
@@ -38,7 +62,7 @@ Section attention_section(const Recording& r, Output& out) {
   for (int64_t j = 0; j < f; ++j)
     plots += fmt::format("{}'attention_feature.dat' using 1:{} with lines lw 1.5 title '{}'", j ? ", " : "",
                          j + 2, vars[j]);
-  out.write("attention.gp", io::figure_script("attention", "attention", 1100, 450,
+  out.write("attention.gp", io::figure_script(kAttentionFigure, "attention", 1100, 450,
                                               {{"xmax", fmt::format("{}", t - 0.4)},
                                                {"episode", std::to_string(r.episode[0])},
                                                {"plots", plots}}));

@@ -12,6 +12,25 @@
 namespace exac::explain {
 namespace {
 
+// The gnuplot script of checks.png (io::figure_script fills its {{key}} values).
+constexpr const char* kChecksFigure = R"(set multiplot layout 1,2
+set title 'Deletion: top-k inputs replaced by their mean'
+set xlabel 'k (inputs replaced, of {{inputs}})'
+set ylabel 'share of steps whose greedy action changes'
+set yrange [0:1]
+set key bottom right
+set grid
+plot {{deletion}}
+set title 'Model randomisation, cascading from the heads down'
+set xlabel 'cascade stage (layers in the table)'
+set ylabel 'rank correlation with the trained map'
+set yrange [-0.2:1]
+set xtics 1
+plot {{randomisation}}
+unset multiplot
+)";
+
+
 using nlohmann::json;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -237,7 +256,7 @@ Section checks_section(const Recording& r, Output& out) {
   out.write("checks_deletion.dat", dd);
   out.write("checks_randomisation.dat", rd);
   out.write("checks.gp",
-            io::figure_script("checks", "checks", 1100, 450,
+            io::figure_script(kChecksFigure, "checks", 1100, 450,
                               {{"inputs", std::to_string(inputs)},
                                {"deletion", lines},
                                {"randomisation",

@@ -11,6 +11,12 @@
 namespace exac::explain {
 namespace {
 
+// The gnuplot script of clusters.png (io::figure_script fills its {{key}} values).
+constexpr const char* kClustersFigure = R"({{labels}}set key outside right
+plot {{plots}}
+)";
+
+
 using nlohmann::json;
 
 struct ClusterView {
@@ -102,7 +108,7 @@ Figure cluster_figure(const Recording& r, const StatesPca& s, const ClusterView&
                    "set xlabel 't-SNE 1'\nset ylabel 't-SNE 2'\nset title 't-SNE of the states (KL {:.3f}), "
                    "coloured by k-means cluster'\n",
                    kl);
-  out.write(v.name + "_clusters.gp", io::figure_script("clusters", v.name + "_clusters", 800, 650,
+  out.write(v.name + "_clusters.gp", io::figure_script(kClustersFigure, v.name + "_clusters", 800, 650,
                                                        {{"labels", labels}, {"plots", plots}}));
   return {v.name + "_clusters",
           is_pca ? "PCA of states" : "t-SNE of states",

@@ -11,6 +11,31 @@
 namespace exac::explain {
 namespace {
 
+// The gnuplot script of hidden_pca.png (io::figure_script fills its {{key}} values).
+constexpr const char* kHiddenPcaFigure = R"(set multiplot layout {{rows}},1
+set xlabel 'step of episode {{episode}}'
+set ylabel 'projection'
+{{plots}}unset multiplot
+)";
+
+// The gnuplot script of hidden_dynamics.png (io::figure_script fills its {{key}} values).
+constexpr const char* kHiddenDynamicsFigure = R"(set multiplot layout 2,1
+set title 'State variables (normalised, as the model saw them), episode {{episode}}'
+set xlabel 'step'
+set key outside right
+plot {{lines}}
+set title 'Hidden units of the {{path}} path at the newest window step'
+set ylabel 'unit'
+unset key
+set palette defined (-1 '#2c7bb6', 0 'white', 1 '#d7191c')
+set cbrange [{{low}}:{{high}}]
+set xrange [-0.5:{{xmax}}]
+set yrange [-0.5:{{ymax}}]
+plot 'hidden_units.dat' matrix with image
+unset multiplot
+)";
+
+
 using nlohmann::json;
 
 // One path's hidden-state PCA: table rows, JSON, its sentence and its episode-0 projections.
@@ -156,7 +181,7 @@ Figure hidden_dynamics(const Recording& r, Output& out) {
   for (int64_t j = 0; j < f; ++j)
     lines += fmt::format("{}'hidden_states.dat' using 1:{} with lines lw 1.5 title '{}'", j ? ", " : "",
                          j + 2, r.variables[j]);
-  out.write("hidden_dynamics.gp", io::figure_script("hidden_dynamics", "hidden_dynamics", 1000, 700,
+  out.write("hidden_dynamics.gp", io::figure_script(kHiddenDynamicsFigure, "hidden_dynamics", 1000, 700,
                                                     {{"episode", std::to_string(r.episode[0])},
                                                      {"lines", lines},
                                                      {"path", path},
@@ -262,7 +287,7 @@ Section hidden_section(const Recording& r, const StatesPca& s, Output& out) {
                       "the environment's state from each path's hidden state, beside the same probe on the raw "
                       "window the model read:</p>\n" + probe_tab.html();
   const int paths = static_cast<int>(r.hidden.size());
-  out.write("hidden_pca.gp", io::figure_script("hidden_pca", "hidden_pca", 1000, 300 * paths + 100,
+  out.write("hidden_pca.gp", io::figure_script(kHiddenPcaFigure, "hidden_pca", 1000, 300 * paths + 100,
                                                {{"rows", std::to_string(paths)},
                                                 {"episode", std::to_string(r.episode[0])},
                                                 {"plots", plots}}));

@@ -10,6 +10,17 @@
 #include "src/io/run_files.hpp"
 
 namespace exac::explain {
+namespace {
+
+// The gnuplot script of learning_curve.png (io::figure_script fills its {{key}} values).
+constexpr const char* kLearningCurveFigure = R"(set xlabel 'training episode'
+set ylabel 'reward'
+set key bottom right
+set title 'Learning curve of the run'
+plot 'learning_curve.dat' using 1:2 with points pt 7 ps 0.2 lc rgb '#aaaaaa' title 'episode', '' using 1:3 with lines lw 2 lc rgb '#d7191c' title '20-episode mean'
+)";
+
+}  // namespace
 
 Section learning_section(const std::string& checkpoint, Output& out) {
   const std::filesystem::path metrics = std::filesystem::path(checkpoint).parent_path() / io::run_files::kMetrics;
@@ -23,7 +34,7 @@ Section learning_section(const std::string& checkpoint, Output& out) {
   for (size_t i = 0; i < rewards.size(); ++i)
     dat += fmt::format("{} {} {}\n", static_cast<int64_t>(episodes[i]), rewards[i], mean20[i]);
   out.write("learning_curve.dat", dat);
-  out.write("learning_curve.gp", io::figure_script("learning_curve", "learning_curve", 900, 500));
+  out.write("learning_curve.gp", io::figure_script(kLearningCurveFigure, "learning_curve", 900, 500));
   Section s{"learning", "", "", {}, "", {"learning_curve"}};
   s.figures.push_back({"learning_curve",
                        "Learning curve",

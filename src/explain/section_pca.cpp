@@ -5,7 +5,6 @@
 #include <cmath>
 
 #include "src/explain/report_parts.hpp"
-#include "src/io/figure_scripts.hpp"
 
 namespace exac::explain {
 namespace {

@@ -10,6 +10,32 @@
 namespace exac::explain {
 namespace {
 
+// The gnuplot script of saliency_bars.png (io::figure_script fills its {{key}} values).
+constexpr const char* kSaliencyBarsFigure = R"(set style data histograms
+set style histogram clustered gap 1
+set style fill solid 0.8 border -1
+set ylabel 'share of saliency'
+set yrange [0:*]
+set key below
+set grid ytics
+set title 'Saliency per state variable (eq. 25): |gradient| and integrated gradients'
+plot 'saliency_bars.dat' using 2:xtic(1) title 'policy, gradient', '' using 3 title 'value, gradient', '' using 4 title 'policy, integrated gradients', '' using 5 title 'value, integrated gradients'
+)";
+
+// The gnuplot script of saliency_heatmap.png (io::figure_script fills its {{key}} values).
+constexpr const char* kSaliencyHeatmapFigure = R"(set title 'Policy saliency over the window'
+set xtics ({{xtics}})
+set ylabel 'window step (0 oldest, {{newest}} newest)'
+set ytics 1
+set xrange [-0.5:{{xmax}}]
+set yrange [-0.5:{{ymax}}]
+set cblabel 'mean |gradient|'
+set palette defined (0 'white', 1 '#fdae61', 2 '#d7191c')
+unset key
+plot 'saliency_heatmap.dat' matrix with image
+)";
+
+
 using nlohmann::json;
 
 // Mean |gradient| of the policy per window step and variable: [T * F], row k = step k.
@@ -37,7 +63,7 @@ void heatmap_figure(const Recording& r, Section& s, Output& out) {
   out.write("saliency_heatmap.dat", hm);
   std::string xt;
   for (int64_t j = 0; j < f; ++j) xt += fmt::format("{}'{}' {}", j ? ", " : "", r.variables[j], j);
-  out.write("saliency_heatmap.gp", io::figure_script("saliency_heatmap", "saliency_heatmap", 800, 520,
+  out.write("saliency_heatmap.gp", io::figure_script(kSaliencyHeatmapFigure, "saliency_heatmap", 800, 520,
                                                      {{"xtics", xt},
                                                       {"newest", std::to_string(t - 1)},
                                                       {"xmax", fmt::format("{}", f - 0.5)},
@@ -55,6 +81,22 @@ void heatmap_figure(const Recording& r, Section& s, Output& out) {
 }
 
 }  // namespace
+
+// src/explain/report.hpp
+std::vector<SaliencyRow> saliency_table(const Recording& r) {
+  std::vector<SaliencyRow> rows(r.features);
+  auto fill = [&](const std::vector<float>& v, double SaliencyRow::*field) {
+    if (v.empty()) return;
+    const auto share = importance(v, r.steps, r.window, r.features);
+    for (int64_t j = 0; j < r.features; ++j) rows[j].*field = share[j];
+  };
+  for (int64_t j = 0; j < r.features; ++j) rows[j].variable = r.variables[j];
+  fill(r.grad_policy, &SaliencyRow::grad_policy);
+  fill(r.grad_value, &SaliencyRow::grad_value);
+  fill(r.ig_policy, &SaliencyRow::ig_policy);
+  fill(r.ig_value, &SaliencyRow::ig_value);
+  return rows;
+}
 
 Section saliency_section(const Recording& r, const ExplainOptions& o, Output& out) {
   Section s{"saliency", "Which inputs matter: saliency",
@@ -86,7 +128,7 @@ Section saliency_section(const Recording& r, const ExplainOptions& o, Output& ou
   out.tables("saliency", tab, j);
   s.table_html = tab.html();
   out.write("saliency_bars.dat", dat);
-  out.write("saliency_bars.gp", io::figure_script("saliency_bars", "saliency_bars", 900, 500));
+  out.write("saliency_bars.gp", io::figure_script(kSaliencyBarsFigure, "saliency_bars", 900, 500));
   s.figures.push_back({"saliency_bars",
                        "Saliency per variable",
                        "Share of each state variable in the saliency of the chosen action's log-probability "

@@ -100,15 +100,6 @@ std::vector<Field> fields(Config& c) {
   };
 }
 
-std::string fmt_double(double v) {
-  // Shortest text that reads back as the same double.
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof(buf), v);
-  std::string s(buf, res.ptr);
-  // TOML needs a '.' or exponent to read the value back as a float.
-  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-  return s;
-}
 
 std::string to_text(const FieldPtr& p) {
   return std::visit(
@@ -117,7 +108,7 @@ std::string to_text(const FieldPtr& p) {
         if constexpr (std::is_same_v<T, int64_t>)
           return std::to_string(*v);
         else if constexpr (std::is_same_v<T, double>)
-          return fmt_double(*v);
+          return double_text(*v);
         else if constexpr (std::is_same_v<T, bool>)
           return *v ? "true" : "false";
         else
@@ -177,142 +168,16 @@ bool is_env_option(const std::string& key) {
   return false;
 }
 
-void require(bool ok, const std::string& message) {
-  if (!ok) throw UsageError(message);
-}
-
 }  // namespace
 
-Algorithm algorithm_of(const TrainConfig& t) {
-  if (t.algorithm == "episodic") return Algorithm::kEpisodic;
-  if (t.algorithm == "a2c") return Algorithm::kA2c;
-  if (t.algorithm == "ppo") return Algorithm::kPpo;
-  throw UsageError("train.algorithm must be episodic, a2c or ppo, got '" + t.algorithm + "'");
-}
-
-Device device_of(const TrainConfig& t) {
-  if (t.device == "cpu") return Device::kCpu;
-  if (t.device == "cuda") return Device::kCuda;
-  throw UsageError("train.device must be cpu or cuda, got '" + t.device + "'");
-}
-
-std::string default_gru_backend() {
-#ifdef EXAC_HAVE_ONEDNN
-  return "fused";
-#else
-  return "reference";
-#endif
-}
-
-std::string canonical_gru_backend(const std::string& name) {
-  if (name == "onednn") return "fused";  // the names before 2026-12-17: configs and checkpoints keep them
-  if (name == "torch") return "reference";
-  return name;
-}
-
-// One check for model.gru_backend and EXAC_GRU_BACKEND: a known backend, built in.
-static void check_gru_backend(const std::string& value, const std::string& what) {
-  const std::string name = canonical_gru_backend(value);
-  if (name != "reference" && name != "fused")
-    throw UsageError(what + " must be fused or reference (or their former names onednn and torch), got '" +
-                     value + "'");
-  if (name == "fused" && default_gru_backend() != "fused")
-    throw UsageError(what + " = fused: this exac was built without oneDNN (install libdnnl-dev and rebuild)");
-}
-
-std::string gru_backend_override() {
-  const char* v = std::getenv("EXAC_GRU_BACKEND");
-  if (v == nullptr || *v == 0) return "";
-  check_gru_backend(v, "EXAC_GRU_BACKEND");
-  return canonical_gru_backend(v);
-}
-
-// The largest model.hidden (a 3H x H GRU weight of 4096 units is 192 MiB).
-constexpr int64_t kMaxHidden = 4096;
-
-void Config::validate() const {
-  try {
-    (void)env.resolve();
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
-  const auto& t = train;
-  require(model.hidden > 0, "model.hidden must be > 0, got " + std::to_string(model.hidden));
-  // A bound that names the memory, before LibTorch's allocator fails with its own text.
-  require(model.hidden <= kMaxHidden,
-          fmt::format("model.hidden must be at most {}, got {}: one 3H x H GRU weight alone would need {:.3g} GiB",
-                      kMaxHidden, model.hidden,
-                      3.0 * static_cast<double>(model.hidden) * static_cast<double>(model.hidden) * 4.0 / (1 << 30)));
-  require(model.layers > 0, "model.layers must be > 0, got " + std::to_string(model.layers));
-  require(model.activation == "tanh" || model.activation == "relu",
-          "model.activation must be tanh or relu, got '" + model.activation + "'");
-  (void)algorithm_of(t);
-  require(model.window >= 1 && model.window <= 1024,
-          "model.window must be in [1, 1024], got " + std::to_string(model.window));
-  require(model.dropout >= 0 && model.dropout < 1,
-          "model.dropout must be in [0, 1), got " + fmt_double(model.dropout));
-  require(model.mode == "bi" || model.mode == "uni" || model.mode == "dual",
-          "model.mode must be bi, uni or dual, got '" + model.mode + "'");
-  check_gru_backend(model.gru_backend, "model.gru_backend");
-  require(t.ppo_epochs > 0, "train.ppo_epochs must be > 0, got " + std::to_string(t.ppo_epochs));
-  require(t.clip_eps > 0 && t.clip_eps < 1,
-          "train.clip_eps must be in (0, 1), got " + fmt_double(t.clip_eps));
-  require(t.switch_every >= 0, "train.switch_every must be >= 0, got " + std::to_string(t.switch_every));
-  require(t.switch_episodes > 0 && t.switch_episodes <= 1000,
-          "train.switch_episodes must be in [1, 1000] (each run's block of comparison seeds), got " +
-              std::to_string(t.switch_episodes));
-  require(t.switch_threshold >= 0,
-          "train.switch_threshold must be >= 0, got " + fmt_double(t.switch_threshold));
-  require(t.episodes > 0, "train.episodes must be > 0, got " + std::to_string(t.episodes));
-  require(t.max_env_steps >= 0, "train.max_env_steps must be >= 0, got " + std::to_string(t.max_env_steps));
-  require(t.seed >= 0 && t.seed <= 2147483647,
-          "train.seed must be in [0, 2147483647], got " + std::to_string(t.seed));
-  require(t.num_envs > 0 && t.num_envs <= 4096,
-          "train.num_envs must be in [1, 4096], got " + std::to_string(t.num_envs));
-  require(t.n_steps > 0, "train.n_steps must be > 0, got " + std::to_string(t.n_steps));
-  require(
-      t.ppo_minibatches > 0 && t.ppo_minibatches <= t.num_envs * t.n_steps,
-      "train.ppo_minibatches must be in [1, num_envs * n_steps], got " + std::to_string(t.ppo_minibatches));
-  require(t.gamma > 0 && t.gamma <= 1, "train.gamma must be in (0, 1], got " + fmt_double(t.gamma));
-  require(t.gae_lambda >= 0 && t.gae_lambda <= 1,
-          "train.gae_lambda must be in [0, 1], got " + fmt_double(t.gae_lambda));
-  require(t.lr > 0, "train.lr must be > 0, got " + fmt_double(t.lr));
-  require(t.entropy_coef >= 0, "train.entropy_coef must be >= 0, got " + fmt_double(t.entropy_coef));
-  require(t.value_coef >= 0, "train.value_coef must be >= 0, got " + fmt_double(t.value_coef));
-  require(t.max_grad_norm >= 0, "train.max_grad_norm must be >= 0, got " + fmt_double(t.max_grad_norm));
-  require(t.eval_every >= 0, "train.eval_every must be >= 0, got " + std::to_string(t.eval_every));
-  require(t.eval_episodes > 0 && t.eval_episodes <= 1000,
-          "train.eval_episodes must be in [1, 1000] (each run's block of evaluation seeds), got " +
-              std::to_string(t.eval_episodes));
-  require(std::isfinite(t.stop_reward), "train.stop_reward must be a finite number, got " + fmt_double(t.stop_reward));
-  require(t.threads > 0 && t.threads <= 256,
-          "train.threads must be in [1, 256], got " + std::to_string(t.threads));
-  require(t.update_threads > 0 && t.update_threads <= 64,
-          "train.update_threads must be in [1, 64], got " + std::to_string(t.update_threads));
-  (void)device_of(t);
-  require(t.checkpoint_every_s >= 0,
-          "train.checkpoint_every_s must be >= 0, got " + fmt_double(t.checkpoint_every_s));
-}
-
-std::string unused_reason(const Config& c, const std::string& key) {
-  const std::string& kind = c.model.kind;
-  const Algorithm algorithm = algorithm_of(c.train);
-  auto in = [&](std::initializer_list<const char*> keys) {
-    return std::any_of(keys.begin(), keys.end(), [&](const char* k) { return key == k; });
-  };
-  const bool mlp = kind == "baseline" || kind == "framestack";
-  if (in({"model.activation", "model.layers"}) && !mlp) return "it applies to the MLPs (baseline, framestack), not to " + kind;
-  if (in({"model.window"}) && kind == "baseline") return "the baseline reads only the newest observation";
-  if (in({"model.dropout", "model.gru_backend"}) && mlp) return "it applies to the recurrent models, not to " + kind;
-  if (in({"model.mode", "train.switch_every", "train.switch_episodes", "train.switch_threshold"}) &&
-      kind != "model4")
-    return "it applies to model4, not to " + kind;
-  if (in({"train.ppo_epochs", "train.ppo_minibatches", "train.clip_eps", "train.clip_value"}) &&
-      algorithm != Algorithm::kPpo && !(kind == "model4" && in({"train.clip_eps", "train.clip_value"})))
-    return "it applies to train.algorithm = ppo, not " + c.train.algorithm;
-  if (in({"train.num_envs", "train.n_steps", "train.gae_lambda"}) && algorithm == Algorithm::kEpisodic)
-    return "train.algorithm = episodic plays one env to the end of each episode";
-  return "";
+std::string double_text(double v) {
+  // Shortest text that reads back as the same double.
+  char buf[64];
+  const auto res = std::to_chars(buf, buf + sizeof(buf), v);
+  std::string s(buf, res.ptr);
+  // TOML needs a '.' or exponent to read the value back as a float.
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
 }
 
 std::vector<FieldInfo> config_fields() {
@@ -395,7 +260,7 @@ Config parse_config_text(const std::string& text, const std::string& path, Confi
       else if (auto i = value.value_exact<int64_t>())
         text = std::to_string(*i);
       else if (auto d = value.value_exact<double>())
-        text = fmt_double(*d);
+        text = double_text(*d);
       else if (auto b = value.value_exact<bool>())
         text = *b ? "true" : "false";
       else

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "envs/registry.hpp"
+#include "models/model_spec.hpp"
 
 namespace exac::io {
 
@@ -37,6 +38,10 @@ std::string canonical_gru_backend(const std::string& name);
 // from checkpoints. Throws UsageError naming a value other than fused,
 // reference, onednn or torch.
 std::string gru_backend_override();
+
+// The shortest text that reads back as v, with a '.' or an exponent so that
+// TOML reads it as a float ("1.0", "0.1", "1e-05").
+std::string double_text(double v);
 
 struct ModelConfig {
   std::string kind = "baseline";
@@ -88,6 +93,10 @@ struct TrainConfig {
 enum class Algorithm { kEpisodic, kA2c, kPpo };
 enum class Device { kCpu, kCuda };
 Algorithm algorithm_of(const TrainConfig& train);  // throws UsageError naming the value
+// model.kind and model.mode as the typed model description has them
+// (models/model_spec.hpp); throw UsageError naming the value.
+models::ModelKind model_kind_of(const ModelConfig& model);
+models::PathMode path_mode_of(const ModelConfig& model);
 Device device_of(const TrainConfig& train);        // throws UsageError naming the value
 
 struct Config {

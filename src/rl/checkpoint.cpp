@@ -19,7 +19,7 @@ std::string shape_text(const std::vector<int64_t>& shape) {
 
 models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& env) {
   models::ModelSpec s;
-  s.kind = config.model.kind;
+  s.kind = io::model_kind_of(config.model);
   s.observation_size = envs::observation_size(env);
   s.num_actions = envs::num_actions(env);
   s.hidden = config.model.hidden;
@@ -27,7 +27,7 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   s.activation = config.model.activation;
   s.window = config.model.window;
   s.dropout = config.model.dropout;
-  s.mode = config.model.mode;
+  s.mode = io::path_mode_of(config.model);
   const std::string forced = io::gru_backend_override();
   const std::string backend = forced.empty() ? config.model.gru_backend : forced;
   s.gru_backend = models::parse_gru_backend(io::canonical_gru_backend(backend));
@@ -110,7 +110,7 @@ LoadedCheckpoint load_checkpoint(const std::string& path) {
   }
   try {
     const std::string mode = ck.header.at("model").value("mode", std::string());
-    if (!mode.empty()) ck.model->set_mode(mode);
+    if (!mode.empty()) ck.model->set_mode(models::parse_path_mode(mode));
   } catch (const std::exception& e) {
     fail(std::string("invalid model mode: ") + first_line(e.what()));
   }

@@ -43,15 +43,17 @@ void Learner::rebuild_replicas() {
   replicas_.build(*model_, cfg_.train.update_threads - 1, dropout_seed_, device_);
 }
 
-bool Learner::switching() const { return model_->switchable_modes().size() == 2 && model_->mode() != "dual"; }
+bool Learner::switching() const {
+  return model_->switchable_modes().size() == 2 && model_->mode() != models::PathMode::kDual;
+}
 
-std::string Learner::inactive_mode() const {
+models::PathMode Learner::inactive_mode() const {
   const auto modes = model_->switchable_modes();
   return modes[0] == model_->mode() ? modes[1] : modes[0];
 }
 
 LossTerms Learner::backward_part(models::ActorCriticImpl& net, const Minibatch& batch, bool with_inactive,
-                                 const std::string& inactive, double weight) {
+                                 models::PathMode inactive, double weight) {
   const double vc = cfg_.train.value_coef, ec = cfg_.train.entropy_coef;
   torch::Tensor loss;
   LossTerms active;
@@ -88,14 +90,14 @@ double Learner::apply_step() {
   return grad_norm;
 }
 
-UpdateRecord Learner::update(Rollout& rollout, envs::Rng& rng) {
+UpdateRecord Learner::update(Rollout& rollout, Rng& rng) {
   const int64_t rows = rollout.rows();
   const Minibatch all = rollout.tensors(device_);
   const bool ppo = algorithm_ == io::Algorithm::kPpo;
   const int64_t epochs = ppo ? cfg_.train.ppo_epochs : 1;
   const int64_t batches = ppo ? std::min<int64_t>(cfg_.train.ppo_minibatches, rows) : 1;
   const bool train_inactive = switching();
-  const std::string inactive = train_inactive ? inactive_mode() : "";
+  const models::PathMode inactive = train_inactive ? inactive_mode() : models::PathMode::kNone;
   UpdateRecord rec;
   int64_t count = 0;
   std::vector<int64_t> order(rows);

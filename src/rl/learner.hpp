@@ -47,20 +47,20 @@ class Learner {
 
   // Model-4 trains its inactive path while it switches between two modes.
   bool switching() const;
-  std::string inactive_mode() const;
+  models::PathMode inactive_mode() const;
 
   // episodic and a2c: one pass, the plain policy gradient (eq. 23); ppo:
   // ppo_epochs passes of ppo_minibatches shuffled minibatches (shuffled with
   // rng) and the clipped surrogate. Reads rollout.advantages and returns.
   // Fills the losses and the gradient norm of the record (means over steps).
-  UpdateRecord update(Rollout& rollout, envs::Rng& rng);
+  UpdateRecord update(Rollout& rollout, Rng& rng);
 
  private:
   // Forward and backward of one slice of a minibatch on net, the loss weighted
   // by the slice's share of the minibatch; returns the active path's terms
   // weighted likewise.
   LossTerms backward_part(models::ActorCriticImpl& net, const Minibatch& batch, bool with_inactive,
-                          const std::string& inactive, double weight);
+                          models::PathMode inactive, double weight);
   double apply_step();  // clips and steps; returns the norm before clipping (NaN: step skipped)
 
   io::Config cfg_;

@@ -4,7 +4,7 @@
 
 namespace exac::rl {
 
-SwitchRecord ModeSwitcher::compare(int64_t episode, const std::string& current, const std::string& other,
+SwitchRecord ModeSwitcher::compare(int64_t episode, models::PathMode current, models::PathMode other,
                                    const Evaluator& evaluate) const {
   SwitchRecord r{episode, current, other, 0.0, 0.0, false};
   // Both modes on threads of their own (not the caller's), with the same

@@ -6,11 +6,13 @@
 #include <functional>
 #include <string>
 
+#include "models/model_spec.hpp"
+
 namespace exac::rl {
 
 struct SwitchRecord {
   int64_t episode = 0;
-  std::string current, other;
+  models::PathMode current = models::PathMode::kNone, other = models::PathMode::kNone;
   double current_mean = 0.0, other_mean = 0.0;
   bool switched = false;
 };
@@ -18,7 +20,7 @@ struct SwitchRecord {
 class ModeSwitcher {
  public:
   // Mean greedy reward of `mode` over episodes seeded first_seed .. first_seed + count - 1.
-  using Evaluator = std::function<double(const std::string& mode, uint64_t first_seed, int64_t count)>;
+  using Evaluator = std::function<double(models::PathMode mode, uint64_t first_seed, int64_t count)>;
 
   ModeSwitcher(double threshold, int64_t episodes, uint64_t first_seed)
       : threshold_(threshold), episodes_(episodes), first_seed_(first_seed) {}
@@ -35,7 +37,7 @@ class ModeSwitcher {
   // Runs evaluate(current) and evaluate(other) concurrently on two threads,
   // on identical seeds. The evaluator must be safe to call from two threads
   // (exac's gives each its own copy of the model).
-  SwitchRecord compare(int64_t episode, const std::string& current, const std::string& other,
+  SwitchRecord compare(int64_t episode, models::PathMode current, models::PathMode other,
                        const Evaluator& evaluate) const;
 
  private:

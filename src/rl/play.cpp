@@ -12,7 +12,7 @@
 
 namespace exac::rl {
 
-void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out) {
+void sample_actions(const float* probs, int64_t rows, int64_t actions, Rng& rng, int* out) {
   for (int64_t r = 0; r < rows; ++r) {
     const double u = rng.uniform();
     double cum = 0.0;
@@ -45,105 +45,152 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
   return rewards;
 }
 
+namespace {
+
+constexpr int64_t kChunk = 256;  // episodes played side by side, in one batch
+
+// One call of play_episodes: what its chunks share.
+struct Play {
+  const PolicyFn& policy;
+  int64_t num_actions;
+  const envs::RunningNormalizer* normalizer;
+  const envs::EnvSettings& env;
+  const PlayOptions& options;
+  int t, f;                 // window length, observation size
+  int64_t time_limit;       // the env's max_episode_steps
+  std::vector<double>& rewards;
+  Rng rng;                  // sampled actions (one generator: sampled chunks run in order)
+  std::mutex observer;      // on_step is called from one thread at a time
+
+  void play_chunk(int64_t first);
+};
+
+// The episodes first .. first + b - 1, each in its own env.
+struct Chunk {
+  int64_t first;
+  int b;
+  std::vector<std::unique_ptr<envs::Env>> pool;
+  std::vector<float> raw, obs;  // [b, f]: as the envs emitted it, as the model sees it
+  std::vector<uint8_t> done;
+  std::vector<uint8_t> wants_bootstrap;  // truncated last step: V of its final window is next
+  int pending = 0;                       // episodes waiting for their bootstrap value
+  int active;                            // episodes not done
+  ObservationWindow window;
+  std::vector<int> actions;
+
+  Chunk(const Play& p, int64_t first_episode, int size)
+      : first(first_episode), b(size), raw(static_cast<size_t>(size) * p.f), obs(raw.size()), done(size, 0),
+        wants_bootstrap(size, 0), active(size), window(size, p.t, p.f), actions(size, 0) {
+    pool.reserve(b);
+    for (int i = 0; i < b; ++i) {
+      pool.push_back(envs::make_env(p.env));
+      pool.back()->reset(p.options.seed + static_cast<uint64_t>(first + i), raw.data() + static_cast<size_t>(i) * p.f);
+    }
+  }
+
+  // Each step's V into its episode's trace, or as the bootstrap of an episode just truncated.
+  void record_values(std::vector<ValueTrace>& traces, const torch::Tensor& values) {
+    if (!values.defined()) throw std::logic_error("play_episodes: value traces need a policy with values");
+    const torch::Tensor v = values.reshape({b}).to(torch::kCPU).to(torch::kFloat).contiguous();
+    const float* value = v.data_ptr<float>();
+    for (int i = 0; i < b; ++i) {
+      ValueTrace& tr = traces[first + i];
+      if (wants_bootstrap[i]) {
+        tr.bootstrap = value[i];
+        wants_bootstrap[i] = 0;
+        --pending;
+      } else if (!done[i]) {
+        tr.values.push_back(value[i]);
+      }
+    }
+  }
+
+  // Steps every env not done with its action; rewards and traces as they come.
+  void step_envs(const Play& p) {
+    std::vector<ValueTrace>* traces = p.options.traces;
+    for (int i = 0; i < b; ++i) {
+      if (done[i]) continue;
+      const auto r = pool[i]->step(actions[i], raw.data() + static_cast<size_t>(i) * p.f);
+      p.rewards[first + i] += r.reward;
+      if (traces != nullptr) (*traces)[first + i].rewards.push_back(static_cast<float>(r.reward));
+      if (r.terminated || r.truncated) {
+        done[i] = 1;
+        --active;
+        if (traces != nullptr && !r.terminated) {
+          (*traces)[first + i].truncated = true;
+          wants_bootstrap[i] = 1;
+          ++pending;
+        }
+      }
+    }
+  }
+};
+
+void Play::play_chunk(int64_t first) {
+  Chunk c(*this, first, static_cast<int>(std::min(kChunk, options.episodes - first)));
+  const int b = c.b;
+  const torch::Device& device = options.device;
+  while (c.active > 0 || c.pending > 0) {
+    if (normalizer != nullptr)
+      normalizer->normalize(c.raw.data(), c.obs.data(), b);
+    else
+      c.obs = c.raw;
+    c.window.push_all(c.obs.data());
+    const torch::Tensor x = torch::from_blob(const_cast<float*>(c.window.data()), {b, t, f}).to(device);
+    const torch::Tensor m = torch::from_blob(const_cast<float*>(c.window.mask()), {b, t}).to(device);
+    const PolicyStep out = policy(x, m);
+    if (options.traces != nullptr) {
+      c.record_values(*options.traces, out.value);
+      if (c.active == 0) break;  // only bootstraps were left
+    }
+    if (options.sample) {
+      const torch::Tensor probs = torch::softmax(out.logits, -1).to(torch::kCPU).contiguous();
+      sample_actions(probs.data_ptr<float>(), b, num_actions, rng, c.actions.data());
+    } else {
+      const torch::Tensor best = out.logits.argmax(-1).to(torch::kCPU).to(torch::kInt32).contiguous();
+      std::copy(best.data_ptr<int>(), best.data_ptr<int>() + b, c.actions.begin());
+    }
+    if (options.on_step) {
+      std::lock_guard<std::mutex> lock(observer);
+      options.on_step(StepView{first, time_limit, c.done, c.raw.data(), c.obs.data(), x, m, c.actions.data(), c.pool});
+    }
+    c.step_envs(*this);
+  }
+}
+
+}  // namespace
+
 std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
                                   const PlayOptions& options) {
   const int64_t episodes = options.episodes;
-  const uint64_t seed = options.seed;
-  const bool sample = options.sample;
-  const torch::Device& device = options.device;
-  const StepFn& on_step = options.on_step;
-  std::vector<ValueTrace>* traces = options.traces;
-  constexpr int64_t kChunk = 256;
   std::vector<double> rewards(episodes, 0.0);
-  if (traces != nullptr) traces->assign(episodes, ValueTrace{});
-  envs::Rng rng(options.sample_seed);
-  const int t = static_cast<int>(window_length);
-  const int f = envs::observation_size(env);
-  std::mutex observer;  // on_step is called from one thread at a time
-  const int64_t time_limit = envs::CommonOptions::from(env).max_episode_steps;
-  auto play_chunk = [&](int64_t first) {
-    const int b = static_cast<int>(std::min(kChunk, episodes - first));
-    std::vector<std::unique_ptr<envs::Env>> pool;
-    pool.reserve(b);
-    std::vector<float> raw(static_cast<size_t>(b) * f), obs(raw.size());
-    std::vector<uint8_t> done(b, 0);
-    std::vector<uint8_t> wants_bootstrap(b, 0);  // truncated last step: V of its final window is next
-    int pending = 0;
-    for (int i = 0; i < b; ++i) {
-      pool.push_back(envs::make_env(env));
-      pool.back()->reset(seed + static_cast<uint64_t>(first + i), raw.data() + static_cast<size_t>(i) * f);
-    }
-    ObservationWindow window(b, t, f);
-    std::vector<int> actions(b, 0);
-    int active = b;
-    while (active > 0 || pending > 0) {
-      if (normalizer != nullptr)
-        normalizer->normalize(raw.data(), obs.data(), b);
-      else
-        obs = raw;
-      window.push_all(obs.data());
-      const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {b, t, f}).to(device);
-      const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {b, t}).to(device);
-      const PolicyStep out = policy(x, m);
-      const torch::Tensor& logits = out.logits;
-      if (traces != nullptr) {
-        if (!out.value.defined()) throw std::logic_error("play_episodes: value traces need a policy with values");
-        const torch::Tensor v = out.value.reshape({b}).to(torch::kCPU).to(torch::kFloat).contiguous();
-        const float* value = v.data_ptr<float>();
-        for (int i = 0; i < b; ++i) {
-          ValueTrace& tr = (*traces)[first + i];
-          if (wants_bootstrap[i]) {
-            tr.bootstrap = value[i];
-            wants_bootstrap[i] = 0;
-            --pending;
-          } else if (!done[i]) {
-            tr.values.push_back(value[i]);
-          }
-        }
-        if (active == 0) break;  // only bootstraps were left
-      }
-      if (sample) {
-        const torch::Tensor probs = torch::softmax(logits, -1).to(torch::kCPU).contiguous();
-        sample_actions(probs.data_ptr<float>(), b, num_actions, rng, actions.data());
-      } else {
-        const torch::Tensor best = logits.argmax(-1).to(torch::kCPU).to(torch::kInt32).contiguous();
-        std::copy(best.data_ptr<int>(), best.data_ptr<int>() + b, actions.begin());
-      }
-      if (on_step) {
-        std::lock_guard<std::mutex> lock(observer);
-        on_step(StepView{first, time_limit, done, raw.data(), obs.data(), x, m, actions.data(), pool});
-      }
-      for (int i = 0; i < b; ++i) {
-        if (done[i]) continue;
-        const auto r = pool[i]->step(actions[i], raw.data() + static_cast<size_t>(i) * f);
-        rewards[first + i] += r.reward;
-        if (traces != nullptr) (*traces)[first + i].rewards.push_back(static_cast<float>(r.reward));
-        if (r.terminated || r.truncated) {
-          done[i] = 1;
-          --active;
-          if (traces != nullptr && !r.terminated) {
-            (*traces)[first + i].truncated = true;
-            wants_bootstrap[i] = 1;
-            ++pending;
-          }
-        }
-      }
-    }
-  };
+  if (options.traces != nullptr) options.traces->assign(episodes, ValueTrace{});
+  Play play{policy,
+            num_actions,
+            normalizer,
+            env,
+            options,
+            static_cast<int>(window_length),
+            envs::observation_size(env),
+            envs::CommonOptions::from(env).max_episode_steps,
+            rewards,
+            Rng(options.sample_seed),
+            {}};
   const int64_t chunks = (episodes + kChunk - 1) / kChunk;
   // Greedy chunks are independent (and the same chunks either way), so they
   // may run on several threads; sampled ones share one generator, in order.
-  const int64_t lanes = sample || !device.is_cpu() ? 1 : std::max<int64_t>(1, std::min(options.threads, chunks));
+  const bool one_lane = options.sample || !options.device.is_cpu();
+  const int64_t lanes = one_lane ? 1 : std::max<int64_t>(1, std::min(options.threads, chunks));
   if (lanes == 1) {
-    for (int64_t c = 0; c < chunks; ++c) play_chunk(c * kChunk);
+    for (int64_t c = 0; c < chunks; ++c) play.play_chunk(c * kChunk);
   } else {
     // Grad and inference modes are per thread: the workers take the caller's.
     const bool grad = torch::GradMode::is_enabled(), inference = c10::InferenceMode::is_enabled();
     run_parallel(lanes, [&](int64_t lane) {
       c10::InferenceMode inference_mode(inference);
       torch::AutoGradMode grad_mode(grad && !inference);
-      for (int64_t c = lane; c < chunks; c += lanes) play_chunk(c * kChunk);
+      for (int64_t c = lane; c < chunks; c += lanes) play.play_chunk(c * kChunk);
     });
   }
   return rewards;

@@ -95,6 +95,6 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
                                   const envs::EnvSettings& env, const PlayOptions& options);
 
 // Samples one action per row of probs [B, A] (CPU, contiguous float) with u ~ U[0,1).
-void sample_actions(const float* probs, int64_t rows, int64_t actions, envs::Rng& rng, int* out);
+void sample_actions(const float* probs, int64_t rows, int64_t actions, Rng& rng, int* out);
 
 }  // namespace exac::rl

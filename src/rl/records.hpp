@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <string>
 
+#include "models/model_spec.hpp"
 #include "src/rl/mode_switcher.hpp"
 
 namespace exac::rl {
@@ -15,7 +16,7 @@ struct EpisodeRecord {
   double reward = 0.0;
   int64_t length = 0;
   double wall_s = 0.0;
-  std::string mode;  // model4: the mode that played the episode's last step
+  models::PathMode mode = models::PathMode::kNone;  // the mode that played the episode's last step
   int64_t regime = 0;  // the env's regime index (a regime schedule's changes so far)
 };
 
@@ -42,7 +43,7 @@ struct Progress {
   double recent_mean = 0.0;  // mean reward of the last (up to) 20 training episodes
   int64_t switches = 0;      // model4: mode switches so far
   int64_t comparisons = 0;   // model4: mode comparisons so far
-  std::string mode;          // model4: current mode
+  models::PathMode mode = models::PathMode::kNone;  // the current mode
 };
 
 class Trainer;

@@ -6,7 +6,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "src/rl/rollout.hpp"
 
 namespace exac::rl {
 
@@ -104,17 +103,6 @@ double explained_variance(const float* returns, const float* values, int64_t n) 
     var_e += e * e;
   }
   return var_r > 0 ? 1.0 - var_e / var_r : 0.0;
-}
-
-double compute_advantages(Rollout& r, double gamma, double lambda, bool normalize) {
-  const int64_t rows = r.rows();
-  r.advantages.resize(rows);
-  r.returns.resize(rows);
-  gae(r.steps, r.num_envs, gamma, lambda, r.rewards.data(), r.values.data(), r.next_values.data(),
-      r.terminated.data(), r.ended.data(), r.advantages.data(), r.returns.data());
-  const double explained = explained_variance(r.returns.data(), r.values.data(), rows);
-  if (normalize) zscore(r.advantages.data(), rows);
-  return explained;
 }
 
 }  // namespace exac::rl

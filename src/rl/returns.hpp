@@ -1,5 +1,5 @@
 #pragma once
-// Returns and advantages as free functions on plain arrays (and a Rollout), time-major
+// Returns and advantages as free functions on plain arrays, time-major
 // [T, N] (index t * N + i), so that they can be checked against worked
 // examples without LibTorch.
 #include <cstdint>
@@ -25,13 +25,6 @@ void gae(int64_t steps, int64_t envs, double gamma, double lambda, const float* 
 
 // 1 - Var[R - V] / Var[R] over n rows (population variances); 0 when Var[R] = 0.
 double explained_variance(const float* returns, const float* values, int64_t n);
-
-struct Rollout;
-// Fills rollout.advantages and rollout.returns by GAE(lambda) over the
-// rollout, z-scores the advantages when normalize is set (the paper's
-// advantage normalisation), and returns the explained variance of the
-// rollout's values (measured before the z-score).
-double compute_advantages(Rollout& rollout, double gamma, double lambda, bool normalize);
 
 // What a critic predicted along one played episode, beside what followed.
 struct ValueTrace {

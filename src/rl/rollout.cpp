@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "src/rl/play.hpp"
+#include "src/rl/returns.hpp"
 
 namespace exac::rl {
 
@@ -44,7 +45,7 @@ Minibatch Rollout::tensors(const torch::Device& device) {
           torch::from_blob(values.data(), {n}).to(device)};
 }
 
-void shuffle_rows(std::vector<int64_t>& order, envs::Rng& rng) {
+void shuffle_rows(std::vector<int64_t>& order, Rng& rng) {
   for (auto k = static_cast<int64_t>(order.size()) - 1; k > 0; --k)
     std::swap(order[k], order[static_cast<int64_t>(rng.uniform() * static_cast<double>(k + 1))]);
 }
@@ -106,8 +107,61 @@ void RolloutCollector::peek_values(models::ActorCriticImpl& model, const torch::
   std::copy(v.data_ptr<float>(), v.data_ptr<float>() + m, values_out);
 }
 
+bool RolloutCollector::record_step(int64_t t, const int* act, const float* p, int64_t num_actions, Rollout& out,
+                                   std::vector<int>& truncated_envs, const EpisodeEnd& on_episode_end) {
+  const int n = num_envs_;
+  bool first_env_ended = false;
+  if (reward_scaling_) {
+    for (int i = 0; i < n; ++i) {
+      discounted_[i] = discounted_[i] * reward_gamma_ + venv_.rewards()[i];
+      scratch_g_[i] = static_cast<float>(discounted_[i]);
+    }
+    return_stats_.update(scratch_g_.data(), n);
+  }
+  const double reward_scale = reward_scaling_ ? 1.0 / std::sqrt(return_stats_.var()[0] + 1e-8) : 1.0;
+  for (int i = 0; i < n; ++i) {
+    const int64_t k = t * n + i;
+    out.actions[k] = act[i];
+    out.logp[k] = std::log(std::max(p[i * num_actions + act[i]], 1e-30f));
+    const float raw = venv_.rewards()[i];
+    out.rewards[k] = reward_scaling_ ? static_cast<float>(std::clamp(raw * reward_scale, -10.0, 10.0)) : raw;
+    out.terminated[k] = venv_.terminated(i);
+    out.ended[k] = venv_.ended(i);
+    out.next_values[k] = 0.0f;
+    ep_return_[i] += raw;
+    ep_length_[i] += 1;
+    if (out.ended[k]) {
+      if (venv_.truncated(i) && !venv_.terminated(i)) truncated_envs.push_back(i);
+      if (i == 0) first_env_ended = true;
+      const double reward = ep_return_[i];
+      const int64_t length = ep_length_[i];
+      ep_return_[i] = 0.0;
+      ep_length_[i] = 0;
+      if (reward_scaling_) discounted_[i] = 0.0;
+      on_episode_end(reward, length, venv_.final_regime(i));
+    }
+  }
+  return first_env_ended;
+}
+
+void RolloutCollector::bootstrap(models::ActorCriticImpl& model, const torch::Device& device, int64_t t,
+                                 Rollout& out) {
+  const int n = num_envs_, f = features_;
+  for (int64_t s = 0; s + 1 < t; ++s)
+    for (int i = 0; i < n; ++i)
+      if (!out.ended[s * n + i]) out.next_values[s * n + i] = out.values[(s + 1) * n + i];
+  std::vector<int> all(n);
+  std::vector<float> boot(n);
+  for (int i = 0; i < n; ++i) all[i] = i;
+  const float* obs = venv_.observations();
+  peek_values(
+      model, device, all, [obs, f](int i) { return obs + static_cast<size_t>(i) * f; }, boot.data());
+  for (int i = 0; i < n; ++i)
+    if (!out.ended[(t - 1) * n + i]) out.next_values[(t - 1) * n + i] = boot[i];
+}
+
 void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Device& device, int64_t max_steps,
-                               bool until_first_env_ends, envs::Rng& rng, Rollout& out,
+                               bool until_first_env_ends, Rng& rng, Rollout& out,
                                const EpisodeEnd& on_episode_end) {
   torch::NoGradGuard no_grad;
   model.eval();  // act without dropout; updates run in training mode
@@ -137,38 +191,8 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
     venv_.step(act.data());
     env_steps_ += n;
     truncated_envs.clear();
-    bool first_env_ended = false;
-    const float* p = probs.data_ptr<float>();
-    if (reward_scaling_) {
-      for (int i = 0; i < n; ++i) {
-        discounted_[i] = discounted_[i] * reward_gamma_ + venv_.rewards()[i];
-        scratch_g_[i] = static_cast<float>(discounted_[i]);
-      }
-      return_stats_.update(scratch_g_.data(), n);
-    }
-    const double reward_scale = reward_scaling_ ? 1.0 / std::sqrt(return_stats_.var()[0] + 1e-8) : 1.0;
-    for (int i = 0; i < n; ++i) {
-      const int64_t k = t * n + i;
-      out.actions[k] = act[i];
-      out.logp[k] = std::log(std::max(p[i * num_actions + act[i]], 1e-30f));
-      const float raw = venv_.rewards()[i];
-      out.rewards[k] = reward_scaling_ ? static_cast<float>(std::clamp(raw * reward_scale, -10.0, 10.0)) : raw;
-      out.terminated[k] = venv_.terminated(i);
-      out.ended[k] = venv_.ended(i);
-      out.next_values[k] = 0.0f;
-      ep_return_[i] += raw;
-      ep_length_[i] += 1;
-      if (out.ended[k]) {
-        if (venv_.truncated(i) && !venv_.terminated(i)) truncated_envs.push_back(i);
-        if (i == 0) first_env_ended = true;
-        const double reward = ep_return_[i];
-        const int64_t length = ep_length_[i];
-        ep_return_[i] = 0.0;
-        ep_length_[i] = 0;
-        if (reward_scaling_) discounted_[i] = 0.0;
-        on_episode_end(reward, length, venv_.final_regime(i));
-      }
-    }
+    const bool first_env_ended =
+        record_step(t, act.data(), probs.data_ptr<float>(), num_actions, out, truncated_envs, on_episode_end);
     if (!truncated_envs.empty()) {
       // Bootstrap truncated episodes from V(final observation), never terminated ones.
       peek_values(
@@ -183,17 +207,7 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
     }
   }
   out.steps = t;
-  for (int64_t s = 0; s + 1 < t; ++s)
-    for (int i = 0; i < n; ++i)
-      if (!out.ended[s * n + i]) out.next_values[s * n + i] = out.values[(s + 1) * n + i];
-  // The last step bootstraps from V of the window each env sees next.
-  std::vector<int> all(n);
-  for (int i = 0; i < n; ++i) all[i] = i;
-  const float* obs = venv_.observations();
-  peek_values(
-      model, device, all, [obs, f](int i) { return obs + static_cast<size_t>(i) * f; }, boot.data());
-  for (int i = 0; i < n; ++i)
-    if (!out.ended[(t - 1) * n + i]) out.next_values[(t - 1) * n + i] = boot[i];
+  bootstrap(model, device, t, out);
   model.train();
 }
 
@@ -233,6 +247,17 @@ void RolloutCollector::set_state(const State& s) {
     return_stats_ = s.return_stats;
     discounted_ = s.discounted_returns;
   }
+}
+
+double compute_advantages(Rollout& r, double gamma, double lambda, bool normalize) {
+  const int64_t rows = r.rows();
+  r.advantages.resize(rows);
+  r.returns.resize(rows);
+  gae(r.steps, r.num_envs, gamma, lambda, r.rewards.data(), r.values.data(), r.next_values.data(),
+      r.terminated.data(), r.ended.data(), r.advantages.data(), r.returns.data());
+  const double explained = explained_variance(r.returns.data(), r.values.data(), rows);
+  if (normalize) zscore(r.advantages.data(), rows);
+  return explained;
 }
 
 }  // namespace exac::rl

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "envs/registry.hpp"
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 #include "envs/vector_env.hpp"
 #include "models/actor_critic.hpp"
 #include "src/rl/window.hpp"
@@ -46,8 +46,14 @@ struct Rollout {
   Minibatch tensors(const torch::Device& device);
 };
 
+// Fills rollout.advantages and rollout.returns by GAE(lambda) over the
+// rollout (src/rl/returns.hpp), z-scores the advantages when normalize is set
+// (the paper's advantage normalisation), and returns the explained variance
+// of the rollout's values (measured before the z-score).
+double compute_advantages(Rollout& rollout, double gamma, double lambda, bool normalize);
+
 // Fisher-Yates with the given generator (saved in checkpoints).
-void shuffle_rows(std::vector<int64_t>& order, envs::Rng& rng);
+void shuffle_rows(std::vector<int64_t>& order, Rng& rng);
 
 // Steps a VectorEnv with a policy: normalises (updating the running
 // statistics), windows, samples actions, keeps episode returns, and
@@ -66,7 +72,7 @@ class RolloutCollector {
   // update). The model acts in eval mode without gradients and is put back in
   // training mode.
   void collect(models::ActorCriticImpl& model, const torch::Device& device, int64_t max_steps,
-               bool until_first_env_ends, envs::Rng& rng, Rollout& out, const EpisodeEnd& on_episode_end);
+               bool until_first_env_ends, Rng& rng, Rollout& out, const EpisodeEnd& on_episode_end);
 
   // Rewards stored in rollouts become r / sqrt(var(G) + 1e-8), clipped to
   // +-10, where G = gamma G + r is each env's running discounted return and
@@ -107,6 +113,15 @@ class RolloutCollector {
   void peek_values(models::ActorCriticImpl& model, const torch::Device& device,
                    const std::vector<int>& envs_to_peek, const std::function<const float*(int)>& obs,
                    float* values_out);
+  // Step t's actions, log-probabilities, (scaled) rewards and ends into out,
+  // after VectorEnv::step; finished episodes go to on_episode_end and the
+  // envs whose episode was truncated into truncated_envs. True when env 0's
+  // episode ended.
+  bool record_step(int64_t t, const int* actions, const float* probs, int64_t num_actions, Rollout& out,
+                   std::vector<int>& truncated_envs, const EpisodeEnd& on_episode_end);
+  // next_values of steps 0 .. t - 1 where the episode goes on: V of the next
+  // step's window, for the last step V of the window each env sees next.
+  void bootstrap(models::ActorCriticImpl& model, const torch::Device& device, int64_t t, Rollout& out);
 
   bool normalize_;
   int num_envs_, window_, features_;

@@ -71,7 +71,7 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   // A resumed run may have a new target (--episodes): config.toml says it.
   io::write_file_atomic(path(io::run_files::kConfig), io::to_toml(trainer.config()));
   const Progress p = trainer.progress();
-  with_mode_ = !p.mode.empty() && trainer.config().model.kind == "model4";
+  with_mode_ = models::has_path_modes(io::model_kind_of(trainer.config().model));
   // A regime schedule: each episode's regime index, for studies of adaptation.
   const auto env = trainer.config().env.resolve();
   const auto regimes = env.options.find("regimes");
@@ -103,7 +103,8 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
 
 void RunDirectory::on_episode(const EpisodeRecord& r) {
   metrics_ << fmt::format("{},{},{},{},{:.3f}", r.episode, r.env_steps, r.reward, r.length, r.wall_s)
-           << (with_mode_ ? "," + r.mode : "") << (with_regime_ ? fmt::format(",{}\n", r.regime) : "\n");
+           << (with_mode_ ? std::string(",") + models::path_mode_name(r.mode) : "")
+           << (with_regime_ ? fmt::format(",{}\n", r.regime) : "\n");
 }
 
 void RunDirectory::on_update(const UpdateRecord& r) {
@@ -118,7 +119,8 @@ void RunDirectory::on_eval(const EvalRecord& r, const Trainer& trainer) {
 }
 
 void RunDirectory::on_switch(const SwitchRecord& r) {
-  switches_ << fmt::format("{},{},{},{},{},{}\n", r.episode, r.current, r.other, r.current_mean, r.other_mean,
+  switches_ << fmt::format("{},{},{},{},{},{}\n", r.episode, models::path_mode_name(r.current),
+                           models::path_mode_name(r.other), r.current_mean, r.other_mean,
                            r.switched ? 1 : 0);
 }
 
@@ -165,7 +167,7 @@ void RunDirectory::finish(const Trainer& trainer, Trainer::Outcome outcome) {
     s["last_eval_mean_reward"] = p.last_eval;
   }
   if (with_mode_) {
-    s["mode"] = p.mode;
+    s["mode"] = models::path_mode_name(p.mode);
     s["mode_comparisons"] = p.comparisons;
     s["mode_switches"] = p.switches;
     s["switches_per_100_episodes"] = p.episodes > 0 ? 100.0 * p.switches / p.episodes : 0.0;

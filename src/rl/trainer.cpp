@@ -63,7 +63,7 @@ struct Trainer::Impl {
   io::Algorithm algorithm;
   Learner learner;
   RolloutCollector collector;
-  envs::Rng rng;  // action sampling and minibatch shuffling
+  Rng rng;  // action sampling and minibatch shuffling
   Rollout rollout;
   TrainerCounters counters;
   Clock::time_point started = Clock::now();
@@ -128,8 +128,8 @@ struct Trainer::Impl {
   // with its own CPU copy of the model and the frozen normaliser.
   void compare_modes() {
     auto& model = learner.model();
-    const std::string current = model.mode(), other = learner.inactive_mode();
-    std::map<std::string, std::shared_ptr<models::ActorCriticImpl>> copies;
+    const models::PathMode current = model.mode(), other = learner.inactive_mode();
+    std::map<models::PathMode, std::shared_ptr<models::ActorCriticImpl>> copies;
     for (const auto& mode : {current, other}) {
       auto c = models::copy_model(model);
       c->to(torch::kCPU);
@@ -145,7 +145,7 @@ struct Trainer::Impl {
                                 mode_switch_seed(static_cast<uint64_t>(cfg.train.seed)));
     const SwitchRecord rec =
         switcher.compare(counters.progress.episodes, current, other,
-                         [&](const std::string& mode, uint64_t first, int64_t count) {
+                         [&](models::PathMode mode, uint64_t first, int64_t count) {
                            const auto r = play_episodes(*copies.at(mode), live ? &frozen : nullptr, now,
                                                         PlayOptions(count, first));
                            return std::accumulate(r.begin(), r.end(), 0.0) / static_cast<double>(r.size());

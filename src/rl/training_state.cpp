@@ -11,13 +11,13 @@
 namespace exac::rl {
 namespace {
 
-nlohmann::json rng_to_json(const envs::Rng::State& s) {
+nlohmann::json rng_to_json(const Rng::State& s) {
   return {
       {"s", std::vector<uint64_t>(s.s.begin(), s.s.end())}, {"has_spare", s.has_spare}, {"spare", s.spare}};
 }
 
-envs::Rng::State rng_from_json(const nlohmann::json& j) {
-  envs::Rng::State s;
+Rng::State rng_from_json(const nlohmann::json& j) {
+  Rng::State s;
   const auto words = j.at("s").get<std::vector<uint64_t>>();
   if (words.size() != 4) throw std::invalid_argument("rng state must have 4 words");
   std::copy(words.begin(), words.end(), s.s.begin());
@@ -122,7 +122,7 @@ void save_training_state(const std::string& path, const TrainingParts& parts) {
   h["exac_version"] = kVersion;
   h["config"] = nlohmann::json::parse(io::to_json(parts.config));
   h["model"] = {{"kind", parts.config.model.kind},
-                {"mode", learner.model().mode()},
+                {"mode", models::path_mode_name(learner.model().mode())},
                 {"parameters", describe_parameters(learner.model())}};
   h["normalizer"] = normalizer_to_json(collector.normalizer);
   h["counters"] = counters_to_json(parts.counters, parts.progress, learner.loss_scaler());
@@ -145,7 +145,7 @@ void save_training_state(const std::string& path, const TrainingParts& parts) {
 }
 
 void restore_training_state(LoadedCheckpoint& ck, Learner& learner, RolloutCollector& collector,
-                            TrainerCounters& counters, envs::Rng& rng) {
+                            TrainerCounters& counters, Rng& rng) {
   auto fail = [&](const std::string& what) {
     throw std::runtime_error("checkpoint '" + ck.path + "': " + what);
   };

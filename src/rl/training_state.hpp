@@ -9,7 +9,7 @@
 #include <deque>
 #include <string>
 
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 #include "src/io/config.hpp"
 #include "src/rl/checkpoint.hpp"
 #include "src/rl/learner.hpp"
@@ -48,7 +48,7 @@ struct TrainingParts {
   const RolloutCollector& collector;
   const TrainerCounters& counters;
   const Progress& progress;  // as Trainer::progress() reports it now
-  const envs::Rng& rng;      // action sampling and minibatch shuffling
+  const Rng& rng;      // action sampling and minibatch shuffling
 };
 // Writes the checkpoint atomically.
 void save_training_state(const std::string& path, const TrainingParts& parts);
@@ -56,6 +56,6 @@ void save_training_state(const std::string& path, const TrainingParts& parts);
 // Restores a checkpoint loaded by load_checkpoint into parts built from its
 // config. Throws std::runtime_error naming the path.
 void restore_training_state(LoadedCheckpoint& checkpoint, Learner& learner, RolloutCollector& collector,
-                            TrainerCounters& counters, envs::Rng& rng);
+                            TrainerCounters& counters, Rng& rng);
 
 }  // namespace exac::rl

@@ -8,7 +8,7 @@
 #include <numeric>
 #include <stdexcept>
 
-#include "envs/rng.hpp"
+#include "src/common/rng.hpp"
 
 namespace exac::stats {
 namespace {
@@ -18,6 +18,10 @@ double mean_of(const std::vector<double>& x) {
   return std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
 }
 }  // namespace
+
+double mean(const std::vector<double>& x) {
+  return x.empty() ? NAN : std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
+}
 
 Summary summarize(const std::vector<double>& x) {
   if (x.empty()) throw std::invalid_argument("statistics of an empty sample");
@@ -150,7 +154,7 @@ int64_t convergence_episode(const std::vector<double>& rewards) {
   return static_cast<int64_t>(k + 1);
 }
 
-Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, envs::Rng& rng) {
+Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, Rng& rng) {
   if (x.empty() || resamples <= 0) throw std::invalid_argument("bootstrap of an empty sample");
   std::vector<double> means(static_cast<size_t>(resamples));
   for (auto& m : means) {

@@ -15,8 +15,8 @@
 #include <cstdint>
 #include <vector>
 
-namespace exac::envs {
-class Rng;
+namespace exac {
+class Rng;  // src/common/rng.hpp
 }
 
 namespace exac::stats {
@@ -32,6 +32,7 @@ struct TestResult {
 };
 
 // Throws std::invalid_argument for an empty sample.
+double mean(const std::vector<double>& x);  // NaN when empty
 Summary summarize(const std::vector<double>& x);
 double sample_variance(const std::vector<double>& x);  // ddof = 1; NaN for n < 2
 
@@ -64,7 +65,7 @@ int64_t convergence_episode(const std::vector<double>& rewards);
 struct Interval {
   double low = 0, high = 0;
 };
-Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, envs::Rng& rng);
+Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, Rng& rng);
 // Student's t interval of the mean: mean +- t(0.975, n - 1) s / sqrt(n)
 // (scipy.stats.t.interval(0.95, n - 1, mean, sem)); NaN for n < 2.
 Interval t_mean_ci95(const std::vector<double>& x);

@@ -24,11 +24,11 @@ std::shared_ptr<models::ActorCriticImpl> model(const Kind& k) {
   at::set_num_threads(1);
   torch::manual_seed(0);
   models::ModelSpec spec;
-  spec.kind = k.kind;
+  spec.kind = models::parse_model_kind(k.kind);
   spec.window = 8;
   spec.hidden = 64;
   auto m = models::make_model(spec);
-  if (*k.mode) m->set_mode(k.mode);
+  if (*k.mode) m->set_mode(models::parse_path_mode(k.mode));
   m->eval();
   return m;
 }
@@ -53,7 +53,7 @@ void exported(benchmark::State& state) {
   norm.set_statistics({0, 0, 0, 0}, {1, 1, 1, 1}, 1);
   const auto env = envs::resolve_env("ChallengingCartPole-v1", {});
   std::stringstream bytes;
-  build_module(*m, &norm, env, "").save(bytes);
+  build_module(*m, &norm, env, m->mode()).save(bytes);
   torch::jit::Module ts = torch::jit::load(bytes);
   const int64_t t = m->window_length();
   const torch::Tensor w = torch::randn({1, t, 4}), mask = torch::ones({1, t});

@@ -32,13 +32,13 @@ std::shared_ptr<ActorCriticImpl> build(const std::string& kind, int mode, int64_
   at::set_num_threads(threads ? std::atoi(threads) : 1);
   torch::manual_seed(0);
   ModelSpec spec;
-  spec.kind = kind;
+  spec.kind = parse_model_kind(kind);
   spec.window = 8;
   spec.hidden = 64;
   spec.dropout = kind == "model4" ? 0.1 : 0.0;
   spec.gru_backend = models::parse_gru_backend(kBackends[backend]);
   auto m = make_model(spec);
-  if (mode > 0) m->set_mode(kModes[mode]);
+  if (mode > 0) m->set_mode(parse_path_mode(kModes[mode]));
   return m;
 }
 

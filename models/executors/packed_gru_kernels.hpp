@@ -1,4 +1,4 @@
-// The inference GRU's kernels for one instruction set (models/packed_gru.hpp):
+// The inference GRU's kernels for one instruction set (models/executors/packed_gru.hpp):
 // included by packed_gru_avx512.cpp, packed_gru_avx2.cpp and
 // packed_gru_sse2.cpp, each compiled with its own -m flags (CMakeLists.txt),
 // with EXAC_KERNEL_NAMESPACE naming the variant. packed_gru.cpp picks one at
@@ -7,7 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "models/packed_gru_variants.hpp"
+#include "models/executors/packed_gru_variants.hpp"
 
 // Vectors pass between this file's own functions only (all in an anonymous
 // namespace), so GCC's note on their ABI is moot.

@@ -1,7 +1,7 @@
 #pragma once
 // The models' kernels without LibTorch: small float loops shared by the
-// heads' fused paths (models/recurrent.cpp: inference;
-// models/attention_train.cpp: training), and what this build has.
+// heads' executors (models/executors/head_inference.cpp and
+// head_training.cpp), and what this build has.
 #include <cstdint>
 
 namespace exac::models {

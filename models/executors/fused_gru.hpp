@@ -1,18 +1,19 @@
 #pragma once
 // A single-layer GRU over a right-aligned observation window (exactly
 // PyTorch's GRU): without gradients, exac's own kernel on packed weights
-// (models/packed_gru.hpp); with gradients (training, saliency), a hand GRU
+// (models/executors/packed_gru.hpp); with gradients (training, saliency), a hand GRU
 // on oneDNN's sgemm as one autograd function. The weights are the ordinary parameters of
 // torch::nn::GRU modules (PyTorch's layout and gate order), so that Adam,
 // checkpoints, replicas and exports see nothing new. docs/gru_kernels.md
 // has the layouts, the mapping and the measurements.
+#include <torch/nn/modules/rnn.h>
 #include <torch/types.h>
 
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "models/kernels.hpp"  // onednn_available()
+#include "models/executors/kernels.hpp"  // onednn_available()
 
 namespace exac::models {
 
@@ -48,8 +49,24 @@ class GruWeightCache {
 // GRU); otherwise it runs the inference kernel, on at::get_num_threads()
 // threads for large batches. Throws std::runtime_error when oneDNN is not
 // available. caches: one per direction (or nullptr: repack every call).
-torch::Tensor onednn_window_gru(const torch::Tensor& x, const std::vector<int64_t>& lengths,
+torch::Tensor fused_window_gru(const torch::Tensor& x, const std::vector<int64_t>& lengths,
                                 const GruWeights& forward, const GruWeights* backward,
                                 GruWeightCache* caches = nullptr);
+
+// WindowGRU's executor where model.gru_backend = fused, built once with the
+// module: the window's lengths from its mask, the weights from its LibTorch
+// GRUs, one weight cache per direction, then fused_window_gru.
+class FusedGru {
+ public:
+  FusedGru();  // throws std::invalid_argument where exac was built without oneDNN
+  // The calls it runs (the CPU's); WindowGRU runs LibTorch's GRU for the rest.
+  bool applies(const torch::Tensor& x) const { return x.device().is_cpu(); }
+  // x: [B, T, F], mask: [B, T]; backward: nullptr for a unidirectional GRU.
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask, torch::nn::GRU& forward,
+                        torch::nn::GRU* backward);
+
+ private:
+  GruWeightCache caches_[2];
+};
 
 }  // namespace exac::models

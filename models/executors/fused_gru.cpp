@@ -1,4 +1,4 @@
-#include "models/onednn_gru.hpp"
+#include "models/executors/fused_gru.hpp"
 
 #include <ATen/Parallel.h>
 #include <torch/autograd.h>
@@ -13,7 +13,7 @@
 #include <Eigen/Core>
 #include <oneapi/dnnl/dnnl.h>  // dnnl_sgemm
 
-#include "models/packed_gru.hpp"
+#include "models/executors/packed_gru.hpp"
 #endif
 
 namespace exac::models {
@@ -26,7 +26,7 @@ struct GruWeightCache::Impl {};
 GruWeightCache::GruWeightCache() : impl_(std::make_unique<Impl>()) {}
 GruWeightCache::~GruWeightCache() = default;
 
-torch::Tensor onednn_window_gru(const torch::Tensor&, const std::vector<int64_t>&, const GruWeights&,
+torch::Tensor fused_window_gru(const torch::Tensor&, const std::vector<int64_t>&, const GruWeights&,
                                 const GruWeights*, GruWeightCache*) {
   throw std::runtime_error("this exac was built without oneDNN (install libdnnl-dev and rebuild)");
 }
@@ -55,7 +55,7 @@ struct Dims {
 };
 
 Dims dims_of(const torch::Tensor& x, const GruWeights& w) {
-  TORCH_CHECK(x.dim() == 3, "onednn_window_gru: expected x [B, T, F], got ", x.sizes());
+  TORCH_CHECK(x.dim() == 3, "fused_window_gru: expected x [B, T, F], got ", x.sizes());
   return {x.size(0), x.size(1), x.size(2), w.weight_hh.size(1)};
 }
 
@@ -87,7 +87,7 @@ void check_weights(const GruWeights& w, const Dims& d) {
   auto check = [](const torch::Tensor& t, std::vector<int64_t> shape, const char* what) {
     TORCH_CHECK(t.defined() && t.sizes().vec() == shape && t.scalar_type() == torch::kFloat && t.is_contiguous() &&
                     t.device().is_cpu(),
-                "onednn_window_gru: ", what, " must be a contiguous CPU float tensor of shape ", shape,
+                "fused_window_gru: ", what, " must be a contiguous CPU float tensor of shape ", shape,
                 ", got ", t.defined() ? t.sizes().vec() : std::vector<int64_t>{});
   };
   check(w.weight_ih, {3 * d.h, d.f}, "weight_ih");
@@ -102,7 +102,7 @@ void check_weights(const GruWeights& w, const Dims& d) {
 Dims checked_dims(const torch::Tensor& x, const std::vector<int64_t>& lengths,
                   const std::vector<const GruWeights*>& dirs) {
   const Dims d = dims_of(x, *dirs[0]);
-  TORCH_CHECK(static_cast<int64_t>(lengths.size()) == d.b, "onednn_window_gru: ", lengths.size(),
+  TORCH_CHECK(static_cast<int64_t>(lengths.size()) == d.b, "fused_window_gru: ", lengths.size(),
               " lengths for a batch of ", d.b);
   for (const auto* w : dirs) check_weights(*w, d);
   at::internal::lazy_init_num_threads();
@@ -338,9 +338,9 @@ class HandGruFunction : public torch::autograd::Function<HandGruFunction> {
 
 }  // namespace
 
-torch::Tensor onednn_window_gru(const torch::Tensor& x, const std::vector<int64_t>& lengths,
+torch::Tensor fused_window_gru(const torch::Tensor& x, const std::vector<int64_t>& lengths,
                                 const GruWeights& forward, const GruWeights* backward, GruWeightCache* caches) {
-  TORCH_CHECK(x.device().is_cpu(), "onednn_window_gru: oneDNN runs on the CPU, got a tensor on ", x.device());
+  TORCH_CHECK(x.device().is_cpu(), "fused_window_gru: oneDNN runs on the CPU, got a tensor on ", x.device());
   const torch::Tensor xf = x.to(torch::kFloat);
   torch::autograd::variable_list weights{forward.weight_ih, forward.weight_hh, forward.bias_ih, forward.bias_hh};
   if (backward)
@@ -354,5 +354,32 @@ torch::Tensor onednn_window_gru(const torch::Tensor& x, const std::vector<int64_
 }
 
 #endif  // EXAC_HAVE_ONEDNN
+
+FusedGru::FusedGru() {
+  if (!onednn_available())
+    throw std::invalid_argument("model.gru_backend = fused: this exac was built without oneDNN");
+}
+
+torch::Tensor FusedGru::forward(const torch::Tensor& x, const torch::Tensor& mask, torch::nn::GRU& forward,
+                                torch::nn::GRU* backward) {
+  // Real steps per row (the mask is 1 on them, padding at the front).
+  const torch::Tensor m = mask.to(torch::kFloat).contiguous();
+  const float* mp = m.data_ptr<float>();
+  const int64_t b = x.size(0), t = x.size(1);
+  std::vector<int64_t> lengths(static_cast<size_t>(b));
+  for (int64_t i = 0; i < b; ++i) {
+    int64_t n = 0;
+    for (int64_t j = 0; j < t; ++j) n += mp[i * t + j] > 0.5f;
+    lengths[static_cast<size_t>(i)] = n;
+  }
+  auto weights = [](torch::nn::GRU& gru) {
+    const auto w = gru->all_weights();  // weight_ih, weight_hh, bias_ih, bias_hh
+    return GruWeights{w[0], w[1], w[2], w[3]};
+  };
+  const GruWeights f = weights(forward);
+  if (!backward) return fused_window_gru(x, lengths, f, nullptr, caches_);
+  const GruWeights bw = weights(*backward);
+  return fused_window_gru(x, lengths, f, &bw, caches_);
+}
 
 }  // namespace exac::models

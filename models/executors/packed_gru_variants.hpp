@@ -1,7 +1,7 @@
 #pragma once
 // The inference GRU's kernels, one table per instruction set
-// (models/packed_gru_kernels.hpp compiled three times); internal to
-// models/packed_gru.cpp and its tests.
+// (models/executors/packed_gru_kernels.hpp compiled three times); internal to
+// models/executors/packed_gru.cpp and its tests.
 #include <cstdint>
 
 namespace exac::models {

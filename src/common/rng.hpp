@@ -7,7 +7,7 @@
 #include <cmath>
 #include <cstdint>
 
-namespace exac::envs {
+namespace exac {
 
 class Rng {
  public:
@@ -75,4 +75,4 @@ class Rng {
   State state_;
 };
 
-}  // namespace exac::envs
+}  // namespace exac

@@ -1,5 +1,5 @@
 // The attention heads' training forward and backward by hand
-// (AttentionHeadImpl::forward_parts; docs/gru_kernels.md): one autograd
+// (head_training in fused_heads.hpp; docs/gru_kernels.md): one autograd
 // function per head instead of a few dozen LibTorch ops with autograd, with
 // the paths' projections folded into the attention as on the inference path.
 // The products go through at::mm (OpenBLAS), the loops over the window's
@@ -7,9 +7,10 @@
 #include <torch/torch.h>
 
 #include <Eigen/Core>
+#include <functional>
 
-#include "models/kernels.hpp"
-#include "models/recurrent.hpp"
+#include "models/executors/fused_heads.hpp"
+#include "models/executors/kernels.hpp"
 
 namespace exac::models {
 namespace {
@@ -122,65 +123,93 @@ class HeadFunction : public torch::autograd::Function<HeadFunction> {
                                                  torch::autograd::variable_list grad_outputs);
 };
 
-torch::autograd::variable_list HeadFunction::backward(torch::autograd::AutogradContext* ctx,
-                                                      torch::autograd::variable_list grad_outputs) {
+// What HeadFunction::backward reads: the forward's inputs and saved tensors.
+struct Saved {
+  torch::autograd::variable_list in;  // the forward's inputs (Slot order)
+  torch::Tensor alpha, beta, cd, z, a;
+  std::vector<PartLayout> parts;
+  std::vector<torch::Tensor> pooled, folded;  // per part: its pooled states, its folded score vector v_p
+};
+
+Saved unpack(torch::autograd::AutogradContext* ctx) {
   const auto saved = ctx->get_saved_variables();
   const auto n = static_cast<size_t>(ctx->saved_data["inputs"].toInt());
-  const torch::autograd::variable_list in(saved.begin(), saved.begin() + static_cast<std::ptrdiff_t>(n));
-  const torch::Tensor &alpha = saved[n], &beta = saved[n + 1], &cd = saved[n + 2], &z = saved[n + 3],
-                      &a = saved[n + 4];
-  const auto parts = layout(ctx->saved_data["has_project"].toIntVector(),
-                            ctx->saved_data["weights"].toDoubleVector());
-  // After them, per part: its pooled states, then its folded score vector v_p.
-  const auto pooled = [&](size_t p) -> const torch::Tensor& { return saved[n + 5 + p]; };
-  const auto folded = [&](size_t p) -> const torch::Tensor& { return saved[n + 5 + parts.size() + p]; };
-  const int64_t b = alpha.size(0), t = alpha.size(1), f = beta.size(1), h = cd.size(1);
-  torch::autograd::variable_list grads(n);
-  // Weight gradients only where asked for (saliency freezes the weights);
-  // the inputs' gradients come from the same operations either way.
-  const auto need = [&](size_t k) { return ctx->needs_input_grad(k); };
-  const torch::Tensor dout = grad_outputs[0].defined() ? grad_outputs[0].to(torch::kFloat).contiguous()
-                                                       : torch::zeros({b, in[kOutW].size(0)});
-  // The MLP: out = W_o tanh(W_h z + b_h) + b_o, z = [c, F beta newest].
-  if (need(kOutW)) grads[kOutW] = at::mm(dout.t(), a);
+  Saved s;
+  s.in.assign(saved.begin(), saved.begin() + static_cast<std::ptrdiff_t>(n));
+  s.alpha = saved[n];
+  s.beta = saved[n + 1];
+  s.cd = saved[n + 2];
+  s.z = saved[n + 3];
+  s.a = saved[n + 4];
+  s.parts = layout(ctx->saved_data["has_project"].toIntVector(), ctx->saved_data["weights"].toDoubleVector());
+  for (size_t p = 0; p < s.parts.size(); ++p) {
+    s.pooled.push_back(saved[n + 5 + p]);
+    s.folded.push_back(saved[n + 5 + s.parts.size() + p]);
+  }
+  return s;
+}
+
+using NeedsGrad = std::function<bool(size_t)>;
+
+// The MLP out = W_o tanh(W_h z + b_h) + b_o, z = [c, F beta newest], and the
+// feature attention: the gradients of their weights and of newest into
+// grads; returns dL/dc (after dropout's mask).
+torch::Tensor mlp_backward(const Saved& s, const torch::Tensor& dout, const NeedsGrad& need,
+                           torch::autograd::variable_list& grads) {
+  const auto& in = s.in;
+  const int64_t f = s.beta.size(1), h = s.cd.size(1);
+  if (need(kOutW)) grads[kOutW] = at::mm(dout.t(), s.a);
   if (need(kOutB)) grads[kOutB] = dout.sum(0);
-  const torch::Tensor du = at::mm(dout, in[kOutW]) * (1 - a * a);
-  if (need(kHiddenW)) grads[kHiddenW] = at::mm(du.t(), z);
+  const torch::Tensor du = at::mm(dout, in[kOutW]) * (1 - s.a * s.a);
+  if (need(kHiddenW)) grads[kHiddenW] = at::mm(du.t(), s.z);
   if (need(kHiddenB)) grads[kHiddenB] = du.sum(0);
   const torch::Tensor dz = at::mm(du, in[kHiddenW]);
   const torch::Tensor dgate = dz.slice(1, h) * static_cast<double>(f);  // d(F beta newest) * F
-  grads[kNewest] = dgate * beta;
+  grads[kNewest] = dgate * s.beta;
   const torch::Tensor dbeta = dgate * in[kNewest];
-  const torch::Tensor dlogit = beta * (dbeta - (dbeta * beta).sum(1, true));  // softmax backward
-  if (need(kFeatureW)) grads[kFeatureW] = at::mm(dlogit.t(), cd);
+  const torch::Tensor dlogit = s.beta * (dbeta - (dbeta * s.beta).sum(1, true));  // softmax backward
+  if (need(kFeatureW)) grads[kFeatureW] = at::mm(dlogit.t(), s.cd);
   if (need(kFeatureB)) grads[kFeatureB] = dlogit.sum(0);
   torch::Tensor dc = dz.slice(1, 0, h) + at::mm(dlogit, in[kFeatureW]);
   if (in[kKeep].numel() > 0) dc = dc * in[kKeep];
-  // Through the context: dpooled_p = weight_p P_p^T dc, then the attention.
+  return dc;
+}
+
+// Through the context: dpooled_p = weight_p P_p^T dc per part (and the
+// projections' gradients into grads).
+std::vector<torch::Tensor> context_backward(const Saved& s, const torch::Tensor& dc, const NeedsGrad& need,
+                                            torch::autograd::variable_list& grads) {
   std::vector<torch::Tensor> dpooled;
-  for (size_t p = 0; p < parts.size(); ++p) {
-    const auto& l = parts[p];
+  for (size_t p = 0; p < s.parts.size(); ++p) {
+    const auto& l = s.parts[p];
     const torch::Tensor dcp = l.weight != 1.0f ? dc * l.weight : dc;
     if (l.project) {
-      if (need(l.project)) grads[l.project] = at::mm(dcp.t(), pooled(p));
+      if (need(l.project)) grads[l.project] = at::mm(dcp.t(), s.pooled[p]);
       if (need(l.project + 1)) grads[l.project + 1] = dcp.sum(0);
-      dpooled.push_back(at::mm(dcp, in[l.project]).contiguous());
+      dpooled.push_back(at::mm(dcp, s.in[l.project]).contiguous());
     } else {
       dpooled.push_back(dcp.contiguous());
     }
   }
-  // dalpha_t = sum_p dpooled_p . s_pt; dscore = alpha (dalpha - sum_t alpha dalpha).
-  const float* al = alpha.data_ptr<float>();
+  return dpooled;
+}
+
+// dalpha_t = sum_p dpooled_p . s_pt; returns dscore = alpha (dalpha - sum_t
+// alpha dalpha) [B, T] and the sum of its entries into dscore_sum.
+torch::Tensor score_backward(const Saved& s, const std::vector<torch::Tensor>& dpooled, float& dscore_sum) {
+  const int64_t b = s.alpha.size(0), t = s.alpha.size(1);
+  const float* al = s.alpha.data_ptr<float>();
   torch::Tensor dscore = torch::zeros({b, t});
   float* ds = dscore.data_ptr<float>();
-  for (size_t p = 0; p < parts.size(); ++p) {
-    const int64_t w = in[parts[p].states].size(2);
-    const float *s = in[parts[p].states].data_ptr<float>(), *dp = dpooled[p].data_ptr<float>();
+  for (size_t p = 0; p < s.parts.size(); ++p) {
+    const torch::Tensor& states = s.in[s.parts[p].states];
+    const int64_t w = states.size(2);
+    const float *st = states.data_ptr<float>(), *dp = dpooled[p].data_ptr<float>();
     for (int64_t i = 0; i < b; ++i)
       for (int64_t j = 0; j < t; ++j)
-        if (al[i * t + j] != 0.0f) ds[i * t + j] += ConstRow(dp + i * w, w).dot(ConstRow(s + (i * t + j) * w, w));
+        if (al[i * t + j] != 0.0f) ds[i * t + j] += ConstRow(dp + i * w, w).dot(ConstRow(st + (i * t + j) * w, w));
   }
-  float dscore_sum = 0;
+  dscore_sum = 0;
   for (int64_t i = 0; i < b; ++i) {
     float dot = 0;
     for (int64_t j = 0; j < t; ++j) dot += al[i * t + j] * ds[i * t + j];
@@ -189,27 +218,34 @@ torch::autograd::variable_list HeadFunction::backward(torch::autograd::AutogradC
       dscore_sum += ds[i * t + j];
     }
   }
-  if (need(kScoreB)) grads[kScoreB] = torch::full({1}, dscore_sum);
+  return dscore;
+}
+
+// The states: ds_pt = alpha_t dpooled_p + weight_p dscore_t v_p; and v_p's
+// own gradient, into the projections' and the score's.
+void states_backward(const Saved& s, const std::vector<torch::Tensor>& dpooled, const torch::Tensor& dscore,
+                     float dscore_sum, const NeedsGrad& need, torch::autograd::variable_list& grads) {
+  const auto& in = s.in;
+  const int64_t b = s.alpha.size(0), t = s.alpha.size(1);
+  const float *al = s.alpha.data_ptr<float>(), *ds = dscore.data_ptr<float>();
   const torch::Tensor wa = in[kScoreW].reshape({-1});
   torch::Tensor dwa = torch::zeros_like(wa);
-  // The states: ds_pt = alpha_t dpooled_p + weight_p dscore_t v_p; and v_p's own gradient.
-  for (size_t p = 0; p < parts.size(); ++p) {
-    const auto& l = parts[p];
-    const torch::Tensor& v = folded(p);
+  for (size_t p = 0; p < s.parts.size(); ++p) {
+    const auto& l = s.parts[p];
     const int64_t w = in[l.states].size(2);
     torch::Tensor dstates = torch::empty({b, t, w});
     torch::Tensor dv = torch::zeros({w});
     const bool want_dv = need(kScoreW) || (l.project && need(l.project));
-    const float *s = in[l.states].data_ptr<float>(), *dp = dpooled[p].data_ptr<float>();
+    const float *st = in[l.states].data_ptr<float>(), *dp = dpooled[p].data_ptr<float>();
     float* dst = dstates.data_ptr<float>();
-    const ConstRow vr(v.data_ptr<float>(), w);
+    const ConstRow vr(s.folded[p].data_ptr<float>(), w);
     Row dvr(dv.data_ptr<float>(), w);
     for (int64_t i = 0; i < b; ++i)
       for (int64_t j = 0; j < t; ++j) {
         const int64_t k = i * t + j;
         const float g = l.weight * ds[k];
         Row(dst + k * w, w) = al[k] * ConstRow(dp + i * w, w) + g * vr;
-        if (want_dv && g != 0.0f) dvr += g * ConstRow(s + k * w, w);
+        if (want_dv && g != 0.0f) dvr += g * ConstRow(st + k * w, w);
       }
     grads[l.states] = dstates;
     const float dc0 = l.weight * dscore_sum;
@@ -223,6 +259,24 @@ torch::autograd::variable_list HeadFunction::backward(torch::autograd::AutogradC
     }
   }
   if (need(kScoreW)) grads[kScoreW] = dwa.reshape_as(in[kScoreW]);
+}
+
+torch::autograd::variable_list HeadFunction::backward(torch::autograd::AutogradContext* ctx,
+                                                      torch::autograd::variable_list grad_outputs) {
+  const Saved s = unpack(ctx);
+  const int64_t b = s.alpha.size(0);
+  torch::autograd::variable_list grads(s.in.size());
+  // Weight gradients only where asked for (saliency freezes the weights);
+  // the inputs' gradients come from the same operations either way.
+  const NeedsGrad need = [&](size_t k) { return ctx->needs_input_grad(k); };
+  const torch::Tensor dout = grad_outputs[0].defined() ? grad_outputs[0].to(torch::kFloat).contiguous()
+                                                       : torch::zeros({b, s.in[kOutW].size(0)});
+  const torch::Tensor dc = mlp_backward(s, dout, need, grads);
+  const std::vector<torch::Tensor> dpooled = context_backward(s, dc, need, grads);
+  float dscore_sum = 0;
+  const torch::Tensor dscore = score_backward(s, dpooled, dscore_sum);
+  if (need(kScoreB)) grads[kScoreB] = torch::full({1}, dscore_sum);
+  states_backward(s, dpooled, dscore, dscore_sum, need, grads);
   // One gradient per TensorList element, then none for the two vectors.
   torch::autograd::variable_list out(grads.begin(), grads.end());
   out[kMask] = torch::Tensor();
@@ -234,18 +288,18 @@ torch::autograd::variable_list HeadFunction::backward(torch::autograd::AutogradC
 
 }  // namespace
 
-AttentionHeadImpl::Output AttentionHeadImpl::forward_parts(const std::vector<TrainPart>& parts,
-                                                           const torch::Tensor& mask, const torch::Tensor& newest) {
-  TORCH_CHECK(!parts.empty(), "forward_parts: no parts");
-  const int64_t b = mask.size(0), h = score_->weight.size(1);
-  torch::Tensor keep = torch::empty({0});
-  if (is_training() && dropout_ > 0) {
-    // The same draw as forward(): inverted dropout from the trainer's generator.
-    keep = torch::bernoulli(torch::full({b, h}, 1.0 - dropout_), generator_) / (1.0 - dropout_);
-  }
-  std::vector<torch::Tensor> in{newest,           mask.to(torch::kFloat), keep,          score_->weight,
-                                score_->bias,     feature_->weight,       feature_->bias, hidden_->weight,
-                                hidden_->bias,    out_->weight,           out_->bias};
+AttentionHeadImpl::Output head_training(AttentionHeadImpl& head, const std::vector<HeadTrainPart>& parts,
+                                        const torch::Tensor& mask, const torch::Tensor& newest) {
+  TORCH_CHECK(!parts.empty(), "head_training: no parts");
+  const torch::nn::Linear &score = head.score(), &feature = head.feature(), &hidden = head.hidden(),
+                          &out = head.out();
+  const int64_t b = mask.size(0), h = score->weight.size(1);
+  // The same draw as AttentionHeadImpl::forward: inverted dropout from the trainer's generator.
+  const torch::Tensor keep =
+      head.is_training() && head.dropout() > 0 ? head.dropout_keep(b, h) : torch::empty({0});
+  std::vector<torch::Tensor> in{
+      newest,        mask.to(torch::kFloat), keep,         score->weight, score->bias, feature->weight,
+      feature->bias, hidden->weight,         hidden->bias, out->weight,   out->bias};
   std::vector<int64_t> has_project;
   std::vector<double> weights;
   for (const auto& p : parts) {

@@ -21,7 +21,7 @@
 
 namespace exac::models {
 
-struct PackedKernels;  // models/packed_gru_variants.hpp
+struct PackedKernels;  // models/executors/packed_gru_variants.hpp
 
 // The kernels this processor runs, best first: "avx512" (AVX-512F with FMA),
 // "avx2" (AVX2 with FMA), "sse2" (any x86-64). Chosen at run time, so a

@@ -1,11 +1,11 @@
-#include "models/packed_gru.hpp"
+#include "models/executors/packed_gru.hpp"
 
 #include <cstdlib>
 #include <cstring>
 #include <new>
 #include <stdexcept>
 
-#include "models/packed_gru_variants.hpp"
+#include "models/executors/packed_gru_variants.hpp"
 
 namespace exac::models {
 namespace {
