@@ -86,6 +86,50 @@ std::vector<std::string> validate(Opts& o) {
   return labels;
 }
 
+// exac compare's work once its flags are parsed: every run (resuming), then the tables and figures.
+int run_comparison(Opts& o, bool steps_given) {
+  if (steps_given && o.train_steps <= 0)  // 0 is the default's "no step budget", never a budget
+    throw io::UsageError("--train-steps must be > 0, got " + std::to_string(o.train_steps));
+  auto labels = validate(o);  // first: it settles o.env
+  const CompareSettings s{o.env,       std::move(labels), o.seeds,      o.train_episodes, o.eval_episodes,
+                          o.bootstrap, kEvalSeed,      o.train_steps, o.shift_window};
+  fs::create_directories(o.out + "/runs");
+  std::vector<CompareRun> runs;
+  for (size_t c = 0; c < s.labels.size(); ++c)
+    for (int64_t seed = 0; seed < o.seeds; ++seed) {
+      const std::string dir = fmt::format("{}/runs/{}-seed{}", o.out, s.labels[c], seed);
+      runs.push_back({s.labels[c], o.configs[c], seed, dir, dir + ".log"});
+    }
+  const auto finished =
+      std::count_if(runs.begin(), runs.end(), [](const CompareRun& r) { return r.done(); });
+  fmt::print("compare: {} configs x {} seeds on {}, {} per run; {} of {} runs already done; logs in {}/runs\n",
+             s.labels.size(), o.seeds, o.env,
+             o.train_steps > 0 ? fmt::format("{} env steps", o.train_steps)
+                                : fmt::format("{} episodes", o.train_episodes),
+             finished, runs.size(), o.out);
+  std::fflush(stdout);
+  const auto& stop = install_stop_handlers();
+  if (!run_compare_jobs(
+          runs,
+          {self_exe(), o.env, o.train_episodes, o.eval_episodes, o.jobs, o.train_steps, kEvalSeed,
+           overrides(o)},
+          stop)) {
+    fmt::print(stderr,
+               "exac: compare interrupted; finished runs are kept, rerun the same command to resume\n");
+    return 128 + (stop_signal() ? stop_signal() : SIGINT);
+  }
+  const auto data = read_compare_results(runs, s);
+  const Table5 t = table5(s, data);
+  const std::string hint = write_compare_outputs(o.out, s, t, data);
+  if (!hint.empty()) fmt::print(stderr, "exac: {}\n", hint);
+  fmt::print("{}", t.md);
+  fmt::print(
+      "\nwritten: {0}/table.md, {0}/table.csv, {0}/results.json, {0}/learning_curves.png, "
+      "{0}/reward_distribution.png\n",
+      o.out);
+  return 0;
+}
+
 }  // namespace
 
 Command add_compare(CLI::App& app) {
@@ -130,49 +174,7 @@ Command add_compare(CLI::App& app) {
       "data and gnuplot scripts) and runs/ (one run directory per config and seed). Each run evaluates its "
       "final model (latest.pt).");
 
-  auto run = [o, steps]() -> int {
-    if (steps->count() > 0 && o->train_steps <= 0)  // 0 is the default's "no step budget", never a budget
-      throw io::UsageError("--train-steps must be > 0, got " + std::to_string(o->train_steps));
-    auto labels = validate(*o);  // first: it settles o->env
-    const CompareSettings s{o->env,       std::move(labels), o->seeds,      o->train_episodes, o->eval_episodes,
-                            o->bootstrap, kEvalSeed,      o->train_steps, o->shift_window};
-    fs::create_directories(o->out + "/runs");
-    std::vector<CompareRun> runs;
-    for (size_t c = 0; c < s.labels.size(); ++c)
-      for (int64_t seed = 0; seed < o->seeds; ++seed) {
-        const std::string dir = fmt::format("{}/runs/{}-seed{}", o->out, s.labels[c], seed);
-        runs.push_back({s.labels[c], o->configs[c], seed, dir, dir + ".log"});
-      }
-    const auto finished =
-        std::count_if(runs.begin(), runs.end(), [](const CompareRun& r) { return r.done(); });
-    fmt::print("compare: {} configs x {} seeds on {}, {} per run; {} of {} runs already done; logs in {}/runs\n",
-               s.labels.size(), o->seeds, o->env,
-               o->train_steps > 0 ? fmt::format("{} env steps", o->train_steps)
-                                  : fmt::format("{} episodes", o->train_episodes),
-               finished, runs.size(), o->out);
-    std::fflush(stdout);
-    const auto& stop = install_stop_handlers();
-    if (!run_compare_jobs(
-            runs,
-            {self_exe(), o->env, o->train_episodes, o->eval_episodes, o->jobs, o->train_steps, kEvalSeed,
-             overrides(*o)},
-            stop)) {
-      fmt::print(stderr,
-                 "exac: compare interrupted; finished runs are kept, rerun the same command to resume\n");
-      return 128 + (stop_signal() ? stop_signal() : SIGINT);
-    }
-    const auto data = read_compare_results(runs, s);
-    const Table5 t = table5(s, data);
-    const std::string hint = write_compare_outputs(o->out, s, t, data);
-    if (!hint.empty()) fmt::print(stderr, "exac: {}\n", hint);
-    fmt::print("{}", t.md);
-    fmt::print(
-        "\nwritten: {0}/table.md, {0}/table.csv, {0}/results.json, {0}/learning_curves.png, "
-        "{0}/reward_distribution.png\n",
-        o->out);
-    return 0;
-  };
-  return {cmd, run};
+  return {cmd, [o, steps]() { return run_comparison(*o, steps->count() > 0); }};
 }
 
 }  // namespace exac::tools

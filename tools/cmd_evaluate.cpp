@@ -15,15 +15,78 @@
 
 namespace exac::tools {
 
+namespace {
+
+struct EvaluateOpts {
+  std::string checkpoint, model;
+  bool json = false;
+  rl::EvaluationRequest request;
+};
+
+// exac evaluate's work once its flags are parsed (o.request gets the progress line).
+int run_evaluate(EvaluateOpts& o) {
+  if (o.checkpoint.empty() && o.model.empty())
+    throw io::UsageError("evaluate needs --checkpoint FILE or --model FILE");
+  if (o.request.values && !o.model.empty())
+    throw io::UsageError(
+        "--values needs --checkpoint: an export does not keep the reward scale its critic learnt in");
+  ProgressLine line("evaluating");
+  o.request.progress = [&line](int64_t done, int64_t total, double work) { line.update(done, total, work); };
+  const rl::EvaluationResult r = o.model.empty() ? rl::evaluate_checkpoint(o.checkpoint, o.request)
+                                                  : deploy::evaluate_export(o.model, o.request);
+  const auto& x = r.rewards;
+  const stats::Summary sum = stats::summarize(x);  // population std, as numpy
+  const double mean = sum.mean, sd = sum.std, lo = sum.min, hi = sum.max;
+  if (o.json) {
+    nlohmann::json j = {
+        {"env", r.env_name},
+        {"episodes", x.size()},
+        {"mean_reward", mean},
+        {"std_reward", sd},
+        {"min_reward", lo},
+        {"max_reward", hi},
+        {"rewards", x},
+        {"greedy", !o.request.sample},
+        {"seed", o.request.seed},
+        {o.model.empty() ? "checkpoint" : "model", o.model.empty() ? o.checkpoint : o.model}};
+    if (r.value) {
+      const auto& v = *r.value;
+      j["value"] = {{"steps", v.steps},
+                    {"gamma", r.gamma},
+                    {"value_scale", r.value_scale},
+                    {"mean_value", v.mean_value},
+                    {"mean_return", v.mean_return},
+                    {"std_value", v.std_value},
+                    {"std_return", v.std_return},
+                    {"explained_variance", json_number(v.explained_variance)},
+                    {"correlation", json_number(v.correlation)},
+                    {"mean_abs_error", v.mean_abs_error}};
+    }
+    fmt::print("{}\n", j.dump());
+  } else {
+    fmt::print("{} over {} episodes ({}): mean reward {:.2f} +- {:.2f} (min {:.0f}, max {:.0f})\n",
+               r.env_name, x.size(), o.request.sample ? "sampled" : "greedy", mean, sd, lo, hi);
+    if (r.value) {
+      const auto& v = *r.value;
+      const std::string fit = std::isfinite(v.explained_variance)
+                                  ? fmt::format("explained variance {:.3f}, correlation {:.3f}",
+                                                v.explained_variance, v.correlation)
+                                  : std::string("explained variance n/a (every return is the same)");
+      fmt::print(
+          "critic over {} steps: {}; value {:.2f} +- {:.2f} against discounted return {:.2f} +- {:.2f} "
+          "(gamma {}), mean |error| {:.2f}\n",
+          v.steps, fit, v.mean_value, v.std_value, v.mean_return, v.std_return, r.gamma, v.mean_abs_error);
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
 Command add_evaluate(CLI::App& app) {
   auto* cmd = app.add_subcommand("evaluate", "Evaluate a checkpoint or an exported model over N episodes");
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // the last one wins
-  struct Opts {
-    std::string checkpoint, model;
-    bool json = false;
-    rl::EvaluationRequest request;
-  };
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<EvaluateOpts>();
   auto* checkpoint =
       cmd->add_option("--checkpoint", o->checkpoint, "checkpoint file (latest.pt or best.pt of a run)");
   cmd->add_option("--model", o->model, "a TorchScript export (exac export) instead of a checkpoint")
@@ -41,63 +104,7 @@ Command add_evaluate(CLI::App& app) {
   add_env_option_flags(*cmd, o->request.env_overrides);
   cmd->footer("Environment options apply on top of the checkpoint's environment (or of --env's defaults).");
 
-  auto run = [o]() -> int {
-    if (o->checkpoint.empty() && o->model.empty())
-      throw io::UsageError("evaluate needs --checkpoint FILE or --model FILE");
-    if (o->request.values && !o->model.empty())
-      throw io::UsageError(
-          "--values needs --checkpoint: an export does not keep the reward scale its critic learnt in");
-    ProgressLine line("evaluating");
-    o->request.progress = [&line](int64_t done, int64_t total, double work) { line.update(done, total, work); };
-    const rl::EvaluationResult r = o->model.empty() ? rl::evaluate_checkpoint(o->checkpoint, o->request)
-                                                    : deploy::evaluate_export(o->model, o->request);
-    const auto& x = r.rewards;
-    const stats::Summary sum = stats::summarize(x);  // population std, as numpy
-    const double mean = sum.mean, sd = sum.std, lo = sum.min, hi = sum.max;
-    if (o->json) {
-      nlohmann::json j = {
-          {"env", r.env_name},
-          {"episodes", x.size()},
-          {"mean_reward", mean},
-          {"std_reward", sd},
-          {"min_reward", lo},
-          {"max_reward", hi},
-          {"rewards", x},
-          {"greedy", !o->request.sample},
-          {"seed", o->request.seed},
-          {o->model.empty() ? "checkpoint" : "model", o->model.empty() ? o->checkpoint : o->model}};
-      if (r.value) {
-        const auto& v = *r.value;
-        j["value"] = {{"steps", v.steps},
-                      {"gamma", r.gamma},
-                      {"value_scale", r.value_scale},
-                      {"mean_value", v.mean_value},
-                      {"mean_return", v.mean_return},
-                      {"std_value", v.std_value},
-                      {"std_return", v.std_return},
-                      {"explained_variance", json_number(v.explained_variance)},
-                      {"correlation", json_number(v.correlation)},
-                      {"mean_abs_error", v.mean_abs_error}};
-      }
-      fmt::print("{}\n", j.dump());
-    } else {
-      fmt::print("{} over {} episodes ({}): mean reward {:.2f} +- {:.2f} (min {:.0f}, max {:.0f})\n",
-                 r.env_name, x.size(), o->request.sample ? "sampled" : "greedy", mean, sd, lo, hi);
-      if (r.value) {
-        const auto& v = *r.value;
-        const std::string fit = std::isfinite(v.explained_variance)
-                                    ? fmt::format("explained variance {:.3f}, correlation {:.3f}",
-                                                  v.explained_variance, v.correlation)
-                                    : std::string("explained variance n/a (every return is the same)");
-        fmt::print(
-            "critic over {} steps: {}; value {:.2f} +- {:.2f} against discounted return {:.2f} +- {:.2f} "
-            "(gamma {}), mean |error| {:.2f}\n",
-            v.steps, fit, v.mean_value, v.std_value, v.mean_return, v.std_return, r.gamma, v.mean_abs_error);
-      }
-    }
-    return 0;
-  };
-  return {cmd, run};
+  return {cmd, [o]() { return run_evaluate(*o); }};
 }
 
 }  // namespace exac::tools

@@ -190,6 +190,49 @@ int report_outcome(const rl::Trainer& trainer, rl::Trainer::Outcome outcome, con
   return 0;
 }
 
+// exac train's work once its flags are parsed: a new or resumed run to its end.
+int run_train(const TrainOpts& o) {
+  std::unique_ptr<rl::Trainer> trainer;
+  std::unique_ptr<io::DirectoryLock> lock;  // one exac train per run directory, held to the end
+  std::string dir;
+  const bool resuming = !o.resume.empty();
+  if (resuming) {
+    dir = o.resume;
+    lock = std::make_unique<io::DirectoryLock>(dir);  // before reading latest.pt
+    trainer = resume_trainer(o);
+  } else {
+    dir = o.out;
+    rl::RunDirectory::check_fresh(dir);
+    trainer = new_trainer(o);
+  }
+  // Opened before the run directory, so that a bad path leaves nothing behind.
+  std::unique_ptr<ReportSink> report;
+  if (!o.report.empty()) {
+    io::check_append_file(o.report, "--report");
+    report = std::make_unique<ReportSink>(o.report);
+  }
+  if (!lock) lock = std::make_unique<io::DirectoryLock>(dir);
+  rl::RunDirectory run_dir(dir, *trainer, resuming);
+  ProgressSink progress(trainer->progress().target_episodes);
+  trainer->add_sink(&run_dir);
+  trainer->add_sink(&progress);
+  if (report) trainer->add_sink(report.get());
+  const auto& c = trainer->config();
+  const auto start = trainer->progress();
+  fmt::print("{} {} ({}) on {} with {}, seed {}: episodes {} -> {}; writing {}\n",
+             resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
+             io::algorithm_of(c.train) == io::Algorithm::kEpisodic
+                 ? std::string("1 env")
+                 : fmt::format("{} envs", c.train.num_envs),
+             c.train.seed, start.episodes, start.target_episodes, dir);
+  std::fflush(stdout);
+  const auto& stop = install_stop_handlers();
+  const auto outcome = trainer->run(&stop);
+  progress.end_line();
+  run_dir.finish(*trainer, outcome);
+  return report_outcome(*trainer, outcome, run_dir, dir);
+}
+
 }  // namespace
 
 Command add_train(CLI::App& app) {
@@ -244,48 +287,7 @@ Command add_train(CLI::App& app) {
       "given (to extend the run).\nOn SIGINT or SIGTERM the run writes latest.pt and exits; resume "
       "it with --resume.");
 
-  auto run = [o]() -> int {
-    std::unique_ptr<rl::Trainer> trainer;
-    std::unique_ptr<io::DirectoryLock> lock;  // one exac train per run directory, held to the end
-    std::string dir;
-    const bool resuming = !o->resume.empty();
-    if (resuming) {
-      dir = o->resume;
-      lock = std::make_unique<io::DirectoryLock>(dir);  // before reading latest.pt
-      trainer = resume_trainer(*o);
-    } else {
-      dir = o->out;
-      rl::RunDirectory::check_fresh(dir);
-      trainer = new_trainer(*o);
-    }
-    // Opened before the run directory, so that a bad path leaves nothing behind.
-    std::unique_ptr<ReportSink> report;
-    if (!o->report.empty()) {
-      io::check_append_file(o->report, "--report");
-      report = std::make_unique<ReportSink>(o->report);
-    }
-    if (!lock) lock = std::make_unique<io::DirectoryLock>(dir);
-    rl::RunDirectory run_dir(dir, *trainer, resuming);
-    ProgressSink progress(trainer->progress().target_episodes);
-    trainer->add_sink(&run_dir);
-    trainer->add_sink(&progress);
-    if (report) trainer->add_sink(report.get());
-    const auto& c = trainer->config();
-    const auto start = trainer->progress();
-    fmt::print("{} {} ({}) on {} with {}, seed {}: episodes {} -> {}; writing {}\n",
-               resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
-               io::algorithm_of(c.train) == io::Algorithm::kEpisodic
-                   ? std::string("1 env")
-                   : fmt::format("{} envs", c.train.num_envs),
-               c.train.seed, start.episodes, start.target_episodes, dir);
-    std::fflush(stdout);
-    const auto& stop = install_stop_handlers();
-    const auto outcome = trainer->run(&stop);
-    progress.end_line();
-    run_dir.finish(*trainer, outcome);
-    return report_outcome(*trainer, outcome, run_dir, dir);
-  };
-  return {cmd, run};
+  return {cmd, [o]() { return run_train(*o); }};
 }
 
 }  // namespace exac::tools

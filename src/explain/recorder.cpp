@@ -159,14 +159,9 @@ SanityChecks sanity_checks(models::ActorCriticImpl& model, bool normalized, cons
   return c;
 }
 
-}  // namespace
-
-Recording record(const std::string& checkpoint, const RecordOptions& o) {
-  validate(o);
-  rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
-  models::ActorCriticImpl& model = *ck.model;
-  model.eval();
-  at::set_num_threads(1);
+// The recording's description of the checkpoint's model and environment (no steps yet).
+Recording describe(const rl::LoadedCheckpoint& ck, const std::string& checkpoint) {
+  const models::ActorCriticImpl& model = *ck.model;
   Recording r;
   r.checkpoint = checkpoint;
   r.model_kind = model.spec().kind;
@@ -178,7 +173,54 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   r.features = model.spec().observation_size;
   r.actions = model.spec().num_actions;
   r.truth_variables = envs::make_env(ck.env)->ground_truth_variables();
-  const int t = static_cast<int>(r.window), f = static_cast<int>(r.features);
+  return r;
+}
+
+// One step of greedy play into the recording: every episode still running,
+// with what the forward pass `last` computed for it.
+void record_step(const rl::StepView& v, const models::PolicyOutput& last, std::vector<int64_t>& length,
+                 Recording& r) {
+  const int64_t b = static_cast<int64_t>(v.done.size()), f = r.features;
+  std::vector<int64_t> rows;
+  for (int64_t i = 0; i < b; ++i)
+    if (!v.done[i]) rows.push_back(i);
+  const torch::Tensor idx = torch::tensor(rows, torch::kLong);
+  const torch::Tensor value = last.value.contiguous();
+  for (int64_t i : rows) {
+    r.episode.push_back(v.first_episode + i);
+    r.step.push_back(length[v.first_episode + i]++);
+    r.raw.insert(r.raw.end(), v.raw + i * f, v.raw + (i + 1) * f);
+    r.normalized.insert(r.normalized.end(), v.obs + i * f, v.obs + (i + 1) * f);
+    r.action.push_back(v.actions[i]);
+    r.value.push_back(value.data_ptr<float>()[i]);
+    const auto truth = v.envs[i]->ground_truth();
+    r.truth.insert(r.truth.end(), truth.begin(), truth.end());
+  }
+  append(r.probs, torch::softmax(last.logits, -1).index_select(0, idx));
+  append(r.windows, v.window.index_select(0, idx));
+  append(r.masks, v.mask.index_select(0, idx));
+  if (last.actor_attention.temporal.defined()) {
+    append(r.actor_temporal, last.actor_attention.temporal.index_select(0, idx));
+    append(r.actor_feature, last.actor_attention.feature.index_select(0, idx));
+    append(r.critic_temporal, last.critic_attention.temporal.index_select(0, idx));
+    append(r.critic_feature, last.critic_attention.feature.index_select(0, idx));
+  }
+  for (const auto& [path, h] : last.hidden) {
+    append(r.hidden[path], h.index_select(0, idx));
+    r.hidden_size[path] = h.size(1);
+  }
+}
+
+}  // namespace
+
+Recording record(const std::string& checkpoint, const RecordOptions& o) {
+  validate(o);
+  rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
+  models::ActorCriticImpl& model = *ck.model;
+  model.eval();
+  at::set_num_threads(1);
+  Recording r = describe(ck, checkpoint);
+  const int t = static_cast<int>(r.window);
 
   // Greedy play as exac evaluate plays it, recording every step of the episodes still running.
   models::PolicyOutput last;
@@ -196,35 +238,7 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
     };
   const auto progress = rl::progress_observer(request);
   auto on_step = [&](const rl::StepView& v) {
-    const int64_t b = static_cast<int64_t>(v.done.size());
-    std::vector<int64_t> rows;
-    for (int64_t i = 0; i < b; ++i)
-      if (!v.done[i]) rows.push_back(i);
-    const torch::Tensor idx = torch::tensor(rows, torch::kLong);
-    const torch::Tensor value = last.value.contiguous();
-    for (int64_t i : rows) {
-      r.episode.push_back(v.first_episode + i);
-      r.step.push_back(length[v.first_episode + i]++);
-      r.raw.insert(r.raw.end(), v.raw + i * f, v.raw + (i + 1) * f);
-      r.normalized.insert(r.normalized.end(), v.obs + i * f, v.obs + (i + 1) * f);
-      r.action.push_back(v.actions[i]);
-      r.value.push_back(value.data_ptr<float>()[i]);
-      const auto truth = v.envs[i]->ground_truth();
-      r.truth.insert(r.truth.end(), truth.begin(), truth.end());
-    }
-    append(r.probs, torch::softmax(last.logits, -1).index_select(0, idx));
-    append(r.windows, v.window.index_select(0, idx));
-    append(r.masks, v.mask.index_select(0, idx));
-    if (last.actor_attention.temporal.defined()) {
-      append(r.actor_temporal, last.actor_attention.temporal.index_select(0, idx));
-      append(r.actor_feature, last.actor_attention.feature.index_select(0, idx));
-      append(r.critic_temporal, last.critic_attention.temporal.index_select(0, idx));
-      append(r.critic_feature, last.critic_attention.feature.index_select(0, idx));
-    }
-    for (const auto& [path, h] : last.hidden) {
-      append(r.hidden[path], h.index_select(0, idx));
-      r.hidden_size[path] = h.size(1);
-    }
+    record_step(v, last, length, r);
     if (progress) progress(v);
   };
   {

@@ -14,7 +14,9 @@ namespace {
 // length 0 where the bytes are not valid UTF-8 (overlong forms, surrogates
 // and code points past U+10FFFF included: RFC 3629's table).
 std::pair<uint32_t, size_t> decode_utf8(const std::string& text, size_t i) {
-  const auto byte = [&](size_t k) { return i + k < text.size() ? static_cast<unsigned char>(text[i + k]) : 0; };
+  const auto byte = [&](size_t k) {
+    return i + k < text.size() ? static_cast<unsigned char>(text[i + k]) : 0;
+  };
   const unsigned char b0 = byte(0);
   size_t n = 0;
   uint32_t cp = 0;
@@ -42,96 +44,134 @@ std::pair<uint32_t, size_t> decode_utf8(const std::string& text, size_t i) {
 
 enum class State { kNormal, kComment, kBasic, kMultiBasic, kLiteral, kMultiLiteral };
 
+// ascii_toml's pass over the text, one byte (or one UTF-8 character) a step.
+class AsciiToml {
+ public:
+  AsciiToml(const std::string& text, const std::string& path) : text_(text), path_(path) {
+    out_.reserve(text.size() + 16);
+    if (text.compare(0, 3, "\xEF\xBB\xBF") == 0) i_ = 3;  // a byte-order mark
+  }
+
+  std::string run() {
+    while (i_ < text_.size()) {
+      const char c = text_[i_];
+      if (c == '\0') fail("a NUL byte (a config is text)");
+      if (static_cast<unsigned char>(c) >= 0x80) {
+        non_ascii();
+        continue;
+      }
+      if (c == '\n') ++line_;
+      switch (state_) {
+        case State::kNormal:
+          if (normal(c)) continue;
+          break;
+        case State::kComment:
+          if (c == '\n') state_ = State::kNormal;
+          out_ += c;
+          break;
+        case State::kBasic:
+        case State::kMultiBasic:
+          if (basic(c)) continue;
+          break;
+        case State::kLiteral:
+        case State::kMultiLiteral:
+          if (literal(c)) continue;
+          break;
+      }
+      ++i_;
+    }
+    return out_;
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw UsageError(fmt::format("config file '{}' line {}: {}", path_, line_, what));
+  }
+  size_t run_of(char q) const {  // how many q start at text[i]
+    size_t k = 0;
+    while (i_ + k < text_.size() && text_[i_ + k] == q) ++k;
+    return k;
+  }
+
+  // A UTF-8 character: blanked in a comment, escaped in a string, refused elsewhere.
+  void non_ascii() {
+    const auto u = static_cast<unsigned char>(text_[i_]);
+    const auto [cp, n] = decode_utf8(text_, i_);
+    if (n == 0) fail(fmt::format("byte 0x{:02X} is not valid UTF-8", u));
+    if (state_ == State::kNormal)
+      fail(fmt::format("'{}' outside a comment or string (keys and table names are ASCII)",
+                       text_.substr(i_, n)));
+    if (state_ == State::kComment)
+      out_.append(n, ' ');
+    else  // inside a string: the same character as an escape
+      out_ += cp <= 0xFFFF ? fmt::format("\\u{:04X}", cp) : fmt::format("\\U{:08X}", cp);
+    i_ += n;
+  }
+
+  // Each returns true when it has moved past what it read itself.
+  bool normal(char c) {
+    if (c == '#') {
+      state_ = State::kComment;
+    } else if (c == '"' || c == '\'') {
+      const bool multi = run_of(c) >= 3;
+      state_ = c == '"' ? (multi ? State::kMultiBasic : State::kBasic)
+                        : (multi ? State::kMultiLiteral : State::kLiteral);
+      out_ += multi ? "\"\"\"" : "\"";
+      i_ += multi ? 3 : 1;
+      return true;
+    }
+    out_ += c;
+    return false;
+  }
+
+  bool basic(char c) {
+    if (c == '\\' && i_ + 1 < text_.size()) {  // an escape: its next byte is copied as it is
+      if (static_cast<unsigned char>(text_[i_ + 1]) >= 0x80) fail("a backslash before a non-ASCII character");
+      if (text_[i_ + 1] == '\n') ++line_;
+      out_ += text_.substr(i_, 2);
+      i_ += 2;
+      return true;
+    }
+    if (c == '"' && (state_ == State::kBasic || run_of('"') >= 3)) {
+      const size_t k = state_ == State::kBasic ? 1 : run_of('"');  // """"" ends with two quotes inside
+      out_.append(k, '"');
+      i_ += k;
+      state_ = State::kNormal;
+      return true;
+    }
+    out_ += c;
+    return false;
+  }
+
+  bool literal(char c) {
+    if (c == '\'' && (state_ == State::kLiteral || run_of('\'') >= 3)) {
+      const size_t k = state_ == State::kLiteral ? 1 : run_of('\'');
+      out_.append(k - std::min<size_t>(k, state_ == State::kLiteral ? 1 : 3), '\'');  // quotes inside
+      out_ += state_ == State::kLiteral ? "\"" : "\"\"\"";
+      i_ += k;
+      state_ = State::kNormal;
+      return true;
+    }
+    // The literal's characters, escaped where a basic string would read them otherwise.
+    if (c == '\\' || c == '"')
+      out_ += std::string("\\") + c;
+    else
+      out_ += c;
+    return false;
+  }
+
+  const std::string& text_;
+  const std::string& path_;
+  std::string out_;
+  size_t i_ = 0;
+  int64_t line_ = 1;
+  State state_ = State::kNormal;
+};
+
 }  // namespace
 
 std::string ascii_toml(const std::string& text, const std::string& path) {
-  std::string out;
-  out.reserve(text.size() + 16);
-  size_t i = 0;
-  if (text.compare(0, 3, "\xEF\xBB\xBF") == 0) i = 3;  // a byte-order mark
-  int64_t line = 1;
-  const auto fail = [&](const std::string& what) {
-    throw UsageError(fmt::format("config file '{}' line {}: {}", path, line, what));
-  };
-  const auto run_of = [&](char q) {  // how many q start at text[i]
-    size_t k = 0;
-    while (i + k < text.size() && text[i + k] == q) ++k;
-    return k;
-  };
-  State state = State::kNormal;
-  while (i < text.size()) {
-    const char c = text[i];
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '\0') fail("a NUL byte (a config is text)");
-    if (u >= 0x80) {
-      const auto [cp, n] = decode_utf8(text, i);
-      if (n == 0) fail(fmt::format("byte 0x{:02X} is not valid UTF-8", u));
-      if (state == State::kNormal)
-        fail(fmt::format("'{}' outside a comment or string (keys and table names are ASCII)", text.substr(i, n)));
-      if (state == State::kComment)
-        out.append(n, ' ');
-      else  // inside a string: the same character as an escape
-        out += cp <= 0xFFFF ? fmt::format("\\u{:04X}", cp) : fmt::format("\\U{:08X}", cp);
-      i += n;
-      continue;
-    }
-    if (c == '\n') ++line;
-    switch (state) {
-      case State::kNormal:
-        if (c == '#') {
-          state = State::kComment;
-        } else if (c == '"' || c == '\'') {
-          const bool multi = run_of(c) >= 3;
-          state = c == '"' ? (multi ? State::kMultiBasic : State::kBasic)
-                           : (multi ? State::kMultiLiteral : State::kLiteral);
-          out += multi ? "\"\"\"" : "\"";
-          i += multi ? 3 : 1;
-          continue;
-        }
-        out += c;
-        break;
-      case State::kComment:
-        if (c == '\n') state = State::kNormal;
-        out += c;
-        break;
-      case State::kBasic:
-      case State::kMultiBasic:
-        if (c == '\\' && i + 1 < text.size()) {  // an escape: its next byte is copied as it is
-          if (static_cast<unsigned char>(text[i + 1]) >= 0x80) fail("a backslash before a non-ASCII character");
-          if (text[i + 1] == '\n') ++line;
-          out += text.substr(i, 2);
-          i += 2;
-          continue;
-        }
-        if (c == '"' && (state == State::kBasic || run_of('"') >= 3)) {
-          const size_t k = state == State::kBasic ? 1 : run_of('"');  // """"" ends with two quotes inside
-          out.append(k, '"');
-          i += k;
-          state = State::kNormal;
-          continue;
-        }
-        out += c;
-        break;
-      case State::kLiteral:
-      case State::kMultiLiteral:
-        if (c == '\'' && (state == State::kLiteral || run_of('\'') >= 3)) {
-          const size_t k = state == State::kLiteral ? 1 : run_of('\'');
-          out.append(k - std::min<size_t>(k, state == State::kLiteral ? 1 : 3), '\'');  // quotes inside
-          out += state == State::kLiteral ? "\"" : "\"\"\"";
-          i += k;
-          state = State::kNormal;
-          continue;
-        }
-        // The literal's characters, escaped where a basic string would read them otherwise.
-        if (c == '\\' || c == '"')
-          out += std::string("\\") + c;
-        else
-          out += c;
-        break;
-    }
-    ++i;
-  }
-  return out;
+  return AsciiToml(text, path).run();
 }
 
 }  // namespace exac::io

@@ -12,6 +12,7 @@
 #include <cstdlib>
 
 #include "models/actor_critic.hpp"
+#include "models/executors/fused_heads.hpp"
 #include "models/recurrent.hpp"
 #include "src/rl/trainer.hpp"
 
@@ -238,8 +239,9 @@ void training_stages(benchmark::State& state) {
       const torch::Tensor p = project(s);
       loss = actor->forward(p, mask, newest).out.sum() + critic->forward(p, mask, newest).out.sum();
     } else if (stage == 3) {
-      const std::vector<AttentionHeadImpl::TrainPart> parts{{s, &project, 1.0}};
-      loss = actor->forward_parts(parts, mask, newest).out.sum() + critic->forward_parts(parts, mask, newest).out.sum();
+      const std::vector<HeadTrainPart> parts{{s, &project, 1.0}};
+      loss = head_training(*actor, parts, mask, newest).out.sum() +
+             head_training(*critic, parts, mask, newest).out.sum();
     } else {
       loss = s.sum();
     }
