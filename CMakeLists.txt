@@ -79,7 +79,7 @@ target_link_libraries(exac_io PUBLIC exac::envs exac_model_spec PRIVATE tomlplus
   exac_warnings)
 
 # src/stats: descriptive statistics and tests (Boost.Math), no LibTorch.
-add_library(exac_stats STATIC src/stats/stats.cpp)
+add_library(exac_stats STATIC src/stats/stats.cpp src/stats/aggregate.cpp)
 add_library(exac::stats ALIAS exac_stats)
 target_include_directories(exac_stats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_stats PUBLIC Boost::headers PRIVATE exac_warnings)

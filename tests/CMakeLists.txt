@@ -39,6 +39,8 @@ set(EXPORT_FIXTURES ${CMAKE_CURRENT_BINARY_DIR}/export_fixtures)
 add_test(NAME export_fixtures COMMAND deploy_test --gtest_filter=*CarriesItsMetadataAndWritesFixtures*)
 set_tests_properties(export_fixtures PROPERTIES FIXTURES_SETUP exports ENVIRONMENT
   "EXAC_EXPORT_FIXTURES=${EXPORT_FIXTURES};EXAC_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp_fixtures")
+# exac stats against SciPy (python3-scipy): moments, tests, IQM, probability of improvement, permutations.
+add_test(NAME stats_scipy COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/stats_scipy_test.py $<TARGET_FILE:exac>)
 add_test(NAME export_python COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/export_test.py
   ${EXPORT_FIXTURES} ${CMAKE_SOURCE_DIR} $<TARGET_FILE:exac>)
 set_tests_properties(export_python PROPERTIES FIXTURES_REQUIRED exports TIMEOUT 300)

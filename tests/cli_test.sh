@@ -288,12 +288,17 @@ expect_error 2 "required" -- "$EXAC" explain --checkpoint run1/latest.pt
 "$EXAC" stats evA.json evB.json --json >stats.json
 check "stats --json keys" /usr/bin/python3 -c "
 import json; d=json.load(open('stats.json'))
-assert set(d) == {'a','b','mean_difference','relative_improvement_pct','variance_ratio','welch_t','mann_whitney_u'}, set(d)
-assert set(d['a']) == {'n','mean','std','min','max','skewness','kurtosis'} and d['a']['n'] == 30
+assert set(d) == {'a','b','mean_difference','relative_improvement_pct','variance_ratio','welch_t','mann_whitney_u',
+                  'probability_of_improvement','permutation_test','resampling'}, set(d)
+assert set(d['a']) == {'n','mean','std','min','max','skewness','kurtosis','iqm','iqm_ci95'} and d['a']['n'] == 30
+assert d['resampling'] == {'bootstrap': 10000, 'permutations': 10000, 'seed': 0}, d['resampling']
+assert 0 <= d['probability_of_improvement'] <= 1 and 0 < d['permutation_test']['p_value'] <= 1
 assert set(d['welch_t']) == {'statistic','p_value'} and 0 <= d['mann_whitney_u']['p_value'] <= 1
 a=json.load(open('evA.json')); b=json.load(open('evB.json'))
 assert abs(d['mean_difference'] - (a['mean_reward'] - b['mean_reward'])) < 1e-9"
 check "stats table" bash -c "'$EXAC' stats evA.json evB.json | grep -q \"Welch's t\""
+check "stats is the same for the same --seed" bash -c "cmp <('$EXAC' stats evA.json evB.json --seed 3) <('$EXAC' stats evA.json evB.json --seed 3)"
+expect_error 2 "--permutations" -- "$EXAC" stats evA.json evB.json --permutations 0
 echo '{"rewards": []}' >norewards.json
 expect_error 1 "is empty" -- "$EXAC" stats evA.json norewards.json
 expect_error 1 "not JSON" -- "$EXAC" stats evA.json "$CFG"

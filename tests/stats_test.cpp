@@ -1,4 +1,5 @@
 // Statistics against hand-worked cases and published table values.
+#include "src/common/rng.hpp"
 #include "src/stats/stats.hpp"
 
 #include <gtest/gtest.h>
@@ -106,6 +107,79 @@ TEST(TInterval, IsTheStudentTIntervalOfTheMean) {
   EXPECT_NEAR(ci.low, 3 - half, 1e-9);
   EXPECT_NEAR(ci.high, 3 + half, 1e-9);
   EXPECT_TRUE(std::isnan(t_mean_ci95({1}).low));
+}
+
+// scipy.stats.trim_mean(range(1, 11), 0.25) = 5.5: int(2.5) = 2 cut from each end.
+TEST(Aggregates, InterquartileMeanIsScipysTrimMean) {
+  EXPECT_DOUBLE_EQ(iqm({10, 1, 9, 2, 8, 3, 7, 4, 6, 5}), 5.5);
+  EXPECT_DOUBLE_EQ(iqm({1, 2, 3}), 2.0);  // int(0.75) = 0: nothing cut
+  EXPECT_DOUBLE_EQ(iqm({0, 100, 1, 2}), 1.5);
+  EXPECT_THROW(iqm({}), std::invalid_argument);
+}
+
+TEST(Aggregates, ProbabilityOfImprovementCountsTiesAsHalf) {
+  EXPECT_DOUBLE_EQ(probability_of_improvement({2, 3}, {1, 2}), (1 + 0.5 + 1 + 1) / 4.0);
+  EXPECT_DOUBLE_EQ(probability_of_improvement({5}, {5}), 0.5);
+  // The Mann-Whitney U of the first sample over n m.
+  const std::vector<double> a{3, 1, 4, 1, 5}, b{9, 2, 6, 5};
+  EXPECT_DOUBLE_EQ(probability_of_improvement(a, b), mann_whitney_u(a, b).statistic / 20.0);
+}
+
+// Exact: of the C(4, 2) = 6 relabellings of {1, 2} against {3, 4}, the
+// differences are -2, -1, 0, 0, 1, 2; |d| >= 2 twice, so p = 2 min(1/6, 1) = 1/3.
+TEST(Aggregates, ExactPermutationTestEnumeratesEveryRelabelling) {
+  Rng rng(0);
+  const TestResult r = permutation_test({1, 2}, {3, 4}, 1000, rng);
+  EXPECT_DOUBLE_EQ(r.statistic, -2.0);
+  EXPECT_DOUBLE_EQ(r.p_value, 1.0 / 3.0);
+  EXPECT_DOUBLE_EQ(permutation_test({1, 2}, {1, 2}, 1000, rng).p_value, 1.0);
+  // Randomised (6 > 5 permutations): the observed labelling counts once more, so p >= 2 / 6.
+  const TestResult random = permutation_test({1, 2}, {3, 4}, 5, rng);
+  EXPECT_GE(random.p_value, 2.0 / 6.0);
+  EXPECT_LE(random.p_value, 1.0);
+}
+
+// p = (0.01, 0.04, 0.03, 0.005): sorted 0.005 x 4, 0.01 x 3, 0.03 x 2, 0.04 x 1,
+// then the running maximum: 0.02, 0.03, 0.06, 0.06.
+TEST(Aggregates, HolmAdjustsStepDownInTheGivenOrder) {
+  const auto q = holm_adjust({0.01, 0.04, 0.03, 0.005});
+  ASSERT_EQ(q.size(), 4u);
+  EXPECT_NEAR(q[0], 0.03, 1e-15);
+  EXPECT_NEAR(q[1], 0.06, 1e-15);
+  EXPECT_NEAR(q[2], 0.06, 1e-15);
+  EXPECT_NEAR(q[3], 0.02, 1e-15);
+  const auto with_nan = holm_adjust({0.5, NAN, 0.4});
+  EXPECT_DOUBLE_EQ(with_nan[0], 0.8);
+  EXPECT_TRUE(std::isnan(with_nan[1]));
+  EXPECT_DOUBLE_EQ(with_nan[2], 0.8);
+  EXPECT_DOUBLE_EQ(holm_adjust({0.9, 0.8})[0], 1.0);  // capped at 1
+}
+
+TEST(Aggregates, StratifiedBootstrapResamplesWithinEachTask) {
+  Rng rng(3);
+  // Constant tasks: every resample is the same pooled sample.
+  const Interval same = stratified_bootstrap_ci95({{1, 1}, {5, 5, 5}}, iqm, 200, rng);
+  EXPECT_DOUBLE_EQ(same.low, iqm({1, 1, 5, 5, 5}));
+  EXPECT_DOUBLE_EQ(same.high, same.low);
+  const Interval ci = stratified_bootstrap_ci95({{0, 1, 2, 3, 4, 5, 6, 7, 8, 9}}, mean, 2000, rng);
+  EXPECT_LT(ci.low, 4.5);
+  EXPECT_GT(ci.high, 4.5);
+  EXPECT_GT(ci.low, 2.0);
+  EXPECT_LT(ci.high, 7.0);
+}
+
+TEST(Aggregates, IqmBootstrapIsTheStratifiedBootstrapOfTheIqm) {
+  const std::vector<std::vector<double>> tasks{{3, 1, 4, 1, 5, 9, 2, 6}, {5, 3, 5}, {8, 9, 7, 9, 3, 2, 3}};
+  Rng a(11), b(11);
+  const Interval fast = iqm_bootstrap_ci95(tasks, 500, a), generic = stratified_bootstrap_ci95(tasks, iqm, 500, b);
+  EXPECT_EQ(fast.low, generic.low);
+  EXPECT_EQ(fast.high, generic.high);
+  EXPECT_LT(fast.low, fast.high);
+}
+
+TEST(Aggregates, PerformanceProfileIsTheShareAboveEachThreshold) {
+  const auto p = performance_profile({100, 200, 300, 500}, {0, 150, 300, 500});
+  EXPECT_EQ(p, (std::vector<double>{1.0, 0.75, 0.25, 0.0}));
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "src/common/rng.hpp"
 #include "src/io/config.hpp"
 #include "src/stats/stats.hpp"
 #include "tools/commands.hpp"
@@ -18,26 +19,52 @@ Command add_stats(CLI::App& app) {
   struct Opts {
     std::string a, b;
     bool json = false;
+    int64_t bootstrap = 10000, permutations = 10000;
+    uint64_t seed = 0;
   };
   auto o = std::make_shared<Opts>();
   // Checked in run(): CLI11's own message would be "A is required".
   cmd->add_option("A", o->a, "first evaluation JSON (e.g. model4)");
   cmd->add_option("B", o->b, "second evaluation JSON (e.g. the baseline)");
   cmd->add_flag("--json", o->json, "print one JSON object");
+  cmd->add_option("--bootstrap", o->bootstrap, "bootstrap resamples of the interquartile means' 95% intervals")
+      ->capture_default_str()
+      ->check(CLI::Range(int64_t{1}, int64_t{10000000}));
+  cmd->add_option("--permutations", o->permutations,
+                  "random relabellings of the permutation test (every one when there are at most this many)")
+      ->capture_default_str()
+      ->check(CLI::Range(int64_t{1}, int64_t{10000000}));
+  add_seed_option(*cmd, o->seed, "seed of the bootstrap and of the permutations");
   cmd->footer(
       "Definitions follow scipy.stats defaults: population std; biased skewness and Fisher (excess) "
       "kurtosis; Welch's t-test, two-sided; Mann-Whitney U of A, two-sided, normal approximation with tie "
       "and continuity correction. Mean difference = mean(A) - mean(B); relative improvement = 100 * "
-      "difference / |mean(B)|; variance ratio = var(A) / var(B) with sample variances.");
+      "difference / |mean(B)|; variance ratio = var(A) / var(B) with sample variances. Interquartile mean "
+      "(IQM): scipy.stats.trim_mean(x, 0.25), with a 95% percentile bootstrap interval; probability of "
+      "improvement: P(A > B) + P(A = B) / 2 over all pairs of episodes (Agarwal et al. 2021, as rliable); "
+      "permutation test: scipy.stats.permutation_test of the mean difference, two-sided.");
   auto run = [o]() -> int {
     if (o->a.empty() || o->b.empty())
       throw io::UsageError(std::string("stats needs two evaluation files, got ") + (o->a.empty() ? "none" : "one") +
                            " (exac stats A.json B.json; make them with exac evaluate --json)");
-    const auto c = stats::compare(read_rewards(o->a), read_rewards(o->b));
+    const std::vector<double> a = read_rewards(o->a), b = read_rewards(o->b);
+    const auto c = stats::compare(a, b);
+    Rng rng(o->seed);
+    const stats::Interval iqm_a = stats::iqm_bootstrap_ci95({a}, o->bootstrap, rng);
+    const stats::Interval iqm_b = stats::iqm_bootstrap_ci95({b}, o->bootstrap, rng);
+    const double improvement = stats::probability_of_improvement(a, b);
+    const stats::TestResult permutation = stats::permutation_test(a, b, o->permutations, rng);
     if (o->json) {
       nlohmann::json j = comparison_json(c);
       j["a"] = summary_json(c.a);
       j["b"] = summary_json(c.b);
+      j["a"]["iqm"] = json_number(stats::iqm(a));
+      j["a"]["iqm_ci95"] = {json_number(iqm_a.low), json_number(iqm_a.high)};
+      j["b"]["iqm"] = json_number(stats::iqm(b));
+      j["b"]["iqm_ci95"] = {json_number(iqm_b.low), json_number(iqm_b.high)};
+      j["probability_of_improvement"] = json_number(improvement);
+      j["permutation_test"] = test_json(permutation);
+      j["resampling"] = {{"bootstrap", o->bootstrap}, {"permutations", o->permutations}, {"seed", o->seed}};
       fmt::print("{}\n", j.dump());
       return 0;
     }
@@ -48,6 +75,8 @@ Command add_stats(CLI::App& app) {
     fmt::print("| std | {} | {} |\n", num(c.a.std), num(c.b.std));
     fmt::print("| skewness | {} | {} |\n", num(c.a.skewness), num(c.b.skewness));
     fmt::print("| kurtosis | {} | {} |\n", num(c.a.kurtosis), num(c.b.kurtosis));
+    fmt::print("| interquartile mean, 95% bootstrap CI | {} [{}, {}] | {} [{}, {}] |\n", num(stats::iqm(a)),
+               num(iqm_a.low), num(iqm_a.high), num(stats::iqm(b)), num(iqm_b.low), num(iqm_b.high));
     fmt::print("\n| comparison (A against B) | value |\n| --- | --- |\n");
     fmt::print("| mean difference | {} |\n", num(c.mean_difference));
     fmt::print("| relative improvement (%) | {} |\n", num(c.relative_improvement_pct));
@@ -55,6 +84,8 @@ Command add_stats(CLI::App& app) {
     fmt::print("| Welch's t | {} (p = {}) |\n", num(c.welch_t.statistic), num(c.welch_t.p_value));
     fmt::print("| Mann-Whitney U | {} (p = {}) |\n", num(c.mann_whitney.statistic),
                num(c.mann_whitney.p_value));
+    fmt::print("| probability of improvement P(A > B) | {} |\n", num(improvement));
+    fmt::print("| permutation test of the mean difference | p = {} |\n", num(permutation.p_value));
     return 0;
   };
   return {cmd, run};

@@ -220,6 +220,32 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
   for (const auto& [name, v] : csv) t.csv += fmt::format("{}_vs_{}_{},{}\n", la, lb, name, v);
 }
 
+// Holm's correction over the comparisons of this table (first config
+// against each other), for the pooled Welch and Mann-Whitney p-values:
+// results.json gains p_value_holm beside each p_value; the table, a section.
+void holm_rows(Table5& t) {
+  auto& comparisons = t.results["comparisons"];
+  if (comparisons.size() < 2) return;
+  for (const char* test : {"welch_t", "mann_whitney_u"}) {
+    std::vector<double> p;
+    for (const auto& c : comparisons)
+      p.push_back(c[test]["p_value"].is_null() ? NAN : c[test]["p_value"].get<double>());
+    const auto adjusted = stats::holm_adjust(p);
+    for (size_t k = 0; k < comparisons.size(); ++k)
+      comparisons[k][test]["p_value_holm"] = json_number(adjusted[k]);
+  }
+  io::Table md{{"comparison", "Welch's p", "Holm", "Mann-Whitney p", "Holm"}, {}};
+  for (const auto& c : comparisons) {
+    const auto p = [&](const char* test, const char* key) {
+      return c[test][key].is_null() ? std::string("n/a") : num(c[test][key].get<double>());
+    };
+    md.rows.push_back({c["a"].get<std::string>() + " against " + c["b"].get<std::string>(),
+                       p("welch_t", "p_value"), p("welch_t", "p_value_holm"), p("mann_whitney_u", "p_value"),
+                       p("mann_whitney_u", "p_value_holm")});
+  }
+  t.md += fmt::format("## Corrected for {} comparisons (Holm)\n\n", comparisons.size()) + md.md() + "\n";
+}
+
 }  // namespace
 
 std::vector<ShiftResult> regime_shifts(const std::vector<double>& rewards, const std::vector<double>& regimes,
@@ -324,6 +350,7 @@ Table5 table5(const CompareSettings& s, const std::map<std::string, ConfigResult
   Rng rng(12345);
   for (size_t c = 1; c < s.labels.size(); ++c)
     pair_rows(s, data.at(s.labels[0]), data.at(s.labels[c]), s.labels[c], rng, t);
+  holm_rows(t);
   t.md +=
       "Statistics follow scipy.stats defaults (docs/user-guide.md, \"Comparing two evaluations\"): population "
       "std, biased skewness and excess kurtosis, Welch's two-sided t-test, Mann-Whitney U of the first config, "

@@ -14,6 +14,7 @@ packages=(
   gnuplot-nox
   python3-torch   # the tests load exports with torch.jit.load (PyTorch 1.13, the same as LibTorch)
   python3-optuna  # tools/tune.py
+  python3-scipy   # tests/stats_scipy_test.py: exac stats against scipy.stats
   chromium        # tests/browser: report.html in a real browser (headless)
 )
 command -v node >/dev/null 2>&1 || packages+=(nodejs npm)  # tests/browser drives Chromium with playwright-core

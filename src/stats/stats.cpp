@@ -13,10 +13,6 @@
 namespace exac::stats {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-double mean_of(const std::vector<double>& x) {
-  return std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
-}
 }  // namespace
 
 double mean(const std::vector<double>& x) {
@@ -27,7 +23,7 @@ Summary summarize(const std::vector<double>& x) {
   if (x.empty()) throw std::invalid_argument("statistics of an empty sample");
   Summary s;
   s.n = x.size();
-  s.mean = mean_of(x);
+  s.mean = mean(x);
   double m2 = 0, m3 = 0, m4 = 0;
   for (double v : x) {
     const double d = v - s.mean;
@@ -52,7 +48,7 @@ Summary summarize(const std::vector<double>& x) {
 
 double sample_variance(const std::vector<double>& x) {
   if (x.size() < 2) return kNaN;
-  const double m = mean_of(x);
+  const double m = mean(x);
   double ss = 0;
   for (double v : x) ss += (v - m) * (v - m);
   return ss / static_cast<double>(x.size() - 1);
@@ -76,7 +72,7 @@ TestResult welch_t_test(const std::vector<double>& a, const std::vector<double>&
   if (a.size() < 2 || b.size() < 2) return {kNaN, kNaN};
   const double va = sample_variance(a) / static_cast<double>(a.size());
   const double vb = sample_variance(b) / static_cast<double>(b.size());
-  const double diff = mean_of(a) - mean_of(b);
+  const double diff = mean(a) - mean(b);
   const double se2 = va + vb;
   if (se2 == 0) {
     // Both samples constant: scipy gives NaN for equal means, +-inf otherwise.

@@ -13,6 +13,7 @@
 // Distribution functions come from Boost.Math.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace exac {
@@ -31,8 +32,8 @@ struct TestResult {
   double p_value = 0;
 };
 
-// Throws std::invalid_argument for an empty sample.
 double mean(const std::vector<double>& x);  // NaN when empty
+// Throws std::invalid_argument for an empty sample.
 Summary summarize(const std::vector<double>& x);
 double sample_variance(const std::vector<double>& x);  // ddof = 1; NaN for n < 2
 
@@ -69,5 +70,41 @@ Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, Rn
 // Student's t interval of the mean: mean +- t(0.975, n - 1) s / sqrt(n)
 // (scipy.stats.t.interval(0.95, n - 1, mean, sem)); NaN for n < 2.
 Interval t_mean_ci95(const std::vector<double>& x);
+
+// ---- aggregates of runs (src/stats/aggregate.cpp) ----
+// Agarwal et al., "Deep Reinforcement Learning at the Edge of the
+// Statistical Precipice" (NeurIPS 2021), as the rliable library defines
+// them, and the tests a study corrects over its comparisons.
+//
+// Interquartile mean: the mean of the scores left after int(0.25 n) are cut
+// from each end of the sorted sample (scipy.stats.trim_mean(x, 0.25)).
+double iqm(const std::vector<double>& x);
+using Statistic = std::function<double(const std::vector<double>&)>;
+// A 95% percentile interval of statistic(runs) by the stratified bootstrap:
+// each resample draws, within every task, as many of its runs as it has
+// (with replacement), and pools the draws; the interval runs from the 2.5th
+// to the 97.5th percentile of the resampled statistics (numpy's linear
+// interpolation). One task: the ordinary bootstrap over runs.
+Interval stratified_bootstrap_ci95(const std::vector<std::vector<double>>& tasks, const Statistic& statistic,
+                                   int64_t resamples, Rng& rng);
+// The same for the interquartile mean, in O(runs) a resample instead of a
+// sort: the same draws from rng, the same interval.
+Interval iqm_bootstrap_ci95(const std::vector<std::vector<double>>& tasks, int64_t resamples, Rng& rng);
+// P(X > Y) + P(X = Y) / 2 for a run X of x and a run Y of y, over every
+// pair: the Mann-Whitney U of x divided by n m (rliable's
+// probability_of_improvement on one task).
+double probability_of_improvement(const std::vector<double>& x, const std::vector<double>& y);
+// Two-sided permutation test of mean(a) - mean(b), as
+// scipy.stats.permutation_test(..., permutation_type="independent"): every
+// relabelling when there are at most `permutations` of them (exact), else
+// `permutations` random ones drawn by rng, the observed one counted once
+// more. statistic: the observed difference.
+TestResult permutation_test(const std::vector<double>& a, const std::vector<double>& b, int64_t permutations,
+                            Rng& rng);
+// Holm's step-down adjusted p-values, in the order given (NaN entries stay
+// NaN and do not count among the m comparisons).
+std::vector<double> holm_adjust(const std::vector<double>& p);
+// A performance profile: for each threshold tau, the share of runs that score above tau.
+std::vector<double> performance_profile(const std::vector<double>& scores, const std::vector<double>& taus);
 
 }  // namespace exac::stats

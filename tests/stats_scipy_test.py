@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""exac stats against SciPy on fixed samples (docs/user-guide.md, "Comparing two evaluations").
+
+usage: stats_scipy_test.py EXAC
+
+For pairs of reward samples written as `exac evaluate --json` files, `exac
+stats --json` must agree with scipy.stats: the summary moments, Welch's t,
+Mann-Whitney U, the interquartile mean (trim_mean(x, 0.25)), the probability
+of improvement (U / (n m)), and the permutation test of the mean difference
+where SciPy enumerates every relabelling (both sides then exact). The
+bootstrap intervals use exac's own generator: checked for coverage of the
+IQM and for their ordering, not for SciPy's bits.
+"""
+import json
+import math
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+from scipy import stats
+
+exac = sys.argv[1]
+rng = np.random.default_rng(20261217)
+failures = []
+
+
+def close(what, got, want, rel=1e-9, abs_=1e-12):
+    if got is None or want is None or not math.isclose(got, want, rel_tol=rel, abs_tol=abs_):
+        failures.append(f"{what}: exac {got}, scipy {want}")
+
+
+def mean_difference(x, y, axis=-1):
+    return np.mean(x, axis=axis) - np.mean(y, axis=axis)
+
+
+cases = {
+    # name: (a, b); small samples so that SciPy's permutation test is exact (C(n + m, n) <= 100000).
+    "normal": (rng.normal(100, 20, 7).round(1), rng.normal(90, 25, 8).round(1)),
+    "ties": (np.array([500, 500, 480, 500, 12, 500, 499.0]), np.array([500, 30, 500, 41, 500, 22.0])),
+    "skewed": (rng.exponential(50, 9).round(2), rng.exponential(40, 6).round(2)),
+}
+with tempfile.TemporaryDirectory() as tmp:
+    for name, (a, b) in cases.items():
+        paths = []
+        for side, x in (("a", a), ("b", b)):
+            path = f"{tmp}/{name}_{side}.json"
+            with open(path, "w") as f:
+                json.dump({"rewards": [float(v) for v in x]}, f)
+            paths.append(path)
+        out = subprocess.run([exac, "stats", *paths, "--json", "--permutations", "100000", "--bootstrap", "4000"],
+                             capture_output=True, text=True)
+        if out.returncode != 0:
+            failures.append(f"{name}: exac stats failed: {out.stderr.strip()}")
+            continue
+        j = json.loads(out.stdout)
+        for side, x in (("a", a), ("b", b)):
+            close(f"{name} {side} mean", j[side]["mean"], float(np.mean(x)))
+            close(f"{name} {side} std", j[side]["std"], float(np.std(x)))
+            close(f"{name} {side} skewness", j[side]["skewness"], float(stats.skew(x)))
+            close(f"{name} {side} kurtosis", j[side]["kurtosis"], float(stats.kurtosis(x)))
+            iqm = float(stats.trim_mean(x, 0.25))
+            close(f"{name} {side} iqm", j[side]["iqm"], iqm)
+            low, high = j[side]["iqm_ci95"]
+            if not (low <= iqm <= high):
+                failures.append(f"{name} {side}: IQM {iqm} outside its bootstrap interval [{low}, {high}]")
+        welch = stats.ttest_ind(a, b, equal_var=False)
+        close(f"{name} welch t", j["welch_t"]["statistic"], float(welch.statistic))
+        close(f"{name} welch p", j["welch_t"]["p_value"], float(welch.pvalue))
+        u = stats.mannwhitneyu(a, b, method="asymptotic")
+        close(f"{name} mann-whitney U", j["mann_whitney_u"]["statistic"], float(u.statistic))
+        close(f"{name} mann-whitney p", j["mann_whitney_u"]["p_value"], float(u.pvalue))
+        close(f"{name} probability of improvement", j["probability_of_improvement"],
+              float(u.statistic) / (len(a) * len(b)))
+        perm = stats.permutation_test((a, b), mean_difference, permutation_type="independent",
+                                      alternative="two-sided", n_resamples=100000, vectorized=True)
+        close(f"{name} permutation difference", j["permutation_test"]["statistic"], float(perm.statistic))
+        close(f"{name} permutation p", j["permutation_test"]["p_value"], float(perm.pvalue))
+
+for f in failures:
+    print("FAIL:", f)
+print(f"stats_scipy_test.py: {len(cases)} pairs checked, {len(failures)} failures")
+sys.exit(1 if failures else 0)
