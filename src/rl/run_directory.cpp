@@ -71,7 +71,7 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   // A resumed run may have a new target (--episodes): config.toml says it.
   io::write_file_atomic(path(io::run_files::kConfig), io::to_toml(trainer.config()));
   const Progress p = trainer.progress();
-  with_mode_ = models::has_path_modes(io::model_kind_of(trainer.config().model));
+  with_mode_ = models::has_path_modes(trainer.model_spec().kind);
   // A regime schedule: each episode's regime index, for studies of adaptation.
   const auto env = trainer.config().env.resolve();
   const auto regimes = env.options.find("regimes");

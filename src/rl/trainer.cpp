@@ -48,7 +48,7 @@ struct Trainer::Impl {
       : cfg(prepare_torch(config)),
         env(cfg.env.resolve()),
         algorithm(io::algorithm_of(cfg.train)),
-        learner(cfg, model_spec(cfg, env), device_of(cfg)),
+        learner(cfg, rl::model_spec(cfg, env), device_of(cfg)),
         collector(env, algorithm == io::Algorithm::kEpisodic ? 1 : static_cast<int>(cfg.train.num_envs),
                   static_cast<uint64_t>(cfg.train.seed), static_cast<int>(learner.model().window_length())),
         rng(static_cast<uint64_t>(cfg.train.seed) ^ kSamplingStream) {
@@ -186,6 +186,8 @@ void Trainer::set_target_episodes(int64_t episodes) {
 }
 
 const io::Config& Trainer::config() const { return impl_->cfg; }
+
+const models::ModelSpec& Trainer::model_spec() const { return impl_->learner.model().spec(); }
 
 Progress Trainer::progress() const {
   const auto& m = *impl_;

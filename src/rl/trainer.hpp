@@ -31,6 +31,7 @@ class Trainer {
 
   void save_checkpoint(const std::string& path) const;  // atomic
   const io::Config& config() const;
+  const models::ModelSpec& model_spec() const;  // the model's typed description (models/model_spec.hpp)
   Progress progress() const;
   uint32_t parameters_crc() const;  // CRC-32 of every parameter's bytes, in order
 
