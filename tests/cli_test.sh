@@ -318,7 +318,12 @@ assert set(d['configs']) == {'small','wide'} and d['configs']['small']['n'] == 2
 c=d['comparisons'][0]; assert c['a']=='small' and c['b']=='wide' and len(c['per_seed'])==2
 assert c['mean_difference_ci95_over_seeds'] is None and c['mean_difference_ci95_note']=='needs at least 3 seeds, got 2', c
 assert d['configs']['small']['mean_of_seed_means_ci95'] is None
-assert all(len(s['training_rewards'])==12 for s in d['configs']['small']['per_seed'])"
+assert all(len(s['training_rewards'])==12 for s in d['configs']['small']['per_seed'])
+# Welch's t across seed means (one value per seed), as scipy computes it from the seeds' rewards.
+from scipy import stats
+m={k: [sum(s['rewards'])/len(s['rewards']) for s in d['configs'][k]['per_seed']] for k in ('small','wide')}
+w=stats.ttest_ind(m['small'], m['wide'], equal_var=False); got=c['welch_t_over_seeds']
+assert (got['p_value'] is None and w.pvalue != w.pvalue) or abs(got['p_value'] - w.pvalue) < 1e-9, (got, w)"
 check "compare: n/a for an interval over 2 seeds, per-seed rows" bash -c "grep -q 'n/a (needs at least 3 seeds, got 2)' cmp/table.md && grep -q '^| wide | 1 |' cmp/table.md"
 # The configs' own environment is what runs and what the outputs name (it was ChallengingCartPole-v1 for any config).
 printf '[env]\nname = "Acrobot-v1"\n[model]\nkind = "baseline"\nhidden = 16\n[train]\nnum_envs = 4\neval_every = 0\n' >acro_a.toml

@@ -179,6 +179,11 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
     row["seed"] = k;
     per_seed.push_back(row);
   }
+  // The seed is the unit of an algorithm's sample: Welch's t over the seeds' mean rewards.
+  std::vector<double> means_a, means_b;
+  for (const auto& r : a.rewards) means_a.push_back(stats::mean(r));
+  for (const auto& r : b.rewards) means_b.push_back(stats::mean(r));
+  const stats::TestResult over_seeds = stats::welch_t_test(means_a, means_b);
   // An interval across 1 or 2 seeds says nothing: n/a below 3.
   const bool enough = diffs.size() >= 3;
   const auto ci = enough ? stats::bootstrap_mean_ci95(diffs, s.bootstrap, rng) : stats::Interval{NAN, NAN};
@@ -188,6 +193,7 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
   pair["mean_difference_ci95_over_seeds"] =
       enough ? json{json_number(ci.low), json_number(ci.high)} : json(nullptr);
   if (!enough) pair["mean_difference_ci95_note"] = fmt::format("needs at least 3 seeds, got {}", diffs.size());
+  pair["welch_t_over_seeds"] = test_json(over_seeds);
   pair["per_seed"] = per_seed;
   t.results["comparisons"].push_back(pair);
   const io::Table pooled_md{
@@ -198,6 +204,8 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
                : fmt::format("n/a (needs at least 3 seeds, got {})", diffs.size())},
        {"relative improvement (%)", num(pooled.relative_improvement_pct)},
        {"variance ratio", num(pooled.variance_ratio)},
+       {"Welch's t across seed means (one value per seed)",
+        fmt::format("{} (p = {})", num(over_seeds.statistic), num(over_seeds.p_value))},
        {"Welch's t", fmt::format("{} (p = {})", num(pooled.welch_t.statistic), num(pooled.welch_t.p_value))},
        {"Mann-Whitney U",
         fmt::format("{} (p = {})", num(pooled.mann_whitney.statistic, 8), num(pooled.mann_whitney.p_value))}}};
@@ -215,18 +223,21 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
       {"welch_p", pooled.welch_t.p_value},
       {"mann_whitney_u", pooled.mann_whitney.statistic},
       {"mann_whitney_p", pooled.mann_whitney.p_value},
+      {"welch_over_seeds_t", over_seeds.statistic},
+      {"welch_over_seeds_p", over_seeds.p_value},
       {"mean_difference_ci95_lo", ci.low},
       {"mean_difference_ci95_hi", ci.high}};
   for (const auto& [name, v] : csv) t.csv += fmt::format("{}_vs_{}_{},{}\n", la, lb, name, v);
 }
 
 // Holm's correction over the comparisons of this table (first config
-// against each other), for the pooled Welch and Mann-Whitney p-values:
+// against each other), for Welch's p across seed means and the pooled
+// (episode-level) Welch and Mann-Whitney p-values:
 // results.json gains p_value_holm beside each p_value; the table, a section.
 void holm_rows(Table5& t) {
   auto& comparisons = t.results["comparisons"];
   if (comparisons.size() < 2) return;
-  for (const char* test : {"welch_t", "mann_whitney_u"}) {
+  for (const char* test : {"welch_t_over_seeds", "welch_t", "mann_whitney_u"}) {
     std::vector<double> p;
     for (const auto& c : comparisons)
       p.push_back(c[test]["p_value"].is_null() ? NAN : c[test]["p_value"].get<double>());
@@ -234,12 +245,15 @@ void holm_rows(Table5& t) {
     for (size_t k = 0; k < comparisons.size(); ++k)
       comparisons[k][test]["p_value_holm"] = json_number(adjusted[k]);
   }
-  io::Table md{{"comparison", "Welch's p", "Holm", "Mann-Whitney p", "Holm"}, {}};
+  io::Table md{{"comparison", "Welch's p across seed means", "Holm", "Welch's p (episodes)", "Holm",
+                "Mann-Whitney p (episodes)", "Holm"},
+               {}};
   for (const auto& c : comparisons) {
     const auto p = [&](const char* test, const char* key) {
       return c[test][key].is_null() ? std::string("n/a") : num(c[test][key].get<double>());
     };
     md.rows.push_back({c["a"].get<std::string>() + " against " + c["b"].get<std::string>(),
+                       p("welch_t_over_seeds", "p_value"), p("welch_t_over_seeds", "p_value_holm"),
                        p("welch_t", "p_value"), p("welch_t", "p_value_holm"), p("mann_whitney_u", "p_value"),
                        p("mann_whitney_u", "p_value_holm")});
   }
@@ -358,7 +372,10 @@ Table5 table5(const CompareSettings& s, const std::map<std::string, ConfigResult
       "with tie and continuity correction. Convergence episode: the first episode after which the 20-episode "
       "moving average of training reward stays within 5% of its final value. The confidence interval "
       "resamples "
-      "seeds (with replacement) and averages their per-seed mean differences.\n";
+      "seeds (with replacement) and averages their per-seed mean differences. Welch's t across seed means "
+      "takes one value per seed (the seed, not the episode, is the unit of an algorithm's sample); the "
+      "episode-level tests treat every evaluation episode as independent and overstate the evidence. With "
+      "two or more comparisons, p-values are also given Holm-corrected.\n";
   return t;
 }
 
