@@ -1,4 +1,4 @@
-// The onednn backend's GRU (exac's inference kernel, the hand GRU on oneDNN's sgemm) against LibTorch's, the reference: outputs, input
+// The fused backend's GRU (exac's inference kernel, the hand GRU on oneDNN's sgemm) against LibTorch's, the reference: outputs, input
 // gradients and every parameter gradient, uni and bi, padded windows, at the
 // batch sizes exac runs (1 acting, 16 collecting, 256 training minibatches);
 // whole models; checkpoints across backends (docs/gru_kernels.md).
@@ -114,8 +114,8 @@ INSTANTIATE_TEST_SUITE_P(Shapes, GruBackends,
                                   (info.param.hidden == 16 ? "" : "h" + std::to_string(info.param.hidden));
                          });
 
-// With gradients the onednn backend also runs the heads' own backward
-// (AttentionHeadImpl::forward_parts, the projection folded into the
+// With gradients the fused backend also runs the heads' own backward
+// (head_training in models/executors/fused_heads.hpp, the projection folded into the
 // attention): every parameter gradient, the window's gradient (saliency),
 // the outputs and the attention weights against LibTorch's ops, with
 // dropout drawing the same masks from equal generators, for every model and
@@ -180,7 +180,7 @@ TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
 }
 
 TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
-  // Without gradients in eval mode the onednn backend runs its fused path
+  // Without gradients in eval mode the fused backend runs its inference executor
   // (exac's inference GRU, then LayerNorm, projection and heads in Eigen).
   if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
   for (const auto& [kind, mode] : std::vector<std::pair<std::string, std::string>>{

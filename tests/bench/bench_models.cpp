@@ -93,7 +93,7 @@ BENCHMARK(act_policy_value)->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {1}})->Unit(b
 // passes for the window's gradient (policy, then value), as
 // src/explain/sanity.cpp's saliency_rows, with the weights frozen as there
 // (1) or requiring gradients (0: the full backward, which computes them too).
-// args: mode index, frozen; onednn backend.
+// args: mode index, frozen; fused backend.
 void saliency(benchmark::State& state) {
   auto m = build("model4", static_cast<int>(state.range(0)), 1);
   m->eval();
@@ -213,7 +213,7 @@ namespace {
 // replica's half minibatch, B = 256, one thread), stage by stage:
 // 0 oneDNN's BiGRU, 1 + LayerNorm, 2 + LibTorch's projection and both
 // attention heads with autograd (the torch backend's ops), 3 + exac's heads
-// with their own backward and the projection folded in (the onednn backend's).
+// with their own backward and the projection folded in (the fused backend's).
 void training_stages(benchmark::State& state) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
