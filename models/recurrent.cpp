@@ -193,9 +193,10 @@ void RecurrentActorCriticImpl::check_inputs(const torch::Tensor& window, const t
               spec_.observation_size, "], got ", window.sizes());
   TORCH_CHECK(mask.dim() == 2 && mask.size(0) == window.size(0) && mask.size(1) == window.size(1),
               "expected mask [B, T] matching the window, got ", mask.sizes());
-  for (PathMode p : mode_paths(mode))
-    TORCH_CHECK(paths_.count(p) > 0, "model ", model_kind_name(spec_.kind), " has no path '",
-                path_mode_name(p), "'");
+  // Every call checks this (acting included): no vector of paths to build.
+  const auto has = [this](PathMode p) { return paths_.count(p) > 0; };
+  const bool ok = mode == PathMode::kDual ? has(PathMode::kBi) && has(PathMode::kUni) : has(mode);
+  TORCH_CHECK(ok, "model ", model_kind_name(spec_.kind), " has no path '", path_mode_name(mode), "'");
 }
 
 torch::Tensor RecurrentActorCriticImpl::forward_logits(const torch::Tensor& window,
