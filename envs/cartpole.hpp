@@ -76,6 +76,7 @@ class CartPole final : public Env {
   // action in {0, 1}.
   StepResult step(int action, float* observation) override;
 
+  int64_t time_limit() const override { return options_.max_episode_steps; }
   std::vector<double> physical_state() const override {
     return {state_.physical.begin(), state_.physical.end()};
   }

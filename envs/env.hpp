@@ -96,10 +96,16 @@ class Env {
   // Throws std::logic_error before reset or after the episode ended.
   virtual StepResult step(int action, float* observation) = 0;
 
+  // The most steps an episode can take: the truncation limit, or the length
+  // a task fixes (POPGym's card games end when the deck runs out).
+  virtual int64_t time_limit() const = 0;
+
   virtual std::vector<double> physical_state() const = 0;
-  // Ground truth for explanations: the physical state (state_names() order),
-  // then the parameters in force that a regime schedule may change, each
-  // named, with whether the agent observes it; values in the same order.
+  // Ground truth for explanations, each variable named, with whether the
+  // agent observes it; values in the same order. The physics: the physical
+  // state (state_names() order), then the parameters in force that a regime
+  // schedule may change. The memory tasks: what the task asks the agent to
+  // remember (the card to repeat, the count), not the deck.
   virtual std::vector<GroundTruthVariable> ground_truth_variables() const = 0;
   virtual std::vector<double> ground_truth() const { return physical_state(); }
   // Which regime of a parameter schedule the current episode plays: 0 before

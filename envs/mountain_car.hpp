@@ -38,6 +38,7 @@ class MountainCar final : public Env {
   // action in {0, 1, 2}: accelerate left, none, right.
   StepResult step(int action, float* observation) override;
 
+  int64_t time_limit() const override { return options_.max_episode_steps; }
   std::vector<double> physical_state() const override { return {s_.begin(), s_.end()}; }
   std::vector<GroundTruthVariable> ground_truth_variables() const override {
     return state_variables(state_names(), {false, true}, options_.mask_velocity);

@@ -5,31 +5,46 @@
 #include <cmath>
 #include <cstdlib>
 #include <stdexcept>
+#include <utility>
 
 #include "envs/acrobot.hpp"
+#include "envs/card_games.hpp"
 #include "envs/cartpole.hpp"
 #include "envs/mountain_car.hpp"
+#include "envs/position_only_cartpole.hpp"
+#include "envs/previous_action.hpp"
 
 namespace exac::envs {
 namespace {
 
-std::vector<OptionSpec> common_options(int64_t max_episode_steps, bool normalize) {
+// The options of the physics tasks (the classic-control ones and CartPole's
+// presets); POPGym's tasks fix their own noise and length.
+std::vector<OptionSpec> physics_options(int64_t max_episode_steps) {
   using T = OptionType;
   return {
       {"noise_std", T::kDouble, "sigma of Gaussian noise on every observation", "0"},
       {"mask_velocity", T::kBool, "observe no velocities (the partially observed variant)", "false"},
       {"max_episode_steps", T::kInt, "truncation limit in steps", std::to_string(max_episode_steps)},
-      {"normalize", T::kBool,
-       "normalise observations with a running mean/variance (agent side, saved in checkpoints)",
-       normalize ? "true" : "false"},
   };
+}
+
+// What every environment has, after `own`.
+std::vector<OptionSpec> common_options(std::vector<OptionSpec> own, bool normalize) {
+  using T = OptionType;
+  own.push_back({"normalize", T::kBool,
+                 "normalise observations with a running mean/variance (agent side, saved in checkpoints)",
+                 normalize ? "true" : "false"});
+  own.push_back({"previous_action", T::kBool,
+                 "append the previous action (one-hot) and a first-step flag to the observation (POPGym's)",
+                 "false"});
+  return own;
 }
 
 // One registry entry: the class E provides kFamily, options() and a
 // constructor E(const EnvSettings&, uint64_t seed). `defaults` overrides
 // option defaults (a preset of the same dynamics).
 template <typename E>
-EnvSpec entry(const char* name, const char* summary, double reward_threshold, int64_t max_episode_steps,
+EnvSpec entry(const char* name, const char* summary, double reward_threshold, std::vector<OptionSpec> common,
               std::map<std::string, std::string> defaults = {}) {
   EnvSpec s;
   s.name = name;
@@ -38,14 +53,21 @@ EnvSpec entry(const char* name, const char* summary, double reward_threshold, in
   s.reward_threshold = reward_threshold;
   const auto n = defaults.find("normalize");
   s.normalize = n != defaults.end() && n->second == "true";
-  s.options = common_options(max_episode_steps, s.normalize);
+  s.options = common_options(std::move(common), s.normalize);
   for (auto& o : E::options()) s.options.push_back(o);
   for (auto& o : s.options)
     if (const auto it = defaults.find(o.key); it != defaults.end()) o.default_value = it->second;
   s.make = [](const EnvSettings& settings, uint64_t seed) -> std::unique_ptr<Env> {
-    return std::make_unique<E>(settings, seed);
+    std::unique_ptr<Env> env = std::make_unique<E>(settings, seed);
+    return settings.flag("previous_action") ? with_previous_action(std::move(env)) : std::move(env);
   };
   return s;
+}
+
+// POPGym's tasks: the best return is 1 (POPGym names no threshold).
+template <typename E>
+EnvSpec popgym(const char* name, const char* summary, std::map<std::string, std::string> defaults = {}) {
+  return entry<E>(name, summary, 1.0, {}, std::move(defaults));
 }
 
 std::string fmt_double(double v) {
@@ -93,18 +115,30 @@ const OptionSpec* find_option(const EnvSpec& spec, const std::string& key) {
 
 const std::vector<EnvSpec>& env_specs() {
   static const std::vector<EnvSpec> specs = {
-      entry<CartPole>("CartPole-v1", "Gymnasium's CartPole-v1, exactly", 475.0, 500),
+      entry<CartPole>("CartPole-v1", "Gymnasium's CartPole-v1, exactly", 475.0, physics_options(500)),
       entry<CartPole>("ChallengingCartPole-v1",
                       "CartPole-v1 with the eXActor-Critic paper's observation noise, periodic "
                       "perturbations, non-linear drag and state normalisation",
-                      475.0, 500,
+                      475.0, physics_options(500),
                       {{"noise_std", "0.01"},
                        {"perturb_pos_amp", "0.1"},
                        {"perturb_vel_amp", "0.05"},
                        {"drag_coef", "0.01"},
                        {"normalize", "true"}}),
-      entry<Acrobot>("Acrobot-v1", "Gymnasium's Acrobot-v1 (book dynamics), exactly", -100.0, 500),
-      entry<MountainCar>("MountainCar-v0", "Gymnasium's MountainCar-v0, exactly (sparse reward)", -110.0, 200),
+      entry<Acrobot>("Acrobot-v1", "Gymnasium's Acrobot-v1 (book dynamics), exactly", -100.0, physics_options(500)),
+      entry<MountainCar>("MountainCar-v0", "Gymnasium's MountainCar-v0, exactly (sparse reward)", -110.0,
+                         physics_options(200)),
+      popgym<RepeatFirst>("RepeatFirst-v0", "POPGym's RepeatFirst: name the suit of the first card, every step"),
+      popgym<RepeatPrevious>("RepeatPrevious-v0",
+                             "POPGym's RepeatPrevious: name the suit of the card shown k - 1 steps ago"),
+      popgym<CountRecall>("CountRecall-v0",
+                          "POPGym's CountRecall: say how many cards of the queried kind were dealt so far"),
+      popgym<Autoencode>("Autoencode-v0", "POPGym's Autoencode: watch a deck, then name its suits in reverse order"),
+      popgym<PositionOnlyCartPole>("PositionOnlyCartPole-v0",
+                                   "POPGym's PositionOnlyCartPole: CartPole seen as position and angle only"),
+      popgym<PositionOnlyCartPole>("NoisyPositionOnlyCartPole-v0",
+                                   "POPGym's NoisyPositionOnlyCartPole: the same with clipped observation noise",
+                                   {{"noisy", "true"}}),
   };
   return specs;
 }

@@ -1,7 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_executable(envs_test envs_test.cpp classic_control_test.cpp)
+add_executable(envs_test envs_test.cpp classic_control_test.cpp memory_tasks_test.cpp)
 target_link_libraries(envs_test PRIVATE exac::envs GTest::gtest_main exac_warnings)
 gtest_discover_tests(envs_test DISCOVERY_TIMEOUT 60)
 

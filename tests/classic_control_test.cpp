@@ -4,6 +4,7 @@
 // trajectories against a numpy transcription of Gymnasium: tools/gym_reference.py.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -63,7 +64,7 @@ TEST(MountainCar, TerminatesAtTheGoalWithNonNegativeVelocity) {
   env.reset_to({0.49, 0.02}, obs);
   const auto r = env.step(2, obs);
   EXPECT_TRUE(r.terminated);
-  EXPECT_EQ(r.reward, -1.0);  // -1 on the terminating step too
+  EXPECT_EQ(r.reward, -1.0);         // -1 on the terminating step too
   env.reset_to({0.52, -0.01}, obs);  // past the goal but rolling back: not done
   EXPECT_FALSE(env.step(0, obs).terminated);
   env.reset_to({0.59, 0.05}, obs);  // clipped at 0.6, still the goal
@@ -213,41 +214,52 @@ TEST(Acrobot, ResetIsUniformInRangeRoundedToFloat32AndTruncatesAt500) {
 
 TEST(Acrobot, MaskedObservesTheFourAngleFeatures) {
   const auto s = resolve_env("Acrobot-v1", {{"mask_velocity", "true"}});
-  EXPECT_EQ(observation_names(s), (std::vector<std::string>{"cos_theta1", "sin_theta1", "cos_theta2", "sin_theta2"}));
+  EXPECT_EQ(observation_names(s),
+            (std::vector<std::string>{"cos_theta1", "sin_theta1", "cos_theta2", "sin_theta2"}));
 }
 
 // --- The interface, for every registered environment -------------------------
 
-TEST(EveryEnv, DescribesItselfAndContinuesExactlyFromASavedState) {
-  for (const auto& spec : env_specs()) {
-    SCOPED_TRACE(spec.name);
-    const auto settings = resolve_env(spec.name, {});
-    const auto a = make_env(settings, 9), b = make_env(settings, 1234);
-    const int f = a->observation_size();
-    EXPECT_EQ(static_cast<int>(a->observation_names().size()), f);
-    EXPECT_GE(a->num_actions(), 2);
-    EXPECT_EQ(a->state_names().size(), a->physical_state().size());
-    std::vector<float> oa(f), ob(f);
-    a->reset(oa.data());
-    for (int k = 0; k < 7; ++k) a->step(k % a->num_actions(), oa.data());
-    b->set_state(a->state());
-    EXPECT_EQ(b->physical_state(), a->physical_state());
-    for (int k = 0; k < 40; ++k) {
-      const auto ra = a->step(k % a->num_actions(), oa.data());
-      const auto rb = b->step(k % b->num_actions(), ob.data());
-      ASSERT_EQ(oa, ob);
-      ASSERT_EQ(ra.reward, rb.reward);
-      if (ra.terminated || ra.truncated) break;
-    }
-    // Every option reads back as the value it was given.
-    for (const auto& o : spec.options) EXPECT_EQ(option_value(settings, o.key), settings.options.at(o.key));
-  }
+bool has_option(const EnvSpec& spec, const std::string& key) {
+  return std::any_of(spec.options.begin(), spec.options.end(),
+                     [&](const OptionSpec& o) { return o.key == key; });
 }
 
-// Ground truth (exac explain): the physical state first, then parameters;
-// masking makes exactly the velocities unobserved.
+TEST(EveryEnv, DescribesItselfAndContinuesExactlyFromASavedState) {
+  for (const auto& spec : env_specs())
+    for (const char* previous_action : {"false", "true"}) {
+      SCOPED_TRACE(spec.name + " previous_action=" + previous_action);
+      const auto settings = resolve_env(spec.name, {{"previous_action", previous_action}});
+      const auto a = make_env(settings, 9), b = make_env(settings, 1234);
+      const int f = a->observation_size();
+      EXPECT_EQ(static_cast<int>(a->observation_names().size()), f);
+      EXPECT_GE(a->num_actions(), 2);
+      EXPECT_GT(a->time_limit(), 0);
+      EXPECT_EQ(a->state_names().size(), a->physical_state().size());
+      std::vector<float> oa(f), ob(f);
+      a->reset(oa.data());
+      EXPECT_EQ(a->ground_truth_variables().size(), a->ground_truth().size());
+      for (int k = 0; k < 7; ++k) a->step(k % a->num_actions(), oa.data());
+      b->set_state(a->state());
+      EXPECT_EQ(b->physical_state(), a->physical_state());
+      for (int k = 0; k < 40; ++k) {
+        const auto ra = a->step(k % a->num_actions(), oa.data());
+        const auto rb = b->step(k % b->num_actions(), ob.data());
+        ASSERT_EQ(oa, ob);
+        ASSERT_EQ(ra.reward, rb.reward);
+        if (ra.terminated || ra.truncated) break;
+      }
+      // Every option reads back as the value it was given.
+      for (const auto& o : spec.options) EXPECT_EQ(option_value(settings, o.key), settings.options.at(o.key));
+    }
+}
+
+// Ground truth (exac explain) of the physics tasks: the physical state first,
+// then parameters; masking makes exactly the velocities unobserved. (The
+// memory tasks' ground truth: tests/memory_tasks_test.cpp.)
 TEST(EveryEnv, NamesItsGroundTruthAndWhatTheAgentObserves) {
   for (const auto& spec : env_specs()) {
+    if (!has_option(spec, "mask_velocity")) continue;
     SCOPED_TRACE(spec.name);
     const auto plain = make_env(resolve_env(spec.name, {}), 3);
     const auto masked = make_env(resolve_env(spec.name, {{"mask_velocity", "true"}}), 3);
@@ -265,7 +277,8 @@ TEST(EveryEnv, NamesItsGroundTruthAndWhatTheAgentObserves) {
       EXPECT_EQ(vars[i].name, names[i]);
       EXPECT_TRUE(vars[i].observed);
       EXPECT_EQ(truth[i], physical[i]);
-      const bool velocity = names[i].find("_dot") != std::string::npos || names[i].find("velocity") != std::string::npos;
+      const bool velocity =
+          names[i].find("_dot") != std::string::npos || names[i].find("velocity") != std::string::npos;
       EXPECT_EQ(hidden[i].observed, !velocity) << names[i];
       unobserved += velocity;
     }
@@ -293,8 +306,9 @@ TEST(EveryEnv, NamesItsGroundTruthAndWhatTheAgentObserves) {
   fresh->reset(obs.data());
   EXPECT_EQ(fresh->ground_truth()[4], 0.1);
   EXPECT_EQ(fresh->ground_truth()[5], 0.8);
-  EXPECT_EQ(make_env(resolve_env("Acrobot-v1", {}), 0)->settings_in_force(resolve_env("Acrobot-v1", {})).options,
-            resolve_env("Acrobot-v1", {}).options);
+  EXPECT_EQ(
+      make_env(resolve_env("Acrobot-v1", {}), 0)->settings_in_force(resolve_env("Acrobot-v1", {})).options,
+      resolve_env("Acrobot-v1", {}).options);
 }
 
 TEST(EveryEnv, NoiseOptionAddsNoiseOnEveryEnvironment) {

@@ -86,6 +86,42 @@ printf '[train.lr]\ntype = "float"\nlow = 3e-4\nhigh = 3e-3\nlog = true\n' >spac
   --episodes 8 --eval-episodes 2 --quiet --space space.toml --n-trials 1 --study mc --out tune >tune.out 2>&1
 check "tune on MountainCar" bash -c "grep -q 'MountainCar-v0' tune/mc/best.toml"
 
+# --- POPGym's memory tasks (docs/memory_tasks.md) ----------------------------------------------
+check "envs lists the memory tasks" /usr/bin/python3 -c "
+import json, subprocess
+d = {e['name']: e for e in json.loads(subprocess.check_output(['$EXAC', 'envs', '--json']))}
+r, c = d['RepeatFirst-v0'], d['CountRecall-v0']
+assert r['observation_names'] == ['suit=s', 'suit=d', 'suit=c', 'suit=h'] and r['max_episode_steps'] == 51, r
+assert r['options']['difficulty'] == 'easy' and 'mask_velocity' not in r['options'], r
+assert len(c['action_names']) == 26 and len(c['state_names']) == 104, c"
+"$EXAC" rollout --env RepeatFirst-v0 --env.difficulty hard --seed 1 --actions 0,1 >roll_rf.csv 2>/dev/null
+check "RepeatFirst rollout: one-hot suits, +-1/831" /usr/bin/python3 -c "
+import csv
+rows = list(csv.DictReader(open('roll_rf.csv')))
+assert len(rows) == 3 and all(sum(float(r['obs_%d' % i]) for i in range(4)) == 1 for r in rows), rows
+assert abs(abs(float(rows[1]['reward'])) - 1 / 831) < 1e-12, rows"
+expect_error 2 "env.difficulty must be easy, medium or hard, got 'expert'" -- \
+  "$EXAC" train --env RepeatFirst-v0 --env.difficulty expert --out never
+expect_error 2 "unknown environment option 'env.mask_velocity' for CountRecall-v0" -- \
+  "$EXAC" train --env CountRecall-v0 --env.mask_velocity true --out never
+mem=(--env RepeatPrevious-v0 --train.num_envs 4 --train.n_steps 16 --train.eval_every 4 --train.eval_episodes 2
+  --train.stop_reward 0 --model.hidden 16 --seed 3)
+"$EXAC" train --config "$SRC/models/configs/model1.toml" "${mem[@]}" --episodes 8 --out rp_whole >rp.out 2>&1
+check "model1 trains on RepeatPrevious" test $? -eq 0
+"$EXAC" train --config "$SRC/models/configs/model1.toml" "${mem[@]}" --episodes 4 --out rp_part >/dev/null 2>&1
+"$EXAC" train --resume rp_part --episodes 8 >/dev/null 2>&1
+check "RepeatPrevious resume equals uninterrupted" test "$(json rp_part/summary.json "d['parameters_crc32']")" = \
+  "$(json rp_whole/summary.json "d['parameters_crc32']")"
+"$EXAC" evaluate --checkpoint rp_whole/latest.pt --episodes 4 --json >ev_rp.json
+check "RepeatPrevious evaluate: returns in [-1, 1]" json ev_rp.json "len(d['rewards']) == 4 and all(-1 <= r <= 1 for r in d['rewards'])"
+expect_error 2 "trained on RepeatPrevious-v0; RepeatFirst-v0 has other dynamics" -- \
+  "$EXAC" evaluate --checkpoint rp_whole/latest.pt --env RepeatFirst-v0
+expect_error 2 "gives 9 observations, the model expects 4" -- \
+  "$EXAC" evaluate --checkpoint rp_whole/latest.pt --env.previous_action true
+"$EXAC" explain --checkpoint rp_whole/latest.pt --episodes 1 --ig-steps 2 --tsne-iterations 250 --out expl_rp \
+  >expl_rp.out 2>&1
+check "explain on RepeatPrevious probes the target suit" bash -c "test -s expl_rp/report.html && grep -q target_suit expl_rp/explain.json"
+
 # --- a model used with another environment ------------------------------------------------------
 expect_error 2 "trained on Acrobot-v1; CartPole-v1 has other dynamics" -- \
   "$EXAC" evaluate --checkpoint b_Acrobot/latest.pt --env CartPole-v1

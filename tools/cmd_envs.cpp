@@ -9,9 +9,17 @@
 namespace exac::tools {
 namespace {
 
+// Long lists (a card game's deck) as their first names, "..." and the last.
 std::string joined(const std::vector<std::string>& items) {
+  constexpr size_t kShown = 12;
   std::string out;
-  for (size_t i = 0; i < items.size(); ++i) out += (i ? ", " : "") + items[i];
+  for (size_t i = 0; i < items.size(); ++i) {
+    if (items.size() > kShown && i == kShown - 2) {
+      out += ", ..., " + items.back();
+      break;
+    }
+    out += (i ? ", " : "") + items[i];
+  }
   return out;
 }
 
@@ -30,13 +38,13 @@ Command add_envs(CLI::App& app) {
       const auto observations = env->observation_names();
       const auto actions = env->action_names();
       const auto state = env->state_names();
-      const std::string limit = envs::option_value(s, "max_episode_steps");
+      const int64_t limit = env->time_limit();
       if (!*json) {
         fmt::print("{}  ({} dynamics)\n  {}\n", spec.name, spec.family, spec.summary);
         fmt::print("  observation ({}): {}\n", observations.size(), joined(observations));
         fmt::print("  actions ({}): {}\n", actions.size(), joined(actions));
         fmt::print("  state (rollout --init): {}\n", joined(state));
-        fmt::print("  reward threshold: {}, truncated at {} steps\n", spec.reward_threshold, limit);
+        fmt::print("  reward threshold: {}, episodes end by {} steps\n", spec.reward_threshold, limit);
       }
       nlohmann::json options = nlohmann::json::object();
       for (const auto& o : spec.options) {
@@ -51,7 +59,7 @@ Command add_envs(CLI::App& app) {
                      {"action_names", actions},
                      {"state_names", state},
                      {"reward_threshold", spec.reward_threshold},
-                     {"max_episode_steps", std::stoll(limit)},
+                     {"max_episode_steps", limit},
                      {"options", options}});
       if (!*json) fmt::print("\n");
     }

@@ -43,6 +43,14 @@ class Rng {
   double uniform() { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
 
+  // Uniform integer in [0, n), n > 0, unbiased: draws below 2^64 mod n,
+  // the incomplete last block of n values, are rejected.
+  uint64_t below(uint64_t n) {
+    const uint64_t threshold = (0 - n) % n;
+    for (;;)
+      if (const uint64_t r = next_u64(); r >= threshold) return r % n;
+  }
+
   // Standard normal by the Marsaglia polar method.
   double normal() {
     if (state_.has_spare) {

@@ -57,7 +57,7 @@ struct Play {
   const envs::EnvSettings& env;
   const PlayOptions& options;
   int t, f;                 // window length, observation size
-  int64_t time_limit;       // the env's max_episode_steps
+  int64_t time_limit;       // the env's time_limit()
   std::vector<double>& rewards;
   Rng rng;                  // sampled actions (one generator: sampled chunks run in order)
   std::mutex observer;      // on_step is called from one thread at a time
@@ -173,7 +173,7 @@ std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length,
             options,
             static_cast<int>(window_length),
             envs::observation_size(env),
-            envs::CommonOptions::from(env).max_episode_steps,
+            envs::make_env(env)->time_limit(),
             rewards,
             Rng(options.sample_seed),
             {}};
