@@ -64,7 +64,7 @@ int run_evaluate(EvaluateOpts& o) {
     }
     fmt::print("{}\n", j.dump());
   } else {
-    fmt::print("{} over {} episodes ({}): mean reward {:.2f} +- {:.2f} (min {:.0f}, max {:.0f})\n",
+    fmt::print("{} over {} episodes ({}): mean reward {:.2f} +- {:.2f} (min {:.4g}, max {:.4g})\n",
                r.env_name, x.size(), o.request.sample ? "sampled" : "greedy", mean, sd, lo, hi);
     if (r.value) {
       const auto& v = *r.value;

@@ -34,7 +34,7 @@ class ProgressSink : public rl::TrainerSink {
   }
   void on_eval(const rl::EvalRecord& r, const rl::Trainer& /*trainer*/) override {
     end_line();
-    fmt::print("greedy eval at episode {}: mean reward {:.1f} +- {:.1f}{}\n", r.episode, r.mean_reward, r.std_reward,
+    fmt::print("greedy eval at episode {}: mean reward {:.4g} +- {:.4g}{}\n", r.episode, r.mean_reward, r.std_reward,
                r.improved ? " (best so far, saved best.pt)" : "");
     std::fflush(stdout);
   }
@@ -82,7 +82,7 @@ class ProgressSink : public rl::TrainerSink {
                                   ? fmt::format("episode {}/{}", p.episodes, p.target_episodes)
                                   : fmt::format("episode {} (target {} reached)", p.episodes, p.target_episodes);
     const std::string reward =
-        p.episodes > 0 ? fmt::format("sampled reward (mean of last {}) {:.1f}", std::min<int64_t>(20, p.episodes),
+        p.episodes > 0 ? fmt::format("sampled reward (mean of last {}) {:.4g}", std::min<int64_t>(20, p.episodes),
                                      p.recent_mean)
                        : std::string("no episode has ended yet");
     return fmt::format("{} | {} | {:.0f} env steps/s | {} elapsed | ETA {}", count, reward, rate,
@@ -178,7 +178,7 @@ int report_outcome(const rl::Trainer& trainer, rl::Trainer::Outcome outcome, con
   fmt::print("{} after {} episodes, {} env steps, {:.1f} s ({:.0f} env steps/s)\n",
              outcome == rl::Trainer::Outcome::kReachedStopReward ? "reached train.stop_reward" : "finished",
              p.episodes, p.env_steps, p.wall_s, p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0);
-  if (p.evals > 0) fmt::print("evaluation: best mean reward {:.1f}, last {:.1f}\n", p.best_eval, p.last_eval);
+  if (p.evals > 0) fmt::print("evaluation: best mean reward {:.4g}, last {:.4g}\n", p.best_eval, p.last_eval);
   if (p.comparisons > 0)
     fmt::print("modes: {} comparisons, {} switches, now {}\n", p.comparisons, p.switches,
                models::path_mode_name(p.mode));

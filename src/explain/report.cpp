@@ -55,9 +55,8 @@ void check_out_dir(const std::string& out) {
 std::string episodes_reading(const std::string& checkpoint, const Recording& r) {
   const auto& rw = r.episode_rewards;
   return fmt::format(
-      "The {} agent ({}{}) played {} greedy episodes of {} on unseen seeds: mean reward {:.1f} (min {:.0f}, "
-      "max "
-      "{:.0f}), {} steps recorded.",
+      "The {} agent ({}{}) played {} greedy episodes of {} on unseen seeds: mean reward {:.4g} (min {:.4g}, "
+      "max {:.4g}), {} steps recorded.",
       models::model_kind_name(r.model_kind),
       models::has_path_modes(r.model_kind) ? fmt::format("mode {}, ", models::path_mode_name(r.mode)) : "",
       checkpoint, rw.size(), r.env_name, std::accumulate(rw.begin(), rw.end(), 0.0) / rw.size(),

@@ -40,7 +40,7 @@ Section learning_section(const std::string& checkpoint, Output& out) {
                        "Learning curve",
                        "Training rewards of the run that made the checkpoint (its metrics.csv).",
                        {"learning_curve.dat"}});
-  s.reading = fmt::format("The run trained for {} episodes; its last 20 averaged {:.1f}.", rewards.size(),
+  s.reading = fmt::format("The run trained for {} episodes; its last 20 averaged {:.4g}.", rewards.size(),
                           mean20.back());
   return s;
 }
