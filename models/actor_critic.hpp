@@ -34,6 +34,12 @@ struct PolicyValue {
   torch::Tensor value;   // [B]
 };
 
+// One step of carried memory: the output and the state to carry to the next step.
+struct CarriedStep {
+  PolicyOutput out;
+  torch::Tensor state;  // [B, S]
+};
+
 class ActorCriticImpl : public torch::nn::Module {
  public:
   // window: [B, T, F] normalised observations, oldest first, newest at T-1;
@@ -75,6 +81,22 @@ class ActorCriticImpl : public torch::nn::Module {
   // Forward through the named path whatever the current mode is.
   virtual PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
                                     PathMode mode);
+
+  // Carried memory (ModelSpec::memory == kCarried, docs/memory.md): the width
+  // of the state each environment carries from step to step, zero at an
+  // episode's start; 0 for a model that carries none. Such a model's
+  // forward(window, mask) reads the window from a zero state (a window of
+  // one observation: its episode's first step).
+  virtual int64_t state_size() const { return 0; }
+  // One step: obs [B, F] normalised, state [B, S] -> the output and the next
+  // state. Throws std::logic_error for a model that carries none.
+  virtual CarriedStep forward_step(const torch::Tensor& obs, const torch::Tensor& state);
+  // A rollout segment, time-major: obs [L, B, F], starts [L, B] (1 where an
+  // episode begins: the state is zeroed before that step), state [B, S] at
+  // the segment's start; the outputs of rows l * B + i. Gradients flow back
+  // through at most `bptt` steps (the state is detached every bptt steps).
+  virtual PolicyOutput forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
+                                        const torch::Tensor& state, int64_t bptt);
 };
 
 std::shared_ptr<ActorCriticImpl> make_model(const ModelSpec& spec);

@@ -20,7 +20,19 @@ PolicyOutput ActorCriticImpl::forward_mode(const torch::Tensor& window, const to
   return forward(window, mask);
 }
 
+CarriedStep ActorCriticImpl::forward_step(const torch::Tensor& /*obs*/, const torch::Tensor& /*state*/) {
+  throw std::logic_error(std::string("model ") + model_kind_name(spec().kind) + " carries no state");
+}
+
+PolicyOutput ActorCriticImpl::forward_sequence(const torch::Tensor& /*obs*/, const torch::Tensor& /*starts*/,
+                                               const torch::Tensor& /*state*/, int64_t /*bptt*/) {
+  throw std::logic_error(std::string("model ") + model_kind_name(spec().kind) + " carries no state");
+}
+
 std::shared_ptr<ActorCriticImpl> make_model(const ModelSpec& spec) {
+  if (spec.memory == Memory::kCarried && !has_carried_memory(spec.kind))
+    throw std::invalid_argument(std::string("model.memory = carried: ") + model_kind_name(spec.kind) +
+                                " has no carried mode; model1 and model2 have one");
   if (is_mlp(spec.kind)) return std::make_shared<BaselineImpl>(spec);
   return std::make_shared<RecurrentActorCriticImpl>(spec);
 }

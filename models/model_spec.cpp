@@ -46,4 +46,12 @@ GruBackend parse_gru_backend(const std::string& name) {
   throw std::invalid_argument("model.gru_backend must be fused or reference, got '" + name + "'");
 }
 
+const char* memory_name(Memory memory) { return memory == Memory::kCarried ? "carried" : "window"; }
+
+Memory parse_memory(const std::string& name) {
+  if (name == "window") return Memory::kWindow;
+  if (name == "carried") return Memory::kCarried;
+  throw std::invalid_argument("model.memory must be window or carried, got '" + name + "'");
+}
+
 }  // namespace exac::models

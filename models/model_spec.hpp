@@ -40,6 +40,20 @@ enum class GruBackend { kReference, kFused };
 const char* gru_backend_name(GruBackend backend);       // "reference" | "fused"
 GruBackend parse_gru_backend(const std::string& name);  // std::invalid_argument for another name
 
+// What a recurrent model remembers. kWindow: the paper's design, the GRU
+// re-reads the last `window` observations from a zero state at every step.
+// kCarried: the GRU takes one step per observation from the state it carried
+// from the episode's previous step (zero at the episode's start), and the
+// heads read that state; model1 and model2 only (docs/memory.md).
+enum class Memory { kWindow, kCarried };
+const char* memory_name(Memory memory);        // "window" | "carried"
+Memory parse_memory(const std::string& name);  // std::invalid_argument for another name
+// Whether `kind` has a carried mode: the unidirectional GRUs. A BiGRU's
+// backward direction reads the window's future (model3, model4's bi path).
+inline bool has_carried_memory(ModelKind kind) {
+  return kind == ModelKind::kModel1 || kind == ModelKind::kModel2;
+}
+
 struct ModelSpec {
   ModelKind kind = ModelKind::kBaseline;
   int64_t observation_size = 4;
@@ -53,6 +67,7 @@ struct ModelSpec {
   // the MLPs none), set by the model whatever is given here.
   PathMode mode = PathMode::kBi;
   GruBackend gru_backend = GruBackend::kReference;  // recurrent models
+  Memory memory = Memory::kWindow;                  // recurrent models
 };
 
 }  // namespace exac::models

@@ -83,6 +83,11 @@ torch::Tensor WindowGRUImpl::forward_reference(const torch::Tensor& x, const tor
   return torch::cat({out, back}, -1);
 }
 
+torch::Tensor WindowGRUImpl::step(const torch::Tensor& x, const torch::Tensor& h) {
+  ++calls_;
+  return std::get<0>(forward_->forward(x.unsqueeze(1), h.unsqueeze(0))).squeeze(1);
+}
+
 AttentionHeadImpl::AttentionHeadImpl(int64_t hidden, int64_t features, int64_t out, double dropout)
     : dropout_(dropout), features_(features) {
   score_ = register_module("score", orthogonal_linear(hidden, 1, 1.0));
@@ -119,11 +124,13 @@ RecurrentActorCriticImpl::RecurrentActorCriticImpl(const ModelSpec& spec) : spec
   const int64_t f = spec.observation_size, h = spec.hidden;
   if (spec.window < 1)
     throw std::invalid_argument("model.window must be >= 1, got " + std::to_string(spec.window));
+  // The fused executor serves windows; carried memory runs the reference.
+  const GruBackend backend = carried() ? GruBackend::kReference : spec.gru_backend;
   auto add = [&](PathMode name, bool norm, bool project) {
     const bool bi = name == PathMode::kBi;
     const std::string prefix = path_mode_name(name);
     Path p;
-    p.gru = register_module(prefix + "_gru", WindowGRU(f, h, bi, spec.gru_backend));
+    p.gru = register_module(prefix + "_gru", WindowGRU(f, h, bi, backend));
     const int64_t width = bi ? 2 * h : h;
     if (norm)
       p.norm = register_module(prefix + "_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({width})));
@@ -153,7 +160,7 @@ RecurrentActorCriticImpl::RecurrentActorCriticImpl(const ModelSpec& spec) : spec
   }
   actor_ = register_module("actor", AttentionHead(head_width, f, spec.num_actions, spec.dropout));
   critic_ = register_module("critic", AttentionHead(head_width, f, 1, spec.dropout));
-  if (spec.gru_backend == GruBackend::kFused) fused_ = std::make_shared<FusedModel>(*this);
+  if (backend == GruBackend::kFused) fused_ = std::make_shared<FusedModel>(*this);
 }
 
 std::vector<PathMode> RecurrentActorCriticImpl::switchable_modes() const {
@@ -221,6 +228,12 @@ PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window,
   check_inputs(window, mask, mode);
   if (fused_ && fused_->inference_applies(window)) return fused_->infer(window, mask, mode);
   if (fused_ && fused_->training_applies(window)) return fused_->train(window, mask, mode);
+  if (carried()) {
+    // The window from a zero state: the GRU's state after its real steps.
+    const torch::Tensor h =
+        paths_.at(PathMode::kUni).gru->forward(window, mask).select(1, window.size(1) - 1);
+    return carried_heads(h, window.select(1, window.size(1) - 1));
+  }
   // The reference: LibTorch's ops. Selective activation: only the path(s) of the mode run.
   PolicyOutput out;
   torch::Tensor h;
@@ -238,6 +251,51 @@ PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window,
   auto actor = actor_->forward(h, mask, newest);
   auto critic = critic_->forward(h, mask, newest);
   return with_heads(std::move(out), actor, critic);
+}
+
+PolicyOutput RecurrentActorCriticImpl::carried_heads(const torch::Tensor& h, const torch::Tensor& newest) {
+  const torch::Tensor one = torch::ones({h.size(0), 1}, h.options().dtype(torch::kFloat));
+  const torch::Tensor seq = h.unsqueeze(1);
+  PolicyOutput out;
+  out.hidden = {{path_mode_name(PathMode::kUni), h}};
+  auto actor = actor_->forward(seq, one, newest);
+  auto critic = critic_->forward(seq, one, newest);
+  return with_heads(std::move(out), actor, critic);
+}
+
+CarriedStep RecurrentActorCriticImpl::forward_step(const torch::Tensor& obs, const torch::Tensor& state) {
+  TORCH_CHECK(carried(), "model ", model_kind_name(spec_.kind), " reads windows, it carries no state");
+  TORCH_CHECK(obs.dim() == 2 && obs.size(1) == spec_.observation_size, "expected observations [B, ",
+              spec_.observation_size, "], got ", obs.sizes());
+  TORCH_CHECK(state.dim() == 2 && state.size(0) == obs.size(0) && state.size(1) == spec_.hidden,
+              "expected state [B, ", spec_.hidden, "] matching the observations, got ", state.sizes());
+  const torch::Tensor h = paths_.at(PathMode::kUni).gru->step(obs, state);
+  return {carried_heads(h, obs), h};
+}
+
+PolicyOutput RecurrentActorCriticImpl::forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
+                                                        const torch::Tensor& state, int64_t bptt) {
+  TORCH_CHECK(carried(), "model ", model_kind_name(spec_.kind), " reads windows, it carries no state");
+  TORCH_CHECK(obs.dim() == 3 && obs.size(2) == spec_.observation_size, "expected observations [L, B, ",
+              spec_.observation_size, "], got ", obs.sizes());
+  const int64_t l = obs.size(0), b = obs.size(1);
+  TORCH_CHECK(starts.dim() == 2 && starts.size(0) == l && starts.size(1) == b,
+              "expected starts [L, B] matching the observations, got ", starts.sizes());
+  TORCH_CHECK(state.dim() == 2 && state.size(0) == b && state.size(1) == spec_.hidden, "expected state [B, ",
+              spec_.hidden, "], got ", state.sizes());
+  TORCH_CHECK(bptt >= 1, "bptt must be >= 1, got ", bptt);
+  WindowGRUImpl& gru = *paths_.at(PathMode::kUni).gru;
+  const torch::Tensor keep = (1 - starts).to(state.dtype()).unsqueeze(-1);  // [L, B, 1]
+  torch::Tensor h = state;
+  std::vector<torch::Tensor> states;
+  states.reserve(static_cast<size_t>(l));
+  for (int64_t k = 0; k < l; ++k) {
+    if (k > 0 && k % bptt == 0) h = h.detach();  // truncated BPTT
+    h = gru.step(obs[k], h * keep[k]);
+    states.push_back(h);
+  }
+  return carried_heads(torch::stack(states).reshape({l * b, spec_.hidden}),
+                       obs.reshape({l * b, obs.size(2)}));
 }
 
 }  // namespace exac::models

@@ -36,6 +36,8 @@ class WindowGRUImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask);
   // The same by LibTorch's GRU whatever the backend: the paper's equations.
   torch::Tensor forward_reference(const torch::Tensor& x, const torch::Tensor& mask);
+  // One step of the forward direction: x [B, F], h [B, H] -> the next state [B, H].
+  torch::Tensor step(const torch::Tensor& x, const torch::Tensor& h);
   int64_t calls() const { return calls_.load(); }  // forward passes so far (tests: selective activation)
 
  private:
@@ -106,7 +108,12 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   PolicyValue forward_policy_value(const torch::Tensor& window, const torch::Tensor& mask) override;
   PolicyOutput forward_mode(const torch::Tensor& window, const torch::Tensor& mask, PathMode mode) override;
   const ModelSpec& spec() const override { return spec_; }
-  int64_t window_length() const override { return spec_.window; }
+  // Carried memory reads one observation per step.
+  int64_t window_length() const override { return carried() ? 1 : spec_.window; }
+  int64_t state_size() const override { return carried() ? spec_.hidden : 0; }
+  CarriedStep forward_step(const torch::Tensor& obs, const torch::Tensor& state) override;
+  PolicyOutput forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
+                                const torch::Tensor& state, int64_t bptt) override;
   std::vector<PathMode> switchable_modes() const override;
   PathMode mode() const override { return spec_.mode; }
   void set_mode(PathMode mode) override;
@@ -124,6 +131,10 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   void check_inputs(const torch::Tensor& window, const torch::Tensor& mask, PathMode mode) const;
 
  private:
+  bool carried() const { return spec_.memory == Memory::kCarried; }
+  // The heads on states h [R, H], each with its newest observation [R, F]
+  // (carried memory: a sequence of one state per row).
+  PolicyOutput carried_heads(const torch::Tensor& h, const torch::Tensor& newest);
   // The path's states for the heads; without project, before its projection.
   torch::Tensor run_path(PathMode name, const torch::Tensor& window, const torch::Tensor& mask, bool project = true);
   ModelSpec spec_;

@@ -72,9 +72,25 @@ std::string path_source(const std::string& path, bool bidirectional, bool norm, 
   return s;
 }
 
+// Carried memory (forward_step): one step of the GRU from the state, then the heads on it.
+std::string carried_source() {
+  return std::string(kHelpers) + fmt::format(R"TS(
+def policy_step(self, x: Tensor, h: Tensor) -> Tuple[Tensor, Tensor, Tensor]:
+    out, hn = torch.gru(x.unsqueeze(1), h.unsqueeze(0), [{}], True, 1, 0.0, False, False, True)
+    s = out.squeeze(1)
+    one = torch.ones_like(s.narrow(1, 0, 1))
+    logits, temporal, feature = self.head(s.unsqueeze(1), one, x{})
+    value, critic_temporal, critic_feature = self.head(s.unsqueeze(1), one, x{})
+    return logits, value.squeeze(-1), s
+)TS",
+                                             gru_args("uni_gru_forward"), head_args("actor"),
+                                             head_args("critic"));
+}
+
 }  // namespace
 
 std::string RecurrentActorCriticImpl::script_source(PathMode mode) const {
+  if (carried()) return carried_source();
   const ModelSpec& spec = spec_;
   std::string encode = "def encode(self, x: Tensor, mask: Tensor) -> Tensor:\n";
   if (spec.kind == ModelKind::kModel1 || spec.kind == ModelKind::kModel2) {

@@ -6,7 +6,7 @@ target_link_libraries(envs_test PRIVATE exac::envs GTest::gtest_main exac_warnin
 gtest_discover_tests(envs_test DISCOVERY_TIMEOUT 60)
 
 add_executable(core_test core_test.cpp config_test.cpp checkpoint_test.cpp trainer_test.cpp learner_test.cpp
-  models_test.cpp gru_backend_test.cpp)
+  models_test.cpp gru_backend_test.cpp carried_memory_test.cpp)
 target_link_libraries(core_test PRIVATE exac::core GTest::gtest_main exac_warnings)
 if(EXAC_PCH)
   target_precompile_headers(core_test REUSE_FROM exac_core)

@@ -122,6 +122,55 @@ expect_error 2 "gives 9 observations, the model expects 4" -- \
   >expl_rp.out 2>&1
 check "explain on RepeatPrevious probes the target suit" bash -c "test -s expl_rp/report.html && grep -q target_suit expl_rp/explain.json"
 
+# --- carried memory (docs/memory.md): train, exact resume, evaluate; what refuses it --------------
+car=(--env RepeatFirst-v0 --model.memory carried --train.bptt 8 --train.num_envs 4 --train.n_steps 16
+  --train.ppo_minibatches 2 --train.eval_every 4 --train.eval_episodes 2 --train.stop_reward 0 --model.hidden 16
+  --seed 5)
+"$EXAC" train --config "$SRC/models/configs/model1.toml" "${car[@]}" --episodes 8 --out car_whole >car.out 2>&1
+check "carried model1 trains (PPO through time)" test $? -eq 0
+check "config.toml records the carried memory" grep -q 'memory = "carried"' car_whole/config.toml
+"$EXAC" train --config "$SRC/models/configs/model1.toml" "${car[@]}" --episodes 4 --out car_part >/dev/null 2>&1
+"$EXAC" train --resume car_part --episodes 8 >/dev/null 2>&1
+check "carried resume equals uninterrupted" test "$(json car_part/summary.json "d['parameters_crc32']")" = \
+  "$(json car_whole/summary.json "d['parameters_crc32']")"
+"$EXAC" evaluate --checkpoint car_whole/latest.pt --episodes 3 --values --json >ev_car.json
+check "carried evaluate with values" json ev_car.json "len(d['rewards']) == 3 and 'value' in d"
+"$EXAC" rollout --env RepeatFirst-v0 --seed 4 --actions 0,0,0,0,0 | tail -n +2 | cut -d, -f2-5 >obs_car.txt
+{ cat obs_car.txt; echo reset; cat obs_car.txt; cat obs_car.txt; } | "$EXAC" act --checkpoint car_whole/latest.pt --probs >act_car.out
+check "act carries the state within an episode and reset zeroes it" /usr/bin/python3 -c "
+rows = open('act_car.out').read().split('\\n')
+first, again, later = rows[0:6], rows[7:13], rows[13:19]
+assert rows[6] == '' and first == again, rows
+assert later != first, 'the state carried past the first six lines changes the values'"
+"$EXAC" export --checkpoint car_whole/latest.pt --out car.ts.pt >car_export.out 2>&1
+check "carried export written and self-checked" test -s car.ts.pt
+{ cat obs_car.txt; echo reset; cat obs_car.txt; cat obs_car.txt; } | "$EXAC" act --model car.ts.pt --probs >act_car_ts.out
+check "act on the carried export equals act on its checkpoint" cmp -s act_car.out act_car_ts.out
+check "the carried export in PyTorch: initial_state, forward(obs, state), act" /usr/bin/python3 -c "
+import torch
+m = torch.jit.load('car.ts.pt')
+assert m.memory == 'carried' and m.state_size == 16 and m.window_length == 1, (m.memory, m.state_size)
+rows = [l.split(',') for l in open('act_car.out').read().split('\\n')[0:6]]
+state = m.initial_state(1)
+with torch.no_grad():
+    for line, row in zip(open('obs_car.txt'), rows):
+        obs = torch.tensor([[float(v) for v in line.split(',')]])
+        logits, value, state2 = m(obs, state)
+        action, state = m.act(obs, state)
+        assert torch.equal(state, state2) and int(action) == int(row[0]), (action, row)
+        assert abs(float(torch.softmax(logits, -1)[0, 1]) - float(row[2])) < 1e-5, (logits, row)"
+"$EXAC" evaluate --model car.ts.pt --episodes 3 --json | json /dev/stdin "d['rewards']" >ev_car_ts.txt
+json ev_car.json "d['rewards']" >ev_car_ck.txt
+check "evaluate on the carried export equals its checkpoint" cmp -s ev_car_ck.txt ev_car_ts.txt
+expect_error 2 "explain and saliency cannot read such a checkpoint yet" -- \
+  "$EXAC" explain --checkpoint car_whole/latest.pt --out car_expl
+expect_error 2 "model.memory = carried: model3 has no carried mode" -- \
+  "$EXAC" train --config "$SRC/models/configs/model3.toml" --model.memory carried --out never
+expect_error 2 "model.memory must be window or carried, got 'carry'" -- \
+  "$EXAC" train --config "$SRC/models/configs/model1.toml" --model.memory carry --out never
+expect_error 2 "train.bptt must be in \[1, train.n_steps = 16\]" -- \
+  "$EXAC" train --config "$SRC/models/configs/model1.toml" "${car[@]}" --train.bptt 0 --out never
+
 # --- a model used with another environment ------------------------------------------------------
 expect_error 2 "trained on Acrobot-v1; CartPole-v1 has other dynamics" -- \
   "$EXAC" evaluate --checkpoint b_Acrobot/latest.pt --env CartPole-v1

@@ -99,7 +99,10 @@ TEST(Config, ResolvedTomlAndJsonRoundTrip) {
   c.model.activation = "relu";
   const Config back = load_config_file(write(dir, "r.toml", to_toml(c)));
   const Config json_back = from_json(to_json(c));
+  const auto options = c.env.resolve().options;
   for (const auto& f : config_fields()) {
+    // Options of other environments (a memory task's difficulty) are not CartPole's.
+    if (f.key.rfind("env.", 0) == 0 && f.key != "env.name" && options.count(f.key.substr(4)) == 0) continue;
     EXPECT_EQ(get_field(back, f.key), get_field(c, f.key)) << f.key;
     EXPECT_EQ(get_field(json_back, f.key), get_field(c, f.key)) << f.key;
   }

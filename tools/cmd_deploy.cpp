@@ -72,9 +72,12 @@ Command add_act(CLI::App& app) {
   cmd->add_flag("--json", o->act.json, "print one JSON object per line");
   cmd->footer(
       "Input: one observation per line, numbers separated by commas or spaces, or a JSON array.\n"
-      "The window of the last observations is kept across lines; a blank line starts a new episode.\n"
-      "Output: exactly one line per input line: the action (with --probs: action,p0,p1,value), an empty line\n"
-      "for an empty one, and for a bad line 'error' (with --json: {\"error\": ..., \"line\": N}) while stderr\n"
+      "The window of the last observations (a checkpoint with carried memory: its GRU state) is kept across\n"
+      "lines; a blank line or the word reset starts a new episode.\n"
+      "Output: exactly one line per input line: the action (with --probs: action,p0,p1,value), an empty "
+      "line\n"
+      "for an empty one, and for a bad line 'error' (with --json: {\"error\": ..., \"line\": N}) while "
+      "stderr\n"
       "names the line and the problem. The window is unchanged by a bad line; the exit status is then 1.");
   auto run = [o]() -> int {
     if (o->model.empty() && o->checkpoint.empty())

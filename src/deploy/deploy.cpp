@@ -66,6 +66,37 @@ std::pair<torch::Tensor, torch::Tensor> native_outputs(rl::LoadedCheckpoint& ck,
   return {out.logits, out.value};
 }
 
+// Carried memory: the largest difference between the export and the native
+// pipeline over kSteps steps of b rows from zero states (each side carrying
+// its own state), in logits, values and states.
+double carried_difference(rl::LoadedCheckpoint& ck, torch::jit::Module& reloaded, int64_t b, double& scale) {
+  constexpr int64_t kSteps = 8;
+  const auto [raw, mask] = check_inputs(ck, b, kSteps);  // steps along the window's axis, unpadded below
+  ck.model->eval();
+  torch::NoGradGuard no_grad;
+  torch::Tensor native_state = torch::zeros({b, ck.model->state_size()});
+  torch::Tensor export_state = reloaded.run_method("initial_state", b).toTensor();
+  double diff = 0.0;
+  scale = 1.0;
+  for (int64_t k = 0; k < kSteps; ++k) {
+    torch::Tensor obs = raw.select(1, k).contiguous().clone();
+    const torch::Tensor raw_obs = obs.clone();
+    if (ck.env.normalize)
+      ck.normalizer.normalize(obs.data_ptr<float>(), obs.data_ptr<float>(), static_cast<int>(b));
+    const models::CarriedStep native = ck.model->forward_step(obs, native_state);
+    const auto out = reloaded.forward({raw_obs, export_state}).toTuple();
+    const torch::Tensor logits = out->elements()[0].toTensor(), value = out->elements()[1].toTensor();
+    export_state = out->elements()[2].toTensor();
+    diff = std::max({diff, (logits - native.out.logits).abs().max().item<double>(),
+                     (value - native.out.value).abs().max().item<double>(),
+                     (export_state - native.state).abs().max().item<double>()});
+    scale = std::max(
+        {scale, native.out.logits.abs().max().item<double>(), native.out.value.abs().max().item<double>()});
+    native_state = native.state;
+  }
+  return diff;
+}
+
 }  // namespace
 
 ExportResult export_checkpoint(const std::string& checkpoint, const std::string& out,
@@ -93,16 +124,21 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
   std::istringstream back(data);
   torch::jit::Module reloaded = torch::jit::load(back);
   const int64_t b = 64, t = ck.model->window_length();
-  const auto [raw, mask] = check_inputs(ck, b, t);
-  const auto [logits, value] = native_outputs(ck, raw, mask, mode);
-  torch::NoGradGuard no_grad;
-  const auto result = reloaded.forward({raw, mask}).toTuple();
-  const double diff = std::max((result->elements()[0].toTensor() - logits).abs().max().item<double>(),
-                               (result->elements()[1].toTensor() - value).abs().max().item<double>());
+  double diff = 0.0, scale = 1.0;
+  if (ck.model->state_size() > 0) {
+    diff = carried_difference(ck, reloaded, b, scale);
+  } else {
+    const auto [raw, mask] = check_inputs(ck, b, t);
+    const auto [logits, value] = native_outputs(ck, raw, mask, mode);
+    torch::NoGradGuard no_grad;
+    const auto result = reloaded.forward({raw, mask}).toTuple();
+    diff = std::max((result->elements()[0].toTensor() - logits).abs().max().item<double>(),
+                    (result->elements()[1].toTensor() - value).abs().max().item<double>());
+    scale = std::max({1.0, logits.abs().max().item<double>(), value.abs().max().item<double>()});
+  }
   // The export computes with LibTorch's standard ops, the native model with
   // model.gru_backend's kernels: equal up to float rounding, not bit for bit
   // (docs/gru_kernels.md). The tolerance is relative to the outputs' size.
-  const double scale = std::max({1.0, logits.abs().max().item<double>(), value.abs().max().item<double>()});
   const double tolerance = kExportTolerance * scale;
   if (!(diff <= tolerance))
     throw std::runtime_error(fmt::format(
@@ -126,12 +162,17 @@ rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::Ev
   const envs::EnvSettings env = rl::evaluation_env(e.env, request, e.observation_size, e.num_actions);
   at::set_num_threads(1);
   torch::NoGradGuard no_grad;
-  auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m) {
+  auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
+    if (e.state_size > 0) {  // carried memory: the newest observation and the row's state
+      const auto out = e.module.forward({x.select(1, x.size(1) - 1), state}).toTuple();
+      return rl::PolicyStep{out->elements()[0].toTensor(), out->elements()[1].toTensor(),
+                            out->elements()[2].toTensor()};
+    }
     const auto out = e.module.forward({x, m}).toTuple();
-    return rl::PolicyStep{out->elements()[0].toTensor(), out->elements()[1].toTensor()};
+    return rl::PolicyStep{out->elements()[0].toTensor(), out->elements()[1].toTensor(), {}};
   };
-  const auto rewards =
-      rl::play_episodes(policy, e.window_length, e.num_actions, nullptr, env, rl::evaluation_play(request));
+  const auto rewards = rl::play_episodes(policy, e.window_length, e.num_actions, nullptr, env,
+                                         rl::evaluation_play(request), e.state_size);
   if (request.progress) request.progress(request.episodes, request.episodes, 1.0);
   rl::EvaluationResult result;
   result.env_name = env.name;
@@ -141,17 +182,24 @@ rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::Ev
 
 namespace {
 
-// One forward on a raw window [1, T, F] and its mask: logits [1, A] and value [1].
-using ActPolicy = std::function<std::pair<torch::Tensor, torch::Tensor>(const torch::Tensor&, const torch::Tensor&)>;
+// One forward on a raw window [1, T, F], its mask and (carried memory) the
+// stream's state [1, S]: logits [1, A], value [1] and the next state.
+struct ActStep {
+  torch::Tensor logits, value, state;
+};
+using ActPolicy = std::function<ActStep(const torch::Tensor&, const torch::Tensor&, const torch::Tensor&)>;
 
-// value_scale: reward units per unit of the policy's value.
-int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observation_size, int64_t num_actions,
-                 double value_scale, std::istream& in, std::ostream& out, std::ostream& err,
-                 const ActOptions& options) {
+// value_scale: reward units per unit of the policy's value; state_size:
+// carried memory's state, kept from line to line (0: none).
+int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observation_size,
+                 int64_t num_actions, int64_t state_size, double value_scale, std::istream& in,
+                 std::ostream& out, std::ostream& err, const ActOptions& options) {
   at::set_num_threads(1);
   torch::NoGradGuard no_grad;
   const int t = static_cast<int>(window_length), f = static_cast<int>(observation_size);
   rl::ObservationWindow window(1, t, f);
+  const auto zero = [state_size] { return state_size > 0 ? torch::zeros({1, state_size}) : torch::Tensor(); };
+  torch::Tensor state = zero();
   std::string line, error;
   std::vector<float> obs;
   int64_t number = 0, bad = 0;
@@ -159,8 +207,9 @@ int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observa
     ++number;
     line = trim(line);
     // One output line per input line, so that outputs stay aligned with inputs.
-    if (line.empty()) {
-      window.reset_all();  // a new episode
+    if (line.empty() || line == "reset") {
+      window.reset_all();  // a new episode: an empty window, a zero state
+      state = zero();
       out << '\n' << std::flush;
       continue;
     }
@@ -176,7 +225,8 @@ int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observa
     window.push_all(obs.data());
     const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {1, t, f});
     const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {1, t});
-    const auto [logits, value_tensor] = policy(x, m);
+    const auto [logits, value_tensor, next] = policy(x, m, state);
+    state = next;
     const int64_t action = logits.argmax(-1).item<int64_t>();
     if (!options.probs && !options.json) {
       out << action << '\n' << std::flush;
@@ -206,15 +256,20 @@ int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observa
 int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream& out, std::ostream& err,
                    const ActOptions& options) {
   LoadedExport e = load_export(model_path);
-  auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m) {
+  auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
+    if (e.state_size > 0) {  // carried memory: the newest observation and the stream's state
+      const auto result = e.module.forward({x.select(1, x.size(1) - 1), state}).toTuple();
+      return ActStep{result->elements()[0].toTensor(), result->elements()[1].toTensor(),
+                     result->elements()[2].toTensor()};
+    }
     const auto result = e.module.forward({x, m}).toTuple();
-    return std::make_pair(result->elements()[0].toTensor(), result->elements()[1].toTensor());
+    return ActStep{result->elements()[0].toTensor(), result->elements()[1].toTensor(), {}};
   };
   if (!e.has_value_scale && !options.trained_scale && (options.probs || options.json))
     err << "exac act: note: " << model_path
         << " records no value_scale (an export older than the attribute): values are in the trained scale\n";
-  return act_loop(policy, e.window_length, e.observation_size, e.num_actions, e.value_scale, in, out, err,
-                  options);
+  return act_loop(policy, e.window_length, e.observation_size, e.num_actions, e.state_size, e.value_scale, in,
+                  out, err, options);
 }
 
 int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& mode, std::istream& in,
@@ -232,17 +287,21 @@ int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& 
   const int64_t f = ck.model->spec().observation_size;
   std::vector<float> normalized(static_cast<size_t>(ck.model->window_length() * f));
   // The native pipeline: the checkpoint's normaliser (frozen), then its model.
-  auto policy = [&](const torch::Tensor& x, const torch::Tensor& m) {
+  auto policy = [&](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
     torch::Tensor input = x;
     if (ck.env.normalize) {
       ck.normalizer.normalize(x.data_ptr<float>(), normalized.data(), static_cast<int>(x.size(1)));
       input = torch::from_blob(normalized.data(), x.sizes());
       input = input * m.unsqueeze(-1);  // padding stays zero, as in training
     }
+    if (state.defined()) {  // carried memory: one step from the stream's state
+      const models::CarriedStep step = ck.model->forward_step(input.select(1, input.size(1) - 1), state);
+      return ActStep{step.out.logits, step.out.value, step.state};
+    }
     const auto o = ck.model->forward_policy_value(input, m);
-    return std::make_pair(o.logits, o.value);
+    return ActStep{o.logits, o.value, {}};
   };
-  return act_loop(policy, ck.model->window_length(), f, ck.model->spec().num_actions,
+  return act_loop(policy, ck.model->window_length(), f, ck.model->spec().num_actions, ck.model->state_size(),
                   rl::critic_value_scale(ck.header), in, out, err, options);
 }
 

@@ -42,7 +42,7 @@ struct ActOptions {
 };
 
 // Reads raw observations from `in`, one per line (comma- or space-separated
-// numbers, or a JSON array); a blank line starts a new episode. Writes one
+// numbers, or a JSON array); a blank line or `reset` starts a new episode. Writes one
 // line per observation to `out` and flushes it. A bad line gets one message
 // on `err` naming its number and is skipped. Returns the number of bad lines.
 int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream& out, std::ostream& err,

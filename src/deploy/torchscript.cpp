@@ -66,6 +66,33 @@ def saliency(self, window: Tensor, mask: Tensor) -> Tensor:
     return g.abs()
 )TS";
 
+// The methods of an export with carried memory (docs/memory.md): one step
+// on raw observations [B, F] from each row's state [B, S], which is
+// initial_state(B) at an episode's start.
+constexpr const char* kCarriedSource = R"TS(
+def check(self, obs: Tensor, state: Tensor):
+    assert obs.dim() == 2 and obs.size(1) == self.observation_size, "exac: expected raw observations [B, " + str(self.observation_size) + "], got " + str(obs.size())
+    assert state.dim() == 2 and state.size(0) == obs.size(0) and state.size(1) == self.state_size, "exac: expected a state [B, " + str(self.state_size) + "] matching the observations (initial_state(B) at an episode's start), got " + str(state.size())
+
+def prepare(self, obs: Tensor) -> Tensor:
+    x = obs.float()
+    if self.normalize_inputs:
+        z = (x.double() - self.obs_mean) * self.obs_inv_std
+        x = torch.clamp(z, -self.obs_clip, self.obs_clip).float()
+    return x
+
+def initial_state(self, batch: int) -> Tensor:
+    return torch.zeros([batch, self.state_size])
+
+def forward(self, obs: Tensor, state: Tensor) -> Tuple[Tensor, Tensor, Tensor]:
+    self.check(obs, state)
+    return self.policy_step(self.prepare(obs), state.float())
+
+def act(self, obs: Tensor, state: Tensor) -> Tuple[Tensor, Tensor]:
+    logits, value, next_state = self.forward(obs, state)
+    return logits.argmax(-1), next_state
+)TS";
+
 std::string attr(const std::string& parameter) {
   std::string s = parameter;
   for (char& c : s)
@@ -145,6 +172,8 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   m.register_attribute("model_kind", c10::StringType::get(), std::string(models::model_kind_name(spec.kind)));
   m.register_attribute("mode", c10::StringType::get(), std::string(models::path_mode_name(mode)));
   m.register_attribute("window_length", c10::IntType::get(), model.window_length());
+  m.register_attribute("memory", c10::StringType::get(), std::string(models::memory_name(spec.memory)));
+  m.register_attribute("state_size", c10::IntType::get(), model.state_size());
   m.register_attribute("observation_size", c10::IntType::get(), f);
   m.register_attribute("num_actions", c10::IntType::get(), spec.num_actions);
   m.register_attribute("observation_names", c10::ListType::ofStrings(), names);
@@ -154,7 +183,8 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   m.register_attribute("value_scale", c10::FloatType::get(), value_scale);
 
   m.register_attribute("tensor_crc32", c10::IntType::get(), tensor_checksum(m));
-  const std::string source = model.script_source(mode) + kCommonSource;
+  const std::string source =
+      model.script_source(mode) + (model.state_size() > 0 ? kCarriedSource : kCommonSource);
   try {
     m.define(source);
   } catch (const std::exception& e) {
@@ -204,7 +234,16 @@ LoadedExport load_export(const std::string& path) {
   const auto env_options = attribute<std::string>(e.module, "env_options", path);
   if (attribute<int64_t>(e.module, "tensor_crc32", path) != tensor_checksum(e.module))
     throw std::runtime_error("'" + path + "' is corrupted: its weights do not match their checksum");
-  for (const char* method : {"forward", "act", "attention", "saliency"})
+  // Exports made before carried memory have neither attribute: window memory.
+  if (e.module.hasattr("memory")) {
+    e.state_size = attribute<int64_t>(e.module, "state_size", path);
+    if (attribute<std::string>(e.module, "memory", path) != (e.state_size > 0 ? "carried" : "window"))
+      throw std::runtime_error("'" + path + "': inconsistent export metadata (memory and state_size)");
+  }
+  const std::vector<const char*> methods =
+      e.state_size > 0 ? std::vector<const char*>{"forward", "act", "initial_state"}
+                       : std::vector<const char*>{"forward", "act", "attention", "saliency"};
+  for (const char* method : methods)
     if (!e.module.find_method(method))
       throw std::runtime_error("'" + path + "' is not an exac export: it has no method '" + method + "'");
   try {
@@ -216,7 +255,8 @@ LoadedExport load_export(const std::string& path) {
   } catch (const std::exception& ex) {
     throw std::runtime_error("'" + path + "': invalid environment in the export: " + ex.what());
   }
-  if (e.window_length < 1 || e.observation_size < 1 || e.num_actions < 1 ||
+  if (e.window_length < 1 || e.observation_size < 1 || e.num_actions < 1 || e.state_size < 0 ||
+      (e.state_size > 0 && e.window_length != 1) ||
       static_cast<int64_t>(e.observation_names.size()) != e.observation_size)
     throw std::runtime_error("'" + path + "': inconsistent export metadata");
   return e;

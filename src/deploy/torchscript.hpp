@@ -18,7 +18,9 @@ models::PathMode resolve_mode(const models::ActorCriticImpl& model, const std::s
 
 // Builds the module for `model` in `mode` (resolve_mode's). The
 // normaliser (null: none) is baked in, so the module takes raw observations.
-// Methods: forward(window, mask) -> (logits, value), act, attention, saliency.
+// Methods: forward(window, mask) -> (logits, value), act, attention, saliency;
+// with carried memory forward(obs, state) -> (logits, value, next_state),
+// act(obs, state) -> (action, next_state) and initial_state(batch).
 // value_scale (attribute `value_scale`) turns forward's value, in the scale
 // the critic was trained in, into reward units (rl::critic_value_scale).
 // Throws std::invalid_argument for a mode the model does not have.
@@ -30,6 +32,7 @@ struct LoadedExport {
   torch::jit::Module module;
   std::string model_kind, mode, exac_version;
   int64_t window_length = 1, observation_size = 0, num_actions = 0;
+  int64_t state_size = 0;  // carried memory's state per stream (0: window memory)
   std::vector<std::string> observation_names;
   envs::EnvSettings env;  // the environment the model was trained on
   // Reward units per unit of forward's value; an export made before the

@@ -216,6 +216,7 @@ void record_step(const rl::StepView& v, const models::PolicyOutput& last, std::v
 Recording record(const std::string& checkpoint, const RecordOptions& o) {
   validate(o);
   rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
+  rl::require_window_memory(ck, "explain and saliency");
   models::ActorCriticImpl& model = *ck.model;
   model.eval();
   at::set_num_threads(1);
@@ -224,9 +225,9 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
 
   // Greedy play as exac evaluate plays it, recording every step of the episodes still running.
   models::PolicyOutput last;
-  auto policy = [&](const torch::Tensor& x, const torch::Tensor& m) {
+  auto policy = [&](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor&) {
     last = model.forward(x, m);
-    return rl::PolicyStep{last.logits, last.value};
+    return rl::PolicyStep{last.logits, last.value, {}};
   };
   std::vector<int64_t> length(o.episodes, 0);
   // Progress as exac evaluate estimates it (episodes that end together).

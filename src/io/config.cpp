@@ -47,6 +47,10 @@ std::vector<Field> fields(Config& c) {
        "(LibTorch's GRU); onednn and torch, their former names, are read as these; checkpoints load in "
        "either (docs/gru_kernels.md)",
        &m.gru_backend},
+      {"model.memory",
+       "model1 and model2: window (re-read the last model.window observations at every step, the paper's) | "
+       "carried (one GRU step per observation from the state carried through the episode; docs/memory.md)",
+       &m.memory},
       {"train.algorithm", "episodic (paper: Monte-Carlo returns, one env) | a2c | ppo (GAE over a VectorEnv)",
        &t.algorithm},
       {"train.episodes", "stop at the first update after this many finished episodes", &t.episodes},
@@ -79,6 +83,10 @@ std::vector<Field> fields(Config& c) {
       {"train.clip_eps", "ppo: ratio clip; also clips the inactive path's importance weights", &t.clip_eps},
       {"train.clip_value", "ppo: clip value updates to +-clip_eps around the rollout's values",
        &t.clip_value},
+      {"train.bptt",
+       "model.memory = carried, a2c and ppo: backpropagation through time over at most this many steps "
+       "(truncated within each rollout segment of train.n_steps)",
+       &t.bptt},
       {"train.amp", "mixed precision: bf16 autocast on CPU, fp16 with dynamic loss scaling on CUDA", &t.amp},
       {"train.switch_every", "model4: compare its two modes every this many episodes (0 = never)",
        &t.switch_every},

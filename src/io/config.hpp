@@ -52,6 +52,7 @@ struct ModelConfig {
   double dropout = 0.0;
   std::string mode = "bi";
   std::string gru_backend = default_gru_backend();
+  std::string memory = "window";
 };
 
 struct TrainConfig {
@@ -74,6 +75,7 @@ struct TrainConfig {
   int64_t ppo_minibatches = 4;
   double clip_eps = 0.2;
   bool clip_value = false;
+  int64_t bptt = 16;  // model.memory = carried: truncated BPTT length, in [1, n_steps]
   bool amp = false;
   int64_t switch_every = 20;
   int64_t switch_episodes = 5;
@@ -97,6 +99,7 @@ Algorithm algorithm_of(const TrainConfig& train);  // throws UsageError naming t
 // (models/model_spec.hpp); throw UsageError naming the value.
 models::ModelKind model_kind_of(const ModelConfig& model);
 models::PathMode path_mode_of(const ModelConfig& model);
+models::Memory memory_of(const ModelConfig& model);
 Device device_of(const TrainConfig& train);        // throws UsageError naming the value
 
 struct Config {

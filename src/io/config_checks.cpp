@@ -33,6 +33,14 @@ models::PathMode path_mode_of(const ModelConfig& m) {
   }
 }
 
+models::Memory memory_of(const ModelConfig& m) {
+  try {
+    return models::parse_memory(m.memory);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+}
+
 Algorithm algorithm_of(const TrainConfig& t) {
   if (t.algorithm == "episodic") return Algorithm::kEpisodic;
   if (t.algorithm == "a2c") return Algorithm::kA2c;
@@ -101,9 +109,26 @@ void Config::validate() const {
           "model.window must be in [1, 1024], got " + std::to_string(model.window));
   require(model.dropout >= 0 && model.dropout < 1,
           "model.dropout must be in [0, 1), got " + double_text(model.dropout));
-  (void)model_kind_of(model);
   (void)path_mode_of(model);
   check_gru_backend(model.gru_backend, "model.gru_backend");
+  const models::ModelKind kind = model_kind_of(model);
+  if (memory_of(model) == models::Memory::kCarried) {
+    const char* why = models::is_mlp(kind) ? " has no recurrent state to carry"
+                      : kind == models::ModelKind::kModel3
+                          ? " has no carried mode (its BiGRU reads the future of its window; docs/memory.md)"
+                          : " has no carried mode yet (docs/memory.md)";
+    require(models::has_carried_memory(kind),
+            "model.memory = carried: " + model.kind + why + "; model1 and model2 have one");
+    require(t.bptt >= 1 && (algorithm_of(t) == Algorithm::kEpisodic || t.bptt <= t.n_steps),
+            "train.bptt must be in [1, train.n_steps = " + std::to_string(t.n_steps) +
+                "] (steps of backpropagation through time within one rollout segment), got " +
+                std::to_string(t.bptt));
+    require(algorithm_of(t) != Algorithm::kPpo || t.ppo_minibatches <= t.num_envs,
+            "train.ppo_minibatches must be in [1, train.num_envs = " + std::to_string(t.num_envs) +
+                "] with model.memory = carried (a minibatch holds whole env sequences), got " +
+                std::to_string(t.ppo_minibatches));
+  }
+  require(t.bptt >= 1, "train.bptt must be >= 1, got " + std::to_string(t.bptt));
   require(t.ppo_epochs > 0, "train.ppo_epochs must be > 0, got " + std::to_string(t.ppo_epochs));
   require(t.clip_eps > 0 && t.clip_eps < 1,
           "train.clip_eps must be in (0, 1), got " + double_text(t.clip_eps));
@@ -165,6 +190,10 @@ std::string unused_reason(const Config& c, const std::string& key) {
       algorithm != Algorithm::kPpo &&
       !(models::has_path_modes(kind) && in({"train.clip_eps", "train.clip_value"})))
     return "it applies to train.algorithm = ppo, not " + c.train.algorithm;
+  if (in({"model.memory"}) && !models::has_carried_memory(kind))
+    return "it applies to model1 and model2, not to " + name;
+  if (in({"train.bptt"}) && memory_of(c.model) != models::Memory::kCarried)
+    return "it applies to model.memory = carried";
   if (in({"train.num_envs", "train.n_steps", "train.gae_lambda"}) && algorithm == Algorithm::kEpisodic)
     return "train.algorithm = episodic plays one env to the end of each episode";
   return "";

@@ -28,6 +28,7 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   s.window = config.model.window;
   s.dropout = config.model.dropout;
   s.mode = io::path_mode_of(config.model);
+  s.memory = io::memory_of(config.model);
   const std::string forced = io::gru_backend_override();
   const std::string backend = forced.empty() ? config.model.gru_backend : forced;
   s.gru_backend = models::parse_gru_backend(io::canonical_gru_backend(backend));
@@ -121,6 +122,14 @@ LoadedCheckpoint load_checkpoint(const std::string& path) {
       fail("architecture mismatch after loading parameter '" + p.key() + "'");
   }
   return ck;
+}
+
+void require_window_memory(const LoadedCheckpoint& ck, const std::string& command) {
+  if (ck.model->state_size() > 0)
+    throw io::UsageError(
+        "exac " + command + ": checkpoint '" + ck.path +
+        "' carries its GRU state through the episode (model.memory = carried); " + command +
+        " cannot read such a checkpoint yet (train, evaluate, compare, export and act can; docs/memory.md)");
 }
 
 }  // namespace exac::rl

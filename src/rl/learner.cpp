@@ -61,7 +61,7 @@ LossTerms Learner::backward_part(models::ActorCriticImpl& net, const Minibatch& 
     AutocastScope autocast(cfg_.train.amp, device_);
     const LossSettings settings{algorithm_ == io::Algorithm::kPpo, cfg_.train.clip_value,
                                 cfg_.train.clip_eps};
-    active = loss_terms(net.forward(batch.windows, batch.masks), batch, settings);
+    active = loss_terms(batch.forward(net, cfg_.train.bptt), batch, settings);
     loss = weighted_loss(active, vc, ec);
     // The inactive path learns from every rollout too, off-policy: one pass
     // (the first epoch) of the clipped surrogate against the acting path's
@@ -91,8 +91,8 @@ double Learner::apply_step() {
 }
 
 UpdateRecord Learner::update(Rollout& rollout, Rng& rng) {
-  const int64_t rows = rollout.rows();
   const Minibatch all = rollout.tensors(device_);
+  const int64_t rows = all.units();  // transitions, or (carried memory) whole env sequences
   const bool ppo = algorithm_ == io::Algorithm::kPpo;
   const int64_t epochs = ppo ? cfg_.train.ppo_epochs : 1;
   const int64_t batches = ppo ? std::min<int64_t>(cfg_.train.ppo_minibatches, rows) : 1;

@@ -28,6 +28,19 @@ void sample_actions(const float* probs, int64_t rows, int64_t actions, Rng& rng,
   }
 }
 
+PolicyFn model_policy(models::ActorCriticImpl& model, bool values) {
+  if (model.state_size() > 0)
+    return [&model](const torch::Tensor& x, const torch::Tensor&, const torch::Tensor& state) {
+      models::CarriedStep step = model.forward_step(x.select(1, x.size(1) - 1), state);
+      return PolicyStep{step.out.logits, step.out.value, step.state};
+    };
+  return [&model, values](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor&) {
+    if (!values) return PolicyStep{model.forward_logits(x, m), {}, {}};
+    auto out = model.forward_policy_value(x, m);
+    return PolicyStep{out.logits, out.value, {}};
+  };
+}
+
 std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::RunningNormalizer* normalizer,
                                   const envs::EnvSettings& env, const PlayOptions& options) {
   std::vector<ValueTrace>* traces = options.traces;
@@ -35,12 +48,8 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
   model.eval();
   c10::InferenceMode inference;
   // Without traces only the actions matter: the model may skip its critic.
-  auto policy = [&model, traces](const torch::Tensor& x, const torch::Tensor& m) {
-    if (traces == nullptr) return PolicyStep{model.forward_logits(x, m), {}};
-    auto out = model.forward_policy_value(x, m);
-    return PolicyStep{out.logits, out.value};
-  };
-  auto rewards = play_episodes(policy, model.window_length(), model.spec().num_actions, normalizer, env, options);
+  auto rewards = play_episodes(model_policy(model, traces != nullptr), model.window_length(),
+                               model.spec().num_actions, normalizer, env, options, model.state_size());
   if (was_training) model.train();
   return rewards;
 }
@@ -57,6 +66,7 @@ struct Play {
   const envs::EnvSettings& env;
   const PlayOptions& options;
   int t, f;                 // window length, observation size
+  int64_t state_size;       // carried memory's state per episode (0: none)
   int64_t time_limit;       // the env's time_limit()
   std::vector<double>& rewards;
   Rng rng;                  // sampled actions (one generator: sampled chunks run in order)
@@ -77,6 +87,7 @@ struct Chunk {
   int active;                            // episodes not done
   ObservationWindow window;
   std::vector<int> actions;
+  torch::Tensor state;  // carried memory: [b, S], one episode per row from its start
 
   Chunk(const Play& p, int64_t first_episode, int size)
       : first(first_episode), b(size), raw(static_cast<size_t>(size) * p.f), obs(raw.size()), done(size, 0),
@@ -130,6 +141,7 @@ void Play::play_chunk(int64_t first) {
   Chunk c(*this, first, static_cast<int>(std::min(kChunk, options.episodes - first)));
   const int b = c.b;
   const torch::Device& device = options.device;
+  if (state_size > 0) c.state = torch::zeros({b, state_size}, torch::TensorOptions().device(device));
   while (c.active > 0 || c.pending > 0) {
     if (normalizer != nullptr)
       normalizer->normalize(c.raw.data(), c.obs.data(), b);
@@ -138,7 +150,8 @@ void Play::play_chunk(int64_t first) {
     c.window.push_all(c.obs.data());
     const torch::Tensor x = torch::from_blob(const_cast<float*>(c.window.data()), {b, t, f}).to(device);
     const torch::Tensor m = torch::from_blob(const_cast<float*>(c.window.mask()), {b, t}).to(device);
-    const PolicyStep out = policy(x, m);
+    const PolicyStep out = policy(x, m, c.state);
+    if (state_size > 0) c.state = out.state;
     if (options.traces != nullptr) {
       c.record_values(*options.traces, out.value);
       if (c.active == 0) break;  // only bootstraps were left
@@ -162,7 +175,7 @@ void Play::play_chunk(int64_t first) {
 
 std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
-                                  const PlayOptions& options) {
+                                  const PlayOptions& options, int64_t state_size) {
   const int64_t episodes = options.episodes;
   std::vector<double> rewards(episodes, 0.0);
   if (options.traces != nullptr) options.traces->assign(episodes, ValueTrace{});
@@ -173,6 +186,7 @@ std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length,
             options,
             static_cast<int>(window_length),
             envs::observation_size(env),
+            state_size,
             envs::make_env(env)->time_limit(),
             rewards,
             Rng(options.sample_seed),

@@ -16,10 +16,14 @@ namespace exac::rl {
 
 // Any policy: window [B, T, F], mask [B, T] -> logits [B, A] and the
 // critic's value [B] (an undefined tensor where there is none to report).
+// A policy with carried memory also takes each row's state [B, S] (zero at
+// an episode's start) and returns the next; others get and leave it undefined.
 struct PolicyStep {
   torch::Tensor logits, value;
+  torch::Tensor state;  // carried memory: the next state [B, S]
 };
-using PolicyFn = std::function<PolicyStep(const torch::Tensor& window, const torch::Tensor& mask)>;
+using PolicyFn = std::function<PolicyStep(const torch::Tensor& window, const torch::Tensor& mask,
+                                          const torch::Tensor& state)>;
 
 // One step of play_episodes as an observer sees it (exac explain records it),
 // after the actions are chosen and before the environments step.
@@ -78,7 +82,8 @@ struct PlayOptions {
 };
 
 // Plays options.episodes episodes; normalizer (may be null) is applied
-// frozen; the policy sees windows of window_length observations. Returns the
+// frozen; the policy sees windows of window_length observations (and, with
+// state_size > 0, each episode's carried state, zero at its start). Returns the
 // reward of each episode, in order. With traces, traces[i] also gets the
 // value of episode i's final window where the time limit ended it (one more
 // forward, never an env step). Episodes are played in chunks of 256 at once;
@@ -87,7 +92,10 @@ struct PlayOptions {
 // results as on one.
 std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length, int64_t num_actions,
                                   const envs::RunningNormalizer* normalizer, const envs::EnvSettings& env,
-                                  const PlayOptions& options);
+                                  const PlayOptions& options, int64_t state_size = 0);
+// A model's policy for play_episodes: forward_logits (or, with values,
+// forward_policy_value), or carried memory's forward_step.
+PolicyFn model_policy(models::ActorCriticImpl& model, bool values);
 
 // The same with a model, in eval mode and InferenceMode. Safe to call from
 // several threads on distinct models.

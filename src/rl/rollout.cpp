@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 #include "src/rl/play.hpp"
@@ -11,17 +12,54 @@
 
 namespace exac::rl {
 
+namespace {
+
+// Every per-row tensor of `b` through `rows`; sequences: through `envs` on
+// each tensor seen as [L, n, ...], and starts and state by env.
+Minibatch map_rows(const Minibatch& b, const std::function<torch::Tensor(const torch::Tensor&)>& rows,
+                   const std::function<torch::Tensor(const torch::Tensor&, int64_t)>& envs) {
+  if (!b.sequences())
+    return {rows(b.windows),
+            rows(b.masks),
+            rows(b.actions),
+            rows(b.advantages),
+            rows(b.returns),
+            rows(b.logp),
+            rows(b.values),
+            {},
+            {}};
+  const int64_t l = b.starts.size(0), n = b.starts.size(1);
+  auto by_env = [&](const torch::Tensor& x) {
+    std::vector<int64_t> shape{l, n};
+    for (int64_t d = 1; d < x.dim(); ++d) shape.push_back(x.size(d));
+    torch::Tensor picked = envs(x.reshape(shape), 1);
+    shape[1] = picked.size(1);
+    shape.erase(shape.begin());
+    shape[0] = l * picked.size(1);
+    return picked.reshape(shape);
+  };
+  return {by_env(b.windows), by_env(b.masks),  by_env(b.actions), by_env(b.advantages), by_env(b.returns),
+          by_env(b.logp),    by_env(b.values), envs(b.starts, 1), envs(b.state, 0)};
+}
+
+}  // namespace
+
 Minibatch Minibatch::slice(int64_t start, int64_t length) const {
-  return {windows.narrow(0, start, length), masks.narrow(0, start, length),
-          actions.narrow(0, start, length), advantages.narrow(0, start, length),
-          returns.narrow(0, start, length), logp.narrow(0, start, length),
-          values.narrow(0, start, length)};
+  return map_rows(
+      *this, [&](const torch::Tensor& x) { return x.narrow(0, start, length); },
+      [&](const torch::Tensor& x, int64_t dim) { return x.narrow(dim, start, length); });
 }
 
 Minibatch Minibatch::select(const torch::Tensor& index) const {
-  return {windows.index_select(0, index),    masks.index_select(0, index),   actions.index_select(0, index),
-          advantages.index_select(0, index), returns.index_select(0, index), logp.index_select(0, index),
-          values.index_select(0, index)};
+  return map_rows(
+      *this, [&](const torch::Tensor& x) { return x.index_select(0, index); },
+      [&](const torch::Tensor& x, int64_t dim) { return x.index_select(dim, index); });
+}
+
+models::PolicyOutput Minibatch::forward(models::ActorCriticImpl& net, int64_t bptt) const {
+  if (!sequences()) return net.forward(windows, masks);
+  const int64_t l = starts.size(0), n = starts.size(1);
+  return net.forward_sequence(windows.reshape({l, n, windows.size(2)}), starts, state, bptt);
 }
 
 void Rollout::resize(int64_t max_steps) {
@@ -32,17 +70,25 @@ void Rollout::resize(int64_t max_steps) {
   actions.resize(rows);
   terminated.resize(rows);
   ended.resize(rows);
+  starts.resize(state_size > 0 ? rows : 0);
 }
 
 Minibatch Rollout::tensors(const torch::Device& device) {
   const int64_t n = rows();
-  return {torch::from_blob(windows.data(), {n, window, features}).to(device),
-          torch::from_blob(masks.data(), {n, window}).to(device),
-          torch::from_blob(actions.data(), {n, 1}, torch::kInt64).to(device),
-          torch::from_blob(advantages.data(), {n}).to(device),
-          torch::from_blob(returns.data(), {n}).to(device),
-          torch::from_blob(logp.data(), {n}).to(device),
-          torch::from_blob(values.data(), {n}).to(device)};
+  Minibatch b{torch::from_blob(windows.data(), {n, window, features}).to(device),
+              torch::from_blob(masks.data(), {n, window}).to(device),
+              torch::from_blob(actions.data(), {n, 1}, torch::kInt64).to(device),
+              torch::from_blob(advantages.data(), {n}).to(device),
+              torch::from_blob(returns.data(), {n}).to(device),
+              torch::from_blob(logp.data(), {n}).to(device),
+              torch::from_blob(values.data(), {n}).to(device),
+              {},
+              {}};
+  if (state_size > 0) {
+    b.starts = torch::from_blob(starts.data(), {steps, num_envs}).to(device);
+    b.state = torch::from_blob(initial_state.data(), {num_envs, state_size}).to(device);
+  }
+  return b;
 }
 
 void shuffle_rows(std::vector<int64_t>& order, Rng& rng) {
@@ -81,6 +127,19 @@ models::PolicyValue RolloutCollector::forward(models::ActorCriticImpl& model, co
   return model.forward_policy_value(x, m);
 }
 
+models::PolicyValue RolloutCollector::forward_carried(models::ActorCriticImpl& model,
+                                                      const torch::Device& device, float* obs, float* states,
+                                                      int64_t rows, float* next) const {
+  const torch::Tensor x = torch::from_blob(obs, {rows, features_}).to(device);
+  const torch::Tensor h = torch::from_blob(states, {rows, state_size_}).to(device);
+  const models::CarriedStep step = model.forward_step(x, h);
+  if (next != nullptr) {
+    const torch::Tensor n = step.state.to(torch::kCPU).to(torch::kFloat).contiguous();
+    std::copy(n.data_ptr<float>(), n.data_ptr<float>() + rows * state_size_, next);
+  }
+  return {step.out.logits, step.out.value};
+}
+
 void RolloutCollector::prepare(const float* raw, float* out, int rows, bool update_stats) {
   if (normalize_) {
     if (update_stats) normalizer_.update(raw, rows);
@@ -96,19 +155,26 @@ void RolloutCollector::peek_values(models::ActorCriticImpl& model, const torch::
   const int m = static_cast<int>(envs_to_peek.size());
   const size_t wf = static_cast<size_t>(window_) * features_;
   std::vector<float> normalised(features_);
+  const auto s = static_cast<size_t>(state_size_);
   for (int j = 0; j < m; ++j) {
     const int i = envs_to_peek[j];
     prepare(obs(i), normalised.data(), 1, /*update_stats=*/false);
     obs_window_.peek(i, normalised.data(), peek_w_.data() + j * wf,
                      peek_m_.data() + static_cast<size_t>(j) * window_);
+    if (s > 0)  // the state the env's next step starts from
+      std::copy(carried_.begin() + i * s, carried_.begin() + (i + 1) * s, peek_s_.begin() + j * s);
   }
-  const torch::Tensor v =
-      forward(model, device, peek_w_.data(), peek_m_.data(), m).value.to(torch::kCPU).contiguous();
+  // Carried memory reads windows of one observation: peek_w_ holds the observations.
+  const torch::Tensor v = (s > 0 ? forward_carried(model, device, peek_w_.data(), peek_s_.data(), m, nullptr)
+                                 : forward(model, device, peek_w_.data(), peek_m_.data(), m))
+                              .value.to(torch::kCPU)
+                              .contiguous();
   std::copy(v.data_ptr<float>(), v.data_ptr<float>() + m, values_out);
 }
 
-bool RolloutCollector::record_step(int64_t t, const int* act, const float* p, int64_t num_actions, Rollout& out,
-                                   std::vector<int>& truncated_envs, const EpisodeEnd& on_episode_end) {
+bool RolloutCollector::record_step(int64_t t, const int* act, const float* p, int64_t num_actions,
+                                   Rollout& out, std::vector<int>& truncated_envs,
+                                   const EpisodeEnd& on_episode_end) {
   const int n = num_envs_;
   bool first_env_ended = false;
   if (reward_scaling_) {
@@ -171,6 +237,10 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
   out.num_envs = n;
   out.window = w;
   out.features = f;
+  const int64_t state_size = model.state_size();
+  if (state_size > 0) begin_carried(state_size, w);
+  out.state_size = state_size;
+  out.initial_state = carried_;
   out.resize(max_steps);
   std::vector<int> act(n);
   std::vector<float> norm(static_cast<size_t>(n) * f), boot(n);
@@ -183,7 +253,14 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
     float* mslot = out.masks.data() + static_cast<size_t>(t) * n * w;
     std::copy(obs_window_.data(), obs_window_.data() + per_step, wslot);
     std::copy(obs_window_.mask(), obs_window_.mask() + static_cast<size_t>(n) * w, mslot);
-    const auto policy = forward(model, device, wslot, mslot, n);
+    models::PolicyValue policy;
+    if (state_size > 0) {
+      for (int i = 0; i < n; ++i) out.starts[t * n + i] = fresh_[i] ? 1.0f : 0.0f;
+      std::fill(fresh_.begin(), fresh_.end(), uint8_t{0});
+      policy = forward_carried(model, device, wslot, carried_.data(), n, carried_.data());
+    } else {
+      policy = forward(model, device, wslot, mslot, n);
+    }
     const torch::Tensor probs = torch::softmax(policy.logits, -1).to(torch::kCPU).contiguous();
     const torch::Tensor v = policy.value.to(torch::kCPU).contiguous();
     std::copy(v.data_ptr<float>(), v.data_ptr<float>() + n, out.values.begin() + t * n);
@@ -200,7 +277,13 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
       for (size_t j = 0; j < truncated_envs.size(); ++j) out.next_values[t * n + truncated_envs[j]] = boot[j];
     }
     for (int i = 0; i < n; ++i)
-      if (venv_.ended(i)) obs_window_.reset(i);  // the next push is the new episode's first observation
+      if (venv_.ended(i)) {
+        obs_window_.reset(i);  // the next push is the new episode's first observation
+        if (state_size > 0) {  // and the next step starts from a zero state
+          std::fill(carried_.begin() + i * state_size, carried_.begin() + (i + 1) * state_size, 0.0f);
+          fresh_[i] = 1;
+        }
+      }
     if (until_first_env_ends && first_env_ended) {
       ++t;
       break;
@@ -211,8 +294,22 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
   model.train();
 }
 
+void RolloutCollector::begin_carried(int64_t state_size, int window) {
+  if (window != 1) throw std::logic_error("carried memory collects windows of one observation");
+  if (state_size_ == state_size && carried_.size() == static_cast<size_t>(num_envs_ * state_size)) return;
+  if (state_size_ != 0 || !carried_.empty())
+    throw std::invalid_argument("the carried states hold " + std::to_string(carried_.size()) +
+                                " values, the model's " + std::to_string(num_envs_ * state_size));
+  state_size_ = state_size;  // the first collection: every env at an episode's start
+  carried_.assign(static_cast<size_t>(num_envs_ * state_size), 0.0f);
+  fresh_.assign(num_envs_, 1);
+  peek_s_.resize(carried_.size());
+}
+
 RolloutCollector::State RolloutCollector::state() const {
   State s;
+  s.carried = carried_;
+  s.fresh = fresh_;
   s.env_steps = env_steps_;
   s.normalizer = normalizer_;
   s.window_data = obs_window_.data_vector();
@@ -232,6 +329,12 @@ void RolloutCollector::set_state(const State& s) {
   if (static_cast<int>(s.episode_returns.size()) != num_envs_ ||
       static_cast<int>(s.episode_lengths.size()) != num_envs_)
     throw std::invalid_argument("episode accumulators do not match the number of envs");
+  if (s.fresh.size() != (s.carried.empty() ? 0 : static_cast<size_t>(num_envs_)))
+    throw std::invalid_argument("carried states do not match the number of envs");
+  carried_ = s.carried;
+  fresh_ = s.fresh;
+  state_size_ = carried_.empty() ? 0 : static_cast<int64_t>(carried_.size()) / num_envs_;
+  peek_s_.resize(carried_.size());
   env_steps_ = s.env_steps;
   normalizer_ = s.normalizer;
   obs_window_.set(s.window_data, s.window_mask);
@@ -239,8 +342,9 @@ void RolloutCollector::set_state(const State& s) {
   ep_return_ = s.episode_returns;
   ep_length_ = s.episode_lengths;
   if (s.reward_scaling != reward_scaling_)
-    throw std::invalid_argument(std::string("the checkpoint was saved ") + (s.reward_scaling ? "with" : "without") +
-                                " reward scaling, the run is configured " + (reward_scaling_ ? "with" : "without"));
+    throw std::invalid_argument(
+        std::string("the checkpoint was saved ") + (s.reward_scaling ? "with" : "without") +
+        " reward scaling, the run is configured " + (reward_scaling_ ? "with" : "without"));
   if (reward_scaling_) {
     if (static_cast<int>(s.discounted_returns.size()) != num_envs_ || s.return_stats.size() != 1)
       throw std::invalid_argument("reward scaling state does not match the number of envs");

@@ -16,17 +16,29 @@
 
 namespace exac::rl {
 
-// A minibatch (or the whole rollout) as tensors, rows = transitions.
+// A minibatch (or the whole rollout) as tensors, rows = transitions. With
+// carried memory (state defined) the rows are whole environment sequences,
+// time-major: row l * n + j is step l of the batch's env j, and slice and
+// select pick envs, not rows.
 struct Minibatch {
-  torch::Tensor windows;     // [B, T, F] what the policy saw
+  torch::Tensor windows;     // [B, T, F] what the policy saw (carried: T = 1)
   torch::Tensor masks;       // [B, T]
   torch::Tensor actions;     // [B, 1] int64
   torch::Tensor advantages;  // [B]
   torch::Tensor returns;     // [B]
   torch::Tensor logp;        // [B] log-probability of the action when it was taken
   torch::Tensor values;      // [B] V(s) when the action was taken
+  torch::Tensor starts;      // carried: [L, n], 1 where an episode begins (the state is zeroed first)
+  torch::Tensor state;       // carried: [n, S], each env's state at the segment's start
+
+  bool sequences() const { return state.defined(); }
+  // What slice and select count: rows, or (carried) envs.
+  int64_t units() const { return sequences() ? state.size(0) : actions.size(0); }
   Minibatch slice(int64_t start, int64_t length) const;
   Minibatch select(const torch::Tensor& index) const;  // index_select on every tensor
+  // The model's output for this batch: forward(windows, masks), or carried
+  // memory's forward_sequence through at most bptt steps.
+  models::PolicyOutput forward(models::ActorCriticImpl& net, int64_t bptt) const;
 };
 
 // Time-major [steps, N] storage: index t * N + i is env i's step t.
@@ -39,6 +51,10 @@ struct Rollout {
   std::vector<int64_t> actions;
   std::vector<uint8_t> terminated, ended;  // ended = terminated or truncated
   std::vector<float> advantages, returns;  // compute_advantages fills them
+  // Carried memory (state_size > 0): where episodes begin, and each env's state at step 0.
+  int64_t state_size = 0;
+  std::vector<float> starts;         // [steps, N]
+  std::vector<float> initial_state;  // [N, S]
 
   int64_t rows() const { return steps * num_envs; }
   void resize(int64_t max_steps);  // storage for up to max_steps steps
@@ -90,6 +106,8 @@ class RolloutCollector {
 
   // Training state (checkpoints).
   struct State {
+    std::vector<float> carried;  // carried memory: [N, S] (empty before the first collection)
+    std::vector<uint8_t> fresh;  // carried memory: [N], 1 where the next step begins an episode
     int64_t env_steps = 0;
     envs::RunningNormalizer normalizer;
     std::vector<float> window_data, window_mask;
@@ -108,7 +126,13 @@ class RolloutCollector {
   // windows [rows, T, F], masks [rows, T] (host memory, not copied on CPU)
   models::PolicyValue forward(models::ActorCriticImpl& model, const torch::Device& device, float* windows,
                               float* masks, int64_t rows) const;
+  // Carried memory: obs [rows, F] from the states [rows, S]; the next states into next (may be null).
+  models::PolicyValue forward_carried(models::ActorCriticImpl& model, const torch::Device& device, float* obs,
+                                      float* states, int64_t rows, float* next) const;
   void prepare(const float* raw, float* out, int rows, bool update_stats);
+  // Carried memory: sizes the states at the first collection (zero: every
+  // env begins an episode) and checks them after a resume.
+  void begin_carried(int64_t state_size, int window);
   // V of the window each env would see after `obs`, for the rows in envs_to_peek.
   void peek_values(models::ActorCriticImpl& model, const torch::Device& device,
                    const std::vector<int>& envs_to_peek, const std::function<const float*(int)>& obs,
@@ -137,6 +161,10 @@ class RolloutCollector {
   std::vector<double> discounted_;   // G per env
   std::vector<float> scratch_g_;     // G as floats, one row per env
   std::vector<float> peek_w_, peek_m_;  // scratch
+  int64_t state_size_ = 0;              // carried memory: the model's, from the first collection
+  std::vector<float> carried_;          // [N, S] each env's carried state
+  std::vector<uint8_t> fresh_;          // [N] the next step begins an episode
+  std::vector<float> peek_s_;           // scratch states
 };
 
 }  // namespace exac::rl

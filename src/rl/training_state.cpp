@@ -60,6 +60,8 @@ nlohmann::json collector_to_json(const RolloutCollector::State& s) {
   if (s.reward_scaling)
     j["reward_scaling"] = {{"return_stats", normalizer_to_json(s.return_stats)},
                            {"discounted_returns", s.discounted_returns}};
+  if (!s.carried.empty())  // floats as JSON doubles: exact both ways
+    j["carried"] = {{"state", s.carried}, {"fresh", s.fresh}};
   return j;
 }
 
@@ -90,6 +92,10 @@ RolloutCollector::State collector_from_json(const nlohmann::json& h, const Loade
     s.reward_scaling = true;
     s.return_stats = normalizer_from_json(h.at("reward_scaling").at("return_stats"));
     s.discounted_returns = h.at("reward_scaling").at("discounted_returns").get<std::vector<double>>();
+  }
+  if (h.contains("carried")) {
+    s.carried = h.at("carried").at("state").get<std::vector<float>>();
+    s.fresh = h.at("carried").at("fresh").get<std::vector<uint8_t>>();
   }
   return s;
 }

@@ -1,4 +1,5 @@
-// Baseline training throughput in env steps/s (items/s). Run: tools/bench.sh
+// Training throughput in env steps/s (items/s): the baseline, and model1
+// with window and carried memory side by side. Run: tools/bench.sh
 #include <benchmark/benchmark.h>
 #include <malloc.h>
 
@@ -24,6 +25,33 @@ void train(benchmark::State& state, const char* algorithm) {
   }
   state.SetItemsProcessed(steps);
 }
+// model1 as models/configs/model1.toml trains it (PPO, 16 envs x 128 steps,
+// 2 update threads) on CartPole-v1 with velocities masked, for 4 updates;
+// carried memory backpropagates through the whole segment (docs/memory.md).
+void train_model1(benchmark::State& state, const char* memory) {
+  int64_t steps = 0;
+  for (auto _ : state) {
+    io::Config c;
+    c.env.name = "CartPole-v1";
+    c.env.overrides = {{"mask_velocity", "true"}};
+    c.model.kind = "model1";
+    c.model.memory = memory;
+    c.train.algorithm = "ppo";
+    c.train.num_envs = 16;
+    c.train.n_steps = 128;
+    c.train.bptt = 128;
+    c.train.update_threads = 2;
+    c.train.max_env_steps = 4 * 16 * 128;
+    c.train.eval_every = 0;
+    Trainer t(c);
+    t.run();
+    steps += t.progress().env_steps;
+  }
+  state.SetItemsProcessed(steps);
+}
+BENCHMARK_CAPTURE(train_model1, window, "window")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(train_model1, carried, "carried")->Unit(benchmark::kMillisecond)->UseRealTime();
+
 BENCHMARK_CAPTURE(train, a2c, "a2c")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(train, episodic, "episodic")->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
