@@ -104,10 +104,14 @@ void CardGame::check_deck(const std::vector<double>& physical) const {
                                   std::to_string(num_categories() - 1) + "], got " + std::to_string(v));
 }
 
-void CardGame::reset_to(const std::vector<double>& physical, float* observation) {
+void CardGame::load_deck(const std::vector<double>& physical) {
   check_deck(physical);
   std::transform(physical.begin(), physical.end(), deck_.begin(),
                  [](double v) { return static_cast<int>(v); });
+}
+
+void CardGame::reset_to(const std::vector<double>& physical, float* observation) {
+  load_deck(physical);
   begin_episode(observation);
 }
 
@@ -141,12 +145,10 @@ void CardGame::set_state(const EnvState& state) {
   if (!state.extra.empty())
     throw std::invalid_argument(std::string(name_) + ": saved state must have no extra values, got " +
                                 std::to_string(state.extra.size()));
-  check_deck(state.physical);
   if (state.steps < 0 || state.steps > length_)
     throw std::invalid_argument(std::string(name_) + ": saved step count " + std::to_string(state.steps) +
                                 " is outside [0, " + std::to_string(length_) + "]");
-  std::transform(state.physical.begin(), state.physical.end(), deck_.begin(),
-                 [](double v) { return static_cast<int>(v); });
+  load_deck(state.physical);
   book_ = state;
   book_.physical.clear();
   rng_.set_state(state.rng);

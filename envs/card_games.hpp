@@ -59,6 +59,7 @@ class CardGame : public Env {
 
  private:
   void check_deck(const std::vector<double>& physical) const;
+  void load_deck(const std::vector<double>& physical);  // checked, into deck_
   void begin_episode(float* observation);
 
   const char* name_;

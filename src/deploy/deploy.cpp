@@ -157,21 +157,29 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
   return r;
 }
 
+namespace {
+
+// An export as a policy on raw windows: forward(window, mask), or with
+// carried memory forward(newest observation, state) and the next state.
+rl::PolicyFn export_policy(LoadedExport& e) {
+  return [&e](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
+    const bool carried = e.state_size > 0;
+    const auto out =
+        (carried ? e.module.forward({x.select(1, x.size(1) - 1), state}) : e.module.forward({x, m}))
+            .toTuple();
+    return rl::PolicyStep{out->elements()[0].toTensor(), out->elements()[1].toTensor(),
+                          carried ? out->elements()[2].toTensor() : torch::Tensor()};
+  };
+}
+
+}  // namespace
+
 rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::EvaluationRequest& request) {
   LoadedExport e = load_export(model_path);
   const envs::EnvSettings env = rl::evaluation_env(e.env, request, e.observation_size, e.num_actions);
   at::set_num_threads(1);
   torch::NoGradGuard no_grad;
-  auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
-    if (e.state_size > 0) {  // carried memory: the newest observation and the row's state
-      const auto out = e.module.forward({x.select(1, x.size(1) - 1), state}).toTuple();
-      return rl::PolicyStep{out->elements()[0].toTensor(), out->elements()[1].toTensor(),
-                            out->elements()[2].toTensor()};
-    }
-    const auto out = e.module.forward({x, m}).toTuple();
-    return rl::PolicyStep{out->elements()[0].toTensor(), out->elements()[1].toTensor(), {}};
-  };
-  const auto rewards = rl::play_episodes(policy, e.window_length, e.num_actions, nullptr, env,
+  const auto rewards = rl::play_episodes(export_policy(e), e.window_length, e.num_actions, nullptr, env,
                                          rl::evaluation_play(request), e.state_size);
   if (request.progress) request.progress(request.episodes, request.episodes, 1.0);
   rl::EvaluationResult result;
@@ -182,16 +190,11 @@ rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::Ev
 
 namespace {
 
-// One forward on a raw window [1, T, F], its mask and (carried memory) the
-// stream's state [1, S]: logits [1, A], value [1] and the next state.
-struct ActStep {
-  torch::Tensor logits, value, state;
-};
-using ActPolicy = std::function<ActStep(const torch::Tensor&, const torch::Tensor&, const torch::Tensor&)>;
-
-// value_scale: reward units per unit of the policy's value; state_size:
-// carried memory's state, kept from line to line (0: none).
-int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observation_size,
+// policy: one forward on a raw window [1, T, F], its mask and (carried
+// memory) the stream's state [1, S]. value_scale: reward units per unit of
+// the policy's value; state_size: carried memory's state, kept from line to
+// line (0: none).
+int64_t act_loop(const rl::PolicyFn& policy, int64_t window_length, int64_t observation_size,
                  int64_t num_actions, int64_t state_size, double value_scale, std::istream& in,
                  std::ostream& out, std::ostream& err, const ActOptions& options) {
   at::set_num_threads(1);
@@ -256,20 +259,11 @@ int64_t act_loop(const ActPolicy& policy, int64_t window_length, int64_t observa
 int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream& out, std::ostream& err,
                    const ActOptions& options) {
   LoadedExport e = load_export(model_path);
-  auto policy = [&e](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
-    if (e.state_size > 0) {  // carried memory: the newest observation and the stream's state
-      const auto result = e.module.forward({x.select(1, x.size(1) - 1), state}).toTuple();
-      return ActStep{result->elements()[0].toTensor(), result->elements()[1].toTensor(),
-                     result->elements()[2].toTensor()};
-    }
-    const auto result = e.module.forward({x, m}).toTuple();
-    return ActStep{result->elements()[0].toTensor(), result->elements()[1].toTensor(), {}};
-  };
   if (!e.has_value_scale && !options.trained_scale && (options.probs || options.json))
     err << "exac act: note: " << model_path
         << " records no value_scale (an export older than the attribute): values are in the trained scale\n";
-  return act_loop(policy, e.window_length, e.observation_size, e.num_actions, e.state_size, e.value_scale, in,
-                  out, err, options);
+  return act_loop(export_policy(e), e.window_length, e.observation_size, e.num_actions, e.state_size,
+                  e.value_scale, in, out, err, options);
 }
 
 int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& mode, std::istream& in,
@@ -286,7 +280,8 @@ int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& 
   ck.model->eval();
   const int64_t f = ck.model->spec().observation_size;
   std::vector<float> normalized(static_cast<size_t>(ck.model->window_length() * f));
-  // The native pipeline: the checkpoint's normaliser (frozen), then its model.
+  // The native pipeline: the checkpoint's normaliser (frozen), then its model as play runs it.
+  const rl::PolicyFn model = rl::model_policy(*ck.model, /*values=*/true);
   auto policy = [&](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
     torch::Tensor input = x;
     if (ck.env.normalize) {
@@ -294,12 +289,7 @@ int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& 
       input = torch::from_blob(normalized.data(), x.sizes());
       input = input * m.unsqueeze(-1);  // padding stays zero, as in training
     }
-    if (state.defined()) {  // carried memory: one step from the stream's state
-      const models::CarriedStep step = ck.model->forward_step(input.select(1, input.size(1) - 1), state);
-      return ActStep{step.out.logits, step.out.value, step.state};
-    }
-    const auto o = ck.model->forward_policy_value(input, m);
-    return ActStep{o.logits, o.value, {}};
+    return model(input, m, state);
   };
   return act_loop(policy, ck.model->window_length(), f, ck.model->spec().num_actions, ck.model->state_size(),
                   rl::critic_value_scale(ck.header), in, out, err, options);

@@ -119,7 +119,7 @@ void Config::validate() const {
                           : " has no carried mode yet (docs/memory.md)";
     require(models::has_carried_memory(kind),
             "model.memory = carried: " + model.kind + why + "; model1 and model2 have one");
-    require(t.bptt >= 1 && (algorithm_of(t) == Algorithm::kEpisodic || t.bptt <= t.n_steps),
+    require(algorithm_of(t) == Algorithm::kEpisodic || (t.bptt >= 1 && t.bptt <= t.n_steps),
             "train.bptt must be in [1, train.n_steps = " + std::to_string(t.n_steps) +
                 "] (steps of backpropagation through time within one rollout segment), got " +
                 std::to_string(t.bptt));

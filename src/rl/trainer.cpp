@@ -96,7 +96,7 @@ struct Trainer::Impl {
 
   UpdateRecord iterate() {
     const bool episodic = algorithm == io::Algorithm::kEpisodic;
-    const int64_t max_steps = episodic ? envs::make_env(env)->time_limit() : cfg.train.n_steps;
+    const int64_t max_steps = episodic ? collector.env(0).time_limit() : cfg.train.n_steps;
     collector.collect(learner.model(), learner.device(), max_steps, /*until_first_env_ends=*/episodic, rng,
                       rollout, [this](double reward, int64_t length, int64_t regime) { finish_episode(reward, length, regime); });
     const double lambda = episodic ? 1.0 : cfg.train.gae_lambda;  // episodic: eq. 22, R_t - V(s_t)
