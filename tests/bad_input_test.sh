@@ -125,6 +125,9 @@ cases=$(cat <<'TABLE'
 1 | /dev/zero;not a regular file | stats ev.json /dev/zero
 2 | --configs | compare --configs missing.toml ok.toml --out cmp_never
 2 | --seeds | compare --configs ok.toml ok.toml --seeds 0 --out cmp_never
+2 | --first-seed must be >= 0, got -1 | compare --configs ok.toml ok.toml --first-seed -1 --out cmp_never
+2 | --seed-spacing must be in [1, 2147483647], got 0 | compare --configs ok.toml ok.toml --seed-spacing 0 --out cmp_never
+2 | gives training seeds past train.seed's maximum 2147483647 | compare --configs ok.toml ok.toml --first-seed 524288 --out cmp_never
 2 | --set expects KEY=VALUE | compare --configs ok.toml ok.toml --set env.mask_velocity --out cmp_never
 2 | --train-steps must be > 0, got -5 | compare --configs ok.toml ok.toml --train-steps -5 --out cmp_never
 2 | --train-steps must be > 0, got 0 | compare --configs ok.toml ok.toml --train-steps 0 --out cmp_never

@@ -299,6 +299,20 @@ assert abs(d['mean_difference'] - (a['mean_reward'] - b['mean_reward'])) < 1e-9"
 check "stats table" bash -c "'$EXAC' stats evA.json evB.json | grep -q \"Welch's t\""
 check "stats is the same for the same --seed" bash -c "cmp <('$EXAC' stats evA.json evB.json --seed 3) <('$EXAC' stats evA.json evB.json --seed 3)"
 expect_error 2 "--permutations" -- "$EXAC" stats evA.json evB.json --permutations 0
+# --paired: the same episodes (the same --seed), greedy against sampled.
+"$EXAC" evaluate --checkpoint run1/latest.pt --episodes 30 --sample --json >evC.json
+"$EXAC" stats evA.json evC.json --paired --json >paired.json
+check "stats --paired" /usr/bin/python3 -c "
+import json; from scipy import stats
+d=json.load(open('paired.json')); a=json.load(open('evA.json'))['rewards']; c=json.load(open('evC.json'))['rewards']
+assert set(d['paired']) == {'mean_difference','mean_difference_ci95','t_test','permutation_test'}, d['paired']
+assert abs(d['paired']['mean_difference'] - sum(x - y for x, y in zip(a, c)) / 30) < 1e-9
+r=stats.ttest_rel(a, c); p=d['paired']['t_test']['p_value']
+assert (p is None and r.pvalue != r.pvalue) or abs(p - r.pvalue) < 1e-9, (p, r.pvalue)"
+check "stats --paired table" bash -c "'$EXAC' stats evA.json evC.json --paired | grep -q 'paired t-test'"
+expect_error 2 "same seed, got 1000000 (evA.json) and 5 (evB.json)" -- "$EXAC" stats evA.json evB.json --paired
+"$EXAC" evaluate --checkpoint run1/latest.pt --episodes 20 --json >evD.json
+expect_error 2 "as many episodes in A as in B, got 30 (evA.json) and 20 (evD.json)" -- "$EXAC" stats evA.json evD.json --paired
 echo '{"rewards": []}' >norewards.json
 expect_error 1 "is empty" -- "$EXAC" stats evA.json norewards.json
 expect_error 1 "not JSON" -- "$EXAC" stats evA.json "$CFG"
@@ -324,14 +338,15 @@ from scipy import stats
 m={k: [sum(s['rewards'])/len(s['rewards']) for s in d['configs'][k]['per_seed']] for k in ('small','wide')}
 w=stats.ttest_ind(m['small'], m['wide'], equal_var=False); got=c['welch_t_over_seeds']
 assert (got['p_value'] is None and w.pvalue != w.pvalue) or abs(got['p_value'] - w.pvalue) < 1e-9, (got, w)"
-check "compare: n/a for an interval over 2 seeds, per-seed rows" bash -c "grep -q 'n/a (needs at least 3 seeds, got 2)' cmp/table.md && grep -q '^| wide | 1 |' cmp/table.md"
+check "compare: n/a for an interval over 2 seeds, per-seed rows" bash -c "grep -q 'n/a (needs at least 3 seeds, got 2)' cmp/table.md && grep -q '^| wide | 4096 |' cmp/table.md"
 # The configs' own environment is what runs and what the outputs name (it was ChallengingCartPole-v1 for any config).
 printf '[env]\nname = "Acrobot-v1"\n[model]\nkind = "baseline"\nhidden = 16\n[train]\nnum_envs = 4\neval_every = 0\n' >acro_a.toml
 printf '[env]\nname = "Acrobot-v1"\n[model]\nkind = "baseline"\nhidden = 32\n[train]\nnum_envs = 4\neval_every = 0\n' >acro_b.toml
-"$EXAC" compare --configs acro_a.toml acro_b.toml --seeds 1 --train-episodes 4 --eval-episodes 2 --out cmp_acro >cmp_acro.out 2>&1
+"$EXAC" compare --configs acro_a.toml acro_b.toml --seeds 1 --first-seed 2 --train-episodes 4 --eval-episodes 2 --out cmp_acro >cmp_acro.out 2>&1
 check "compare of two Acrobot configs runs Acrobot and says so ($(tail -c 300 cmp_acro.out))" /usr/bin/python3 -c "
 import json; d=json.load(open('cmp_acro/results.json')); assert d['env']=='Acrobot-v1', d['env']
-e=json.load(open('cmp_acro/runs/acro_a-seed0/eval.json')); assert e['env']=='Acrobot-v1', e['env']
+e=json.load(open('cmp_acro/runs/acro_a-seed8192/eval.json')); assert e['env']=='Acrobot-v1', e['env']
+assert d['training_seeds']==[8192] and d['seed_spacing']==4096, d['training_seeds']
 assert all(r < 0 for r in e['rewards']), e['rewards']
 assert 'Acrobot-v1' in open('cmp_acro/table.md').read() and 'ChallengingCartPole' not in open('cmp_acro/table.md').read()"
 if command -v gnuplot >/dev/null; then
@@ -353,11 +368,30 @@ for name in ('mlp1', 'stack4'):
         assert s['env_steps']>=4000 and max(s['training_env_steps'])<=4000, s['env_steps']
         assert [r['regime'] for r in s['regime_shifts']]==[1], s['regime_shifts']
 assert len(d['comparisons'][0]['mean_difference_ci95_over_seeds'])==2
+assert d['training_seeds']==[0, 4096, 8192], d['training_seeds']
+# The tests across seeds, as scipy computes them from the seeds' mean rewards (seed k of both configs pairs).
+import numpy as np; from scipy import stats
+m={k: np.array([s['mean'] for s in d['configs'][k]['per_seed']]) for k in ('mlp1','stack4')}
+c=d['comparisons'][0]
+def near(got, want): assert (got is None and want != want) or abs(got - want) < 1e-9, (got, want)
+near(c['paired_t_over_seeds']['p_value'], stats.ttest_rel(m['mlp1'], m['stack4']).pvalue)
+diff=lambda x, y, axis=-1: np.mean(x, axis=axis) - np.mean(y, axis=axis)
+near(c['permutation_test_over_seeds']['p_value'], stats.permutation_test((m['mlp1'], m['stack4']), diff,
+     permutation_type='independent', vectorized=True, n_resamples=200000).pvalue)
+near(c['probability_of_improvement_over_seeds'], np.mean([(x > y) + 0.5 * (x == y) for x in m['mlp1'] for y in m['stack4']]))
+lo, hi = c['probability_of_improvement_over_seeds_ci95']; assert 0 <= lo <= c['probability_of_improvement_over_seeds'] <= hi <= 1
+for k in ('mlp1','stack4'):
+    near(d['configs'][k]['iqm_of_seed_means'], stats.trim_mean(m[k], 0.25))
+    lo, hi = d['configs'][k]['iqm_of_seed_means_ci95']; assert m[k].min() - 1e-9 <= lo <= hi <= m[k].max() + 1e-9
+p=d['performance_profile']; assert len(p['taus'])==101 and p['taus'][0]==min(min(v) for v in m.values())
+for k in ('mlp1','stack4'):
+    share=p['configs'][k]['share_above']; assert share==[float(np.mean(m[k] > t)) for t in p['taus']]
+    assert all(l <= s <= h for l, s, h in zip(p['configs'][k]['ci95_low'], share, p['configs'][k]['ci95_high']))
 rows=list(csv.DictReader(open('cmp_steps/runs/stack4-seed0/metrics.csv')))
 assert {r['regime'] for r in rows}=={'0','1'}, set(r['regime'] for r in rows)
 assert json.load(open('cmp_steps/runs/stack4-seed0/summary.json'))['model']=='framestack'
-assert 'noise_std = 0.02' in open('cmp_steps/runs/mlp1-seed2/config.toml').read()"
-check "compare --train-steps table and figure" bash -c "grep -q '## Regime shifts' cmp_steps/table.md && grep -q '^| stack4 | 1 |' cmp_steps/table.md && grep -q 'after 4000 training env steps' cmp_steps/table.md && grep -q \"set xlabel 'env steps'\" cmp_steps/learning_curves.gp && test \$(grep -vc '^#' cmp_steps/curve_mlp1.dat) -ge 90"
+assert 'noise_std = 0.02' in open('cmp_steps/runs/mlp1-seed8192/config.toml').read()"
+check "compare --train-steps table and figure" bash -c "grep -q '## Regime shifts' cmp_steps/table.md && grep -q '^| stack4 | 4096 |' cmp_steps/table.md && test -s cmp_steps/profile_stack4.dat && grep -q 'paired t-test' cmp_steps/table.md && grep -q 'after 4000 training env steps' cmp_steps/table.md && grep -q \"set xlabel 'env steps'\" cmp_steps/learning_curves.gp && test \$(grep -vc '^#' cmp_steps/curve_mlp1.dat) -ge 90"
 check "compare table layout" bash -c "grep -q '| mean reward |' cmp/table.md && grep -q 'Mann-Whitney U' cmp/table.md"
 cp cmp/table.md cmp_first.md
 "$EXAC" compare --configs small.toml wide.toml --seeds 2 --train-episodes 12 --eval-episodes 10 --jobs 2 --out cmp >cmp2.out 2>&1

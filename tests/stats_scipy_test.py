@@ -7,7 +7,10 @@ For pairs of reward samples written as `exac evaluate --json` files, `exac
 stats --json` must agree with scipy.stats: the summary moments, Welch's t,
 Mann-Whitney U, the interquartile mean (trim_mean(x, 0.25)), the probability
 of improvement (U / (n m)), and the permutation test of the mean difference
-where SciPy enumerates every relabelling (both sides then exact). The
+where SciPy enumerates every relabelling (both sides then exact); with
+--paired, scipy.stats.ttest_rel, Student's t interval of the mean paired
+difference and the permutation test that swaps within pairs (exact, checked
+against an enumeration in integers). The
 bootstrap intervals use exac's own generator: checked for coverage of the
 IQM and for their ordering, not for SciPy's bits.
 """
@@ -77,7 +80,53 @@ with tempfile.TemporaryDirectory() as tmp:
         close(f"{name} permutation difference", j["permutation_test"]["statistic"], float(perm.statistic))
         close(f"{name} permutation p", j["permutation_test"]["p_value"], float(perm.pvalue))
 
+# --paired: episode i of A and B played from the same seed. n <= 16, so that SciPy's permutation test of
+# the swaps within pairs is exact (2^n <= 100000) and exac's too.
+paired_cases = {
+    "paired_normal": (lambda x: (x + rng.normal(3, 4, 12)).round(1))(rng.normal(100, 20, 12)),
+    "paired_ties": np.array([500, 500, 480, 500, 12, 500, 499.0, 20]),
+    "paired_skewed": rng.exponential(50, 16).round(2),
+}
+with tempfile.TemporaryDirectory() as tmp:
+    for name, a in paired_cases.items():
+        b = (a - rng.normal(2, 10, len(a))).round(1)
+        if name == "paired_ties":
+            b = np.array([500, 480, 480, 500, 30, 500, 499.0, 20])
+        paths = []
+        for side, x in (("a", a), ("b", b)):
+            path = f"{tmp}/{name}_{side}.json"
+            with open(path, "w") as f:
+                json.dump({"seed": 1000000, "rewards": [float(v) for v in x]}, f)
+            paths.append(path)
+        out = subprocess.run([exac, "stats", *paths, "--json", "--paired", "--permutations", "100000"],
+                             capture_output=True, text=True)
+        if out.returncode != 0:
+            failures.append(f"{name}: exac stats --paired failed: {out.stderr.strip()}")
+            continue
+        j = json.loads(out.stdout)["paired"]
+        rel = stats.ttest_rel(a, b)
+        close(f"{name} paired t", j["t_test"]["statistic"], float(rel.statistic))
+        close(f"{name} paired t p", j["t_test"]["p_value"], float(rel.pvalue))
+        d = a - b
+        low, high = stats.t.interval(0.95, len(d) - 1, loc=np.mean(d), scale=stats.sem(d))
+        close(f"{name} paired mean difference", j["mean_difference"], float(np.mean(d)))
+        close(f"{name} paired interval low", j["mean_difference_ci95"][0], float(low))
+        close(f"{name} paired interval high", j["mean_difference_ci95"][1], float(high))
+        perm = stats.permutation_test((a, b), mean_difference, permutation_type="samples",
+                                      alternative="two-sided", n_resamples=100000, vectorized=True)
+        close(f"{name} paired permutation difference", j["permutation_test"]["statistic"], float(perm.statistic))
+        # The reference is the exact p of the 2^n swaps on integers (the rewards have at most 2 decimals):
+        # SciPy counts ties within 1e-14 of its own float sums, which misses some of decimal rewards.
+        di = np.rint(d * 100).astype(np.int64)
+        signs = 1 - 2 * ((np.arange(2 ** len(di))[:, None] >> np.arange(len(di))) & 1)
+        null, observed = signs @ di, di.sum()
+        exact = min(1.0, 2 * min(np.mean(null >= observed), np.mean(null <= observed)))
+        close(f"{name} paired permutation p (exact)", j["permutation_test"]["p_value"], float(exact))
+        if abs(perm.pvalue - exact) > 0.01:
+            failures.append(f"{name}: scipy's paired permutation p {perm.pvalue} far from the exact {exact}")
+
 for f in failures:
     print("FAIL:", f)
-print(f"stats_scipy_test.py: {len(cases)} pairs checked, {len(failures)} failures")
+print(f"stats_scipy_test.py: {len(cases)} pairs and {len(paired_cases)} paired samples checked, "
+      f"{len(failures)} failures")
 sys.exit(1 if failures else 0)

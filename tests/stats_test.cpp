@@ -182,5 +182,59 @@ TEST(Aggregates, PerformanceProfileIsTheShareAboveEachThreshold) {
   EXPECT_EQ(p, (std::vector<double>{1.0, 0.75, 0.25, 0.0}));
 }
 
+// d = (1, 2, 3): mean 2, s = 1, t = 2 / (1 / sqrt 3) on 2 degrees of freedom;
+// scipy.stats.ttest_rel([5, 7, 9], [4, 5, 6]).pvalue = 0.07417990022744853.
+TEST(Paired, TTestOfTheDifferences) {
+  const TestResult r = paired_t_test({5, 7, 9}, {4, 5, 6});
+  EXPECT_NEAR(r.statistic, 2.0 * std::sqrt(3.0), 1e-12);
+  EXPECT_NEAR(r.p_value, 0.07417990022744853, 1e-12);
+  const TestResult shifted = paired_t_test({2, 3, 4}, {1, 2, 3});  // every difference 1: scipy's +inf, p 0
+  EXPECT_TRUE(std::isinf(shifted.statistic) && shifted.statistic > 0);
+  EXPECT_EQ(shifted.p_value, 0.0);
+  EXPECT_TRUE(std::isnan(paired_t_test({1, 2}, {1, 2}).p_value));
+  EXPECT_TRUE(std::isnan(paired_t_test({1}, {0}).p_value));
+  EXPECT_THROW(paired_t_test({1, 2}, {1}), std::invalid_argument);
+}
+
+// d = (2, 3): the 4 swaps give mean differences 2.5, 0.5, -0.5, -2.5; one is
+// at least the observed 2.5 and all four at most it, so p = 2 min(1/4, 1) = 0.5.
+TEST(Paired, ExactPermutationTestSwapsWithinPairs) {
+  Rng rng(0);
+  const TestResult r = paired_permutation_test({3, 4}, {1, 1}, 4, rng);
+  EXPECT_DOUBLE_EQ(r.statistic, 2.5);
+  EXPECT_DOUBLE_EQ(r.p_value, 0.5);
+  EXPECT_DOUBLE_EQ(paired_permutation_test({1, 2}, {1, 2}, 100, rng).p_value, 1.0);
+  // Randomised (3 < 4 swaps): the observed assignment counts once more, so p >= 2 / 4.
+  const TestResult random = paired_permutation_test({3, 4}, {1, 1}, 3, rng);
+  EXPECT_GE(random.p_value, 0.5);
+  EXPECT_LE(random.p_value, 1.0);
+  EXPECT_THROW(paired_permutation_test({1, 2}, {1}, 10, rng), std::invalid_argument);
+}
+
+TEST(Aggregates, ProbabilityOfImprovementIntervalResamplesBothSides) {
+  Rng rng(1);
+  const Interval always = probability_of_improvement_ci95({1, 2, 3}, {0, 0, 0}, 500, rng);
+  EXPECT_EQ(always.low, 1.0);
+  EXPECT_EQ(always.high, 1.0);
+  const Interval mixed = probability_of_improvement_ci95({1, 2, 3, 4}, {2, 3}, 2000, rng);
+  const double point = probability_of_improvement({1, 2, 3, 4}, {2, 3});
+  EXPECT_LE(mixed.low, point);
+  EXPECT_GE(mixed.high, point);
+  EXPECT_LT(mixed.low, mixed.high);
+}
+
+TEST(Aggregates, PerformanceProfileBandsHoldTheProfile) {
+  Rng rng(2);
+  const std::vector<double> scores = {1, 2, 3}, taus = {0, 2, 5};
+  const auto band = performance_profile_ci95(scores, taus, 2000, rng);
+  const auto point = performance_profile(scores, taus);
+  ASSERT_EQ(band.size(), 3u);
+  EXPECT_EQ(band[0].low, 1.0);   // every resample is above 0 ...
+  EXPECT_EQ(band[2].high, 0.0);  // ... and none above 5
+  EXPECT_LE(band[1].low, point[1]);
+  EXPECT_GE(band[1].high, point[1]);
+  EXPECT_LT(band[1].low, band[1].high);
+}
+
 }  // namespace
 }  // namespace exac::stats

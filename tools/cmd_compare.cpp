@@ -21,11 +21,17 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr uint64_t kEvalSeed = rl::kEvaluateSeed;  // every config is evaluated on the same episodes
+// Study seed k trains with train.seed = spacing k: env i of that run is
+// seeded spacing k + i, so that with a spacing of at least num_envs no two
+// runs share an environment seed (with consecutive seeds, env 1 of seed 0
+// would be env 0 of seed 1, and runs would replay each other's episodes).
+constexpr int64_t kStudySeedSpacing = io::kMaxNumEnvs;
 
 struct Opts {
   std::vector<std::string> configs;
   std::string env, out;  // env: --env, else the configs' own (they must agree)
-  int64_t seeds = 5, train_episodes = 300, eval_episodes = 1000, jobs = 2, bootstrap = 10000;
+  int64_t seeds = 10, first_seed = 0, seed_spacing = kStudySeedSpacing, train_episodes = 300,
+          eval_episodes = 1000, jobs = 2, bootstrap = 10000;
   int64_t train_steps = 0, shift_window = 20;
   std::vector<std::string> sets;  // KEY=VALUE
   bool tensorboard = false;       // --tensorboard: train.tensorboard = true in every run
@@ -55,6 +61,17 @@ std::vector<std::string> validate(Opts& o) {
   if (o.configs.size() < 2)
     throw io::UsageError("--configs needs at least two configs, got " + std::to_string(o.configs.size()));
   if (o.seeds <= 0) throw io::UsageError("--seeds must be > 0, got " + std::to_string(o.seeds));
+  if (o.first_seed < 0)
+    throw io::UsageError("--first-seed must be >= 0, got " + std::to_string(o.first_seed));
+  if (o.seed_spacing < 1 || o.seed_spacing > io::kMaxTrainingSeed)
+    throw io::UsageError(
+        fmt::format("--seed-spacing must be in [1, {}], got {}", io::kMaxTrainingSeed, o.seed_spacing));
+  if (o.first_seed > io::kMaxTrainingSeed || o.seeds > io::kMaxTrainingSeed ||
+      o.first_seed + o.seeds - 1 > io::kMaxTrainingSeed / o.seed_spacing)
+    throw io::UsageError(
+        fmt::format("--first-seed {} with --seeds {} and --seed-spacing {} gives training seeds "
+                    "past train.seed's maximum {}",
+                    o.first_seed, o.seeds, o.seed_spacing, io::kMaxTrainingSeed));
   if (o.train_episodes <= 0)
     throw io::UsageError("--train-episodes must be > 0, got " + std::to_string(o.train_episodes));
   if (o.shift_window < 1)
@@ -85,6 +102,12 @@ std::vector<std::string> validate(Opts& o) {
     for (const auto& [key, value] : overrides(o)) io::set_field(parsed, key, value);
     parsed.validate();
     envs_of.emplace_back(c, parsed.env.name);
+    if (o.seeds > 1 && o.seed_spacing < parsed.train.num_envs)
+      fmt::print(
+          stderr,
+          "exac: warning: --seed-spacing {} is below train.num_envs = {} of {}: runs share environment "
+          "seeds (env i of training seed s is seeded s + i)\n",
+          o.seed_spacing, parsed.train.num_envs, c);
     const std::string label = fs::path(c).stem().string();
     if (std::find(labels.begin(), labels.end(), label) != labels.end())
       throw io::UsageError("two configs are named '" + label + "'; rename one");
@@ -107,12 +130,16 @@ int run_comparison(Opts& o, bool steps_given, bool jobs_given) {
   if (jobs_given && o.launcher == "slurm")
     fmt::print(stderr,
                "exac: warning: --jobs has no effect with --launcher slurm: the scheduler runs the tasks\n");
-  const CompareSettings s{o.env,       std::move(labels), o.seeds,      o.train_episodes, o.eval_episodes,
-                          o.bootstrap, kEvalSeed,      o.train_steps, o.shift_window};
+  std::vector<int64_t> training_seeds;
+  for (int64_t k = o.first_seed; k < o.first_seed + o.seeds; ++k)
+    training_seeds.push_back(k * o.seed_spacing);
+  const CompareSettings s{
+      o.env,     std::move(labels), o.seeds,        o.train_episodes,          o.eval_episodes, o.bootstrap,
+      kEvalSeed, o.train_steps,     o.shift_window, std::move(training_seeds), o.seed_spacing};
   fs::create_directories(o.out + "/runs");
   std::vector<CompareRun> runs;
   for (size_t c = 0; c < s.labels.size(); ++c)
-    for (int64_t seed = 0; seed < o.seeds; ++seed) {
+    for (const int64_t seed : s.training_seeds) {
       const std::string dir = fmt::format("{}/runs/{}-seed{}", o.out, s.labels[c], seed);
       runs.push_back({s.labels[c], o.configs[c], seed, dir, dir + ".log"});
     }
@@ -141,7 +168,7 @@ int run_comparison(Opts& o, bool steps_given, bool jobs_given) {
   fmt::print("{}", t.md);
   fmt::print(
       "\nwritten: {0}/table.md, {0}/table.csv, {0}/results.json, {0}/learning_curves.png, "
-      "{0}/reward_distribution.png\n",
+      "{0}/reward_distribution.png, {0}/performance_profile.png\n",
       o.out);
   return 0;
 }
@@ -161,9 +188,18 @@ Command add_compare(CLI::App& app) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--env", o->env,
                   "environment for every run (default: the configs' env.name, which must then agree)");
-  cmd->add_option("--seeds", o->seeds,
-                  "training seeds 0 .. S-1 per config (a 95% interval across seeds needs at least 3; studies use 5 "
-                  "or more)")
+  cmd->add_option(
+         "--seeds", o->seeds,
+         "runs per config (a 95% interval across seeds needs at least 3; docs/studies/README.md asks "
+         "10, or 20 where a run takes under a minute)")
+      ->capture_default_str();
+  cmd->add_option("--first-seed", o->first_seed,
+                  "study seeds F .. F+S-1 (a confirmatory run takes seeds that no exploratory run used)")
+      ->capture_default_str();
+  cmd->add_option(
+         "--seed-spacing", o->seed_spacing,
+         "study seed k trains with train.seed = spacing * k; with spacing >= train.num_envs no two runs "
+         "share an environment seed (1 gives the consecutive seeds of studies run before 2026-12-17)")
       ->capture_default_str();
   auto* episodes = cmd->add_option("--train-episodes", o->train_episodes, "training episodes per run (no early stop)")
                        ->capture_default_str();
@@ -213,7 +249,8 @@ Command add_compare(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--out", o->out, "output directory (an interrupted comparison resumes in it)")->required();
   cmd->footer(
-      "Writes table.md, table.csv, results.json, learning_curves.png and reward_distribution.png (with their "
+      "Writes table.md, table.csv, results.json, learning_curves.png, reward_distribution.png and "
+      "performance_profile.png (with their "
       "data and gnuplot scripts) and runs/ (one run directory per config and seed). Each run evaluates its "
       "final model (latest.pt).");
 

@@ -32,6 +32,15 @@ set title 'Evaluation rewards, pooled over seeds'
 plot {{plots}}
 )";
 
+// The gnuplot script of performance_profile.png (io::figure_script fills its {{key}} values).
+constexpr const char* kProfileFigure = R"(set xlabel 'mean evaluation reward of a run (tau)'
+set ylabel 'share of seeds above tau'
+set yrange [0:1.05]
+set key below
+set title 'Performance profile over seeds, with pointwise 95% bootstrap bands'
+plot {{plots}}
+)";
+
 // The 20-episode moving average of training reward per episode: mean, min and max over seeds.
 std::string curve_over_episodes(const ConfigResults& d) {
   size_t len = d.curves[0].size();
@@ -106,6 +115,30 @@ std::string write_compare_outputs(const std::string& dir, const CompareSettings&
     dists += fmt::format("{}'rewards_{}.dat' using 1:2:(10) with boxes lc {} title '{}'", c ? ", " : "",
                          label, c + 1, label);
   }
+  // The performance profile from results.json (tools/compare_report.cpp computes it).
+  const auto& profile = t.results.at("performance_profile");
+  std::string profiles;
+  for (size_t c = 0; c < s.labels.size(); ++c) {
+    const auto& p = profile["configs"][s.labels[c]];
+    const bool band = p.contains("ci95_low");
+    std::string dat =
+        "# tau share_above ci95_low ci95_high (share of seeds whose mean reward is above tau)\n";
+    for (size_t k = 0; k < profile["taus"].size(); ++k) {
+      const double share = p["share_above"][k];
+      dat += fmt::format("{} {} {} {}\n", profile["taus"][k].get<double>(), share,
+                         band ? p["ci95_low"][k].get<double>() : share,
+                         band ? p["ci95_high"][k].get<double>() : share);
+    }
+    io::write_file_atomic(dir + "/profile_" + s.labels[c] + ".dat", dat);
+    profiles += fmt::format(
+        "{}'profile_{}.dat' using 1:3:4 with filledcurves lc {} fs transparent solid 0.2 notitle, '' using "
+        "1:2 "
+        "with lines lw 2 lc {} title '{}'",
+        c ? ", " : "", s.labels[c], c + 1, c + 1, s.labels[c]);
+  }
+  io::write_file_atomic(
+      dir + "/performance_profile.gp",
+      io::figure_script(kProfileFigure, "performance_profile", 900, 540, {{"plots", profiles}}));
   io::write_file_atomic(dir + "/learning_curves.gp",
                         io::figure_script(kCompareCurvesFigure, "learning_curves", 900, 540,
                                           {{"plots", curves},
@@ -113,7 +146,8 @@ std::string write_compare_outputs(const std::string& dir, const CompareSettings&
   io::write_file_atomic(
       dir + "/reward_distribution.gp",
       io::figure_script(kCompareDistributionFigure, "reward_distribution", 900, 540, {{"plots", dists}}));
-  const auto failed = io::render_figures(dir, {"learning_curves.gp", "reward_distribution.gp"});
+  const auto failed =
+      io::render_figures(dir, {"learning_curves.gp", "reward_distribution.gp", "performance_profile.gp"});
   return failed.empty() ? std::string() : io::render_hint(dir, failed);
 }
 

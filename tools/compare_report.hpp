@@ -19,6 +19,8 @@ struct CompareSettings {
   uint64_t eval_seed = 0;
   int64_t train_steps = 0;    // > 0: the budget is env steps (curves over env steps)
   int64_t shift_window = 20;  // W: episodes before and after a regime shift
+  std::vector<int64_t> training_seeds;  // train.seed of each study seed, in order
+  int64_t seed_spacing = 1;             // between consecutive training seeds
 };
 
 // Adaptation to one regime shift of one run (metrics.csv's regime column):
@@ -37,6 +39,7 @@ std::vector<ShiftResult> regime_shifts(const std::vector<double>& rewards, const
 
 // One config's runs, per seed in seed order.
 struct ConfigResults {
+  std::vector<int64_t> seeds;  // each run's train.seed
   std::vector<std::vector<double>> rewards,
       curves;  // evaluation rewards; training rewards (within the budget)
   std::vector<std::vector<double>> curve_steps;  // env steps when each training episode ended

@@ -55,6 +55,10 @@ struct ModelConfig {
   std::string memory = "window";
 };
 
+// Limits of train.seed and train.num_envs (Config::validate).
+inline constexpr int64_t kMaxTrainingSeed = 2147483647;
+inline constexpr int64_t kMaxNumEnvs = 4096;
+
 struct TrainConfig {
   std::string algorithm = "a2c";
   int64_t episodes = 10000;

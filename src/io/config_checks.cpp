@@ -140,10 +140,12 @@ void Config::validate() const {
           "train.switch_threshold must be >= 0, got " + double_text(t.switch_threshold));
   require(t.episodes > 0, "train.episodes must be > 0, got " + std::to_string(t.episodes));
   require(t.max_env_steps >= 0, "train.max_env_steps must be >= 0, got " + std::to_string(t.max_env_steps));
-  require(t.seed >= 0 && t.seed <= 2147483647,
-          "train.seed must be in [0, 2147483647], got " + std::to_string(t.seed));
-  require(t.num_envs > 0 && t.num_envs <= 4096,
-          "train.num_envs must be in [1, 4096], got " + std::to_string(t.num_envs));
+  require(
+      t.seed >= 0 && t.seed <= kMaxTrainingSeed,
+      "train.seed must be in [0, " + std::to_string(kMaxTrainingSeed) + "], got " + std::to_string(t.seed));
+  require(t.num_envs > 0 && t.num_envs <= kMaxNumEnvs, "train.num_envs must be in [1, " +
+                                                           std::to_string(kMaxNumEnvs) + "], got " +
+                                                           std::to_string(t.num_envs));
   require(t.n_steps > 0, "train.n_steps must be > 0, got " + std::to_string(t.n_steps));
   require(
       t.ppo_minibatches > 0 && t.ppo_minibatches <= t.num_envs * t.n_steps,

@@ -41,6 +41,35 @@ double choose(size_t n, size_t k) {
   return std::round(c);
 }
 
+// Null statistics within this of the observed one count as equal to it: SciPy's relative 1e-14, or
+// the rounding the sums of the n values (at most max_abs each) can carry, if larger. SciPy's alone
+// misses ties of decimal rewards whose sums round differently (its p then differs from the exact one).
+double tie_tolerance(double observed, const std::vector<double>& a, const std::vector<double>& b) {
+  double max_abs = 0;
+  for (double v : a) max_abs = std::max(max_abs, std::abs(v));
+  for (double v : b) max_abs = std::max(max_abs, std::abs(v));
+  const double n = static_cast<double>(a.size() + b.size());
+  return std::max(std::abs(1e-14 * observed), 4.0 * n * std::numeric_limits<double>::epsilon() * max_abs);
+}
+
+// The null distribution of a permutation test, counted against the observed statistic.
+struct NullTally {
+  double observed, gamma;  // gamma: tie_tolerance
+  int64_t below = 0, above = 0, count = 0;
+  void add(double d) {
+    below += d <= observed + gamma;
+    above += d >= observed - gamma;
+    ++count;
+  }
+  // Two-sided, as SciPy: randomised, the observed assignment counts as one of the permutations.
+  TestResult result(bool exact) const {
+    const double adjust = exact ? 0.0 : 1.0;
+    const double less = (static_cast<double>(below) + adjust) / (static_cast<double>(count) + adjust);
+    const double greater = (static_cast<double>(above) + adjust) / (static_cast<double>(count) + adjust);
+    return {observed, std::min(1.0, 2.0 * std::min(less, greater))};
+  }
+};
+
 }  // namespace
 
 double iqm(const std::vector<double>& x) {
@@ -126,14 +155,7 @@ TestResult permutation_test(const std::vector<double>& a, const std::vector<doub
   std::vector<size_t> order(total);
   std::iota(order.begin(), order.end(), 0);
   const double observed = difference_of_means(pooled, order, n);
-  // As SciPy: differences within a relative 1e-14 of the observed one count as equal to it.
-  const double gamma = std::abs(1e-14 * observed);
-  int64_t below = 0, above = 0, count = 0;
-  auto tally = [&](double d) {
-    below += d <= observed + gamma;
-    above += d >= observed - gamma;
-    ++count;
-  };
+  NullTally tally{observed, tie_tolerance(observed, a, b)};
   const bool exact = choose(total, n) <= static_cast<double>(permutations);
   if (exact) {
     // Every assignment of n of the pooled values to the first sample, once.
@@ -142,20 +164,79 @@ TestResult permutation_test(const std::vector<double>& a, const std::vector<doub
     do {
       size_t at = 0, rest = n;
       for (size_t k = 0; k < total; ++k) (first[k] ? order[at++] : order[rest++]) = k;
-      tally(difference_of_means(pooled, order, n));
+      tally.add(difference_of_means(pooled, order, n));
     } while (std::prev_permutation(first.begin(), first.end()));
   } else {
     for (int64_t r = 0; r < permutations; ++r) {
       for (size_t k = total - 1; k > 0; --k)  // Fisher-Yates
         std::swap(order[k], order[static_cast<size_t>(rng.uniform() * static_cast<double>(k + 1))]);
-      tally(difference_of_means(pooled, order, n));
+      tally.add(difference_of_means(pooled, order, n));
     }
   }
-  // Randomised: the observed labelling counts as one of the permutations (SciPy's adjustment).
-  const double adjust = exact ? 0.0 : 1.0;
-  const double less = (static_cast<double>(below) + adjust) / (static_cast<double>(count) + adjust);
-  const double greater = (static_cast<double>(above) + adjust) / (static_cast<double>(count) + adjust);
-  return {observed, std::min(1.0, 2.0 * std::min(less, greater))};
+  return tally.result(exact);
+}
+
+TestResult paired_t_test(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) throw std::invalid_argument("paired t-test of samples of different sizes");
+  if (a.size() < 2) return {kNaN, kNaN};
+  std::vector<double> d(a.size());
+  for (size_t i = 0; i < a.size(); ++i) d[i] = a[i] - b[i];
+  const double m = mean(d), se = std::sqrt(sample_variance(d) / static_cast<double>(d.size()));
+  if (se == 0) {
+    // Every difference equal: scipy gives NaN when they are 0, +-inf otherwise.
+    if (m == 0) return {kNaN, kNaN};
+    return {m > 0 ? std::numeric_limits<double>::infinity() : -std::numeric_limits<double>::infinity(), 0.0};
+  }
+  const double t = m / se;
+  return {t, two_sided_t_p(t, static_cast<double>(d.size() - 1))};
+}
+
+TestResult paired_permutation_test(const std::vector<double>& a, const std::vector<double>& b,
+                                   int64_t permutations, Rng& rng) {
+  if (a.size() != b.size())
+    throw std::invalid_argument("paired permutation test of samples of different sizes");
+  if (a.empty() || permutations <= 0)
+    throw std::invalid_argument("paired permutation test: an empty sample or no permutations");
+  const size_t n = a.size();
+  // mean(a') - mean(b') with pair i swapped where swap[i], summed as the unswapped statistic is.
+  std::vector<char> swap(n, 0);
+  auto statistic = [&]() {
+    double sa = 0, sb = 0;
+    for (size_t i = 0; i < n; ++i) {
+      sa += swap[i] ? b[i] : a[i];
+      sb += swap[i] ? a[i] : b[i];
+    }
+    return sa / static_cast<double>(n) - sb / static_cast<double>(n);
+  };
+  const double observed = statistic();
+  NullTally tally{observed, tie_tolerance(observed, a, b)};
+  const bool exact = n < 63 && static_cast<double>(uint64_t{1} << n) <= static_cast<double>(permutations);
+  if (exact) {
+    for (uint64_t mask = 0; mask < (uint64_t{1} << n); ++mask) {
+      for (size_t i = 0; i < n; ++i) swap[i] = static_cast<char>((mask >> i) & 1U);
+      tally.add(statistic());
+    }
+  } else {
+    for (int64_t r = 0; r < permutations; ++r) {
+      for (size_t i = 0; i < n; ++i) swap[i] = static_cast<char>(rng.uniform() < 0.5);
+      tally.add(statistic());
+    }
+  }
+  return tally.result(exact);
+}
+
+Interval probability_of_improvement_ci95(const std::vector<double>& x, const std::vector<double>& y,
+                                         int64_t resamples, Rng& rng) {
+  if (x.empty() || y.empty() || resamples <= 0)
+    throw std::invalid_argument("probability of improvement: an empty sample or no resamples");
+  std::vector<double> values(static_cast<size_t>(resamples)), rx(x.size()), ry(y.size());
+  for (auto& v : values) {
+    for (auto& r : rx) r = x[static_cast<size_t>(rng.uniform() * static_cast<double>(x.size()))];
+    for (auto& r : ry) r = y[static_cast<size_t>(rng.uniform() * static_cast<double>(y.size()))];
+    v = probability_of_improvement(rx, ry);
+  }
+  std::sort(values.begin(), values.end());
+  return {percentile(values, 2.5), percentile(values, 97.5)};
 }
 
 std::vector<double> holm_adjust(const std::vector<double>& p) {
@@ -179,6 +260,25 @@ std::vector<double> performance_profile(const std::vector<double>& scores, const
   for (double tau : taus) {
     const auto above = std::count_if(scores.begin(), scores.end(), [tau](double s) { return s > tau; });
     out.push_back(static_cast<double>(above) / static_cast<double>(scores.size()));
+  }
+  return out;
+}
+
+std::vector<Interval> performance_profile_ci95(const std::vector<double>& scores,
+                                               const std::vector<double>& taus, int64_t resamples, Rng& rng) {
+  if (scores.empty() || resamples <= 0)
+    throw std::invalid_argument("performance profile: no runs or resamples");
+  std::vector<std::vector<double>> values(taus.size(), std::vector<double>(static_cast<size_t>(resamples)));
+  std::vector<double> draw(scores.size());
+  for (size_t r = 0; r < static_cast<size_t>(resamples); ++r) {
+    for (auto& d : draw) d = scores[static_cast<size_t>(rng.uniform() * static_cast<double>(scores.size()))];
+    const auto profile = performance_profile(draw, taus);
+    for (size_t t = 0; t < taus.size(); ++t) values[t][r] = profile[t];
+  }
+  std::vector<Interval> out;
+  for (auto& v : values) {
+    std::sort(v.begin(), v.end());
+    out.push_back({percentile(v, 2.5), percentile(v, 97.5)});
   }
   return out;
 }

@@ -101,10 +101,29 @@ double probability_of_improvement(const std::vector<double>& x, const std::vecto
 // more. statistic: the observed difference.
 TestResult permutation_test(const std::vector<double>& a, const std::vector<double>& b, int64_t permutations,
                             Rng& rng);
+// Paired samples (a[i] and b[i] share their seed, so that pair i is one unit).
+// Student's t of the paired differences a[i] - b[i], two-sided
+// (scipy.stats.ttest_rel(a, b)); NaN for fewer than 2 pairs.
+TestResult paired_t_test(const std::vector<double>& a, const std::vector<double>& b);
+// The permutation test of mean(a) - mean(b) that swaps a[i] and b[i] within
+// pairs, as scipy.stats.permutation_test(..., permutation_type="samples"):
+// all 2^n swaps when there are at most `permutations` of them (exact), else
+// `permutations` random ones by rng (each pair swapped with probability 1/2).
+TestResult paired_permutation_test(const std::vector<double>& a, const std::vector<double>& b,
+                                   int64_t permutations, Rng& rng);
+// A 95% percentile interval of probability_of_improvement(x, y), resampling
+// the runs of x and of y independently (rliable's
+// StratifiedIndependentBootstrap on one task).
+Interval probability_of_improvement_ci95(const std::vector<double>& x, const std::vector<double>& y,
+                                         int64_t resamples, Rng& rng);
 // Holm's step-down adjusted p-values, in the order given (NaN entries stay
 // NaN and do not count among the m comparisons).
 std::vector<double> holm_adjust(const std::vector<double>& p);
 // A performance profile: for each threshold tau, the share of runs that score above tau.
 std::vector<double> performance_profile(const std::vector<double>& scores, const std::vector<double>& taus);
+// Its pointwise 95% percentile intervals by the bootstrap over runs (rliable
+// draws its profile bands so): one resample of the runs serves every tau.
+std::vector<Interval> performance_profile_ci95(const std::vector<double>& scores,
+                                               const std::vector<double>& taus, int64_t resamples, Rng& rng);
 
 }  // namespace exac::stats

@@ -2,9 +2,15 @@
 #   LAUNCHER=local (default)  child processes on this machine, JOBS (2) at a time
 #   LAUNCHER=slurm            one Slurm array job per comparison, waited for (docs/cluster.md);
 #                             SLURM_ARGS="..." passed to sbatch, such as "--partition=cpu --time=01:00:00"
+# and the seeds:
+#   SEED_SPACING=1 (default)  consecutive training seeds 0, 1, ..., which share environment seeds; the
+#                             studies in docs/studies ran so, and these defaults reproduce them
+#   SEED_SPACING=4096         exac compare's own default: no two runs share an environment seed
+#   FIRST_SEED=F              study seeds F .. F+SEEDS-1 (a confirmatory run takes fresh ones)
 # Sets the array `launch`: the exac compare flags.
 case ${LAUNCHER:-local} in
   local) launch=(--jobs "${JOBS:-2}") ;;
   slurm) launch=(--launcher slurm --slurm-args "${SLURM_ARGS:-}") ;;
   *) echo "$(basename "$0"): LAUNCHER must be local or slurm, got '$LAUNCHER'" >&2; exit 2 ;;
 esac
+launch+=(--seed-spacing "${SEED_SPACING:-1}" --first-seed "${FIRST_SEED:-0}")

@@ -123,7 +123,7 @@ def switching(out, tasks):
             row = [task, name, fmt(statistics.fmean(means)),
                    f"[{fmt(ci[0])}, {fmt(ci[1])}]" if ci else "n/a (< 3 seeds)",
                    ", ".join(fmt(m, 3) for m in means)]
-            last = [final[task].get(f"{name}-seed{k}") for k in range(len(means))]
+            last = [final[task].get(f"{name}-seed{s['seed']}") for s in c["per_seed"]]
             row.append(f"{fmt(statistics.fmean(last))} ({', '.join(fmt(m, 3) for m in last)})"
                        if all(v is not None for v in last) else "n/a")
             row += [fmt(c["switches_per_100_episodes"]),
@@ -147,13 +147,13 @@ def switching(out, tasks):
         if "fixed-bi" not in configs:
             continue
         base = [s["mean"] for s in configs["fixed-bi"]["per_seed"]]
-        base_last = [final[task].get(f"fixed-bi-seed{k}") for k in range(len(base))]
+        base_last = [final[task].get(f"fixed-bi-seed{s['seed']}") for s in configs["fixed-bi"]["per_seed"]]
         for name, c in configs.items():
             if name == "fixed-bi":
                 continue
             means = [s["mean"] for s in c["per_seed"]]
             lo, hi = bootstrap_difference(means, base)
-            last = [final[task].get(f"{name}-seed{k}") for k in range(len(means))]
+            last = [final[task].get(f"{name}-seed{s['seed']}") for s in c["per_seed"]]
             if all(v is not None for v in last + base_last):
                 llo, lhi = bootstrap_difference(last, base_last)
                 last_cells = [fmt(statistics.fmean(last) - statistics.fmean(base_last)), f"[{fmt(llo)}, {fmt(lhi)}]"]

@@ -23,7 +23,7 @@
 # usage: tools/studies/switching.sh      (LAUNCHER=local|slurm SEEDS=5 STEPS=300000 EVAL=1000 TASKS="plain masked")
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS
+source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
 seeds=${SEEDS:-5} steps=${STEPS:-300000} eval=${EVAL:-1000}
 tasks=${TASKS:-plain masked}
 [ -x build/exac ] || bash tools/setup.sh >/dev/null

@@ -18,7 +18,7 @@
 # usage: tools/studies/table5.sh        (LAUNCHER=local|slurm SEEDS=5 STEPS=500000 EVAL=1000)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS
+source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
 seeds=${SEEDS:-5} steps=${STEPS:-500000} eval=${EVAL:-1000}
 [ -x build/exac ] || bash tools/setup.sh >/dev/null
 out=docs/studies/table5
