@@ -85,7 +85,25 @@ torch::Tensor WindowGRUImpl::forward_reference(const torch::Tensor& x, const tor
 
 torch::Tensor WindowGRUImpl::step(const torch::Tensor& x, const torch::Tensor& h) {
   ++calls_;
+  if (fused_ && fused_->applies(x))
+    return fused_->carried(x.unsqueeze(0), h, torch::Tensor(), 1, forward_).squeeze(0);
   return std::get<0>(forward_->forward(x.unsqueeze(1), h.unsqueeze(0))).squeeze(1);
+}
+
+torch::Tensor WindowGRUImpl::sequence(const torch::Tensor& x, const torch::Tensor& h0,
+                                      const torch::Tensor& keep, int64_t bptt) {
+  ++calls_;
+  if (fused_ && fused_->applies(x)) return fused_->carried(x, h0, keep, bptt, forward_);
+  const torch::Tensor k = keep.to(h0.dtype()).unsqueeze(-1);  // [L, B, 1]
+  torch::Tensor h = h0;
+  std::vector<torch::Tensor> states;
+  states.reserve(static_cast<size_t>(x.size(0)));
+  for (int64_t t = 0; t < x.size(0); ++t) {
+    if (t > 0 && t % bptt == 0) h = h.detach();  // truncated BPTT
+    h = std::get<0>(forward_->forward(x[t].unsqueeze(1), (h * k[t]).unsqueeze(0))).squeeze(1);
+    states.push_back(h);
+  }
+  return torch::stack(states);
 }
 
 AttentionHeadImpl::AttentionHeadImpl(int64_t hidden, int64_t features, int64_t out, double dropout)
@@ -124,8 +142,7 @@ RecurrentActorCriticImpl::RecurrentActorCriticImpl(const ModelSpec& spec) : spec
   const int64_t f = spec.observation_size, h = spec.hidden;
   if (spec.window < 1)
     throw std::invalid_argument("model.window must be >= 1, got " + std::to_string(spec.window));
-  // The fused executor serves windows; carried memory runs the reference.
-  const GruBackend backend = carried() ? GruBackend::kReference : spec.gru_backend;
+  const GruBackend backend = spec.gru_backend;
   auto add = [&](PathMode name, bool norm, bool project) {
     const bool bi = name == PathMode::kBi;
     const std::string prefix = path_mode_name(name);
@@ -206,10 +223,14 @@ void RecurrentActorCriticImpl::check_inputs(const torch::Tensor& window, const t
   TORCH_CHECK(ok, "model ", model_kind_name(spec_.kind), " has no path '", path_mode_name(mode), "'");
 }
 
+bool RecurrentActorCriticImpl::fused_infers(const torch::Tensor& window) const {
+  return !carried() && fused_ && fused_->inference_applies(window);
+}
+
 torch::Tensor RecurrentActorCriticImpl::forward_logits(const torch::Tensor& window,
                                                        const torch::Tensor& mask) {
   check_inputs(window, mask, spec_.mode);
-  if (fused_ && fused_->inference_applies(window))
+  if (fused_infers(window))
     return fused_->infer(window, mask, spec_.mode, FusedModel::Outputs::kLogits).logits;
   return forward(window, mask).logits;
 }
@@ -217,7 +238,7 @@ torch::Tensor RecurrentActorCriticImpl::forward_logits(const torch::Tensor& wind
 PolicyValue RecurrentActorCriticImpl::forward_policy_value(const torch::Tensor& window,
                                                            const torch::Tensor& mask) {
   check_inputs(window, mask, spec_.mode);
-  const PolicyOutput out = fused_ && fused_->inference_applies(window)
+  const PolicyOutput out = fused_infers(window)
                                ? fused_->infer(window, mask, spec_.mode, FusedModel::Outputs::kPolicyValue)
                                : forward(window, mask);
   return {out.logits, out.value};
@@ -226,14 +247,14 @@ PolicyValue RecurrentActorCriticImpl::forward_policy_value(const torch::Tensor& 
 PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
                                                     PathMode mode) {
   check_inputs(window, mask, mode);
-  if (fused_ && fused_->inference_applies(window)) return fused_->infer(window, mask, mode);
-  if (fused_ && fused_->training_applies(window)) return fused_->train(window, mask, mode);
   if (carried()) {
     // The window from a zero state: the GRU's state after its real steps.
     const torch::Tensor h =
         paths_.at(PathMode::kUni).gru->forward(window, mask).select(1, window.size(1) - 1);
     return carried_heads(h, window.select(1, window.size(1) - 1));
   }
+  if (fused_infers(window)) return fused_->infer(window, mask, mode);
+  if (fused_ && fused_->training_applies(window)) return fused_->train(window, mask, mode);
   // The reference: LibTorch's ops. Selective activation: only the path(s) of the mode run.
   PolicyOutput out;
   torch::Tensor h;
@@ -254,6 +275,7 @@ PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window,
 }
 
 PolicyOutput RecurrentActorCriticImpl::carried_heads(const torch::Tensor& h, const torch::Tensor& newest) {
+  if (fused_ && fused_->training_applies(h)) return fused_->carried_heads(h, newest);
   const torch::Tensor one = torch::ones({h.size(0), 1}, h.options().dtype(torch::kFloat));
   const torch::Tensor seq = h.unsqueeze(1);
   PolicyOutput out;
@@ -284,18 +306,9 @@ PolicyOutput RecurrentActorCriticImpl::forward_sequence(const torch::Tensor& obs
   TORCH_CHECK(state.dim() == 2 && state.size(0) == b && state.size(1) == spec_.hidden, "expected state [B, ",
               spec_.hidden, "], got ", state.sizes());
   TORCH_CHECK(bptt >= 1, "bptt must be >= 1, got ", bptt);
-  WindowGRUImpl& gru = *paths_.at(PathMode::kUni).gru;
-  const torch::Tensor keep = (1 - starts).to(state.dtype()).unsqueeze(-1);  // [L, B, 1]
-  torch::Tensor h = state;
-  std::vector<torch::Tensor> states;
-  states.reserve(static_cast<size_t>(l));
-  for (int64_t k = 0; k < l; ++k) {
-    if (k > 0 && k % bptt == 0) h = h.detach();  // truncated BPTT
-    h = gru.step(obs[k], h * keep[k]);
-    states.push_back(h);
-  }
-  return carried_heads(torch::stack(states).reshape({l * b, spec_.hidden}),
-                       obs.reshape({l * b, obs.size(2)}));
+  const torch::Tensor states =
+      paths_.at(PathMode::kUni).gru->sequence(obs, state, 1 - starts.to(state.dtype()), bptt);
+  return carried_heads(states.reshape({l * b, spec_.hidden}), obs.reshape({l * b, obs.size(2)}));
 }
 
 }  // namespace exac::models

@@ -38,6 +38,13 @@ class WindowGRUImpl : public torch::nn::Module {
   torch::Tensor forward_reference(const torch::Tensor& x, const torch::Tensor& mask);
   // One step of the forward direction: x [B, F], h [B, H] -> the next state [B, H].
   torch::Tensor step(const torch::Tensor& x, const torch::Tensor& h);
+  // Carried memory over a segment: x [L, B, F] from h0 [B, H], the state
+  // zeroed before step k of row b where keep[k][b] = 0, the state entering
+  // step k detached where k is a positive multiple of bptt -> every step's
+  // state [L, B, H]. The fused backend runs it as one hand GRU
+  // (fused_carried_gru), the reference step by step.
+  torch::Tensor sequence(const torch::Tensor& x, const torch::Tensor& h0, const torch::Tensor& keep,
+                         int64_t bptt);
   int64_t calls() const { return calls_.load(); }  // forward passes so far (tests: selective activation)
 
  private:
@@ -132,6 +139,8 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
 
  private:
   bool carried() const { return spec_.memory == Memory::kCarried; }
+  // Whether the fused executor runs a window call (carried models' calls go their own way).
+  bool fused_infers(const torch::Tensor& window) const;
   // The heads on states h [R, H], each with its newest observation [R, F]
   // (carried memory: a sequence of one state per row).
   PolicyOutput carried_heads(const torch::Tensor& h, const torch::Tensor& newest);

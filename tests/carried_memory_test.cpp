@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "models/actor_critic.hpp"
+#include "models/executors/kernels.hpp"
 #include "src/io/config.hpp"
 #include "src/rl/rollout.hpp"
 #include "src/rl/trainer.hpp"
@@ -14,10 +15,13 @@
 namespace exac {
 namespace {
 
-std::shared_ptr<models::ActorCriticImpl> carried(models::ModelKind kind = models::ModelKind::kModel1) {
+std::shared_ptr<models::ActorCriticImpl> carried(
+    models::ModelKind kind = models::ModelKind::kModel1,
+    models::GruBackend backend = models::GruBackend::kReference) {
   torch::manual_seed(3);
   models::ModelSpec s;
   s.kind = kind;
+  s.gru_backend = backend;
   s.observation_size = 3;
   s.num_actions = 4;
   s.hidden = 8;
@@ -48,8 +52,14 @@ TEST(CarriedMemory, OnlyTheUnidirectionalGrusCarry) {
 // A sequence with episode starts equals the same steps taken one at a time,
 // the state zeroed where an episode begins; a window of one observation is
 // an episode's first step.
-TEST(CarriedMemory, SequenceEqualsStepByStepWithResets) {
-  auto m = carried();
+class CarriedBackends : public ::testing::TestWithParam<models::GruBackend> {};
+INSTANTIATE_TEST_SUITE_P(Backends, CarriedBackends,
+                         ::testing::Values(models::GruBackend::kReference, models::GruBackend::kFused),
+                         [](const auto& info) { return std::string(models::gru_backend_name(info.param)); });
+
+TEST_P(CarriedBackends, SequenceEqualsStepByStepWithResets) {
+  if (GetParam() == models::GruBackend::kFused && !models::onednn_available()) GTEST_SKIP() << "no oneDNN";
+  auto m = carried(models::ModelKind::kModel1, GetParam());
   torch::NoGradGuard no_grad;
   const int64_t l = 7, b = 3;
   const torch::Tensor obs = torch::randn({l, b, 3});
@@ -82,8 +92,9 @@ TEST(CarriedMemory, SequenceEqualsStepByStepWithResets) {
 
 // Truncated BPTT: the gradient of step k's policy reaches back to the start
 // of its bptt block, never further, and never across an episode start.
-TEST(CarriedMemory, GradientsFlowThroughAtMostBpttSteps) {
-  auto m = carried();
+TEST_P(CarriedBackends, GradientsFlowThroughAtMostBpttSteps) {
+  if (GetParam() == models::GruBackend::kFused && !models::onednn_available()) GTEST_SKIP() << "no oneDNN";
+  auto m = carried(models::ModelKind::kModel1, GetParam());
   m->train();
   const int64_t l = 6, b = 2;
   auto reach = [&](int64_t bptt, const torch::Tensor& starts, int64_t k) {

@@ -145,7 +145,17 @@ assert later != first, 'the state carried past the first six lines changes the v
 "$EXAC" export --checkpoint car_whole/latest.pt --out car.ts.pt >car_export.out 2>&1
 check "carried export written and self-checked" test -s car.ts.pt
 { cat obs_car.txt; echo reset; cat obs_car.txt; cat obs_car.txt; } | "$EXAC" act --model car.ts.pt --probs >act_car_ts.out
-check "act on the carried export equals act on its checkpoint" cmp -s act_car.out act_car_ts.out
+# The checkpoint's native step runs on the fused kernels: the export's actions, its probabilities and
+# values to float rounding; on the reference backend (LibTorch's ops, as the export), the same text.
+check "act on the carried export equals act on its checkpoint, to float rounding" /usr/bin/python3 -c "
+a=[l.split(',') for l in open('act_car.out').read().split('\n')]; b=[l.split(',') for l in open('act_car_ts.out').read().split('\n')]
+assert len(a)==len(b)==20, (len(a), len(b))
+for x, y in zip(a, b):
+    assert x[0]==y[0], (x, y)
+    assert all(abs(float(u)-float(v)) <= 1e-4*max(1, abs(float(v))) for u, v in zip(x[1:], y[1:])), (x, y)"
+{ cat obs_car.txt; echo reset; cat obs_car.txt; cat obs_car.txt; } |
+  EXAC_GRU_BACKEND=reference "$EXAC" act --checkpoint car_whole/latest.pt --probs >act_car_ref.out
+check "act on the carried export equals act on its checkpoint's reference backend" cmp -s act_car_ref.out act_car_ts.out
 check "the carried export in PyTorch: initial_state, forward(obs, state), act" /usr/bin/python3 -c "
 import torch
 m = torch.jit.load('car.ts.pt')

@@ -47,6 +47,18 @@ void copy_parameters(const torch::nn::Module& from, torch::nn::Module& to) {
   for (auto& p : to.named_parameters()) p.value().copy_(src[p.key()]);
 }
 
+// The model on the reference backend and the same parameters on the fused one.
+std::pair<std::shared_ptr<models::ActorCriticImpl>, std::shared_ptr<models::ActorCriticImpl>> both_backends(
+    models::ModelSpec s, uint64_t seed) {
+  torch::manual_seed(seed);
+  s.gru_backend = models::GruBackend::kReference;
+  auto ref = models::make_model(s);
+  s.gru_backend = models::GruBackend::kFused;
+  auto fused = models::make_model(s);
+  copy_parameters(*ref, *fused);
+  return {ref, fused};
+}
+
 struct GruCase {
   int64_t batch;
   bool bidirectional;
@@ -133,11 +145,7 @@ TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
       s.window = 6;
       s.mode = models::parse_path_mode(mode);
       s.dropout = 0.1;
-      torch::manual_seed(4);
-      auto ref = models::make_model(s);
-      s.gru_backend = models::GruBackend::kFused;
-      auto fused = models::make_model(s);
-      copy_parameters(*ref, *fused);
+      const auto [ref, fused] = both_backends(s, 4);
       const torch::Tensor mask = random_mask(batch, 6);
       const torch::Tensor w = torch::randn({batch, 6, 4}) * mask.unsqueeze(-1);
       auto loss = [&](models::ActorCriticImpl& m) {
@@ -176,6 +184,70 @@ TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
         EXPECT_LT(relative_error(g, r), 1e-5) << what << " " << p.key();
       }
       EXPECT_GT(compared, 10) << what;
+    }
+}
+
+// Carried memory (docs/memory.md): a segment from a state, with episode
+// starts inside and truncated BPTT, by the hand GRU (fused_carried_gru) and
+// by LibTorch step by step; the gradients of the observations, of the state
+// and of every parameter; and acting one step at a time without gradients.
+TEST(GruBackends, CarriedSegmentsAgreeInOutputsAndEveryGradient) {
+  if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
+  for (const int64_t hidden : {16, 5})          // 5: a part block, the kernels' padded units
+    for (const int64_t batch : {1, 16, 130}) {  // 130: two blocks of the hand GRU's rows
+      const std::string what = "h" + std::to_string(hidden) + " B" + std::to_string(batch);
+      models::ModelSpec s;
+      s.kind = models::ModelKind::kModel1;
+      s.hidden = hidden;
+      s.memory = models::Memory::kCarried;
+      s.dropout = 0.1;
+      const auto [ref, fused] = both_backends(s, 5);
+      const int64_t l = 9, bptt = 4;
+      const torch::Tensor obs = torch::randn({l, batch, 4});
+      const torch::Tensor starts = (torch::rand({l, batch}) < 0.15).to(torch::kFloat);
+      const torch::Tensor h0 = torch::randn({batch, hidden});
+      const torch::Tensor weights = torch::randn({l * batch, 2});
+      auto run = [&](models::ActorCriticImpl& m) {
+        m.train();
+        m.set_generator(at::detail::createCPUGenerator(12));
+        m.zero_grad();
+        const torch::Tensor x = obs.clone().requires_grad_(), h = h0.clone().requires_grad_();
+        auto out = m.forward_sequence(x, starts, h, bptt);
+        ((torch::log_softmax(out.logits, -1) * weights).sum() + out.value.pow(2).sum()).backward();
+        return std::make_tuple(out, x.grad(), h.grad());
+      };
+      const auto [a, a_obs, a_h0] = run(*ref);
+      const auto [b, b_obs, b_h0] = run(*fused);
+      EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << what;
+      EXPECT_LT(relative_error(b.value, a.value), 1e-5) << what;
+      EXPECT_LT(relative_error(b.hidden.at("uni"), a.hidden.at("uni")), 1e-5) << what;
+      EXPECT_LT(relative_error(b_obs, a_obs), 1e-5) << what << " observations' gradient";
+      EXPECT_LT(relative_error(b_h0, a_h0), 1e-5) << what << " state's gradient";
+      auto ref_params = ref->named_parameters();
+      for (const auto& p : fused->named_parameters()) {
+        const torch::Tensor& g = p.value().grad();
+        const torch::Tensor& r = ref_params[p.key()].grad();
+        ASSERT_TRUE(g.defined() && r.defined()) << what << " " << p.key();
+        if (p.key().find("score") != std::string::npos)
+          continue;  // one step: softmax of one score, no gradient
+        EXPECT_LT(relative_error(g, r), 1e-5) << what << " " << p.key();
+      }
+      // Acting: one step at a time from the state, no gradients.
+      ref->eval();
+      fused->eval();
+      torch::NoGradGuard no_grad;
+      torch::Tensor hr = h0, hf = h0;
+      for (int64_t k = 0; k < 3; ++k) {
+        const auto sr = ref->forward_step(obs[k], hr), sf = fused->forward_step(obs[k], hf);
+        EXPECT_LT(relative_error(sf.out.logits, sr.out.logits), 1e-5) << what << " step " << k;
+        EXPECT_LT(relative_error(sf.out.value, sr.out.value), 1e-5) << what << " step " << k;
+        EXPECT_LT(relative_error(sf.state, sr.state), 1e-5) << what << " step " << k;
+        hr = sr.state;
+        hf = sf.state;
+      }
+      const auto qr = ref->forward_sequence(obs, starts, h0, bptt),
+                 qf = fused->forward_sequence(obs, starts, h0, bptt);
+      EXPECT_LT(relative_error(qf.logits, qr.logits), 1e-5) << what << " inference segment";
     }
 }
 

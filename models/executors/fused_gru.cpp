@@ -31,6 +31,11 @@ torch::Tensor fused_window_gru(const torch::Tensor&, const std::vector<int64_t>&
   throw std::runtime_error("this exac was built without oneDNN (install libdnnl-dev and rebuild)");
 }
 
+torch::Tensor fused_carried_gru(const torch::Tensor&, const torch::Tensor&, const torch::Tensor&, int64_t,
+                                const GruWeights&, GruWeightCache*) {
+  throw std::runtime_error("this exac was built without oneDNN (install libdnnl-dev and rebuild)");
+}
+
 #else
 
 bool onednn_available() { return true; }
@@ -223,29 +228,66 @@ struct HandGrads {
   float *weight_ih = nullptr, *weight_hh = nullptr, *bias_ih = nullptr, *bias_hh = nullptr;  // added to
 };
 
+// Carried memory's extras for hand_backward (fused_carried_gru): the state
+// before step 0, the resets, the truncation, and where h0's gradient goes.
+struct CarriedSteps {
+  const float* h0 = nullptr;    // [B, H], or nullptr: zeros
+  const float* keep = nullptr;  // [T, B]: 0 where the state was reset before that step
+  int64_t bptt = 0;             // the state entering step t, t a positive multiple of bptt, was detached
+  float* dh0 = nullptr;         // [B, H], written; nullptr: not wanted
+};
+
 // Rows [b0, b0 + nb) of the backward from the output's gradient ddst
 // [T, B, H]: h_t = (1 - z) n + z h_{t-1} with n = tanh(gi_n + r ghn),
 // r = sigmoid(gi_r + gh_r), z = sigmoid(gi_z + gh_z).
-// gates: [T, B, 4 units], as PackedGru::run keeps them.
-void hand_backward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, const float* src, const float* dst,
-                   const float* gates, int64_t units, const float* ddst, const HandGrads& out) {
+// gates: [T, B, 4 units], as PackedGru::run keeps them. carried: nullptr for
+// a window (h_{-1} = 0, no resets).
+void hand_backward(const GruWeights& w, const Dims& d, int64_t b0, int64_t nb, const float* src,
+                   const float* dst, const float* gates, int64_t units, const float* ddst,
+                   const HandGrads& out, const CarriedSteps* carried = nullptr) {
   const int64_t h = d.h;
   RowMatrix dgi(nb, 3 * h), dgh(nb, 3 * h), carry = RowMatrix::Zero(nb, h);
   const std::vector<float> zeros(static_cast<size_t>(h), 0.0f);  // h_{-1}
+  RowMatrix started;  // carried: the states each step started from, reset rows zero
+  if (carried) started.resize(nb, h);
+  const auto kept = [&](int64_t t, int64_t i) {
+    return !carried->keep || carried->keep[t * d.b + b0 + i] != 0.0f;
+  };
   for (int64_t t = d.t - 1; t >= 0; --t) {
     const int64_t row = t * d.b + b0;
+    const float* before = t > 0 ? dst + (row - d.b) * h : nullptr;  // [nb, H]: the step's starting states
+    if (carried) {
+      for (int64_t i = 0; i < nb; ++i) {
+        const float* from = t > 0 ? before + i * h : carried->h0 ? carried->h0 + (b0 + i) * h : nullptr;
+        if (from && kept(t, i))
+          std::memcpy(started.row(i).data(), from, sizeof(float) * static_cast<size_t>(h));
+        else
+          started.row(i).setZero();
+      }
+      before = started.data();
+    }
     for (int64_t i = 0; i < nb; ++i)
       hand_step_row(h, units, gates + (row + i) * 4 * units, ddst + (row + i) * h,
-                    t > 0 ? dst + (row - d.b + i) * h : zeros.data(), carry.row(i).data(), dgi.row(i).data(),
+                    before ? before + i * h : zeros.data(), carry.row(i).data(), dgi.row(i).data(),
                     dgh.row(i).data());
     if (out.weight_ih)
       sgemm('T', 'N', 3 * h, d.f, nb, dgi.data(), 3 * h, src + row * d.f, d.f, 1.0f, out.weight_ih, d.f);
-    if (out.weight_hh && t > 0)
-      sgemm('T', 'N', 3 * h, h, nb, dgh.data(), 3 * h, dst + (row - d.b) * h, h, 1.0f, out.weight_hh, h);
+    if (out.weight_hh && before)
+      sgemm('T', 'N', 3 * h, h, nb, dgh.data(), 3 * h, before, h, 1.0f, out.weight_hh, h);
     if (out.bias_ih) Eigen::Map<Eigen::RowVectorXf>(out.bias_ih, 3 * h) += dgi.colwise().sum();
     if (out.bias_hh) Eigen::Map<Eigen::RowVectorXf>(out.bias_hh, 3 * h) += dgh.colwise().sum();
-    if (t > 0)
+    if (t > 0 || (carried && carried->dh0))
       sgemm('N', 'N', nb, h, 3 * h, dgh.data(), 3 * h, w.weight_hh.data_ptr<float>(), h, 1.0f, carry.data(), h);
+    if (carried) {
+      // Nothing flows into a state that was reset before step t, or across a truncation.
+      if (t > 0 && carried->bptt > 0 && t % carried->bptt == 0) carry.setZero();
+      for (int64_t i = 0; i < nb; ++i)
+        if (!kept(t, i)) carry.row(i).setZero();
+      if (t == 0 && carried->dh0)
+        for (int64_t i = 0; i < nb; ++i)
+          std::memcpy(carried->dh0 + (b0 + i) * h, carry.row(i).data(),
+                      sizeof(float) * static_cast<size_t>(h));
+    }
     if (out.src)
       sgemm('N', 'N', nb, d.f, 3 * h, dgi.data(), 3 * h, w.weight_ih.data_ptr<float>(), d.f, 0.0f,
             out.src + row * d.f, d.f);
@@ -336,7 +378,98 @@ class HandGruFunction : public torch::autograd::Function<HandGruFunction> {
   }
 };
 
+// Carried memory's GRU over a segment, by hand as HandGruFunction: forward on the inference kernel
+// from h0 with the resets, keeping the gates; backward through them with the truncation.
+class CarriedGruFunction : public torch::autograd::Function<CarriedGruFunction> {
+ public:
+  // x [L, B, F], h0 [B, H], keep [L, B]; weights: weight_ih, weight_hh, bias_ih, bias_hh.
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const torch::Tensor& h0, const torch::Tensor& keep, int64_t bptt,
+                               at::TensorList weight_list) {
+    const torch::autograd::variable_list weights(weight_list.begin(), weight_list.end());
+    const GruWeights w = contiguous_weights(weights)[0];
+    const torch::Tensor xc = x.contiguous(), hc = h0.contiguous(), kc = keep.contiguous();
+    const Dims d{x.size(1), x.size(0), x.size(2), w.weight_hh.size(1)};
+    check_weights(w, d);
+    at::internal::lazy_init_num_threads();
+    const auto packed = pack(d, w);
+    torch::Tensor dst = floats({d.t, d.b, d.h}), gates = floats({d.t, d.b, 4 * packed->units()});
+    for (int64_t b0 = 0; b0 < d.b; b0 += kHandRows)
+      packed->run(xc.data_ptr<float>(), d.t, d.b, b0, std::min(kHandRows, d.b - b0), dst.data_ptr<float>(),
+                  gates.data_ptr<float>(), hc.data_ptr<float>(), kc.data_ptr<float>());
+    ctx->save_for_backward(weights);
+    ctx->saved_data["buffers"] = std::vector<torch::Tensor>{xc, dst, gates, hc, kc};
+    ctx->saved_data["bptt"] = bptt;
+    return dst;
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grad_outputs) {
+    const GruWeights w = contiguous_weights(ctx->get_saved_variables())[0];
+    const auto buffers = ctx->saved_data["buffers"].toTensorVector();
+    const torch::Tensor& x = buffers[0];
+    const torch::Tensor grad = grad_outputs[0].to(torch::kFloat).contiguous();
+    const Dims d{x.size(1), x.size(0), x.size(2), w.weight_hh.size(1)};
+    at::internal::lazy_init_num_threads();
+    // forward's arguments: x, h0, keep, bptt, then the weights; needs_input_grad counts tensors only
+    // (x 0, h0 1, keep 2, the weights 3..6).
+    torch::autograd::variable_list out(8);
+    if (ctx->needs_input_grad(0)) out[0] = floats({d.t, d.b, d.f});
+    if (ctx->needs_input_grad(1)) out[1] = floats({d.b, d.h});
+    const std::vector<int64_t> shapes[4] = {{3 * d.h, d.f}, {3 * d.h, d.h}, {3 * d.h}, {3 * d.h}};
+    float* grads[4] = {nullptr, nullptr, nullptr, nullptr};
+    for (int k = 0; k < 4; ++k) {
+      if (!ctx->needs_input_grad(3 + static_cast<size_t>(k))) continue;
+      out[4 + static_cast<size_t>(k)] = torch::zeros(shapes[k], torch::kFloat);
+      grads[k] = out[4 + static_cast<size_t>(k)].data_ptr<float>();
+    }
+    const HandGrads g{out[0].defined() ? out[0].data_ptr<float>() : nullptr, grads[0], grads[1], grads[2],
+                      grads[3]};
+    const CarriedSteps carried{buffers[3].data_ptr<float>(), buffers[4].data_ptr<float>(),
+                               ctx->saved_data["bptt"].toInt(),
+                               out[1].defined() ? out[1].data_ptr<float>() : nullptr};
+    for (int64_t b0 = 0; b0 < d.b; b0 += kHandRows)
+      hand_backward(w, d, b0, std::min(kHandRows, d.b - b0), x.data_ptr<float>(),
+                    buffers[1].data_ptr<float>(), buffers[2].data_ptr<float>(), buffers[2].size(2) / 4,
+                    grad.data_ptr<float>(), g, &carried);
+    return out;
+  }
+};
+
 }  // namespace
+
+torch::Tensor fused_carried_gru(const torch::Tensor& x, const torch::Tensor& h0, const torch::Tensor& keep,
+                                int64_t bptt, const GruWeights& w, GruWeightCache* cache) {
+  TORCH_CHECK(x.device().is_cpu(), "fused_carried_gru: it runs on the CPU, got a tensor on ", x.device());
+  TORCH_CHECK(h0.size(1) == w.weight_hh.size(1), "fused_carried_gru: expected h0 [B, ", w.weight_hh.size(1),
+              "], got ", h0.sizes());
+  TORCH_CHECK(
+      x.dim() == 3 && h0.dim() == 2 && h0.size(0) == x.size(1) &&
+          (!keep.defined() || (keep.dim() == 2 && keep.size(0) == x.size(0) && keep.size(1) == x.size(1))),
+      "fused_carried_gru: expected x [L, B, F], h0 [B, H] and keep [L, B], got ", x.sizes(), ", ", h0.sizes(),
+      " and ", keep.sizes());
+  TORCH_CHECK(bptt >= 1, "fused_carried_gru: bptt must be >= 1, got ", bptt);
+  const torch::Tensor xf = x.to(torch::kFloat), hf = h0.to(torch::kFloat);
+  const torch::autograd::variable_list weights{w.weight_ih, w.weight_hh, w.bias_ih, w.bias_hh};
+  bool needs_grad = xf.requires_grad() || hf.requires_grad();
+  for (const auto& t : weights) needs_grad = needs_grad || t.requires_grad();
+  if (torch::GradMode::is_enabled() && needs_grad)
+    return CarriedGruFunction::apply(
+        xf, hf, keep.defined() ? keep.to(torch::kFloat) : torch::ones({x.size(0), x.size(1)}), bptt,
+        at::TensorList(weights));
+  const torch::Tensor xc = xf.contiguous(), hc = hf.contiguous();
+  const torch::Tensor kc = keep.defined() ? keep.to(torch::kFloat).contiguous() : torch::Tensor();
+  const Dims d{x.size(1), x.size(0), x.size(2), w.weight_hh.size(1)};
+  check_weights(w, d);
+  at::internal::lazy_init_num_threads();
+  const auto packed = cache ? cache->impl().get(d, w) : pack(d, w);
+  torch::Tensor dst = floats({d.t, d.b, d.h});
+  at::parallel_for(0, d.b, kInferenceRows, [&](int64_t begin, int64_t end) {
+    packed->run(xc.data_ptr<float>(), d.t, d.b, begin, end - begin, dst.data_ptr<float>(), nullptr,
+                hc.data_ptr<float>(), kc.defined() ? kc.data_ptr<float>() : nullptr);
+  });
+  return dst;
+}
 
 torch::Tensor fused_window_gru(const torch::Tensor& x, const std::vector<int64_t>& lengths,
                                 const GruWeights& forward, const GruWeights* backward, GruWeightCache* caches) {
@@ -360,6 +493,18 @@ FusedGru::FusedGru() {
     throw std::invalid_argument("model.gru_backend = fused: this exac was built without oneDNN");
 }
 
+namespace {
+GruWeights weights_of(torch::nn::GRU& gru) {
+  const auto w = gru->all_weights();  // weight_ih, weight_hh, bias_ih, bias_hh
+  return GruWeights{w[0], w[1], w[2], w[3]};
+}
+}  // namespace
+
+torch::Tensor FusedGru::carried(const torch::Tensor& x, const torch::Tensor& h0, const torch::Tensor& keep,
+                                int64_t bptt, torch::nn::GRU& gru) {
+  return fused_carried_gru(x, h0, keep, bptt, weights_of(gru), caches_);
+}
+
 torch::Tensor FusedGru::forward(const torch::Tensor& x, const torch::Tensor& mask, torch::nn::GRU& forward,
                                 torch::nn::GRU* backward) {
   // Real steps per row (the mask is 1 on them, padding at the front).
@@ -372,13 +517,9 @@ torch::Tensor FusedGru::forward(const torch::Tensor& x, const torch::Tensor& mas
     for (int64_t j = 0; j < t; ++j) n += mp[i * t + j] > 0.5f;
     lengths[static_cast<size_t>(i)] = n;
   }
-  auto weights = [](torch::nn::GRU& gru) {
-    const auto w = gru->all_weights();  // weight_ih, weight_hh, bias_ih, bias_hh
-    return GruWeights{w[0], w[1], w[2], w[3]};
-  };
-  const GruWeights f = weights(forward);
+  const GruWeights f = weights_of(forward);
   if (!backward) return fused_window_gru(x, lengths, f, nullptr, caches_);
-  const GruWeights bw = weights(*backward);
+  const GruWeights bw = weights_of(*backward);
   return fused_window_gru(x, lengths, f, &bw, caches_);
 }
 

@@ -53,6 +53,19 @@ torch::Tensor fused_window_gru(const torch::Tensor& x, const std::vector<int64_t
                                 const GruWeights& forward, const GruWeights* backward,
                                 GruWeightCache* caches = nullptr);
 
+// Carried memory (docs/memory.md): the GRU over a rollout segment x
+// [L, B, F] (time-major) from the state h0 [B, H], the state zeroed before
+// step k of row b where keep[k][b] = 0 (an episode's start; keep undefined:
+// no resets), and with
+// gradients truncated every bptt steps (the state entering step k, k a
+// positive multiple of bptt, is detached): RecurrentActorCriticImpl::
+// forward_sequence's reference recurrence. Returns every step's state
+// [L, B, H]. Differentiable in x, h0 and every weight when grad mode is on
+// (the hand GRU); otherwise the inference kernel. Throws std::runtime_error
+// when oneDNN is not available.
+torch::Tensor fused_carried_gru(const torch::Tensor& x, const torch::Tensor& h0, const torch::Tensor& keep,
+                                int64_t bptt, const GruWeights& w, GruWeightCache* cache = nullptr);
+
 // WindowGRU's executor where model.gru_backend = fused, built once with the
 // module: the window's lengths from its mask, the weights from its LibTorch
 // GRUs, one weight cache per direction, then fused_window_gru.
@@ -64,6 +77,9 @@ class FusedGru {
   // x: [B, T, F], mask: [B, T]; backward: nullptr for a unidirectional GRU.
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask, torch::nn::GRU& forward,
                         torch::nn::GRU* backward);
+  // fused_carried_gru with gru's weights (the forward direction's cache).
+  torch::Tensor carried(const torch::Tensor& x, const torch::Tensor& h0, const torch::Tensor& keep,
+                        int64_t bptt, torch::nn::GRU& gru);
 
  private:
   GruWeightCache caches_[2];

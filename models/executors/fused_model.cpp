@@ -91,4 +91,23 @@ PolicyOutput FusedModel::infer(const torch::Tensor& window_in, const torch::Tens
   return with_heads(std::move(out), actor, critic);
 }
 
+PolicyOutput FusedModel::carried_heads(const torch::Tensor& h, const torch::Tensor& newest) {
+  const int64_t rows = h.size(0);
+  PolicyOutput out;
+  out.hidden = {{path_mode_name(PathMode::kUni), h}};
+  if (inference_applies(h)) {
+    const torch::Tensor states = h.contiguous(), obs = newest.to(torch::kFloat).contiguous();
+    const std::vector<float> one(static_cast<size_t>(rows), 1.0f);
+    const std::vector<HeadPart> parts{{states.data_ptr<float>(), states.size(1), nullptr, 1.0f}};
+    auto actor = head_inference(model_.actor(), parts, rows, 1, one.data(), obs.data_ptr<float>());
+    auto critic = head_inference(model_.critic(), parts, rows, 1, one.data(), obs.data_ptr<float>());
+    return with_heads(std::move(out), actor, critic);
+  }
+  const torch::Tensor one = torch::ones({rows, 1});
+  const std::vector<HeadTrainPart> parts{{h.unsqueeze(1), nullptr, 1.0}};
+  auto actor = head_training(model_.actor(), parts, one, newest);
+  auto critic = head_training(model_.critic(), parts, one, newest);
+  return with_heads(std::move(out), actor, critic);
+}
+
 }  // namespace exac::models

@@ -29,6 +29,11 @@ class FusedModel {
   bool training_applies(const torch::Tensor& window) const;
   PolicyOutput train(const torch::Tensor& window, const torch::Tensor& mask, PathMode mode);
 
+  // Carried memory's heads on states h [R, H], each with its newest
+  // observation [R, F] (a sequence of one step per row): the inference heads
+  // where inference_applies(h), else the training heads. training_applies(h).
+  PolicyOutput carried_heads(const torch::Tensor& h, const torch::Tensor& newest);
+
  private:
   // The path's states before its projection (the inference GRU, then LayerNorm in place).
   torch::Tensor path_states(PathMode name, const torch::Tensor& window, const torch::Tensor& mask);

@@ -93,7 +93,8 @@ PackedGru::PackedGru(const float* weight_ih, const float* weight_hh, const float
   hh_ = PackedWeight(hh.data(), rows, h, chosen->name);
 }
 
-void PackedGru::run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst, float* gates) const {
+void PackedGru::run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst, float* gates,
+                    const float* h0, const float* keep) const {
   const int64_t units = this->units(), width = 3 * units;
   // The states go straight into dst when h is a whole number of blocks,
   // through a padded buffer otherwise.
@@ -110,9 +111,26 @@ void PackedGru::run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t 
     for (int64_t r = 0; r < nb; ++r) std::memcpy(g + r * width, bias_.data(), sizeof(float) * static_cast<size_t>(width));
     ih_.multiply_add(src + (s * b + b0) * f_, f_, nb, g, width);
   }
+  // The state a step starts from: the last step's, or h0; where h0 is given or a row resets, a copy
+  // (row stride ldh, padded units zero) with the reset rows zero.
+  thread_local std::vector<float> start;
+  auto previous = [&](int64_t s) -> const float* {
+    const float* last = s > 0 ? state(s - 1) : nullptr;
+    bool resets = false;
+    if (keep)
+      for (int64_t r = 0; r < nb && !resets; ++r) resets = keep[s * b + b0 + r] == 0.0f;
+    if (s > 0 ? !resets : h0 == nullptr) return last;
+    start.assign(static_cast<size_t>(nb * ldh), 0.0f);
+    for (int64_t r = 0; r < nb; ++r)
+      if (!keep || keep[s * b + b0 + r] != 0.0f)
+        std::memcpy(start.data() + r * ldh, s > 0 ? last + r * ldh : h0 + (b0 + r) * h_,
+                    sizeof(float) * static_cast<size_t>(h_));
+    return start.data();
+  };
   for (int64_t s = 0; s < t; ++s)
-    hh_.kernels_->step(s > 0 ? state(s - 1) : nullptr, ldh, hh_.data_.get(), h_, blocks_, gi + s * nb * width, width,
-                   bias_hn_.data(), state(s), nb, gates ? gates + (s * b + b0) * 4 * units : nullptr, units);
+    hh_.kernels_->step(previous(s), ldh, hh_.data_.get(), h_, blocks_, gi + s * nb * width, width,
+                       bias_hn_.data(), state(s), nb, gates ? gates + (s * b + b0) * 4 * units : nullptr,
+                       units);
   if (!direct)
     for (int64_t s = 0; s < t; ++s)
       for (int64_t r = 0; r < nb; ++r)

@@ -70,12 +70,15 @@ class PackedGru {
 
   int64_t units() const { return hh_.padded() / 3; }  // h rounded up to whole blocks
 
-  // Rows [b0, b0 + nb) of a batch of b sequences from h_{-1} = 0:
-  // src [t, b, f] -> dst [t, b, h], every step's state. gates (or nullptr):
-  // [t, b, 4 units()], each step's r, z, n and W_hn h + b_hn (PyTorch's
-  // gates, units() apart), what the hand GRU's backward needs.
-  void run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst,
-           float* gates = nullptr) const;
+  // Rows [b0, b0 + nb) of a batch of b sequences: src [t, b, f] -> dst
+  // [t, b, h], every step's state. gates (or nullptr): [t, b, 4 units()],
+  // each step's r, z, n and W_hn h + b_hn (PyTorch's gates, units() apart),
+  // what the hand GRU's backward needs. h0 (or nullptr: zeros): [b, h], the
+  // state before step 0 (carried memory); keep (or nullptr: all kept):
+  // [t, b], 0 where a row's state is reset to zero before that step (an
+  // episode's start), 1 elsewhere.
+  void run(const float* src, int64_t t, int64_t b, int64_t b0, int64_t nb, float* dst, float* gates = nullptr,
+           const float* h0 = nullptr, const float* keep = nullptr) const;
 
  private:
   int64_t f_, h_, blocks_ = 0;  // blocks_: hidden units / L, rounded up

@@ -60,7 +60,7 @@ void act(benchmark::State& state, const char* kind) {
 BENCHMARK_CAPTURE(act, baseline, "baseline")->Args({1, 0, 0})->Args({16, 0, 0})->Unit(benchmark::kMicrosecond);
 
 // model1 with carried memory: one GRU step from the state per action
-// (docs/memory.md), beside act/model1's window of 8. args: batch.
+// (docs/memory.md), beside act/model1's window of 8. args: batch, backend.
 void act_carried(benchmark::State& state) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   at::set_num_threads(1);
@@ -69,6 +69,7 @@ void act_carried(benchmark::State& state) {
   spec.kind = ModelKind::kModel1;
   spec.hidden = 64;
   spec.memory = Memory::kCarried;
+  spec.gru_backend = models::parse_gru_backend(kBackends[state.range(1)]);
   auto m = make_model(spec);
   m->eval();
   const int64_t b = state.range(0);
@@ -80,9 +81,9 @@ void act_carried(benchmark::State& state) {
     h = step.state;
     benchmark::DoNotOptimize(step.out.logits.argmax(-1).data_ptr<int64_t>());
   }
-  state.SetLabel("carried reference");
+  state.SetLabel(std::string("carried ") + kBackends[state.range(1)]);
 }
-BENCHMARK(act_carried)->Arg(1)->Arg(16)->Unit(benchmark::kMicrosecond);
+BENCHMARK(act_carried)->ArgsProduct({{1, 16}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model1, "model1")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model3, "model3")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {0, 1}})->Unit(benchmark::kMicrosecond);
