@@ -396,6 +396,14 @@ check "compare table layout" bash -c "grep -q '| mean reward |' cmp/table.md && 
 cp cmp/table.md cmp_first.md
 "$EXAC" compare --configs small.toml wide.toml --seeds 2 --train-episodes 12 --eval-episodes 10 --jobs 2 --out cmp >cmp2.out 2>&1
 check "compare resumes from finished runs" bash -c "grep -q '4 of 4 runs already done' cmp2.out && cmp -s cmp/table.md cmp_first.md"
+# The seed layout of comparisons made before --seed-spacing: consecutive training seeds, with a warning.
+"$EXAC" compare --configs small.toml wide.toml --seeds 2 --seed-spacing 1 --train-episodes 12 --eval-episodes 10 --jobs 2 \
+  --out cmp >cmp3.out 2>cmp3.err
+check "compare --seed-spacing 1: consecutive seeds, runs named by their training seed, a warning" bash -c \
+  "grep -q 'runs share environment seeds' cmp3.err && test -s cmp/runs/small-seed1/eval.json && grep -q '2 of 4 runs already done' cmp3.out"
+"$EXAC" compare --configs small.toml wide.toml --seeds 2 --train-episodes 12 --eval-episodes 10 --jobs 2 --out cmp >cmp4.out 2>cmp4.err
+check "compare notes the finished runs of another seed layout" bash -c \
+  "grep -q 'holds finished runs of training seeds 1 that this comparison does not use' cmp4.err && grep -q '4 of 4 runs already done' cmp4.out"
 # Interrupted, then resumed by the same command.
 long=(compare --configs small.toml wide.toml --seeds 1 --train-episodes 4000 --eval-episodes 5 --jobs 2 --out cmp_int)
 "$EXAC" "${long[@]}" >int.out 2>int.err &

@@ -8,8 +8,10 @@
 #include <algorithm>
 #include <csignal>
 #include <filesystem>
+#include <set>
 
 #include "src/io/config.hpp"
+#include "src/io/run_files.hpp"
 #include "src/rl/seeds.hpp"
 #include "tools/commands.hpp"
 #include "tools/compare_jobs.hpp"
@@ -122,6 +124,31 @@ std::vector<std::string> validate(Opts& o) {
   return labels;
 }
 
+// Finished runs in OUT/runs that this comparison does not use (another seed layout, such as the
+// consecutive seeds of comparisons made before --seed-spacing): their training seeds, sorted.
+std::vector<int64_t> unused_finished_seeds(const std::string& out, const std::vector<CompareRun>& runs) {
+  std::set<std::string> planned;
+  std::set<std::string> labels;
+  for (const auto& r : runs) {
+    planned.insert(fs::path(r.dir).filename().string());
+    labels.insert(r.label);
+  }
+  std::set<int64_t> seeds;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(out + "/runs", ec)) {
+    const std::string name = entry.path().filename().string();
+    const auto at = name.rfind("-seed");
+    if (!entry.is_directory(ec) || at == std::string::npos || planned.count(name) ||
+        !labels.count(name.substr(0, at)))
+      continue;
+    const std::string digits = name.substr(at + 5);
+    if (digits.empty() || digits.size() > 10 || digits.find_first_not_of("0123456789") != std::string::npos)
+      continue;
+    if (fs::exists(entry.path() / io::run_files::kCompareEval, ec)) seeds.insert(std::stoll(digits));
+  }
+  return {seeds.begin(), seeds.end()};
+}
+
 // exac compare's work once its flags are parsed: every run (resuming), then the tables and figures.
 int run_comparison(Opts& o, bool steps_given, bool jobs_given) {
   if (steps_given && o.train_steps <= 0)  // 0 is the default's "no step budget", never a budget
@@ -145,6 +172,13 @@ int run_comparison(Opts& o, bool steps_given, bool jobs_given) {
     }
   const auto finished =
       std::count_if(runs.begin(), runs.end(), [](const CompareRun& r) { return r.done(); });
+  if (const auto unused = unused_finished_seeds(o.out, runs); !unused.empty())
+    fmt::print(
+        stderr,
+        "exac: note: {}/runs holds finished runs of training seeds {} that this comparison does not use "
+        "(study seed k trains with train.seed = {} k); one made before --seed-spacing used "
+        "consecutive seeds, which --seed-spacing 1 resumes\n",
+        o.out, fmt::join(unused, ", "), o.seed_spacing);
   fmt::print("compare: {} configs x {} seeds on {}, {} per run; {} of {} runs already done; logs in {}/runs\n",
              s.labels.size(), o.seeds, o.env,
              o.train_steps > 0 ? fmt::format("{} env steps", o.train_steps)
