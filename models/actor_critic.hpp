@@ -91,6 +91,12 @@ class ActorCriticImpl : public torch::nn::Module {
   // One step: obs [B, F] normalised, state [B, S] -> the output and the next
   // state. Throws std::logic_error for a model that carries none.
   virtual CarriedStep forward_step(const torch::Tensor& obs, const torch::Tensor& state);
+  // forward_step's logits, value and state alone (rollout collection, greedy
+  // play, exac act): out.logits, out.value and state are set, the attention
+  // weights and out.hidden are not, which the fused path then skips.
+  virtual CarriedStep forward_step_policy_value(const torch::Tensor& obs, const torch::Tensor& state) {
+    return forward_step(obs, state);
+  }
   // A rollout segment, time-major: obs [L, B, F], starts [L, B] (1 where an
   // episode begins: the state is zeroed before that step), state [B, S] at
   // the segment's start; the outputs of rows l * B + i. Gradients flow back

@@ -295,6 +295,17 @@ CarriedStep RecurrentActorCriticImpl::forward_step(const torch::Tensor& obs, con
   return {carried_heads(h, obs), h};
 }
 
+CarriedStep RecurrentActorCriticImpl::forward_step_policy_value(const torch::Tensor& obs,
+                                                                const torch::Tensor& state) {
+  if (!carried() || !fused_ || !fused_->inference_applies(obs)) return forward_step(obs, state);
+  TORCH_CHECK(obs.dim() == 2 && obs.size(1) == spec_.observation_size, "expected observations [B, ",
+              spec_.observation_size, "], got ", obs.sizes());
+  TORCH_CHECK(state.dim() == 2 && state.size(0) == obs.size(0) && state.size(1) == spec_.hidden,
+              "expected state [B, ", spec_.hidden, "] matching the observations, got ", state.sizes());
+  const torch::Tensor h = paths_.at(PathMode::kUni).gru->step(obs, state);
+  return {fused_->carried_policy_value(h, obs), h};
+}
+
 PolicyOutput RecurrentActorCriticImpl::forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
                                                         const torch::Tensor& state, int64_t bptt) {
   TORCH_CHECK(carried(), "model ", model_kind_name(spec_.kind), " reads windows, it carries no state");

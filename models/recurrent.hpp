@@ -119,6 +119,7 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   int64_t window_length() const override { return carried() ? 1 : spec_.window; }
   int64_t state_size() const override { return carried() ? spec_.hidden : 0; }
   CarriedStep forward_step(const torch::Tensor& obs, const torch::Tensor& state) override;
+  CarriedStep forward_step_policy_value(const torch::Tensor& obs, const torch::Tensor& state) override;
   PolicyOutput forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
                                 const torch::Tensor& state, int64_t bptt) override;
   std::vector<PathMode> switchable_modes() const override;

@@ -242,6 +242,14 @@ TEST(GruBackends, CarriedSegmentsAgreeInOutputsAndEveryGradient) {
         EXPECT_LT(relative_error(sf.out.logits, sr.out.logits), 1e-5) << what << " step " << k;
         EXPECT_LT(relative_error(sf.out.value, sr.out.value), 1e-5) << what << " step " << k;
         EXPECT_LT(relative_error(sf.state, sr.state), 1e-5) << what << " step " << k;
+        // What collection and play ask for: the same logits, value and state, bit for bit.
+        for (auto* m : {ref.get(), fused.get()}) {
+          const auto full = m == ref.get() ? sr : sf;
+          const auto lean = m->forward_step_policy_value(obs[k], m == ref.get() ? hr : hf);
+          EXPECT_TRUE(torch::equal(lean.out.logits, full.out.logits)) << what << " step " << k;
+          EXPECT_TRUE(torch::equal(lean.out.value, full.out.value)) << what << " step " << k;
+          EXPECT_TRUE(torch::equal(lean.state, full.state)) << what << " step " << k;
+        }
         hr = sr.state;
         hf = sf.state;
       }

@@ -397,16 +397,22 @@ class CarriedGruFunction : public torch::autograd::Function<CarriedGruFunction> 
     for (int64_t b0 = 0; b0 < d.b; b0 += kHandRows)
       packed->run(xc.data_ptr<float>(), d.t, d.b, b0, std::min(kHandRows, d.b - b0), dst.data_ptr<float>(),
                   gates.data_ptr<float>(), hc.data_ptr<float>(), kc.data_ptr<float>());
-    ctx->save_for_backward(weights);
-    ctx->saved_data["buffers"] = std::vector<torch::Tensor>{xc, dst, gates, hc, kc};
+    // dst is the output: saved by save_for_backward, which holds an output without the reference
+    // cycle (output -> node -> output) that saved_data would make, and leak.
+    torch::autograd::variable_list saved = weights;
+    saved.push_back(dst);
+    ctx->save_for_backward(saved);
+    ctx->saved_data["buffers"] = std::vector<torch::Tensor>{xc, gates, hc, kc};
     ctx->saved_data["bptt"] = bptt;
     return dst;
   }
 
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
                                                  torch::autograd::variable_list grad_outputs) {
-    const GruWeights w = contiguous_weights(ctx->get_saved_variables())[0];
-    const auto buffers = ctx->saved_data["buffers"].toTensorVector();
+    const torch::autograd::variable_list saved = ctx->get_saved_variables();  // the weights, the output
+    const GruWeights w = contiguous_weights(saved)[0];
+    const torch::Tensor& dst = saved[4];
+    const auto buffers = ctx->saved_data["buffers"].toTensorVector();  // x, gates, h0, keep
     const torch::Tensor& x = buffers[0];
     const torch::Tensor grad = grad_outputs[0].to(torch::kFloat).contiguous();
     const Dims d{x.size(1), x.size(0), x.size(2), w.weight_hh.size(1)};
@@ -425,13 +431,13 @@ class CarriedGruFunction : public torch::autograd::Function<CarriedGruFunction> 
     }
     const HandGrads g{out[0].defined() ? out[0].data_ptr<float>() : nullptr, grads[0], grads[1], grads[2],
                       grads[3]};
-    const CarriedSteps carried{buffers[3].data_ptr<float>(), buffers[4].data_ptr<float>(),
+    const CarriedSteps carried{buffers[2].data_ptr<float>(), buffers[3].data_ptr<float>(),
                                ctx->saved_data["bptt"].toInt(),
                                out[1].defined() ? out[1].data_ptr<float>() : nullptr};
     for (int64_t b0 = 0; b0 < d.b; b0 += kHandRows)
-      hand_backward(w, d, b0, std::min(kHandRows, d.b - b0), x.data_ptr<float>(),
-                    buffers[1].data_ptr<float>(), buffers[2].data_ptr<float>(), buffers[2].size(2) / 4,
-                    grad.data_ptr<float>(), g, &carried);
+      hand_backward(w, d, b0, std::min(kHandRows, d.b - b0), x.data_ptr<float>(), dst.data_ptr<float>(),
+                    buffers[1].data_ptr<float>(), buffers[1].size(2) / 4, grad.data_ptr<float>(), g,
+                    &carried);
     return out;
   }
 };

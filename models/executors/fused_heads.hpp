@@ -25,6 +25,14 @@ struct HeadPart {
 AttentionHeadImpl::Output head_inference(const AttentionHeadImpl& head, const std::vector<HeadPart>& parts,
                                          int64_t b, int64_t t, const float* mask, const float* window);
 
+// The head on a sequence of one step per row (carried memory), its output
+// alone: with one step the temporal attention is 1 and the context is the
+// state, so this is head_inference's output bit for bit with t = 1, one
+// part and no projection, without the attention tensors or allocations
+// (buffers per thread). h: [b, width]; newest: [b, F]; out: [b, out].
+void head_step_inference(const AttentionHeadImpl& head, const float* h, int64_t b, int64_t width,
+                         const float* newest, float* out);
+
 // The training forward over the same parts (LibTorch tensors this time), by
 // hand: one autograd function for the whole head, differentiable in every
 // part's states, in the parts' projections, in the head's parameters and in

@@ -110,4 +110,17 @@ PolicyOutput FusedModel::carried_heads(const torch::Tensor& h, const torch::Tens
   return with_heads(std::move(out), actor, critic);
 }
 
+PolicyOutput FusedModel::carried_policy_value(const torch::Tensor& h_in, const torch::Tensor& newest) {
+  const torch::Tensor h = h_in.contiguous(), obs = newest.to(torch::kFloat).contiguous();
+  const int64_t rows = h.size(0);
+  PolicyOutput out;
+  out.logits = torch::empty({rows, model_.actor().out()->weight.size(0)});
+  out.value = torch::empty({rows});
+  head_step_inference(model_.actor(), h.data_ptr<float>(), rows, h.size(1), obs.data_ptr<float>(),
+                      out.logits.data_ptr<float>());
+  head_step_inference(model_.critic(), h.data_ptr<float>(), rows, h.size(1), obs.data_ptr<float>(),
+                      out.value.data_ptr<float>());
+  return out;
+}
+
 }  // namespace exac::models

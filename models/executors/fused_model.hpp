@@ -33,6 +33,9 @@ class FusedModel {
   // observation [R, F] (a sequence of one step per row): the inference heads
   // where inference_applies(h), else the training heads. training_applies(h).
   PolicyOutput carried_heads(const torch::Tensor& h, const torch::Tensor& newest);
+  // The same heads' logits and value alone, without the attention weights:
+  // the same values bit for bit. inference_applies(h).
+  PolicyOutput carried_policy_value(const torch::Tensor& h, const torch::Tensor& newest);
 
  private:
   // The path's states before its projection (the inference GRU, then LayerNorm in place).

@@ -68,4 +68,26 @@ AttentionHeadImpl::Output head_inference(const AttentionHeadImpl& head, const st
   return {out, {alpha, beta}};
 }
 
+void head_step_inference(const AttentionHeadImpl& head, const float* h, int64_t b, int64_t width,
+                         const float* newest, float* out) {
+  const torch::nn::Linear &feature_layer = head.feature(), &hidden_layer = head.hidden(),
+                          &out_layer = head.out();
+  const int64_t f = head.features(), units = hidden_layer->weight.size(0);
+  thread_local RowMatrix beta, z, hidden;
+  beta.resize(b, f);
+  z.resize(b, width + f);
+  hidden.resize(b, units);
+  // As head_inference with t = 1: alpha = 1, c = 1 * h.
+  const ConstMap c(h, b, width);
+  linear(c, feature_layer, MutableMap(beta.data(), b, f));
+  z.leftCols(width) = c;
+  for (int64_t i = 0; i < b; ++i) {
+    masked_softmax(beta.data() + i * f, nullptr, f);
+    for (int64_t j = 0; j < f; ++j) z(i, width + j) = static_cast<float>(f) * beta(i, j) * newest[i * f + j];
+  }
+  linear(ConstMap(z.data(), b, width + f), hidden_layer, MutableMap(hidden.data(), b, units));
+  hidden = hidden.array().tanh().matrix();
+  linear(ConstMap(hidden.data(), b, units), out_layer, MutableMap(out, b, out_layer->weight.size(0)));
+}
+
 }  // namespace exac::models

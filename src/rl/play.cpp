@@ -31,7 +31,7 @@ void sample_actions(const float* probs, int64_t rows, int64_t actions, Rng& rng,
 PolicyFn model_policy(models::ActorCriticImpl& model, bool values) {
   if (model.state_size() > 0)
     return [&model](const torch::Tensor& x, const torch::Tensor&, const torch::Tensor& state) {
-      models::CarriedStep step = model.forward_step(x.select(1, x.size(1) - 1), state);
+      models::CarriedStep step = model.forward_step_policy_value(x.select(1, x.size(1) - 1), state);
       return PolicyStep{step.out.logits, step.out.value, step.state};
     };
   return [&model, values](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor&) {

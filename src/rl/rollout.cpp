@@ -132,7 +132,7 @@ models::PolicyValue RolloutCollector::forward_carried(models::ActorCriticImpl& m
                                                       int64_t rows, float* next) const {
   const torch::Tensor x = torch::from_blob(obs, {rows, features_}).to(device);
   const torch::Tensor h = torch::from_blob(states, {rows, state_size_}).to(device);
-  const models::CarriedStep step = model.forward_step(x, h);
+  const models::CarriedStep step = model.forward_step_policy_value(x, h);
   if (next != nullptr) {
     const torch::Tensor n = step.state.to(torch::kCPU).to(torch::kFloat).contiguous();
     std::copy(n.data_ptr<float>(), n.data_ptr<float>() + rows * state_size_, next);

@@ -60,7 +60,9 @@ void act(benchmark::State& state, const char* kind) {
 BENCHMARK_CAPTURE(act, baseline, "baseline")->Args({1, 0, 0})->Args({16, 0, 0})->Unit(benchmark::kMicrosecond);
 
 // model1 with carried memory: one GRU step from the state per action
-// (docs/memory.md), beside act/model1's window of 8. args: batch, backend.
+// (docs/memory.md), beside act/model1's window of 8. args: batch, backend,
+// and 0: forward_step (every output), 1: forward_step_policy_value (what
+// collection, greedy play and exac act ask for).
 void act_carried(benchmark::State& state) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   at::set_num_threads(1);
@@ -77,13 +79,14 @@ void act_carried(benchmark::State& state) {
   torch::Tensor h = torch::zeros({b, 64});
   torch::NoGradGuard no_grad;
   for (auto _ : state) {
-    const CarriedStep step = m->forward_step(obs, h);
+    const CarriedStep step = state.range(2) ? m->forward_step_policy_value(obs, h) : m->forward_step(obs, h);
     h = step.state;
     benchmark::DoNotOptimize(step.out.logits.argmax(-1).data_ptr<int64_t>());
   }
-  state.SetLabel(std::string("carried ") + kBackends[state.range(1)]);
+  state.SetLabel(std::string("carried ") + kBackends[state.range(1)] +
+                 (state.range(2) ? " policy-value" : ""));
 }
-BENCHMARK(act_carried)->ArgsProduct({{1, 16}, {0, 1}})->Unit(benchmark::kMicrosecond);
+BENCHMARK(act_carried)->ArgsProduct({{1, 16}, {0, 1}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model1, "model1")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model3, "model3")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {0, 1}})->Unit(benchmark::kMicrosecond);
