@@ -34,7 +34,7 @@ json config_json(const ConfigResults& d, int64_t bootstrap, Rng& rng) {
                           {"reward_after", sh.after},
                           {"episodes_to_recover", json_number(sh.recovery)}});
     per_seed.push_back({{"seed", d.seeds[k]},
-                        {"mean", json_number(stats::mean(d.rewards[k]))},
+                        {"mean", json_number(d.seed_means[k])},
                         {"rewards", d.rewards[k]},
                         {"training_time_s", d.train_time[k]},
                         {"env_steps", d.env_steps[k]},
@@ -44,8 +44,7 @@ json config_json(const ConfigResults& d, int64_t bootstrap, Rng& rng) {
                         {"regime_shifts", shifts}});
   }
   json summary = summary_json(stats::summarize(d.pooled));
-  std::vector<double> seed_means;
-  for (const auto& r : d.rewards) seed_means.push_back(stats::mean(r));
+  const std::vector<double>& seed_means = d.seed_means;
   summary["iqm_of_seed_means"] = json_number(stats::iqm(seed_means));
   if (seed_means.size() >= 3) {
     const auto ci = stats::t_mean_ci95(seed_means);
@@ -135,7 +134,7 @@ void seed_rows(const CompareSettings& s, const std::map<std::string, ConfigResul
   for (const auto& label : s.labels) {
     const auto& d = data.at(label);
     for (size_t k = 0; k < d.rewards.size(); ++k)
-      md.rows.push_back({label, std::to_string(d.seeds[k]), num(stats::mean(d.rewards[k])),
+      md.rows.push_back({label, std::to_string(d.seeds[k]), num(d.seed_means[k]),
                          num(*std::min_element(d.rewards[k].begin(), d.rewards[k].end())),
                          num(d.train_time[k], 3), num(d.env_steps[k], 8), num(d.convergence[k], 6)});
   }
@@ -198,9 +197,7 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
   // The seed is the unit of an algorithm's sample: tests over the seeds' mean rewards. Seed k of
   // both configs trained on the same environment seeds and is evaluated on the same episodes, so
   // the seeds also pair: the paired tests take the per-seed differences.
-  std::vector<double> means_a, means_b;
-  for (const auto& r : a.rewards) means_a.push_back(stats::mean(r));
-  for (const auto& r : b.rewards) means_b.push_back(stats::mean(r));
+  const std::vector<double>&means_a = a.seed_means, &means_b = b.seed_means;
   const stats::TestResult over_seeds = stats::welch_t_test(means_a, means_b);
   const stats::TestResult permutation =
       stats::permutation_test(means_a, means_b, kSeedPermutations, seeds_rng);
@@ -329,24 +326,22 @@ void holm_rows(Table5& t) {
 void performance_profiles(const CompareSettings& s, const std::map<std::string, ConfigResults>& data,
                           Table5& t) {
   constexpr int kTaus = 101;
-  std::map<std::string, std::vector<double>> scores;
   double lo = INFINITY, hi = -INFINITY;
-  for (const auto& label : s.labels) {
-    for (const auto& r : data.at(label).rewards) scores[label].push_back(stats::mean(r));
-    for (double v : scores[label]) {
+  for (const auto& label : s.labels)
+    for (double v : data.at(label).seed_means) {
       lo = std::min(lo, v);
       hi = std::max(hi, v);
     }
-  }
   std::vector<double> taus;
   for (int k = 0; k < kTaus; ++k) taus.push_back(lo + (hi - lo) * k / (kTaus - 1));
   json out = {{"taus", taus}, {"configs", json::object()}};
   Rng rng(20211206);  // its own stream: the profile's bands do not move the tests' draws
   for (const auto& label : s.labels) {
-    json c = {{"share_above", stats::performance_profile(scores[label], taus)}};
-    if (scores[label].size() >= 3) {
+    const std::vector<double>& scores = data.at(label).seed_means;
+    json c = {{"share_above", stats::performance_profile(scores, taus)}};
+    if (scores.size() >= 3) {
       json low = json::array(), high = json::array();
-      for (const auto& i : stats::performance_profile_ci95(scores[label], taus, s.bootstrap, rng)) {
+      for (const auto& i : stats::performance_profile_ci95(scores, taus, s.bootstrap, rng)) {
         low.push_back(i.low);
         high.push_back(i.high);
       }
@@ -402,6 +397,7 @@ std::map<std::string, ConfigResults> read_compare_results(const std::vector<Comp
     auto& d = data[r.label];
     d.seeds.push_back(r.seed);
     d.rewards.push_back(read_rewards(r.dir + "/" + io::run_files::kCompareEval));
+    d.seed_means.push_back(stats::mean(d.rewards.back()));
     d.pooled.insert(d.pooled.end(), d.rewards.back().begin(), d.rewards.back().end());
     const auto s = json::parse(io::read_file(r.dir + "/" + io::run_files::kSummary));
     d.train_time.push_back(s.at("wall_s").get<double>());

@@ -39,7 +39,8 @@ std::vector<ShiftResult> regime_shifts(const std::vector<double>& rewards, const
 
 // One config's runs, per seed in seed order.
 struct ConfigResults {
-  std::vector<int64_t> seeds;  // each run's train.seed
+  std::vector<int64_t> seeds;      // each run's train.seed
+  std::vector<double> seed_means;  // each run's mean evaluation reward (its score across seeds)
   std::vector<std::vector<double>> rewards,
       curves;  // evaluation rewards; training rewards (within the budget)
   std::vector<std::vector<double>> curve_steps;  // env steps when each training episode ended

@@ -378,6 +378,15 @@ class HandGruFunction : public torch::autograd::Function<HandGruFunction> {
   }
 };
 
+// A segment's dimensions (x [L, B, F] time-major) after checking w against them; applies
+// LibTorch's thread count to this thread's OpenMP team, as checked_dims.
+Dims carried_dims(const torch::Tensor& x, const GruWeights& w) {
+  const Dims d{x.size(1), x.size(0), x.size(2), w.weight_hh.size(1)};
+  check_weights(w, d);
+  at::internal::lazy_init_num_threads();
+  return d;
+}
+
 // Carried memory's GRU over a segment, by hand as HandGruFunction: forward on the inference kernel
 // from h0 with the resets, keeping the gates; backward through them with the truncation.
 class CarriedGruFunction : public torch::autograd::Function<CarriedGruFunction> {
@@ -389,9 +398,7 @@ class CarriedGruFunction : public torch::autograd::Function<CarriedGruFunction> 
     const torch::autograd::variable_list weights(weight_list.begin(), weight_list.end());
     const GruWeights w = contiguous_weights(weights)[0];
     const torch::Tensor xc = x.contiguous(), hc = h0.contiguous(), kc = keep.contiguous();
-    const Dims d{x.size(1), x.size(0), x.size(2), w.weight_hh.size(1)};
-    check_weights(w, d);
-    at::internal::lazy_init_num_threads();
+    const Dims d = carried_dims(x, w);
     const auto packed = pack(d, w);
     torch::Tensor dst = floats({d.t, d.b, d.h}), gates = floats({d.t, d.b, 4 * packed->units()});
     for (int64_t b0 = 0; b0 < d.b; b0 += kHandRows)
@@ -465,9 +472,7 @@ torch::Tensor fused_carried_gru(const torch::Tensor& x, const torch::Tensor& h0,
         at::TensorList(weights));
   const torch::Tensor xc = xf.contiguous(), hc = hf.contiguous();
   const torch::Tensor kc = keep.defined() ? keep.to(torch::kFloat).contiguous() : torch::Tensor();
-  const Dims d{x.size(1), x.size(0), x.size(2), w.weight_hh.size(1)};
-  check_weights(w, d);
-  at::internal::lazy_init_num_threads();
+  const Dims d = carried_dims(x, w);
   const auto packed = cache ? cache->impl().get(d, w) : pack(d, w);
   torch::Tensor dst = floats({d.t, d.b, d.h});
   at::parallel_for(0, d.b, kInferenceRows, [&](int64_t begin, int64_t end) {
