@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -31,12 +32,15 @@ std::vector<int> parse_action_list(const std::string& text, int num_actions, con
   const auto items = split_list(text);
   for (size_t k = 0; k < items.size(); ++k) {
     const std::string& item = items[k];
-    const bool digit = item.size() == 1 && item[0] >= '0' && item[0] < '0' + num_actions;
-    if (!digit) {
+    // Decimal digits only (no sign, no spaces), at most 9 of them: no overflow before the range check.
+    const bool digits = !item.empty() && item.size() <= 9 &&
+                        std::all_of(item.begin(), item.end(), [](char c) { return c >= '0' && c <= '9'; });
+    const int value = digits ? std::stoi(item) : -1;
+    if (value < 0 || value >= num_actions) {
       throw io::UsageError(fmt::format("--actions: action {} is '{}', expected an integer in [0, {}]{}", k + 1,
                                        io::printable(item), num_actions - 1, origin));
     }
-    actions.push_back(item[0] - '0');
+    actions.push_back(value);
   }
   if (actions.empty()) throw io::UsageError("--actions: no actions given" + origin);
   return actions;
