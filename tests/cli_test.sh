@@ -355,6 +355,10 @@ assert 'Acrobot-v1' in open('cmp_acro/table.md').read() and 'ChallengingCartPole
 if command -v gnuplot >/dev/null; then
   check "compare of Acrobot configs draws its curves" test -s cmp_acro/learning_curves.png
 fi
+"$EXAC" compare --configs small.toml --seeds 1 --train-episodes 4 --eval-episodes 2 --out cmp_one >cmp_one.out 2>&1
+check "compare of one config: its statistics, no comparison ($(tail -c 300 cmp_one.out))" /usr/bin/python3 -c "
+import json; d=json.load(open('cmp_one/results.json')); assert d['comparisons']==[] and list(d['configs'])==['small'], d
+assert open('cmp_one/table.md').readline().strip()=='# small on ChallengingCartPole-v1'"
 expect_error 2 "train on different environments (acro_a.toml: Acrobot-v1, small.toml: ChallengingCartPole-v1)" -- "$EXAC" compare --configs acro_a.toml small.toml --out cmp_bad
 # An equal env-step budget, a regime shift, the frame-stacked MLP, 3 seeds.
 printf '[env]\nregimes = "30:length=0.9"\n[model]\nkind = "baseline"\nhidden = 16\n[train]\nnum_envs = 2\neval_every = 0\n' >mlp1.toml

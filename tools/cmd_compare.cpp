@@ -60,8 +60,6 @@ std::vector<std::pair<std::string, std::string>> overrides(const Opts& o) {
 // environment every run trains on: --env, else the one the configs (after
 // --set) agree on.
 std::vector<std::string> validate(Opts& o) {
-  if (o.configs.size() < 2)
-    throw io::UsageError("--configs needs at least two configs, got " + std::to_string(o.configs.size()));
   if (o.seeds <= 0) throw io::UsageError("--seeds must be > 0, got " + std::to_string(o.seeds));
   if (o.first_seed < 0)
     throw io::UsageError("--first-seed must be >= 0, got " + std::to_string(o.first_seed));
@@ -214,10 +212,12 @@ Command add_compare(CLI::App& app) {
       "compare", "Train configs over seeds, evaluate on common seeds, and tabulate the paper's Table 5");
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   auto o = std::make_shared<Opts>();
-  cmd->add_option("--configs", o->configs,
-                  "two or more TOML configs; the first is compared against each other")
+  cmd->add_option(
+         "--configs", o->configs,
+         "one or more TOML configs; the first is compared against each other (one alone: its statistics "
+         "across seeds, no comparison)")
       ->required()
-      ->expected(2, 64)
+      ->expected(1, 64)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
       ->check(CLI::ExistingFile);
   cmd->add_option("--env", o->env,

@@ -462,12 +462,13 @@ Table5 table5(const CompareSettings& s, const std::map<std::string, ConfigResult
                 s.seed_spacing)
           : std::string(
                 "; consecutive training seeds share environment seeds (env i of seed s is seeded s + i)");
+  const std::string others =
+      fmt::format("{}", fmt::join(std::vector<std::string>(s.labels.begin() + 1, s.labels.end()), ", "));
   t.md = fmt::format(
-      "# {} against {} on {}\n\n{} seeds (training seeds {}{}) x {} evaluation episodes each (greedy, seeds "
+      "# {}{} on {}\n\n{} seeds (training seeds {}{}) x {} evaluation episodes each (greedy, seeds "
       "{}..{}, unseen in training), after {}.\n\n",
-      s.labels[0], fmt::join(std::vector<std::string>(s.labels.begin() + 1, s.labels.end()), ", "), s.env,
-      s.seeds, fmt::join(seeds, ", "), layout, s.eval_episodes, s.eval_seed,
-      s.eval_seed + s.eval_episodes - 1, budget);
+      s.labels[0], others.empty() ? "" : " against " + others, s.env, s.seeds, fmt::join(seeds, ", "), layout,
+      s.eval_episodes, s.eval_seed, s.eval_seed + s.eval_episodes - 1, budget);
   config_rows(s, t.results["configs"], t);
   seed_rows(s, data, t);
   shift_rows(s, data, t);
