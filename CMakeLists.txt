@@ -131,6 +131,31 @@ add_executable(exac tools/main.cpp tools/cli_common.cpp tools/cmd_train.cpp
   tools/cmd_evaluate.cpp tools/cmd_rollout.cpp tools/rollout_input.cpp tools/cmd_envs.cpp tools/cmd_stats.cpp
   tools/cmd_compare.cpp tools/compare_jobs.cpp tools/compare_slurm.cpp tools/compare_report.cpp tools/compare_outputs.cpp tools/stats_output.cpp tools/cmd_deploy.cpp tools/cmd_explain.cpp)
 target_link_libraries(exac PRIVATE exac::deploy exac::explain exac::core exac::stats CLI11::CLI11 fmt::fmt exac_warnings)
+install(TARGETS exac RUNTIME DESTINATION bin)
+
+# The Python module `exac` (pybind11 from Debian's pybind11-dev; docs/python.md): the package in
+# build/python/exac (tools/setup.sh puts build/python on Python's path), or installed by
+# `cmake --install build` into EXAC_PYTHON_INSTALL_DIR under the prefix. Not in a sanitizer build:
+# an ASan module cannot load into an uninstrumented interpreter.
+option(EXAC_PYTHON "Build the Python module (src/python)" ON)
+if(EXAC_PYTHON AND NOT EXAC_SANITIZE)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  set_target_properties(exac_envs PROPERTIES POSITION_INDEPENDENT_CODE ON)  # linked into the module
+  pybind11_add_module(exac_python MODULE src/python/module.cpp)
+  set_target_properties(exac_python PROPERTIES OUTPUT_NAME _exac
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/exac)
+  target_link_libraries(exac_python PRIVATE exac::envs exac_warnings)
+  set(exac_python_files __init__.py spaces.py)
+  foreach(f ${exac_python_files})
+    configure_file(src/python/exac/${f} ${CMAKE_BINARY_DIR}/python/exac/${f} COPYONLY)
+  endforeach()
+  set(EXAC_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages"
+    CACHE STRING "where cmake --install puts the exac package, under the prefix")
+  install(TARGETS exac_python LIBRARY DESTINATION ${EXAC_PYTHON_INSTALL_DIR}/exac)
+  list(TRANSFORM exac_python_files PREPEND src/python/exac/)
+  install(FILES ${exac_python_files} DESTINATION ${EXAC_PYTHON_INSTALL_DIR}/exac)
+endif()
 
 if(EXAC_BUILD_TESTS)
   enable_testing()

@@ -45,6 +45,14 @@ add_test(NAME export_python COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}
   ${EXPORT_FIXTURES} ${CMAKE_SOURCE_DIR} $<TARGET_FILE:exac>)
 set_tests_properties(export_python PROPERTIES FIXTURES_REQUIRED exports TIMEOUT 300)
 
+# The Python module (pytest, python3-pytest): its environments against exac rollout, Gymnasium's
+# VectorEnv conventions, bad input (tests/python; docs/python.md).
+if(TARGET exac_python)
+  add_test(NAME python COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python PROPERTIES TIMEOUT 300 ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;EXAC=$<TARGET_FILE:exac>")
+endif()
+
 # tools/tune.py with the real Optuna on SQLite.
 add_test(NAME tune COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune_test.sh $<TARGET_FILE:exac>
   ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/tune_tmp)

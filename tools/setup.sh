@@ -18,6 +18,7 @@ packages=(
   slurm-wlm munge  # exac compare / tune.py --launcher slurm, tested on a one-node cluster (tools/slurm_local.sh)
   protobuf-compiler python3-protobuf  # tests/tensorboard_test.py decodes the TensorBoard event files
   python3-scipy   # tests/stats_scipy_test.py: exac stats against scipy.stats
+  pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module (docs/python.md) and its tests
   chromium        # tests/browser: report.html in a real browser (headless)
 )
 command -v node >/dev/null 2>&1 || packages+=(nodejs npm)  # tests/browser drives Chromium with playwright-core
@@ -53,3 +54,11 @@ elif [ $# -gt 0 ]; then
 fi
 # Each LibTorch translation unit needs 1.1-1.6 GB: two jobs fit 2 cores and any machine with 4 GB.
 cmake --build build -j "$(nproc)"
+
+# `import exac` from any directory: build/python on Python's path through a .pth file in the user's
+# site-packages, as `pip install -e` does (docs/python.md; `cmake --install build` installs a copy instead).
+if [ -f build/python/exac/__init__.py ]; then
+  site=$(/usr/bin/python3 -m site --user-site)
+  mkdir -p "$site"
+  echo "$PWD/build/python" >"$site/exac-build.pth.tmp.$$" && mv "$site/exac-build.pth.tmp.$$" "$site/exac-build.pth"
+fi
