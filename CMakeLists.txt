@@ -14,6 +14,14 @@ option(EXAC_BUILD_BENCHMARKS "Build the Google Benchmark programs under tests/be
 # 27.3 s against 26.6 s. It does not pay yet; re-measure as models/ grows.
 option(EXAC_PCH "Precompile the LibTorch headers" OFF)
 
+# The Python module (below) links exac's static libraries into a shared object: they are compiled
+# position-independent, without semantic interposition, so that calls between them stay direct.
+option(EXAC_PYTHON "Build the Python module (src/python)" ON)
+if(EXAC_PYTHON AND NOT EXAC_SANITIZE)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  add_compile_options(-fno-semantic-interposition)
+endif()
+
 # envs/: plain C++, no LibTorch.
 add_library(exac_envs STATIC envs/env.cpp envs/cartpole.cpp envs/acrobot.cpp envs/mountain_car.cpp
   envs/registry.cpp envs/vector_env.cpp envs/card_games.cpp envs/position_only_cartpole.cpp envs/previous_action.cpp)
@@ -111,7 +119,7 @@ if(EXAC_PCH)
 endif()
 
 # src/deploy: TorchScript export, exac act, evaluate --model.
-add_library(exac_deploy STATIC src/deploy/torchscript.cpp src/deploy/deploy.cpp src/deploy/act_input.cpp
+add_library(exac_deploy STATIC src/deploy/torchscript.cpp src/deploy/deploy.cpp src/deploy/act_input.cpp src/deploy/agent.cpp
   src/deploy/export_check.cpp)
 add_library(exac::deploy ALIAS exac_deploy)
 target_include_directories(exac_deploy PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -137,22 +145,26 @@ install(TARGETS exac RUNTIME DESTINATION bin)
 # build/python/exac (tools/setup.sh puts build/python on Python's path), or installed by
 # `cmake --install build` into EXAC_PYTHON_INSTALL_DIR under the prefix. Not in a sanitizer build:
 # an ASan module cannot load into an uninstrumented interpreter.
-option(EXAC_PYTHON "Build the Python module (src/python)" ON)
 if(EXAC_PYTHON AND NOT EXAC_SANITIZE)
   find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
-  set_target_properties(exac_envs PROPERTIES POSITION_INDEPENDENT_CODE ON)  # linked into the module
+  # Two extensions: _exac (the environments, plain C++) and _torch (agents and training, LibTorch),
+  # so that `import exac` does not load LibTorch until exac.load or exac.train needs it.
   pybind11_add_module(exac_python MODULE src/python/module.cpp)
   set_target_properties(exac_python PROPERTIES OUTPUT_NAME _exac
     LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/exac)
   target_link_libraries(exac_python PRIVATE exac::envs exac_warnings)
-  set(exac_python_files __init__.py spaces.py)
+  pybind11_add_module(exac_python_torch MODULE src/python/agents.cpp src/python/train.cpp)
+  set_target_properties(exac_python_torch PROPERTIES OUTPUT_NAME _torch
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/exac)
+  target_link_libraries(exac_python_torch PRIVATE exac::deploy exac_warnings)
+  set(exac_python_files __init__.py spaces.py agent.py train.py)
   foreach(f ${exac_python_files})
     configure_file(src/python/exac/${f} ${CMAKE_BINARY_DIR}/python/exac/${f} COPYONLY)
   endforeach()
   set(EXAC_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages"
     CACHE STRING "where cmake --install puts the exac package, under the prefix")
-  install(TARGETS exac_python LIBRARY DESTINATION ${EXAC_PYTHON_INSTALL_DIR}/exac)
+  install(TARGETS exac_python exac_python_torch LIBRARY DESTINATION ${EXAC_PYTHON_INSTALL_DIR}/exac)
   list(TRANSFORM exac_python_files PREPEND src/python/exac/)
   install(FILES ${exac_python_files} DESTINATION ${EXAC_PYTHON_INSTALL_DIR}/exac)
 endif()

@@ -46,11 +46,11 @@ add_test(NAME export_python COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}
 set_tests_properties(export_python PROPERTIES FIXTURES_REQUIRED exports TIMEOUT 300)
 
 # The Python module (pytest, python3-pytest): its environments against exac rollout, Gymnasium's
-# VectorEnv conventions, bad input (tests/python; docs/python.md).
+# VectorEnv conventions, its agents against exac act and evaluate, bad input (tests/python; docs/python.md).
 if(TARGET exac_python)
   add_test(NAME python COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(python PROPERTIES TIMEOUT 300 ENVIRONMENT
-    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;EXAC=$<TARGET_FILE:exac>")
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;EXAC=$<TARGET_FILE:exac>;EXAC_SOURCE=${CMAKE_SOURCE_DIR}")
 endif()
 
 # tools/tune.py with the real Optuna on SQLite.

@@ -157,10 +157,6 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
   return r;
 }
 
-namespace {
-
-// An export as a policy on raw windows: forward(window, mask), or with
-// carried memory forward(newest observation, state) and the next state.
 rl::PolicyFn export_policy(LoadedExport& e) {
   return [&e](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
     const bool carried = e.state_size > 0;
@@ -172,7 +168,21 @@ rl::PolicyFn export_policy(LoadedExport& e) {
   };
 }
 
-}  // namespace
+rl::PolicyFn checkpoint_policy(rl::LoadedCheckpoint& ck) {
+  // The native pipeline: the checkpoint's normaliser (frozen), then its model as play runs it.
+  rl::PolicyFn model = rl::model_policy(*ck.model, /*values=*/true);
+  if (!ck.env.normalize) return model;
+  auto scratch = std::make_shared<std::vector<float>>();
+  return [&ck, model, scratch](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
+    const torch::Tensor raw = x.contiguous();
+    scratch->resize(static_cast<size_t>(raw.numel()));
+    ck.normalizer.normalize(raw.data_ptr<float>(), scratch->data(),
+                            static_cast<int>(raw.size(0) * raw.size(1)));
+    const torch::Tensor input =
+        torch::from_blob(scratch->data(), raw.sizes()) * m.unsqueeze(-1);  // padding stays 0
+    return model(input, m, state);
+  };
+}
 
 rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::EvaluationRequest& request) {
   LoadedExport e = load_export(model_path);
@@ -279,20 +289,8 @@ int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& 
   }
   ck.model->eval();
   const int64_t f = ck.model->spec().observation_size;
-  std::vector<float> normalized(static_cast<size_t>(ck.model->window_length() * f));
-  // The native pipeline: the checkpoint's normaliser (frozen), then its model as play runs it.
-  const rl::PolicyFn model = rl::model_policy(*ck.model, /*values=*/true);
-  auto policy = [&](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor& state) {
-    torch::Tensor input = x;
-    if (ck.env.normalize) {
-      ck.normalizer.normalize(x.data_ptr<float>(), normalized.data(), static_cast<int>(x.size(1)));
-      input = torch::from_blob(normalized.data(), x.sizes());
-      input = input * m.unsqueeze(-1);  // padding stays zero, as in training
-    }
-    return model(input, m, state);
-  };
-  return act_loop(policy, ck.model->window_length(), f, ck.model->spec().num_actions, ck.model->state_size(),
-                  rl::critic_value_scale(ck.header), in, out, err, options);
+  return act_loop(checkpoint_policy(ck), ck.model->window_length(), f, ck.model->spec().num_actions,
+                  ck.model->state_size(), rl::critic_value_scale(ck.header), in, out, err, options);
 }
 
 }  // namespace exac::deploy

@@ -9,6 +9,8 @@
 #include "envs/registry.hpp"
 #include "envs/vector_env.hpp"
 #include "models/actor_critic.hpp"
+#include "src/rl/checkpoint.hpp"
+#include "src/rl/play.hpp"
 
 namespace exac::deploy {
 
@@ -44,5 +46,13 @@ struct LoadedExport {
 // Throws std::runtime_error with one line naming the path: missing, not
 // TorchScript, or TorchScript that is not an exac export.
 LoadedExport load_export(const std::string& path);
+
+// An export as a policy on raw windows: forward(window, mask), or with
+// carried memory forward(newest observation, state) and the next state.
+// Keeps a reference to e.
+rl::PolicyFn export_policy(LoadedExport& e);
+// A checkpoint's native model behind its normaliser (frozen; padding stays
+// zero, as in training), as a policy on raw windows. Keeps a reference to ck.
+rl::PolicyFn checkpoint_policy(rl::LoadedCheckpoint& ck);
 
 }  // namespace exac::deploy

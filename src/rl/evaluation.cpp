@@ -101,6 +101,10 @@ double critic_value_scale(const nlohmann::json& header) {
 
 EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const EvaluationRequest& request) {
   LoadedCheckpoint ck = load_checkpoint(checkpoint_path);
+  return evaluate_checkpoint(ck, request);
+}
+
+EvaluationResult evaluate_checkpoint(LoadedCheckpoint& ck, const EvaluationRequest& request) {
   const envs::EnvSettings env = evaluation_env(ck.env, request, ck.model->spec().observation_size,
                                                 ck.model->spec().num_actions);
   at::set_num_threads(1);

@@ -65,6 +65,9 @@ double critic_value_scale(const nlohmann::json& header);
 
 // Throws std::runtime_error for a bad checkpoint, io::UsageError for a bad request.
 EvaluationResult evaluate_checkpoint(const std::string& checkpoint_path, const EvaluationRequest& request);
+// The same with a checkpoint already loaded (its model in the mode it is set to).
+struct LoadedCheckpoint;
+EvaluationResult evaluate_checkpoint(LoadedCheckpoint& checkpoint, const EvaluationRequest& request);
 
 // The environment a request plays: its options on top of `own` (or of the
 // defaults of request.env_name). Throws io::UsageError for a bad request

@@ -1,4 +1,4 @@
-"""exac from Python: exac's native environments with Gymnasium's conventions.
+"""exac from Python: exac's native environments with Gymnasium's conventions, and trained agents.
 
     import exac
     env = exac.make("CartPole-v1", seed=0)                 # one environment (Gymnasium's Env methods)
@@ -9,6 +9,10 @@
     obs, infos = envs.reset()                              # obs: float32 [64, 4]
     obs, rewards, terminated, truncated, infos = envs.step(actions)   # actions: int [64]
 
+    exac.train(config="models/configs/model1.toml", out="runs/m1", overrides={"env.name": "CartPole-v1"})
+    agent = exac.load("runs/m1/latest.pt")                 # a checkpoint or an export
+    action = agent.act(obs[0])                             # keeps each stream's window or state
+
 The environments are exac's own C++ ones (`exac.envs()` lists them, `exac envs` on the command line
 describes them), stepped in C++ with the GIL released. Spaces are gymnasium.spaces objects when
 gymnasium is importable, otherwise exac.spaces objects with the same attributes. docs/python.md is
@@ -17,11 +21,13 @@ the guide: seeding, autoreset, options and errors.
 
 from . import _exac
 from . import spaces as _spaces
+from .agent import Agent, load
+from .train import train
 
 __version__ = _exac.__version__
 Rng = _exac.Rng
 
-__all__ = ["Env", "Rng", "VectorEnv", "__version__", "envs", "make"]
+__all__ = ["Agent", "Env", "Rng", "VectorEnv", "__version__", "envs", "load", "make", "train"]
 
 
 def _option_text(key, value):
@@ -215,3 +221,12 @@ def make(id, num_envs=None, seed=None, autoreset_mode="next_step", **options):
     if not isinstance(autoreset_mode, str):
         autoreset_mode = getattr(autoreset_mode, "name", str(autoreset_mode)).lower()
     return VectorEnv(_exac.BatchEnv(id, num_envs, seed, text, autoreset_mode))
+
+
+def __getattr__(name):
+    # exac.AgentState lives in the LibTorch extension, loaded only when asked for.
+    if name == "AgentState":
+        from . import _torch
+
+        return _torch.AgentState
+    raise AttributeError(f"module 'exac' has no attribute {name!r}")
