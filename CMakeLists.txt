@@ -157,7 +157,7 @@ if(EXAC_PYTHON AND NOT EXAC_SANITIZE)
   pybind11_add_module(exac_python_torch MODULE src/python/agents.cpp src/python/train.cpp)
   set_target_properties(exac_python_torch PROPERTIES OUTPUT_NAME _torch
     LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/exac)
-  target_link_libraries(exac_python_torch PRIVATE exac::deploy exac_warnings)
+  target_link_libraries(exac_python_torch PRIVATE exac::deploy exac::explain exac_warnings)
   set(exac_python_files __init__.py spaces.py agent.py train.py)
   foreach(f ${exac_python_files})
     configure_file(src/python/exac/${f} ${CMAKE_BINARY_DIR}/python/exac/${f} COPYONLY)

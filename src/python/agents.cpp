@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "src/deploy/agent.hpp"
+#include "src/explain/recorder.hpp"
 #include "src/rl/evaluation.hpp"
 
 namespace py = pybind11;
@@ -54,6 +55,52 @@ FloatInput observations(const py::handle& obs, int64_t features, bool& single) {
   return out;
 }
 
+template <class T>
+py::array_t<T> array(const std::vector<T>& v, std::vector<py::ssize_t> shape) {
+  py::array_t<T> out(shape);
+  std::copy(v.begin(), v.end(), out.mutable_data());
+  return out;
+}
+
+// exac saliency's recording of a checkpoint, as NumPy: the maps of one method and target over every
+// recorded step, the per-variable importance and (a window or horizon of more than one step) the lag profile.
+py::dict saliency(const std::string& checkpoint, const std::string& method, const std::string& target,
+                  int64_t episodes, uint64_t seed, int64_t horizon) {
+  if (method != "grad" && method != "ig")
+    throw py::value_error("method must be 'grad' (|gradient|) or 'ig' (integrated gradients), got '" +
+                          method + "'");
+  if (target != "policy" && target != "value")
+    throw py::value_error("target must be 'policy' or 'value', got '" + target + "'");
+  explain::RecordOptions o;
+  o.gradients = method == "grad";
+  o.integrated = method == "ig";
+  o.episodes = episodes;
+  o.seed = seed;
+  o.horizon = horizon;
+  explain::Recording r;
+  {
+    py::gil_scoped_release nogil;
+    r = explain::record(checkpoint, o);
+  }
+  const auto& maps = method == "grad" ? (target == "policy" ? r.grad_policy : r.grad_value)
+                                      : (target == "policy" ? r.ig_policy : r.ig_value);
+  py::dict d;
+  d["variables"] = r.variables;
+  d["importance"] = array(explain::importance(maps, r.steps, r.window, r.features), {r.features});
+  d["maps"] = array(maps, {r.steps, r.window, r.features});
+  d["episode"] = array(r.episode, {r.steps});
+  d["step"] = array(r.step, {r.steps});
+  d["observations"] = array(r.raw, {r.steps, r.features});
+  d["actions"] = array(r.action, {r.steps});
+  d["episode_rewards"] = array(r.episode_rewards, {static_cast<py::ssize_t>(r.episode_rewards.size())});
+  if (r.window > 1) {
+    const auto lag = explain::lag_profile(maps, r.steps, r.window, r.features);
+    d["lag"] = py::dict(py::arg("mass") = array(lag.mass, {r.window}), py::arg("median") = lag.median,
+                        py::arg("p90") = lag.p90);
+  }
+  return d;
+}
+
 }  // namespace
 }  // namespace exac::python
 
@@ -66,6 +113,9 @@ PYBIND11_MODULE(_torch, m) {
   using namespace exac::python;
   m.doc() = "exac's agents and training (use exac.load and exac.train, not this module)";
   bind_train(m);
+  m.def("saliency", &saliency, py::arg("checkpoint"), py::arg("method"), py::arg("target"),
+        py::arg("episodes"), py::arg("seed"), py::arg("horizon"),
+        "exac saliency's maps of a checkpoint, as a dict of arrays");
   py::class_<deploy::AgentState>(
       m, "AgentState",
       "the recurrent context of a batch of streams: each one's window of recent raw "

@@ -186,3 +186,29 @@ def test_a_batch_of_another_size_needs_a_reset():
         agent.act(np.zeros((3, 4)))
     agent.reset()
     assert agent.act(np.zeros((3, 4))).shape == (3,)
+
+
+@pytest.mark.parametrize("method,target", [("grad", "policy"), ("ig", "value")])
+def test_saliency_gives_exac_saliencys_numbers(method, target):
+    out = subprocess.run([EXAC, "saliency", "--checkpoint", MODEL4, "--method", method, "--target", target,
+                          "--episodes", "2", "--seed", "31", "--json"], check=True, capture_output=True,
+                         text=True).stdout
+    want = json.loads(out)
+    got = exac.load(MODEL4).saliency(method=method, target=target, episodes=2, seed=31)
+    assert got["variables"] == want["variables"]
+    np.testing.assert_allclose(got["importance"], want["importance"], rtol=1e-12)
+    n = want["steps"]
+    assert got["maps"].shape == (n, 8, 4) and got["observations"].shape == (n, 4) and got["actions"].shape == (n,)
+    assert got["lag"]["median"] == want["lag"]["median"] and got["lag"]["p90"] == want["lag"]["p90"]
+    np.testing.assert_allclose(got["lag"]["mass"], want["lag"]["mass"], rtol=1e-12)
+
+
+def test_saliency_through_carried_memory(carried):
+    got = exac.load(carried[0]).saliency(episodes=1, horizon=16)
+    assert got["maps"].shape[1:] == (16, 2) and len(got["lag"]["mass"]) == 16
+    with pytest.raises(ValueError, match="not an export"):
+        exac.load(carried[1]).saliency()
+    with pytest.raises(ValueError, match="own mode"):
+        exac.load(MODEL4, mode="uni").saliency()
+    with pytest.raises(ValueError, match="method"):
+        exac.load(MODEL4).saliency(method="smooth")

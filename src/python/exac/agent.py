@@ -33,8 +33,10 @@ class Agent:
     context is cleared first), as Stable-Baselines3's predict takes it.
     """
 
-    def __init__(self, core, seed):
+    def __init__(self, core, seed, mode_given=False):
         self._core = core
+        self._core_module = _core()
+        self._mode_given = mode_given
         info = core.info
         self.info = info
         self.observation_space = _spaces.box(info["observation_size"])
@@ -152,6 +154,30 @@ class Agent:
         text = {k: _option_text(k, v) for k, v in options.items()}
         return self._core.evaluate(env or "", text, episodes, seed, not greedy)
 
+    def saliency(self, method="grad", target="policy", episodes=10, seed=2000000, horizon=None):
+        """The saliency maps `exac saliency` computes (eq. 25 of the paper): plays `episodes` greedy
+        episodes (episode i seeded seed + i, unseen in training and evaluation) and differentiates
+        the chosen action's log-probability (target "policy") or the value ("value") with respect to
+        each normalised input of every decision, by |gradient| ("grad") or integrated gradients
+        ("ig", from a zero window).
+
+        Returns a dict of NumPy arrays: maps [N, T, F] (N recorded steps, T the window or, for
+        carried memory, the horizon of the last `horizon` observations, 32 by default; F the
+        variables), importance [F] (|maps| summed over T, averaged over steps, normalised to sum to
+        1: the numbers `exac saliency` prints), variables, episode and step [N], observations
+        [N, F] (raw), actions [N], episode_rewards, and with T > 1 lag (mass [T] by lag, 0 the
+        newest; median; p90). A checkpoint only, in its own mode.
+        """
+        if self.info["source"] != "checkpoint":
+            raise ValueError("saliency needs a checkpoint (the file exac export was made from), not an export")
+        if self._mode_given:
+            raise ValueError("saliency explains the checkpoint in its own mode; load it without mode=")
+        if isinstance(episodes, bool) or not isinstance(episodes, int):
+            raise TypeError(f"episodes must be an int, got {type(episodes).__name__}")
+        if horizon is not None and (isinstance(horizon, bool) or not isinstance(horizon, int)):
+            raise TypeError(f"horizon must be an int, got {type(horizon).__name__}")
+        return self._core_module.saliency(self.info["path"], method, target, episodes, seed, horizon or 0)
+
     def __repr__(self):
         i = self.info
         return f"exac.Agent({i['path']!r}: {i['model_kind']} {i['memory']}, {i['env_id']})"
@@ -170,4 +196,4 @@ def load(path, mode=None, seed=0):
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FileNotFoundError(f"no such checkpoint or export: {path}")
-    return Agent(_core().AgentCore.load(path, mode or ""), seed)
+    return Agent(_core().AgentCore.load(path, mode or ""), seed, mode_given=mode is not None)
