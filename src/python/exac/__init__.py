@@ -61,7 +61,41 @@ def envs():
             for s in _exac.env_specs()]
 
 
-class Env(_spaces.EnvBase):
+class _Described:
+    """What both environment classes say about their env (from the core's description)."""
+
+    @property
+    def id(self):
+        """The registered name."""
+        return self._core.id
+
+    @property
+    def options(self):
+        """Every option of the environment as text, its defaults included."""
+        return dict(self._core.options)
+
+    @property
+    def observation_names(self):
+        return list(self._core.observation_names)
+
+    @property
+    def action_names(self):
+        return list(self._core.action_names)
+
+    @property
+    def unwrapped(self):
+        return self
+
+    def _reset(self, seed, options):
+        if options:
+            raise ValueError("exac environments take their options at make(), not at reset()")
+        return self._core.reset(None if seed is None else _seed(seed)), {}
+
+    def close(self):
+        pass
+
+
+class Env(_Described, _spaces.EnvBase):
     """One native environment with Gymnasium's Env methods: reset(seed=None, options=None) returns
     (observation, info), step(action) returns (observation, reward, terminated, truncated, info).
 
@@ -78,30 +112,8 @@ class Env(_spaces.EnvBase):
         self.observation_space = _spaces.box(len(core.observation_names))
         self.action_space = _spaces.discrete(len(core.action_names))
 
-    @property
-    def id(self):
-        return self._core.id
-
-    @property
-    def options(self):
-        return dict(self._core.options)
-
-    @property
-    def observation_names(self):
-        return list(self._core.observation_names)
-
-    @property
-    def action_names(self):
-        return list(self._core.action_names)
-
-    @property
-    def unwrapped(self):
-        return self
-
     def reset(self, *, seed=None, options=None):
-        if options:
-            raise ValueError("exac environments take their options at make(), not at reset()")
-        return self._core.reset(None if seed is None else _seed(seed)), {}
+        return self._reset(seed, options)
 
     def step(self, action):
         obs, reward, terminated, truncated = self._core.step(_spaces.discrete_action(action))
@@ -113,14 +125,11 @@ class Env(_spaces.EnvBase):
     def ground_truth(self):
         return list(self._core.ground_truth())
 
-    def close(self):
-        pass
-
     def __repr__(self):
         return f"exac.Env({self.id!r})"
 
 
-class VectorEnv(_spaces.VectorEnvBase):
+class VectorEnv(_Described, _spaces.VectorEnvBase):
     """num_envs native environments stepped together, with Gymnasium 1.x's VectorEnv conventions.
 
     reset(seed=None) returns (observations, infos): observations float32 [num_envs, F]; with a seed S,
@@ -149,24 +158,8 @@ class VectorEnv(_spaces.VectorEnvBase):
         self.action_space = _spaces.multi_discrete(len(core.action_names), core.num_envs)
         self.metadata = {"autoreset_mode": _spaces.autoreset_mode(core.autoreset_mode)}
 
-    @property
-    def id(self):
-        return self._core.id
-
-    @property
-    def options(self):
-        return dict(self._core.options)
-
-    @property
-    def unwrapped(self):
-        return self
-
     def reset(self, *, seed=None, options=None):
-        if options:
-            raise ValueError("exac environments take their options at make(), not at reset()")
-        if seed is not None and not isinstance(seed, int):
-            raise TypeError("seed must be an int (env i is seeded seed + i), got " + type(seed).__name__)
-        return self._core.reset(None if seed is None else _seed(seed)), {}
+        return self._reset(seed, options)
 
     def step(self, actions):
         obs, rewards, terminated, truncated, finals = self._core.step(actions)
@@ -181,9 +174,6 @@ class VectorEnv(_spaces.VectorEnvBase):
                     final_obs[i] = finals[i]
                 infos = {"final_obs": final_obs, "_final_obs": ended}
         return obs, rewards, terminated, truncated, infos
-
-    def close(self):
-        pass
 
     def __repr__(self):
         return f"exac.VectorEnv({self.id!r}, num_envs={self.num_envs})"

@@ -16,26 +16,34 @@ except ImportError:  # pragma: no cover - depends on the machine
 HAVE_GYMNASIUM = _gym is not None
 
 
-class Box:
-    """A box in R^shape: low, high, shape, dtype (gymnasium.spaces.Box's attributes)."""
+class _Space:
+    """seed() and `in`, as gymnasium.spaces.Space has them."""
 
-    def __init__(self, low, high, shape, dtype=np.float32, seed=None):
-        self.shape = tuple(int(s) for s in shape)
-        self.dtype = np.dtype(dtype)
-        self.low = np.full(self.shape, low, dtype=self.dtype)
-        self.high = np.full(self.shape, high, dtype=self.dtype)
+    def __init__(self, seed=None):
         self._rng = np.random.default_rng(seed)
 
     def seed(self, seed=None):
         self._rng = np.random.default_rng(seed)
         return [seed]
 
+    def __contains__(self, x):
+        return self.contains(x)
+
+
+class Box(_Space):
+    """A box in R^shape: low, high, shape, dtype (gymnasium.spaces.Box's attributes)."""
+
+    def __init__(self, low, high, shape, dtype=np.float32, seed=None):
+        super().__init__(seed)
+        self.shape = tuple(int(s) for s in shape)
+        self.dtype = np.dtype(dtype)
+        self.low = np.full(self.shape, low, dtype=self.dtype)
+        self.high = np.full(self.shape, high, dtype=self.dtype)
+
     def contains(self, x):
         x = np.asarray(x)
         return x.shape == self.shape and np.can_cast(x.dtype, self.dtype) and bool(
             np.all(x >= self.low) and np.all(x <= self.high))
-
-    __contains__ = contains
 
     def sample(self):
         # Unbounded coordinates: standard normals, as gymnasium.spaces.Box samples them.
@@ -49,26 +57,20 @@ class Box:
         return f"Box({self.low.min()}, {self.high.max()}, {self.shape}, {self.dtype})"
 
 
-class Discrete:
+class Discrete(_Space):
     """The integers start .. start + n - 1 (gymnasium.spaces.Discrete's attributes)."""
 
     def __init__(self, n, start=0, seed=None):
+        super().__init__(seed)
         self.n = np.int64(n)
         self.start = np.int64(start)
         self.shape = ()
         self.dtype = np.dtype(np.int64)
-        self._rng = np.random.default_rng(seed)
-
-    def seed(self, seed=None):
-        self._rng = np.random.default_rng(seed)
-        return [seed]
 
     def contains(self, x):
         if isinstance(x, (int, np.integer)) and not isinstance(x, bool):
             return bool(self.start <= x < self.start + self.n)
         return False
-
-    __contains__ = contains
 
     def sample(self):
         return np.int64(self.start + self._rng.integers(self.n))
@@ -80,25 +82,19 @@ class Discrete:
         return f"Discrete({self.n})"
 
 
-class MultiDiscrete:
+class MultiDiscrete(_Space):
     """One Discrete per coordinate, nvec[i] values each (gymnasium.spaces.MultiDiscrete's attributes)."""
 
     def __init__(self, nvec, seed=None):
+        super().__init__(seed)
         self.nvec = np.asarray(nvec, dtype=np.int64)
         self.shape = self.nvec.shape
         self.dtype = np.dtype(np.int64)
-        self._rng = np.random.default_rng(seed)
-
-    def seed(self, seed=None):
-        self._rng = np.random.default_rng(seed)
-        return [seed]
 
     def contains(self, x):
         x = np.asarray(x)
         return (x.shape == self.shape and np.issubdtype(x.dtype, np.integer)
                 and bool(np.all(x >= 0) and np.all(x < self.nvec)))
-
-    __contains__ = contains
 
     def sample(self):
         return (self._rng.random(self.shape) * self.nvec).astype(np.int64)
