@@ -29,8 +29,12 @@ std::string clock_text(double s) {
 // Console progress: a live line on a terminal, periodic plain lines otherwise.
 class ProgressSink : public rl::TrainerSink {
  public:
-  explicit ProgressSink(int64_t target) : tty_(::isatty(STDOUT_FILENO) != 0), target_(target) {
+  // max_env_steps > 0: the run also stops at that many env steps, and the line counts them, with
+  // the ETA of whichever budget ends first.
+  ProgressSink(int64_t target, int64_t max_env_steps)
+      : tty_(::isatty(STDOUT_FILENO) != 0), target_(target), max_steps_(max_env_steps) {
     every_ = std::max<int64_t>(1, target / 20);
+    every_steps_ = std::max<int64_t>(1, max_env_steps / 20);
   }
   void on_eval(const rl::EvalRecord& r, const rl::Trainer& /*trainer*/) override {
     end_line();
@@ -48,8 +52,8 @@ class ProgressSink : public rl::TrainerSink {
   }
   void on_iteration(const rl::Trainer& trainer) override {
     const auto p = trainer.progress();
-    samples_.push_back({p.wall_s, p.episodes});
-    while (samples_.size() > 2 && p.wall_s - samples_[1].first > kEtaWindowS) samples_.pop_front();
+    samples_.push_back({p.wall_s, p.episodes, p.env_steps});
+    while (samples_.size() > 2 && p.wall_s - samples_[1].wall_s > kEtaWindowS) samples_.pop_front();
     const auto now = std::chrono::steady_clock::now();
     if (tty_) {
       if (now - last_ < std::chrono::milliseconds(200)) return;
@@ -57,8 +61,10 @@ class ProgressSink : public rl::TrainerSink {
       fmt::print("\r{}\x1b[K", line(p));  // clear what a longer line left
       live_ = true;
     } else {
-      if (p.episodes < next_) return;
+      const bool steps_due = max_steps_ > 0 && p.env_steps >= next_steps_;
+      if (p.episodes < next_ && !steps_due) return;
       while (next_ <= p.episodes) next_ += every_;
+      while (max_steps_ > 0 && next_steps_ <= p.env_steps) next_steps_ += every_steps_;
       fmt::print("{}\n", line(p));
     }
     std::fflush(stdout);
@@ -73,25 +79,38 @@ class ProgressSink : public rl::TrainerSink {
   // lengthen as the agent learns, so the rate since the start overestimates it.
   std::string line(const rl::Progress& p) const {
     const double rate = p.wall_s > 0 ? p.env_steps / p.wall_s : 0.0;
-    const auto& [t0, e0] = samples_.front();
+    const auto& [t0, e0, s0] = samples_.front();
     const double episodes_per_s = p.wall_s > t0 && p.episodes > e0 ? (p.episodes - e0) / (p.wall_s - t0) : 0.0;
-    const double eta = episodes_per_s > 0 ? (p.target_episodes - p.episodes) / episodes_per_s : -1;
+    double eta = episodes_per_s > 0 ? (p.target_episodes - p.episodes) / episodes_per_s : -1;
+    if (max_steps_ > 0 && p.wall_s > t0 && p.env_steps > s0) {
+      const double by_steps =
+          std::max(0.0, (max_steps_ - p.env_steps) * (p.wall_s - t0) / (p.env_steps - s0));
+      eta = eta < 0 ? by_steps : std::min(eta, by_steps);
+    }
     // Episodes end inside an update, several at once with many envs, and the
     // run stops at the first update after the target: the count can pass it.
-    const std::string count = p.episodes <= p.target_episodes
-                                  ? fmt::format("episode {}/{}", p.episodes, p.target_episodes)
-                                  : fmt::format("episode {} (target {} reached)", p.episodes, p.target_episodes);
+    std::string count = p.episodes <= p.target_episodes
+                            ? fmt::format("episode {}/{}", p.episodes, p.target_episodes)
+                            : fmt::format("episode {} (target {} reached)", p.episodes, p.target_episodes);
+    if (max_steps_ > 0)
+      count = fmt::format("env steps {}/{} | episode {}", p.env_steps, max_steps_, p.episodes);
     const std::string reward =
         p.episodes > 0 ? fmt::format("sampled reward (mean of last {}) {:.4g}", std::min<int64_t>(20, p.episodes),
                                      p.recent_mean)
                        : std::string("no episode has ended yet");
+    const bool done = p.episodes >= p.target_episodes || (max_steps_ > 0 && p.env_steps >= max_steps_);
     return fmt::format("{} | {} | {:.0f} env steps/s | {} elapsed | ETA {}", count, reward, rate,
-                       clock_text(p.wall_s), clock_text(p.episodes < p.target_episodes ? eta : 0.0));
+                       clock_text(p.wall_s), clock_text(done ? 0.0 : eta));
   }
   static constexpr double kEtaWindowS = 30.0;
-  std::deque<std::pair<double, int64_t>> samples_;  // (wall_s, episodes) at each iteration
+  struct Sample {
+    double wall_s;
+    int64_t episodes, env_steps;
+  };
+  std::deque<Sample> samples_;  // at each iteration
   bool tty_;
-  int64_t target_, every_, next_ = 1;  // plain lines: the first once an episode has ended
+  int64_t target_, max_steps_, every_, next_ = 1;  // plain lines: the first once an episode has ended,
+  int64_t every_steps_ = 1, next_steps_ = 1;       // and every 5% of max_env_steps
   bool live_ = false;
   std::chrono::steady_clock::time_point last_{};
 };
@@ -213,18 +232,20 @@ int run_train(const TrainOpts& o) {
   }
   if (!lock) lock = std::make_unique<io::DirectoryLock>(dir);
   rl::RunDirectory run_dir(dir, *trainer, resuming);
-  ProgressSink progress(trainer->progress().target_episodes);
+  ProgressSink progress(trainer->progress().target_episodes, trainer->config().train.max_env_steps);
   trainer->add_sink(&run_dir);
   trainer->add_sink(&progress);
   if (report) trainer->add_sink(report.get());
   const auto& c = trainer->config();
   const auto start = trainer->progress();
-  fmt::print("{} {} ({}) on {} with {}, seed {}: episodes {} -> {}; writing {}\n",
-             resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
-             io::algorithm_of(c.train) == io::Algorithm::kEpisodic
-                 ? std::string("1 env")
-                 : fmt::format("{} envs", c.train.num_envs),
-             c.train.seed, start.episodes, start.target_episodes, dir);
+  fmt::print(
+      "{} {} ({}) on {} with {}, seed {}: episodes {} -> {}{}; writing {}\n",
+      resuming ? "resuming" : "training", c.model.kind, c.train.algorithm, c.env.name,
+      io::algorithm_of(c.train) == io::Algorithm::kEpisodic ? std::string("1 env")
+                                                            : fmt::format("{} envs", c.train.num_envs),
+      c.train.seed, start.episodes, start.target_episodes,
+      c.train.max_env_steps > 0 ? fmt::format(" or {} env steps", c.train.max_env_steps) : std::string(),
+      dir);
   std::fflush(stdout);
   const auto& stop = install_stop_handlers();
   const auto outcome = trainer->run(&stop);
