@@ -76,6 +76,10 @@ check "plain progress lines when not a terminal" grep -Eq "episode [0-9]+/30 \| 
   >count.out 2>&1
 check "progress: no reward before an episode ends, no count past the target ($(grep episode count.out | head -3))" \
   bash -c "grep -q 'episode' count.out && ! grep -Eq 'episode 0/5|episode ([6-9]|[1-9][0-9]+)/5' count.out"
+"$EXAC" train --config "$CFG" --env CartPole-v1 --train.max_env_steps 2000 --train.num_envs 8 --train.eval_every 0 \
+  --out run_steps_budget >steps.out 2>&1
+check "progress with an env-step budget counts env steps ($(sed -n 2p steps.out))" \
+  bash -c "grep -q 'or 2000 env steps' steps.out && grep -Eq '^env steps [0-9]+/2000 \| episode [0-9]+ \|' steps.out"
 
 # --- model4: switching files ----------------------------------------------------------------
 "$EXAC" train --config "$SRC/models/configs/model4.toml" --episodes 30 --train.num_envs 4 --train.n_steps 32 \
