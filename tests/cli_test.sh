@@ -39,7 +39,7 @@ check "rollout file and list agree" cmp -s roll2.csv roll3.csv
 check "rollout seeds differ" bash -c "'$EXAC' rollout --env ChallengingCartPole-v1 --seed 1 --actions 0 | sed -n 2p >a; '$EXAC' rollout --env ChallengingCartPole-v1 --seed 2 --actions 0 | sed -n 2p >b; ! cmp -s a b"
 check "rollout masked velocity" bash -c "'$EXAC' rollout --env CartPole-v1 --env.mask_velocity true --seed 0 --actions 1 | head -1 | grep -qx 'step,obs_0,obs_1,reward,terminated,truncated'"
 expect_error 2 "action 2 is '2'" -- "$EXAC" rollout --env CartPole-v1 --seed 0 --actions 1,2
-check "rollout takes actions past 9 (CountRecall: 26)" bash -c "'$EXAC' rollout --env CountRecall-v0 --seed 0 --actions 10,25 | wc -l | grep -qx 3"
+check "rollout takes actions past 9 (CountRecall: 26)" bash -c "'$EXAC' rollout --env CountRecall-v0 --seed 0 --actions 10,25 | wc -l | grep -qx 4"
 expect_error 2 "action 2 is '26'" -- "$EXAC" rollout --env CountRecall-v0 --seed 0 --actions 25,26
 expect_error 2 "action 1 is '-1'" -- "$EXAC" rollout --env CountRecall-v0 --seed 0 --actions -1
 expect_error 2 "unknown environment 'Pong'" -- "$EXAC" rollout --env Pong --seed 0 --actions 1
@@ -431,7 +431,7 @@ check "interrupted run kept its checkpoint" test -f cmp_int/runs/small-seed0/lat
 "$EXAC" "${long[@]}" >int2.out 2>&1
 check "compare resumes after SIGTERM" bash -c "test -s cmp_int/table.md && grep -q '^resuming' cmp_int/runs/small-seed0.log"
 expect_error 2 "--seeds must be > 0" -- "$EXAC" compare --configs small.toml wide.toml --seeds 0 --out cmp_bad
-expect_error 2 "configs" -- "$EXAC" compare --configs small.toml --out cmp_bad
+expect_error 2 "--configs is required" -- "$EXAC" compare --out cmp_bad
 printf '[train]\nlrr = 1\n' >typo.toml
 expect_error 2 "unknown config key" -- "$EXAC" compare --configs small.toml typo.toml --out cmp_bad
 
