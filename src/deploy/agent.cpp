@@ -36,44 +36,40 @@ void run_policy(const rl::PolicyFn& policy, const AgentInfo& info, const float* 
   }
 }
 
-class CheckpointAgent final : public Agent {
- public:
-  CheckpointAgent(rl::LoadedCheckpoint ck, AgentInfo info)
-      : Agent(std::move(info)), ck_(std::move(ck)), policy_(checkpoint_policy(ck_)) {}
-
-  rl::EvaluationResult evaluate(const rl::EvaluationRequest& request) override {
-    return rl::evaluate_checkpoint(ck_, request);
-  }
-
+// An agent over what it owns (a loaded checkpoint or export) and the policy built on it, which keeps a
+// reference to it: the one forward both kinds share.
+template <class Owned>
+class PolicyAgent : public Agent {
  protected:
+  PolicyAgent(Owned owned, AgentInfo info, rl::PolicyFn (*make_policy)(Owned&))
+      : Agent(std::move(info)), owned_(std::move(owned)), policy_(make_policy(owned_)) {}
+
   void forward(const float* window, const float* mask, const float* states, int64_t rows, float* probs,
                float* values, float* next) override {
     run_policy(policy_, info_, window, mask, states, rows, probs, values, next);
   }
 
+  Owned owned_;
+
  private:
-  rl::LoadedCheckpoint ck_;
   rl::PolicyFn policy_;
 };
 
-class ExportAgent final : public Agent {
+class CheckpointAgent final : public PolicyAgent<rl::LoadedCheckpoint> {
  public:
-  ExportAgent(LoadedExport e, AgentInfo info)
-      : Agent(std::move(info)), e_(std::move(e)), policy_(export_policy(e_)) {}
+  CheckpointAgent(rl::LoadedCheckpoint ck, AgentInfo info)
+      : PolicyAgent(std::move(ck), std::move(info), &checkpoint_policy) {}
+  rl::EvaluationResult evaluate(const rl::EvaluationRequest& request) override {
+    return rl::evaluate_checkpoint(owned_, request);  // in the mode it was loaded in
+  }
+};
 
+class ExportAgent final : public PolicyAgent<LoadedExport> {
+ public:
+  ExportAgent(LoadedExport e, AgentInfo info) : PolicyAgent(std::move(e), std::move(info), &export_policy) {}
   rl::EvaluationResult evaluate(const rl::EvaluationRequest& request) override {
     return evaluate_export(info_.path, request);
   }
-
- protected:
-  void forward(const float* window, const float* mask, const float* states, int64_t rows, float* probs,
-               float* values, float* next) override {
-    run_policy(policy_, info_, window, mask, states, rows, probs, values, next);
-  }
-
- private:
-  LoadedExport e_;
-  rl::PolicyFn policy_;
 };
 
 bool is_checkpoint(const std::string& path) {

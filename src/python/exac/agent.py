@@ -83,10 +83,14 @@ class Agent:
             self._core.reset_rows(state, np.asarray(episode_start, dtype=bool).reshape(-1))
         return state, explicit
 
-    @staticmethod
-    def _rows(obs):
+    def _rows(self, obs):
+        """Streams in obs: 1 for an observation [F], B for a batch [B, F]; anything else is refused."""
         a = np.asarray(obs)
-        return 1 if a.ndim == 1 else (a.shape[0] if a.ndim == 2 else -1)
+        rows = 1 if a.ndim == 1 else (a.shape[0] if a.ndim == 2 else 0)
+        if rows < 1:
+            f = self.info["observation_size"]
+            raise ValueError(f"observations must have shape ({f},) or (B, {f}), got {np.shape(obs)}")
+        return rows
 
     def act(self, obs, state=None, episode_start=None, greedy=True):
         """The action for each stream after this observation: the argmax of the policy (greedy), or
@@ -96,9 +100,6 @@ class Agent:
         (actions, state) where state is the updated context (the one passed is left unchanged).
         """
         rows = self._rows(obs)
-        if rows < 1:
-            raise ValueError(f"observations must have shape ({self.info['observation_size']},) or "
-                             f"(B, {self.info['observation_size']}), got {np.shape(obs)}")
         if state is not None:
             state = copy.copy(state)
         ctx, explicit = self._context(rows, state, episode_start)
@@ -126,9 +127,6 @@ class Agent:
 
     def _peek(self, obs, state, episode_start):
         rows = self._rows(obs)
-        if rows < 1:
-            raise ValueError(f"observations must have shape ({self.info['observation_size']},) or "
-                             f"(B, {self.info['observation_size']}), got {np.shape(obs)}")
         if state is None and self._state is None:
             ctx = self._core.initial_state(rows)
         else:
