@@ -107,7 +107,7 @@ target_link_libraries(exac_analysis PUBLIC Eigen3::Eigen exac::envs PRIVATE Thre
 add_library(exac_core STATIC
   src/rl/window.cpp src/rl/rollout.cpp src/rl/returns.cpp src/rl/losses.cpp src/rl/amp.cpp
   src/rl/data_parallel.cpp src/rl/learner.cpp src/rl/play.cpp src/rl/evaluation.cpp src/rl/mode_switcher.cpp
-  src/rl/checkpoint.cpp src/rl/training_state.cpp src/rl/trainer.cpp src/rl/run_directory.cpp
+  src/rl/checkpoint.cpp src/rl/training_state.cpp src/rl/trainer.cpp src/rl/run_directory.cpp src/rl/open_run.cpp
   src/rl/tensorboard_sink.cpp)
 add_library(exac::core ALIAS exac_core)
 target_include_directories(exac_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

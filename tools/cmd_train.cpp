@@ -3,18 +3,19 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <deque>
 #include <csignal>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "src/io/files.hpp"
+#include "src/io/run_files.hpp"
+#include "src/rl/open_run.hpp"
 #include "src/rl/run_directory.hpp"
 #include "src/rl/trainer.hpp"
 #include "tools/commands.hpp"
-#include "src/io/run_files.hpp"
 
 namespace exac::tools {
 namespace {
@@ -144,44 +145,6 @@ struct TrainOpts {
   std::map<std::string, std::string> env_options;
 };
 
-// --resume DIR: the run's own config; only --episodes may change.
-std::unique_ptr<rl::Trainer> resume_trainer(const TrainOpts& o) {
-  if (!o.out.empty()) throw io::UsageError("give either --out or --resume, not both");
-  if (!o.configs.empty()) throw io::UsageError("--resume uses the run's saved config; drop --config");
-  for (const auto& [key, v] : o.given)
-    if (key != "train.episodes")
-      throw io::UsageError("--resume uses the run's saved config; only --episodes may be given, not " + key);
-  if (!o.env_options.empty())
-    throw io::UsageError("--resume uses the run's saved config; environment options cannot change");
-  const std::string latest = o.resume + "/" + io::run_files::kLatest;
-  if (!std::filesystem::exists(latest))
-    throw std::runtime_error("run directory '" + o.resume + "' has no latest.pt to resume from");
-  auto trainer = rl::Trainer::resume(latest);
-  if (o.given.count("train.episodes")) {
-    io::Config probe;
-    io::set_field(probe, "train.episodes", o.given.at("train.episodes"));
-    trainer->set_target_episodes(probe.train.episodes);
-  }
-  return trainer;
-}
-
-// --out DIR: defaults < --config file < flags.
-std::unique_ptr<rl::Trainer> new_trainer(const TrainOpts& o) {
-  if (o.out.empty()) throw io::UsageError("--out RUN_DIR is required (or --resume RUN_DIR)");
-  if (o.configs.size() > 1)
-    throw io::UsageError("--config was given " + std::to_string(o.configs.size()) +
-                         " times; give one file (later flags override its keys)");
-  io::Config config = o.configs.empty() ? io::Config{} : io::load_config_file(o.configs[0]);
-  for (const auto& [key, v] : o.given) io::set_field(config, key, v);
-  for (const auto& [key, v] : o.env_options) io::set_field(config, "env." + key, v);
-  config.validate();
-  for (const auto& [key, v] : o.given) {
-    const std::string why = io::unused_reason(config, key);
-    if (!why.empty()) fmt::print(stderr, "exac: warning: --{} has no effect: {}\n", key, why);
-  }
-  return std::make_unique<rl::Trainer>(config);
-}
-
 // The closing lines: what was done and where it is; the exit code.
 int report_outcome(const rl::Trainer& trainer, rl::Trainer::Outcome outcome, const rl::RunDirectory& run_dir,
                    const std::string& dir) {
@@ -211,26 +174,24 @@ int report_outcome(const rl::Trainer& trainer, rl::Trainer::Outcome outcome, con
 
 // exac train's work once its flags are parsed: a new or resumed run to its end.
 int run_train(const TrainOpts& o) {
-  std::unique_ptr<rl::Trainer> trainer;
-  std::unique_ptr<io::DirectoryLock> lock;  // one exac train per run directory, held to the end
-  std::string dir;
-  const bool resuming = !o.resume.empty();
-  if (resuming) {
-    dir = o.resume;
-    lock = std::make_unique<io::DirectoryLock>(dir);  // before reading latest.pt
-    trainer = resume_trainer(o);
-  } else {
-    dir = o.out;
-    rl::RunDirectory::check_fresh(dir);
-    trainer = new_trainer(o);
-  }
-  // Opened before the run directory, so that a bad path leaves nothing behind.
+  // Checked and opened before the run directory, so that a bad path leaves nothing behind.
+  if (!o.report.empty()) io::check_append_file(o.report, "--report");
+  rl::RunRequest request;
+  request.configs = o.configs;
+  request.out = o.out;
+  request.resume = o.resume;
+  request.overrides = o.given;
+  for (const auto& [key, v] : o.env_options) request.overrides["env." + key] = v;
   std::unique_ptr<ReportSink> report;
-  if (!o.report.empty()) {
-    io::check_append_file(o.report, "--report");
-    report = std::make_unique<ReportSink>(o.report);
-  }
-  if (!lock) lock = std::make_unique<io::DirectoryLock>(dir);
+  request.before_directory = [&] {
+    if (!o.report.empty()) report = std::make_unique<ReportSink>(o.report);
+  };
+  rl::OpenRun run = rl::open_run(request);
+  for (const auto& [key, why] : run.unused)
+    fmt::print(stderr, "exac: warning: --{} has no effect: {}\n", key, why);
+  auto& trainer = run.trainer;
+  const std::string& dir = run.dir;
+  const bool resuming = run.resuming;
   rl::RunDirectory run_dir(dir, *trainer, resuming);
   ProgressSink progress(trainer->progress().target_episodes, trainer->config().train.max_env_steps);
   trainer->add_sink(&run_dir);

@@ -109,6 +109,10 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   evals_ = open_append(path(io::run_files::kEvals));
   if (trainer.config().train.tensorboard) tensorboard_ = std::make_unique<TensorBoardSink>(dir_, p, resuming);
   last_checkpoint_ = std::chrono::steady_clock::now();
+  checkpointed_ = p.episodes;
+  // A fresh run is resumable from its first moment: a run stopped by an
+  // error (a user's environment that raised) resumes from the last latest.pt.
+  if (!resuming) checkpoint(trainer);
 }
 
 void RunDirectory::on_episode(const EpisodeRecord& r) {
@@ -149,6 +153,7 @@ void RunDirectory::checkpoint(const Trainer& trainer) {
   if (tensorboard_) tensorboard_->flush();  // every event up to the checkpoint is on disk with it
   trainer.save_checkpoint(path(io::run_files::kLatest));
   last_checkpoint_ = std::chrono::steady_clock::now();
+  checkpointed_ = trainer.progress().episodes;
 }
 
 void RunDirectory::on_iteration(const Trainer& trainer) {

@@ -35,6 +35,8 @@ class RunDirectory : public TrainerSink {
   void finish(const Trainer& trainer, Trainer::Outcome outcome);
 
   std::string path(const std::string& name) const { return dir_ + "/" + name; }
+  // The episodes done when latest.pt was last written (a fresh run writes it at once).
+  int64_t checkpointed_episodes() const { return checkpointed_; }
 
  private:
   void checkpoint(const Trainer& trainer);
@@ -45,6 +47,7 @@ class RunDirectory : public TrainerSink {
   // updates.csv has approx_kl and clipfrac (not a resumed run begun without them)
   bool updates_kl_ = true;
   std::chrono::steady_clock::time_point last_checkpoint_;
+  int64_t checkpointed_ = 0;
   double every_s_;
   std::unique_ptr<TensorBoardSink> tensorboard_;  // train.tensorboard
 };
