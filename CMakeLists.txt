@@ -154,11 +154,12 @@ if(EXAC_PYTHON AND NOT EXAC_SANITIZE)
   set_target_properties(exac_python PROPERTIES OUTPUT_NAME _exac
     LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/exac)
   target_link_libraries(exac_python PRIVATE exac::envs exac_warnings)
-  pybind11_add_module(exac_python_torch MODULE src/python/agents.cpp src/python/train.cpp)
+  pybind11_add_module(exac_python_torch MODULE src/python/agents.cpp src/python/train.cpp
+    src/python/external_env.cpp)
   set_target_properties(exac_python_torch PROPERTIES OUTPUT_NAME _torch
     LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/exac)
   target_link_libraries(exac_python_torch PRIVATE exac::deploy exac::explain exac_warnings)
-  set(exac_python_files __init__.py spaces.py agent.py train.py)
+  set(exac_python_files __init__.py spaces.py agent.py train.py external.py explain.py __main__.py)
   foreach(f ${exac_python_files})
     configure_file(src/python/exac/${f} ${CMAKE_BINARY_DIR}/python/exac/${f} COPYONLY)
   endforeach()

@@ -34,6 +34,7 @@ struct EnvState {
   int64_t episodes = 0;          // resets so far
   bool needs_reset = true;
   Rng::State rng;
+  std::string blob;  // an external environment's own state, opaque bytes (the Python bridge: a pickle)
 };
 
 // One variable of an environment's ground truth, as exac explain records it
@@ -97,7 +98,8 @@ class Env {
   virtual StepResult step(int action, float* observation) = 0;
 
   // The most steps an episode can take: the truncation limit, or the length
-  // a task fixes (POPGym's card games end when the deck runs out).
+  // a task fixes (POPGym's card games end when the deck runs out); 0 where
+  // it is not known (a Python environment without spec.max_episode_steps).
   virtual int64_t time_limit() const = 0;
 
   virtual std::vector<double> physical_state() const = 0;

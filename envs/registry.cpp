@@ -4,6 +4,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <deque>
+#include <mutex>
 #include <stdexcept>
 #include <utility>
 
@@ -146,12 +148,63 @@ const std::vector<EnvSpec>& env_specs() {
   return specs;
 }
 
+namespace {
+
+// External entries: a deque, so that a reference find_env returned stays
+// valid as entries are added.
+struct ExternalEntries {
+  std::mutex mutex;
+  std::deque<EnvSpec> specs;
+};
+ExternalEntries& external_entries() {
+  static ExternalEntries* entries = new ExternalEntries;  // never destroyed: a factory may hold
+  return *entries;                                        // objects of an interpreter gone at exit
+}
+
+const EnvSpec* find_external(const std::string& name) {
+  auto& e = external_entries();
+  std::lock_guard<std::mutex> lock(e.mutex);
+  for (const auto& s : e.specs)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+}  // namespace
+
+void register_external_env(const std::string& name, const std::string& summary, EnvFactory make) {
+  for (const auto& s : env_specs())
+    if (s.name == name) throw std::invalid_argument("'" + name + "' names a built-in environment");
+  if (name.empty()) throw std::invalid_argument("an external environment needs a name");
+  EnvSpec spec;
+  spec.name = name;
+  spec.summary = summary;
+  spec.family = name;
+  spec.options = common_options({}, false);
+  spec.make = std::move(make);
+  spec.external = true;
+  auto& e = external_entries();
+  std::lock_guard<std::mutex> lock(e.mutex);
+  for (auto& s : e.specs)
+    if (s.name == name) {
+      s = std::move(spec);
+      return;
+    }
+  e.specs.push_back(std::move(spec));
+}
+
+bool has_external_env(const std::string& name) { return find_external(name) != nullptr; }
+
 const EnvSpec& find_env(const std::string& name) {
   std::string known;
   for (const auto& s : env_specs()) {
     if (s.name == name) return s;
     known += (known.empty() ? "" : ", ") + s.name;
   }
+  if (const EnvSpec* s = find_external(name)) return *s;
+  if (name.rfind("python:", 0) == 0)
+    throw std::invalid_argument("environment '" + name +
+                                "' is a Python environment: train, evaluate and explain it from Python with "
+                                "its factory (docs/python.md, \"Your own environment\")");
   throw std::invalid_argument("unknown environment '" + name + "' (known: " + known + ")");
 }
 

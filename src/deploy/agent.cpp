@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 
@@ -11,6 +12,7 @@
 #include "src/deploy/deploy.hpp"
 #include "src/deploy/torchscript.hpp"
 #include "src/io/config.hpp"
+#include "src/io/files.hpp"
 #include "src/rl/checkpoint.hpp"
 #include "src/rl/play.hpp"
 
@@ -81,6 +83,18 @@ bool is_checkpoint(const std::string& path) {
 }
 
 }  // namespace
+
+std::string Agent::recorded_env_name(const std::string& path) {
+  if (is_checkpoint(path)) {
+    const io::CheckpointBlob blob = io::decode_checkpoint(io::read_file(path), path);
+    try {
+      return nlohmann::json::parse(blob.header).at("config").at("env").at("name").get<std::string>();
+    } catch (const nlohmann::json::exception& e) {
+      throw std::runtime_error("checkpoint '" + path + "': invalid header: " + e.what());
+    }
+  }
+  return load_export_env_name(path);
+}
 
 std::unique_ptr<Agent> Agent::load(const std::string& path, const std::string& mode) {
   AgentInfo info;

@@ -44,6 +44,10 @@ class Agent {
   // the file's own; a checkpoint only). Throws std::runtime_error naming
   // the path for a file that is neither, io::UsageError for a bad mode.
   static std::unique_ptr<Agent> load(const std::string& path, const std::string& mode = "");
+  // The name of the environment a checkpoint or export records, read without
+  // resolving it (the Python module registers a user's environment under it
+  // before load). Throws std::runtime_error naming the path as load does.
+  static std::string recorded_env_name(const std::string& path);
   virtual ~Agent() = default;
 
   const AgentInfo& info() const { return info_; }

@@ -196,6 +196,19 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   return m;
 }
 
+std::string load_export_env_name(const std::string& path) {
+  check_export_bytes(io::read_file(path), path);
+  torch::jit::Module module;
+  try {
+    module = torch::jit::load(path, torch::kCPU);
+  } catch (const std::exception& ex) {
+    std::string what = ex.what();
+    throw std::runtime_error("cannot load '" + path +
+                             "' as a TorchScript module: " + what.substr(0, what.find('\n')));
+  }
+  return attribute<std::string>(module, "env_name", path);
+}
+
 LoadedExport load_export(const std::string& path) {
   LoadedExport e;
   {

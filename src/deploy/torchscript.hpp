@@ -46,6 +46,9 @@ struct LoadedExport {
 // Throws std::runtime_error with one line naming the path: missing, not
 // TorchScript, or TorchScript that is not an exac export.
 LoadedExport load_export(const std::string& path);
+// The environment's name an export records, without resolving it (the
+// environment may be a user's, registered afterwards). Throws as load_export.
+std::string load_export_env_name(const std::string& path);
 
 // An export as a policy on raw windows: forward(window, mask), or with
 // carried memory forward(newest observation, state) and the next state.

@@ -19,6 +19,7 @@
 
 #include "src/deploy/agent.hpp"
 #include "src/explain/recorder.hpp"
+#include "src/explain/report.hpp"
 #include "src/rl/evaluation.hpp"
 
 namespace py = pybind11;
@@ -101,11 +102,37 @@ py::dict saliency(const std::string& checkpoint, const std::string& method, cons
   return d;
 }
 
+// exac explain's report of a checkpoint into `out`, with the GIL released; progress gets each stage's line.
+py::dict explain_report(const std::string& checkpoint, const std::string& out, int64_t episodes,
+                        uint64_t seed, int64_t horizon, int clusters, const py::object& progress) {
+  if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
+    throw py::type_error("progress must be callable (it is called with one line of text)");
+  explain::ExplainOptions o;
+  o.out = out;
+  o.record.episodes = episodes;
+  o.record.seed = seed;
+  o.record.horizon = horizon;
+  o.clusters = clusters;
+  explain::ExplainResult r;
+  {
+    py::gil_scoped_release nogil;
+    r = explain::explain(checkpoint, o, [&progress](const std::string& line) {
+      if (progress.is_none()) return;
+      py::gil_scoped_acquire gil;
+      progress(line);
+    });
+  }
+  return py::dict(py::arg("report") = r.report, py::arg("written") = r.written,
+                  py::arg("readings") = r.readings, py::arg("unrendered") = r.unrendered,
+                  py::arg("seconds") = r.seconds);
+}
+
 }  // namespace
 }  // namespace exac::python
 
 namespace exac::python {
-void bind_train(py::module_& m);  // train.cpp
+void bind_train(py::module_& m);         // train.cpp
+void bind_external_env(py::module_& m);  // external_env.cpp
 }
 
 PYBIND11_MODULE(_torch, m) {
@@ -113,6 +140,12 @@ PYBIND11_MODULE(_torch, m) {
   using namespace exac::python;
   m.doc() = "exac's agents and training (use exac.load and exac.train, not this module)";
   bind_train(m);
+  bind_external_env(m);
+  m.def("explain", &explain_report, py::arg("checkpoint"), py::arg("out"), py::arg("episodes"),
+        py::arg("seed"), py::arg("horizon"), py::arg("clusters"), py::arg("progress"),
+        "exac explain's report of a checkpoint; returns report, written, readings, unrendered, seconds");
+  m.def("recorded_env", &deploy::Agent::recorded_env_name, py::arg("path"),
+        "the environment's name a checkpoint or export records");
   m.def("saliency", &saliency, py::arg("checkpoint"), py::arg("method"), py::arg("target"),
         py::arg("episodes"), py::arg("seed"), py::arg("horizon"),
         "exac saliency's maps of a checkpoint, as a dict of arrays");

@@ -306,5 +306,25 @@ PYBIND11_MODULE(_exac, m) {
             if (n == 0) throw py::value_error("below(n) needs n >= 1");
             return r.below(n);
           },
-          py::arg("n"), "a uniform integer in [0, n), unbiased");
+          py::arg("n"), "a uniform integer in [0, n), unbiased")
+      // Picklable, so that an environment drawing from it is too (exac's checkpoints keep a Python
+      // environment as its pickle): the state is the four words and the spare normal.
+      .def(py::pickle(
+          [](const Rng& r) {
+            const Rng::State& s = r.state();
+            return py::make_tuple(s.s[0], s.s[1], s.s[2], s.s[3], s.has_spare, s.spare);
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 6)
+              throw py::value_error("an exac.Rng state has 6 values, got " + std::to_string(t.size()));
+            Rng::State s;
+            for (size_t i = 0; i < 4; ++i) s.s[i] = t[i].cast<uint64_t>();
+            s.has_spare = t[4].cast<bool>();
+            s.spare = t[5].cast<double>();
+            Rng r;
+            r.set_state(s);
+            return r;
+          }))
+      .def("__copy__", [](const Rng& r) { return r; })
+      .def("__deepcopy__", [](const Rng& r, const py::dict&) { return r; });
 }

@@ -11,6 +11,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <exception>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -20,6 +21,7 @@
 #include "src/io/config.hpp"
 #include "src/io/files.hpp"
 #include "src/io/run_files.hpp"
+#include "src/rl/open_run.hpp"
 #include "src/rl/run_directory.hpp"
 #include "src/rl/trainer.hpp"
 
@@ -49,15 +51,20 @@ py::dict progress_dict(const rl::Progress& p) {
 // Between iterations: Python's signals and the progress callback, with the GIL held only here.
 class PythonSink : public rl::TrainerSink {
  public:
-  PythonSink(py::object progress, double every_s, std::atomic<bool>& stop)
-      : progress_(std::move(progress)), every_s_(every_s), stop_(stop) {}
+  PythonSink(py::object progress, double every_s, py::object interrupted, std::atomic<bool>& stop)
+      : progress_(std::move(progress)),
+        every_s_(every_s),
+        interrupted_(std::move(interrupted)),
+        stop_(stop) {}
 
   void on_iteration(const rl::Trainer& trainer) override {
     if (stop_) return;
     const auto now = std::chrono::steady_clock::now();
     const bool call = !progress_.is_none() && now - last_ >= std::chrono::duration<double>(every_s_);
     py::gil_scoped_acquire gil;
-    if (PyErr_CheckSignals() != 0) {  // Ctrl-C: KeyboardInterrupt is pending
+    // Ctrl-C: KeyboardInterrupt is pending, or exac.train's own SIGINT handler has noted it.
+    if (PyErr_CheckSignals() != 0 || (!interrupted_.is_none() && interrupted_().cast<bool>())) {
+      if (!PyErr_Occurred()) PyErr_SetNone(PyExc_KeyboardInterrupt);
       error_.emplace();
       stop_ = true;
       return;
@@ -78,66 +85,72 @@ class PythonSink : public rl::TrainerSink {
  private:
   py::object progress_;
   double every_s_;
+  py::object interrupted_;  // None, or a callable that says whether Ctrl-C was pressed
   std::atomic<bool>& stop_;
   std::chrono::steady_clock::time_point last_{};
   std::optional<py::error_already_set> error_;
 };
 
+// Raises the error that stopped a run, with a note (PEP 678) saying where the run can go on from.
+[[noreturn]] void raise_with_resume_note(std::exception_ptr failed, const rl::Trainer& trainer,
+                                         const rl::RunDirectory& run_dir, const std::string& dir) {
+  std::optional<py::error_already_set> error;
+  try {
+    std::rethrow_exception(failed);
+  } catch (py::error_already_set& e) {
+    error.emplace(std::move(e));
+  } catch (py::builtin_exception& e) {  // the bridge's TypeError and ValueError
+    e.set_error();
+    error.emplace();
+  } catch (...) {
+    throw;  // exac's own errors, translated as everywhere
+  }
+  const py::object value = error->value();
+  if (py::hasattr(value, "add_note"))
+    value.attr("add_note")(
+        "exac: training stopped at episode " + std::to_string(trainer.progress().episodes) + "; " +
+        run_dir.path(io::run_files::kLatest) + " holds episode " +
+        std::to_string(run_dir.checkpointed_episodes()) +
+        ": continue with exac.train(resume=" + py::repr(py::str(dir)).cast<std::string>() + ")");
+  throw std::move(*error);
+}
+
 py::dict train(const std::string& config_path, const std::string& out,
                const std::map<std::string, std::string>& overrides, const std::string& resume,
-               const py::object& progress, double progress_every_s) {
+               const py::object& progress, double progress_every_s, const py::object& interrupted) {
   if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
     throw py::type_error("progress must be callable (it is called with a dict), got " +
                          py::str(py::type::of(progress).attr("__name__")).cast<std::string>());
   if (!(progress_every_s >= 0)) throw py::value_error("progress_every must be >= 0 seconds");
-  std::unique_ptr<rl::Trainer> trainer;
-  std::unique_ptr<io::DirectoryLock> lock;
-  std::string dir;
-  const bool resuming = !resume.empty();
-  if (resuming) {
-    if (!out.empty()) throw io::UsageError("give either out or resume, not both");
-    if (!config_path.empty()) throw io::UsageError("resume uses the run's saved config; give no config");
-    for (const auto& [key, value] : overrides)
-      if (key != "train.episodes")
-        throw io::UsageError(
-            "resume uses the run's saved config; only train.episodes may be overridden, not " + key);
-    dir = resume;
-    const std::string latest = dir + "/" + io::run_files::kLatest;
-    if (!std::filesystem::exists(latest))
-      throw std::runtime_error("run directory '" + dir + "' has no latest.pt to resume from");
-    lock = std::make_unique<io::DirectoryLock>(dir);
-    trainer = rl::Trainer::resume(latest);
-    if (overrides.count("train.episodes")) {
-      io::Config probe;
-      io::set_field(probe, "train.episodes", overrides.at("train.episodes"));
-      trainer->set_target_episodes(probe.train.episodes);
-    }
-  } else {
-    if (out.empty()) throw io::UsageError("out (the run directory to create) is required, or resume");
-    io::Config config = config_path.empty() ? io::Config{} : io::load_config_file(config_path);
-    for (const auto& [key, value] : overrides) io::set_field(config, key, value);
-    config.validate();
-    py::module_ warnings = py::module_::import("warnings");
-    for (const auto& [key, value] : overrides) {
-      const std::string why = io::unused_reason(config, key);
-      if (!why.empty()) warnings.attr("warn")(key + " has no effect: " + why);
-    }
-    dir = out;
-    rl::RunDirectory::check_fresh(dir);
-    trainer = std::make_unique<rl::Trainer>(config);
-    lock = std::make_unique<io::DirectoryLock>(dir);
-  }
+  rl::RunRequest request;
+  if (!config_path.empty()) request.configs.push_back(config_path);
+  request.out = out;
+  request.resume = resume;
+  request.overrides = overrides;
+  request.names = {"out", "resume", "config", "train.episodes"};
+  rl::OpenRun run = rl::open_run(request);
+  py::module_ warnings = py::module_::import("warnings");
+  for (const auto& [key, why] : run.unused) warnings.attr("warn")(key + " has no effect: " + why);
+  auto& trainer = run.trainer;
+  const std::string& dir = run.dir;
+  const bool resuming = run.resuming;
   rl::RunDirectory run_dir(dir, *trainer, resuming);
   std::atomic<bool> stop{false};
-  PythonSink sink(progress, progress_every_s, stop);
+  PythonSink sink(progress, progress_every_s, interrupted, stop);
   trainer->add_sink(&run_dir);
   trainer->add_sink(&sink);
   rl::Trainer::Outcome outcome;
+  std::exception_ptr failed;  // an error inside the run (a Python environment's): raised with where to resume
   {
     py::gil_scoped_release nogil;
-    outcome = trainer->run(&stop);
-    run_dir.finish(*trainer, outcome);
+    try {
+      outcome = trainer->run(&stop);
+      run_dir.finish(*trainer, outcome);
+    } catch (...) {
+      failed = std::current_exception();
+    }
   }
+  if (failed) raise_with_resume_note(failed, *trainer, run_dir, dir);
   if (auto& e = sink.error()) {
     if (e->matches(PyExc_KeyboardInterrupt)) {  // Ctrl-C: say where the run stopped and how to go on
       const std::string what =
@@ -156,6 +169,7 @@ py::dict train(const std::string& config_path, const std::string& out,
   result["outcome"] =
       outcome == rl::Trainer::Outcome::kReachedStopReward ? "reached_stop_reward" : "finished";
   result["dir"] = dir;
+  result["parameters_crc"] = trainer->parameters_crc();
   result["checkpoint"] = run_dir.path(io::run_files::kLatest);
   const std::string best = run_dir.path(io::run_files::kBest);
   result["best"] = std::filesystem::exists(best) ? py::object(py::str(best)) : py::object(py::none());
@@ -166,7 +180,7 @@ py::dict train(const std::string& config_path, const std::string& out,
 
 void bind_train(py::module_& m) {
   m.def("train", &train, py::arg("config"), py::arg("out"), py::arg("overrides"), py::arg("resume"),
-        py::arg("progress"), py::arg("progress_every"),
+        py::arg("progress"), py::arg("progress_every"), py::arg("interrupted"),
         "train into a run directory (the GIL released); returns the run's summary as a dict");
 }
 

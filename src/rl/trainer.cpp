@@ -53,6 +53,11 @@ struct Trainer::Impl {
                   static_cast<uint64_t>(cfg.train.seed), static_cast<int>(learner.model().window_length())),
         rng(static_cast<uint64_t>(cfg.train.seed) ^ kSamplingStream) {
     if (cfg.train.normalize_rewards) collector.enable_reward_scaling(cfg.train.gamma);
+    if (algorithm == io::Algorithm::kEpisodic && collector.env(0).time_limit() <= 0)
+      throw io::UsageError(
+          "train.algorithm = episodic collects whole episodes and needs the environment's time "
+          "limit; " +
+          env.name + " gives none (a Python environment: env.spec.max_episode_steps)");
     counters.progress.target_episodes = cfg.train.episodes;
     counters.evaluation = EverySchedule(cfg.train.eval_every);
     counters.switching = EverySchedule(cfg.train.switch_every);

@@ -11,6 +11,30 @@
 namespace exac::rl {
 namespace {
 
+std::string hex_text(const std::string& bytes) {
+  static const char* kDigits = "0123456789abcdef";
+  std::string out;
+  out.reserve(bytes.size() * 2);
+  for (const unsigned char c : bytes) {
+    out.push_back(kDigits[c >> 4]);
+    out.push_back(kDigits[c & 15]);
+  }
+  return out;
+}
+
+std::string hex_bytes(const std::string& text) {
+  const auto digit = [](char c) {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    throw std::invalid_argument("an environment's saved state is not hexadecimal");
+  };
+  if (text.size() % 2 != 0) throw std::invalid_argument("an environment's saved state has an odd length");
+  std::string out(text.size() / 2, '\0');
+  for (size_t i = 0; i < out.size(); ++i)
+    out[i] = static_cast<char>(digit(text[2 * i]) * 16 + digit(text[2 * i + 1]));
+  return out;
+}
+
 nlohmann::json rng_to_json(const Rng::State& s) {
   return {
       {"s", std::vector<uint64_t>(s.s.begin(), s.s.end())}, {"has_spare", s.has_spare}, {"spare", s.spare}};
@@ -45,13 +69,15 @@ nlohmann::json counters_to_json(const TrainerCounters& c, const Progress& p, con
 
 nlohmann::json collector_to_json(const RolloutCollector::State& s) {
   nlohmann::json envs_json = nlohmann::json::array();
-  for (const auto& e : s.envs)
+  for (const auto& e : s.envs) {
     envs_json.push_back({{"physical", e.physical},
                          {"extra", e.extra},
                          {"steps", e.steps},
                          {"episodes", e.episodes},
                          {"needs_reset", e.needs_reset},
                          {"rng", rng_to_json(e.rng)}});
+    if (!e.blob.empty()) envs_json.back()["blob"] = hex_text(e.blob);  // JSON strings must be UTF-8
+  }
   nlohmann::json j = {{"window", {{"data", s.window_data}, {"mask", s.window_mask}}},
                       {"envs", envs_json},
                       {"observations", std::vector<double>(s.observations.begin(), s.observations.end())},
@@ -82,6 +108,7 @@ RolloutCollector::State collector_from_json(const nlohmann::json& h, const Loade
     st.episodes = e.at("episodes");
     st.needs_reset = e.at("needs_reset");
     st.rng = rng_from_json(e.at("rng"));
+    if (e.contains("blob")) st.blob = hex_bytes(e.at("blob").get<std::string>());
     s.envs.push_back(st);
   }
   const auto obs = h.at("observations").get<std::vector<double>>();

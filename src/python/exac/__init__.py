@@ -13,21 +13,26 @@
     agent = exac.load("runs/m1/latest.pt")                 # a checkpoint or an export
     action = agent.act(obs[0])                             # keeps each stream's window or state
 
+    exac.train(config="models/configs/model1.toml", out="runs/mine", env=my_module.make)   # your own env
+    exac.explain("runs/mine/latest.pt", "runs/mine/explain")                              # its report
+
 The environments are exac's own C++ ones (`exac.envs()` lists them, `exac envs` on the command line
-describes them), stepped in C++ with the GIL released. Spaces are gymnasium.spaces objects when
-gymnasium is importable, otherwise exac.spaces objects with the same attributes. docs/python.md is
-the guide: seeding, autoreset, options and errors.
+describes them), stepped in C++ with the GIL released; env= takes your own Gymnasium environment's
+factory instead (`python3 -m exac train --env MODULE:FACTORY` from a shell). Spaces are
+gymnasium.spaces objects when gymnasium is importable, otherwise exac.spaces objects with the same
+attributes. docs/python.md is the guide: seeding, autoreset, options, your own environment, errors.
 """
 
 from . import _exac
 from . import spaces as _spaces
 from .agent import Agent, load
 from .train import train
+from .explain import explain
 
 __version__ = _exac.__version__
 Rng = _exac.Rng
 
-__all__ = ["Agent", "Env", "Rng", "VectorEnv", "__version__", "envs", "load", "make", "train"]
+__all__ = ["Agent", "Env", "Rng", "VectorEnv", "__version__", "envs", "explain", "load", "make", "train"]
 
 
 def _option_text(key, value):

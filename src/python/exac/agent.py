@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from . import external as _external
 from . import spaces as _spaces
 
 
@@ -142,13 +143,20 @@ class Agent:
     def evaluate(self, env=None, episodes=100, seed=1000000, greedy=True, **options):
         """Plays `episodes` whole episodes as `exac evaluate` does and returns their rewards
         (float64 [episodes]): episode i seeded seed + i, on the agent's own environment, or on `env`
-        (a name of the same family) with `options` (as exac.make takes them)."""
+        (a name of the same family) with `options` (as exac.make takes them). An agent trained on
+        your own environment takes its factory as env= (the one exac.load was given is kept)."""
         from . import _option_text
 
         if isinstance(episodes, bool) or not isinstance(episodes, int):
             raise TypeError(f"episodes must be an int, got {type(episodes).__name__}")
         if env is not None and not isinstance(env, str):
-            raise TypeError("env must be an environment's name (Python environments come with exac.train's env=)")
+            if not callable(env):
+                raise TypeError(f"env must be an environment's name or a factory, got a {type(env).__name__}")
+            if not self.env_id.startswith(_external.PREFIX):
+                raise ValueError(f"this agent was trained on exac's {self.env_id}; a factory is for an agent "
+                                 "trained on your own environment")
+            _external.register(env, self.env_id)
+            env = None
         text = {k: _option_text(k, v) for k, v in options.items()}
         return self._core.evaluate(env or "", text, episodes, seed, not greedy)
 
@@ -181,12 +189,14 @@ class Agent:
         return f"exac.Agent({i['path']!r}: {i['model_kind']} {i['memory']}, {i['env_id']})"
 
 
-def load(path, mode=None, seed=0):
+def load(path, mode=None, seed=0, env=None):
     """Loads a checkpoint (exac train's .pt) or an export (exac export's TorchScript file).
 
     mode: model4's path, "bi", "uni" or "dual" (a checkpoint only; None: the file's own). seed:
-    the generator of act(greedy=False). Raises FileNotFoundError for a missing file, RuntimeError
-    for a file that is neither, ValueError for a bad mode.
+    the generator of act(greedy=False). env: for an agent trained on your own environment, its
+    factory (or "module:factory"), needed unless the name the file records imports. Raises
+    FileNotFoundError for a missing file, RuntimeError for a file that is neither, ValueError for
+    a bad mode.
     """
     from . import _seed
 
@@ -194,4 +204,5 @@ def load(path, mode=None, seed=0):
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FileNotFoundError(f"no such checkpoint or export: {path}")
+    _external.ensure(_core().recorded_env(path), env, path)
     return Agent(_core().AgentCore.load(path, mode or ""), seed, mode_given=mode is not None)
