@@ -24,6 +24,7 @@ endif()
 
 # envs/: plain C++, no LibTorch.
 add_library(exac_envs STATIC envs/env.cpp envs/cartpole.cpp envs/acrobot.cpp envs/mountain_car.cpp
+  envs/continuous_control.cpp
   envs/registry.cpp envs/vector_env.cpp envs/card_games.cpp envs/position_only_cartpole.cpp envs/previous_action.cpp)
 # Gymnasium computes in plain float64: no fused multiply-adds, so that
 # trajectories match it step for step (docs/environments.md).

@@ -54,6 +54,18 @@ void check_step(const char* env, bool needs_reset, int64_t episodes, int action,
                                 "], got " + std::to_string(action));
 }
 
+void check_step(const char* env, const EnvState& book, const double* action, int size) {
+  check_step(env, book.needs_reset, book.episodes, 0, 1);
+  for (int i = 0; i < size; ++i)
+    if (!std::isfinite(action[i]))
+      throw std::invalid_argument(std::string(env) + ": action value " + std::to_string(i) +
+                                  " is not finite");
+}
+
+StepResult Env::step(const double* /*action*/, float* /*observation*/) {
+  throw std::logic_error("this environment takes discrete actions (an index), not values");
+}
+
 std::vector<GroundTruthVariable> state_variables(const std::vector<std::string>& names,
                                                  const std::vector<bool>& is_velocity, bool mask_velocity) {
   std::vector<GroundTruthVariable> out;

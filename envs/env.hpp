@@ -74,6 +74,14 @@ struct EnvSettings {
   const std::string& text(const std::string& key) const;
 };
 
+// The actions an environment takes: one of n (Gymnasium's Discrete(n)), or
+// n real values, each in its bounds (Gymnasium's Box(low, high, (n,))).
+struct ActionSpace {
+  bool continuous = false;
+  int n = 0;                      // the number of actions, or of values
+  std::vector<double> low, high;  // continuous: the bounds of each value
+};
+
 class Env {
  public:
   virtual ~Env() = default;
@@ -81,8 +89,13 @@ class Env {
   virtual int observation_size() const = 0;
   // One name per observed variable, in observation order (figures, exports, tables).
   virtual std::vector<std::string> observation_names() const = 0;
+  // One name per discrete action, or per value of a continuous action.
   virtual std::vector<std::string> action_names() const = 0;
+  // The policy's outputs either way: the discrete actions, or the values of a continuous one.
   int num_actions() const { return static_cast<int>(action_names().size()); }
+  // Discrete unless the environment says otherwise.
+  virtual ActionSpace action_space() const { return {false, num_actions(), {}, {}}; }
+  bool continuous_actions() const { return action_space().continuous; }
   // The physical state's variables, in Gymnasium's `state` order (reset_to, rollout --init).
   virtual std::vector<std::string> state_names() const = 0;
 
@@ -94,8 +107,15 @@ class Env {
   // Throws std::invalid_argument for a wrong count or a non-finite value.
   virtual void reset_to(const std::vector<double>& physical, float* observation) = 0;
   // action in [0, num_actions()); writes observation_size() floats.
-  // Throws std::logic_error before reset or after the episode ended.
+  // Throws std::logic_error before reset or after the episode ended, and for
+  // an environment of continuous actions.
   virtual StepResult step(int action, float* observation) = 0;
+  // A continuous action: num_actions() values, each clipped to its bounds
+  // inside the step as Gymnasium's environments clip (what a reward charges
+  // for the action is the environment's own rule). Throws std::logic_error
+  // as step(int) does, and for an environment of discrete actions;
+  // std::invalid_argument for a value that is not finite.
+  virtual StepResult step(const double* action, float* observation);
 
   // The most steps an episode can take: the truncation limit, or the length
   // a task fixes (POPGym's card games end when the deck runs out); 0 where
@@ -134,6 +154,8 @@ struct CommonOptions {
 // Shared checks of step(): throws std::logic_error before reset or after the
 // end, std::invalid_argument for an action out of range; `env` names the class.
 void check_step(const char* env, bool needs_reset, int64_t episodes, int action, int num_actions);
+// The same for a continuous action of `size` values (finite; clipping is the step's own).
+void check_step(const char* env, const EnvState& book, const double* action, int size);
 inline void check_step(const char* env, const EnvState& book, int action, int num_actions) {
   check_step(env, book.needs_reset, book.episodes, action, num_actions);
 }

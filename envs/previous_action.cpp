@@ -11,7 +11,10 @@ namespace {
 class PreviousAction final : public Env {
  public:
   explicit PreviousAction(std::unique_ptr<Env> inner)
-      : inner_(std::move(inner)), own_(inner_->observation_size()), actions_(inner_->num_actions()) {}
+      : inner_(std::move(inner)),
+        own_(inner_->observation_size()),
+        actions_(inner_->num_actions()),
+        continuous_(inner_->continuous_actions()) {}
 
   int observation_size() const override { return own_ + actions_ + 1; }
   std::vector<std::string> observation_names() const override {
@@ -21,6 +24,7 @@ class PreviousAction final : public Env {
     return names;
   }
   std::vector<std::string> action_names() const override { return inner_->action_names(); }
+  ActionSpace action_space() const override { return inner_->action_space(); }
   std::vector<std::string> state_names() const override { return inner_->state_names(); }
 
   void reset(uint64_t seed, float* observation) override {
@@ -38,6 +42,16 @@ class PreviousAction final : public Env {
   StepResult step(int action, float* observation) override {
     const StepResult r = inner_->step(action, observation);  // checks the action
     append(action, false, observation);
+    return r;
+  }
+  // A continuous action: its values as the environment applied them (clipped to the bounds).
+  StepResult step(const double* action, float* observation) override {
+    const StepResult r = inner_->step(action, observation);  // checks the action
+    const ActionSpace space = inner_->action_space();
+    float* tail = observation + own_;
+    for (int i = 0; i < actions_; ++i)
+      tail[i] = static_cast<float>(std::clamp(action[i], space.low[i], space.high[i]));
+    tail[actions_] = 0.0f;
     return r;
   }
 
@@ -60,12 +74,13 @@ class PreviousAction final : public Env {
   void append(int action, bool first, float* observation) const {
     float* tail = observation + own_;
     std::fill(tail, tail + actions_ + 1, 0.0f);
-    tail[action] = 1.0f;
+    if (!continuous_) tail[action] = 1.0f;  // a continuous env: no action before the first step, zeros
     tail[actions_] = first ? 1.0f : 0.0f;
   }
 
   std::unique_ptr<Env> inner_;
   int own_, actions_;
+  bool continuous_;
 };
 
 }  // namespace

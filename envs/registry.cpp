@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <deque>
+#include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <utility>
@@ -12,6 +13,7 @@
 #include "envs/acrobot.hpp"
 #include "envs/card_games.hpp"
 #include "envs/cartpole.hpp"
+#include "envs/continuous_control.hpp"
 #include "envs/mountain_car.hpp"
 #include "envs/position_only_cartpole.hpp"
 #include "envs/previous_action.hpp"
@@ -37,7 +39,8 @@ std::vector<OptionSpec> common_options(std::vector<OptionSpec> own, bool normali
                  "normalise observations with a running mean/variance (agent side, saved in checkpoints)",
                  normalize ? "true" : "false"});
   own.push_back({"previous_action", T::kBool,
-                 "append the previous action (one-hot) and a first-step flag to the observation (POPGym's)",
+                 "append the previous action (one-hot, or a continuous action's values) and a first-step "
+                 "flag to the observation (POPGym's)",
                  "false"});
   return own;
 }
@@ -131,6 +134,12 @@ const std::vector<EnvSpec>& env_specs() {
                      physics_options(500)),
       entry<MountainCar>("MountainCar-v0", "Gymnasium's MountainCar-v0, exactly (sparse reward)", -110.0,
                          physics_options(200)),
+      // Gymnasium registers Pendulum-v1 with no reward threshold.
+      entry<Pendulum>("Pendulum-v1", "Gymnasium's Pendulum-v1, exactly (a continuous torque)",
+                      std::numeric_limits<double>::quiet_NaN(), physics_options(200)),
+      entry<MountainCarContinuous>("MountainCarContinuous-v0",
+                                   "Gymnasium's MountainCarContinuous-v0, exactly (a continuous force)", 90.0,
+                                   physics_options(999)),
       popgym<RepeatFirst>("RepeatFirst-v0",
                           "POPGym's RepeatFirst: name the suit of the first card, every step"),
       popgym<RepeatPrevious>("RepeatPrevious-v0",
@@ -255,6 +264,7 @@ std::unique_ptr<Env> make_env(const EnvSettings& settings, uint64_t seed) {
 int observation_size(const EnvSettings& env) { return make_env(env)->observation_size(); }
 std::vector<std::string> observation_names(const EnvSettings& env) { return make_env(env)->observation_names(); }
 int num_actions(const EnvSettings& env) { return make_env(env)->num_actions(); }
+ActionSpace action_space(const EnvSettings& env) { return make_env(env)->action_space(); }
 std::vector<std::string> action_names(const EnvSettings& env) { return make_env(env)->action_names(); }
 
 std::string option_value(const EnvSettings& env, const std::string& key) {

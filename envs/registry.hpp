@@ -27,7 +27,7 @@ struct EnvSpec {
   // ChallengingCartPole-v1) share observations and actions, so a model
   // trained on one may be evaluated on the other; across families never.
   std::string family;
-  double reward_threshold = 0.0;  // Gymnasium's: the mean over 100 episodes that counts as solved
+  double reward_threshold = 0.0;  // Gymnasium's: the mean over 100 episodes that counts as solved (NaN: none)
   std::vector<OptionSpec> options;  // every option with this entry's default, the common ones first
   bool normalize = false;           // default of the `normalize` option
   EnvFactory make;
@@ -65,6 +65,7 @@ const EnvSpec& spec_of(const EnvSettings& settings);
 int observation_size(const EnvSettings& env);
 std::vector<std::string> observation_names(const EnvSettings& env);
 int num_actions(const EnvSettings& env);
+ActionSpace action_space(const EnvSettings& env);
 std::vector<std::string> action_names(const EnvSettings& env);
 // The value of one option as text (parseable by resolve_env); throws
 // std::invalid_argument for a key this environment does not have.

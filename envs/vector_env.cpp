@@ -29,18 +29,25 @@ void VectorEnv::reset() {
 }
 
 void VectorEnv::step(const int* actions) {
-  const int n = num_envs();
-  for (int i = 0; i < n; ++i) {
-    float* obs = obs_.data() + i * obs_size_;
-    const StepResult r = envs_[i]->step(actions[i], obs);
-    rewards_[i] = static_cast<float>(r.reward);
-    terminated_[i] = r.terminated;
-    truncated_[i] = r.truncated;
-    if (r.terminated || r.truncated) {
-      std::copy(obs, obs + obs_size_, final_obs_.data() + i * obs_size_);
-      final_regime_[i] = envs_[i]->regime();
-      envs_[i]->reset(obs);
-    }
+  for (int i = 0; i < num_envs(); ++i)
+    finish_step(i, envs_[i]->step(actions[i], obs_.data() + i * obs_size_));
+}
+
+void VectorEnv::step(const double* actions) {
+  const int a = num_actions();
+  for (int i = 0; i < num_envs(); ++i)
+    finish_step(i, envs_[i]->step(actions + static_cast<size_t>(i) * a, obs_.data() + i * obs_size_));
+}
+
+void VectorEnv::finish_step(int i, const StepResult& r) {
+  float* obs = obs_.data() + i * obs_size_;
+  rewards_[i] = static_cast<float>(r.reward);
+  terminated_[i] = r.terminated;
+  truncated_[i] = r.truncated;
+  if (r.terminated || r.truncated) {
+    std::copy(obs, obs + obs_size_, final_obs_.data() + i * obs_size_);
+    final_regime_[i] = envs_[i]->regime();
+    envs_[i]->reset(obs);
   }
 }
 

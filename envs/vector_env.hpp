@@ -23,6 +23,7 @@ class VectorEnv {
 
   void reset();                   // env i: reset(seed + i)
   void step(const int* actions);  // actions: [N]
+  void step(const double* actions);  // continuous actions: [N, num_actions()]
 
   const float* observations() const { return obs_.data(); }  // [N, F]
   const float* final_observation(int i) const { return final_obs_.data() + i * obs_size_; }
@@ -40,6 +41,9 @@ class VectorEnv {
   void set_states(const std::vector<EnvState>& states, const std::vector<float>& observations);
 
  private:
+  // Env i's step result into the buffers, and its reset when the episode ended.
+  void finish_step(int i, const StepResult& r);
+
   std::vector<std::unique_ptr<Env>> envs_;
   int obs_size_;
   uint64_t seed_;

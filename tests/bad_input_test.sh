@@ -112,6 +112,9 @@ cases=$(cat <<'TABLE'
 2 | value 3 is 'nan';finite | rollout --env CartPole-v1 --init 0,0,nan,0 --actions 1
 2 | expected 4 values;theta1 | rollout --env Acrobot-v1 --init 0,0,0 --actions 1
 2 | expected 2 values;position,velocity | rollout --env MountainCar-v0 --init 0 --actions 1
+2 | value 2 is 'nan', expected a finite number | rollout --env Pendulum-v1 --actions 0.5,nan
+2 | value 1 is 'inf', expected a finite number | rollout --env MountainCarContinuous-v0 --actions inf
+2 | Pendulum-v1 takes continuous actions;not built yet | train --env Pendulum-v1 --out never
 2 | --format | rollout --env CartPole-v1 --actions 1 --format json
 2 | --actions | rollout --env CartPole-v1
 2 | unknown option '--bogus' for exac envs | envs --bogus

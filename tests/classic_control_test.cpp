@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "envs/acrobot.hpp"
+#include "envs/continuous_control.hpp"
 #include "envs/mountain_car.hpp"
 #include "envs/registry.hpp"
 #include "envs/vector_env.hpp"
@@ -218,7 +219,115 @@ TEST(Acrobot, MaskedObservesTheFourAngleFeatures) {
             (std::vector<std::string>{"cos_theta1", "sin_theta1", "cos_theta2", "sin_theta2"}));
 }
 
+// --- Pendulum-v1 --------------------------------------------------------------
+
+TEST(Pendulum, StepMatchesHandComputationAndClipsTheTorque) {
+  // From (theta, theta_dot) = (1, 0.5) with u = 1: theta_dot' = 0.5 + (15 sin 1 + 3) 0.05, clipped to 8.
+  Pendulum env;
+  float obs[3];
+  env.reset_to({1.0, 0.5}, obs);
+  EXPECT_EQ(obs[0], static_cast<float>(std::cos(1.0)));
+  EXPECT_EQ(obs[2], 0.5f);
+  const double u = 1.0;
+  auto r = env.step(&u, obs);
+  const double thdot = 0.5 + (3 * 10.0 / (2 * 1.0) * std::sin(1.0) + 3.0 / (1.0 * 1.0) * u) * 0.05;
+  EXPECT_DOUBLE_EQ(env.physical_state()[1], thdot);
+  EXPECT_DOUBLE_EQ(env.physical_state()[0], 1.0 + thdot * 0.05);
+  EXPECT_DOUBLE_EQ(r.reward, -(1.0 + 0.1 * 0.25 + 0.001));
+  EXPECT_FALSE(r.terminated);
+  // A torque past the bound acts, and costs, as the bound itself.
+  Pendulum a, b;
+  float oa[3], ob[3];
+  a.reset_to({0.3, -0.2}, oa);
+  b.reset_to({0.3, -0.2}, ob);
+  const double big = 7.0, bound = 2.0;
+  EXPECT_EQ(a.step(&big, oa).reward, b.step(&bound, ob).reward);
+  EXPECT_EQ(a.physical_state(), b.physical_state());
+  // The cost reads the angle normalised into [-pi, pi): 2 pi + 0.1 costs as 0.1.
+  Pendulum c;
+  c.reset_to({2 * kPi + 0.1, 0.0}, obs);
+  const double zero = 0.0;
+  EXPECT_NEAR(c.step(&zero, obs).reward, -(0.1 * 0.1), 1e-12);
+  // The speed is clipped to +-8.
+  c.reset_to({kPi / 2, 7.9}, obs);
+  c.step(&bound, obs);
+  EXPECT_EQ(c.physical_state()[1], 8.0);
+}
+
+TEST(Pendulum, NeverTerminatesAndTruncatesAt200) {
+  Pendulum env;
+  float obs[3];
+  env.reset(4, obs);
+  int steps = 0;
+  StepResult r;
+  do {
+    const double u = steps % 2 ? 2.0 : -2.0;
+    r = env.step(&u, obs);
+    ++steps;
+    EXPECT_FALSE(r.terminated);
+  } while (!r.truncated);
+  EXPECT_EQ(steps, 200);
+  EXPECT_THROW(env.step(0, obs), std::logic_error);  // an index is no torque
+  env.reset(obs);
+  const double bad = std::nan("");
+  EXPECT_THROW(env.step(&bad, obs), std::invalid_argument);
+  const auto space = env.action_space();
+  EXPECT_TRUE(space.continuous);
+  EXPECT_EQ(space.low, std::vector<double>{-2.0});
+  EXPECT_EQ(space.high, std::vector<double>{2.0});
+}
+
+// --- MountainCarContinuous-v0 ---------------------------------------------------
+
+TEST(MountainCarContinuous, ChargesTheActionAsGivenAndKeepsAFloat32State) {
+  MountainCarContinuous a, b;
+  float oa[2], ob[2];
+  a.reset_to({-0.5, 0.0}, oa);
+  b.reset_to({-0.5, 0.0}, ob);
+  const double two = 2.0, one = 1.0;
+  const auto ra = a.step(&two, oa), rb = b.step(&one, ob);
+  EXPECT_EQ(a.physical_state(), b.physical_state());  // the force is clipped to 1
+  EXPECT_DOUBLE_EQ(ra.reward, -0.4);                  // but the cost is of the action given
+  EXPECT_DOUBLE_EQ(rb.reward, -0.1);
+  const double v = 1.0 * 0.0015 - 0.0025 * std::cos(3 * -0.5);
+  EXPECT_EQ(b.physical_state()[1], static_cast<double>(static_cast<float>(v)));
+  EXPECT_EQ(b.physical_state()[0], static_cast<double>(static_cast<float>(-0.5 + v)));
+}
+
+TEST(MountainCarContinuous, TheGoalPays100AndTheWallStops) {
+  MountainCarContinuous env;
+  float obs[2];
+  env.reset_to({0.449, 0.05}, obs);
+  const double push = 0.5;
+  const auto r = env.step(&push, obs);
+  EXPECT_TRUE(r.terminated);
+  EXPECT_DOUBLE_EQ(r.reward, 100.0 - 0.025);
+  env.reset_to({-1.19, -0.05}, obs);
+  const double back = -1.0;
+  env.step(&back, obs);
+  EXPECT_EQ(env.physical_state()[0], static_cast<double>(static_cast<float>(-1.2)));
+  EXPECT_EQ(env.physical_state()[1], 0.0);
+  env.reset(3, obs);
+  int steps = 0;
+  StepResult s;
+  const double none = 0.0;
+  do {
+    s = env.step(&none, obs);
+    ++steps;
+  } while (!s.terminated && !s.truncated);
+  EXPECT_EQ(steps, 999);
+  EXPECT_TRUE(s.truncated);
+}
+
 // --- The interface, for every registered environment -------------------------
+
+// Action k of a test sequence: k mod the action count, or for continuous actions a value that
+// steps past the bounds now and then (-2.5, -1.5, ..., 2.5 in each dimension).
+StepResult step_k(Env& env, int k, float* obs) {
+  if (!env.continuous_actions()) return env.step(k % env.num_actions(), obs);
+  const std::vector<double> a(env.num_actions(), -2.5 + k % 6);
+  return env.step(a.data(), obs);
+}
 
 bool has_option(const EnvSpec& spec, const std::string& key) {
   return std::any_of(spec.options.begin(), spec.options.end(),
@@ -233,18 +342,18 @@ TEST(EveryEnv, DescribesItselfAndContinuesExactlyFromASavedState) {
       const auto a = make_env(settings, 9), b = make_env(settings, 1234);
       const int f = a->observation_size();
       EXPECT_EQ(static_cast<int>(a->observation_names().size()), f);
-      EXPECT_GE(a->num_actions(), 2);
+      EXPECT_GE(a->num_actions(), a->continuous_actions() ? 1 : 2);
       EXPECT_GT(a->time_limit(), 0);
       EXPECT_EQ(a->state_names().size(), a->physical_state().size());
       std::vector<float> oa(f), ob(f);
       a->reset(oa.data());
       EXPECT_EQ(a->ground_truth_variables().size(), a->ground_truth().size());
-      for (int k = 0; k < 7; ++k) a->step(k % a->num_actions(), oa.data());
+      for (int k = 0; k < 7; ++k) step_k(*a, k, oa.data());
       b->set_state(a->state());
       EXPECT_EQ(b->physical_state(), a->physical_state());
       for (int k = 0; k < 40; ++k) {
-        const auto ra = a->step(k % a->num_actions(), oa.data());
-        const auto rb = b->step(k % b->num_actions(), ob.data());
+        const auto ra = step_k(*a, k, oa.data());
+        const auto rb = step_k(*b, k, ob.data());
         ASSERT_EQ(oa, ob);
         ASSERT_EQ(ra.reward, rb.reward);
         if (ra.terminated || ra.truncated) break;
@@ -269,7 +378,7 @@ TEST(EveryEnv, NamesItsGroundTruthAndWhatTheAgentObserves) {
     ASSERT_GE(vars.size(), names.size());
     std::vector<float> obs(plain->observation_size());
     plain->reset(obs.data());
-    plain->step(0, obs.data());
+    step_k(*plain, 0, obs.data());
     const auto truth = plain->ground_truth(), physical = plain->physical_state();
     ASSERT_EQ(truth.size(), vars.size());
     int unobserved = 0;
@@ -312,7 +421,7 @@ TEST(EveryEnv, NamesItsGroundTruthAndWhatTheAgentObserves) {
 }
 
 TEST(EveryEnv, NoiseOptionAddsNoiseOnEveryEnvironment) {
-  for (const char* name : {"Acrobot-v1", "MountainCar-v0"}) {
+  for (const char* name : {"Acrobot-v1", "MountainCar-v0", "Pendulum-v1", "MountainCarContinuous-v0"}) {
     SCOPED_TRACE(name);
     const auto clean = make_env(resolve_env(name, {}), 5);
     const auto noisy = make_env(resolve_env(name, {{"noise_std", "0.1"}}), 5);

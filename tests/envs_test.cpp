@@ -128,7 +128,7 @@ TEST(ChallengingCartPole, RegistryDefaultsAreThePapers) {
   const auto plain = resolve_env("CartPole-v1", {});
   EXPECT_EQ(plain.number("noise_std"), 0.0);
   EXPECT_FALSE(plain.normalize);
-  EXPECT_THROW(resolve_env("Pendulum-v1", {}), std::invalid_argument);
+  EXPECT_THROW(resolve_env("Pendulum-v0", {}), std::invalid_argument);  // an id Gymnasium retired
   EXPECT_THROW(resolve_env("CartPole-v1", {{"noise_std", "-0.1"}}), std::invalid_argument);
   EXPECT_THROW(resolve_env("CartPole-v1", {{"nosie_std", "0.1"}}), std::invalid_argument);
   EXPECT_THROW(resolve_env("CartPole-v1", {{"noise_std", "abc"}}), std::invalid_argument);

@@ -1,6 +1,7 @@
 // exac envs: list environments, their variables, actions and options.
 #include <fmt/format.h>
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "envs/registry.hpp"
@@ -37,14 +38,25 @@ Command add_envs(CLI::App& app) {
       const auto env = envs::make_env(s);
       const auto observations = env->observation_names();
       const auto actions = env->action_names();
+      const envs::ActionSpace space = env->action_space();
       const auto state = env->state_names();
       const int64_t limit = env->time_limit();
       if (!*json) {
         fmt::print("{}  ({} dynamics)\n  {}\n", spec.name, spec.family, spec.summary);
         fmt::print("  observation ({}): {}\n", observations.size(), joined(observations));
-        fmt::print("  actions ({}): {}\n", actions.size(), joined(actions));
+        if (space.continuous) {
+          std::string bounds;
+          for (int i = 0; i < space.n; ++i)
+            bounds += fmt::format("{}{} in [{}, {}]", i ? ", " : "", actions[i], space.low[i], space.high[i]);
+          fmt::print("  actions: continuous, {} value{}: {}\n", space.n, space.n == 1 ? "" : "s", bounds);
+        } else {
+          fmt::print("  actions ({}): {}\n", actions.size(), joined(actions));
+        }
         fmt::print("  state (rollout --init): {}\n", joined(state));
-        fmt::print("  reward threshold: {}, episodes end by {} steps\n", spec.reward_threshold, limit);
+        fmt::print("  reward threshold: {}, episodes end by {} steps\n",
+                   std::isnan(spec.reward_threshold) ? std::string("none (Gymnasium names none)")
+                                                     : fmt::format("{}", spec.reward_threshold),
+                   limit);
       }
       nlohmann::json options = nlohmann::json::object();
       for (const auto& o : spec.options) {
@@ -52,15 +64,20 @@ Command add_envs(CLI::App& app) {
         options[o.key] = value;
         if (!*json) fmt::print("    --env.{:<20} {:<8} {}\n", o.key, value.empty() ? "\"\"" : value, o.help);
       }
-      all.push_back({{"name", spec.name},
-                     {"family", spec.family},
-                     {"summary", spec.summary},
-                     {"observation_names", observations},
-                     {"action_names", actions},
-                     {"state_names", state},
-                     {"reward_threshold", spec.reward_threshold},
-                     {"max_episode_steps", limit},
-                     {"options", options}});
+      all.push_back(
+          {{"name", spec.name},
+           {"family", spec.family},
+           {"summary", spec.summary},
+           {"observation_names", observations},
+           {"action_names", actions},
+           {"action_space", space.continuous
+                                ? nlohmann::json{{"type", "box"}, {"low", space.low}, {"high", space.high}}
+                                : nlohmann::json{{"type", "discrete"}, {"n", space.n}}},
+           {"state_names", state},
+           {"reward_threshold", std::isnan(spec.reward_threshold) ? nlohmann::json(nullptr)
+                                                                  : nlohmann::json(spec.reward_threshold)},
+           {"max_episode_steps", limit},
+           {"options", options}});
       if (!*json) fmt::print("\n");
     }
     if (*json) fmt::print("{}\n", all.dump(2));

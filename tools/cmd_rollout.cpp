@@ -14,7 +14,8 @@
 namespace exac::tools {
 namespace {
 
-std::vector<int> parse_actions(const std::string& spec, int num_actions) {
+// Discrete actions, or (continuous, num_actions values per step) the values, as doubles.
+std::vector<double> parse_actions(const std::string& spec, int num_actions, bool continuous) {
   std::error_code ec;  // a long action list is no valid path: not an error
   const bool is_file = std::filesystem::is_regular_file(spec, ec);
   // A word with a slash is a path, never a list of actions: name the file.
@@ -23,7 +24,10 @@ std::vector<int> parse_actions(const std::string& spec, int num_actions) {
                          (std::filesystem::exists(spec, ec) ? "not a regular file" : "no such file"));
   const std::string text = is_file ? io::read_file(spec) : spec;
   try {
-    return parse_action_list(text, num_actions, is_file ? " (in file " + spec + ")" : std::string());
+    const std::string origin = is_file ? " (in file " + spec + ")" : std::string();
+    if (continuous) return parse_action_values(text, num_actions, origin);
+    const std::vector<int> actions = parse_action_list(text, num_actions, origin);
+    return {actions.begin(), actions.end()};
   } catch (const io::UsageError& e) {
     if (is_file || split_list(spec).size() != 1) throw;
     throw io::UsageError(std::string(e.what()) + "; no file of that name exists either");  // a mistyped file name
@@ -50,7 +54,8 @@ Command add_rollout(CLI::App& app) {
                                "initial physical state, comma-separated, in Gymnasium's `state` order (exac envs "
                                "lists it; CartPole: x,x_dot,theta,theta_dot), instead of a random reset");
   cmd->add_option("--actions", o->actions,
-                  "actions (integers from 0, see exac envs) as a comma-separated list, or a file of them")
+                  "actions as a comma-separated list, or a file of them: integers from 0, or for an env of "
+                  "continuous actions their values (one per action dimension per step; see exac envs)")
       ->required();
   cmd->add_option("--format", o->format, "output format")
       ->check(CLI::IsMember({"csv"}))
@@ -71,7 +76,10 @@ Command add_rollout(CLI::App& app) {
       throw io::UsageError(e.what());
     }
     const auto env = envs::make_env(settings, o->seed);
-    const std::vector<int> actions = parse_actions(o->actions, env->num_actions());
+    const bool continuous = env->continuous_actions();
+    const int per_step = continuous ? env->num_actions() : 1;
+    const std::vector<double> actions = parse_actions(o->actions, env->num_actions(), continuous);
+    const size_t steps = actions.size() / per_step;
     const int f = env->observation_size();
     std::vector<float> obs(f);
     if (init->count() > 0) {
@@ -90,8 +98,9 @@ Command add_rollout(CLI::App& app) {
     };
     row(0, 0.0, false, false);
     size_t played = 0;
-    for (; played < actions.size(); ++played) {
-      const auto r = env->step(actions[played], obs.data());
+    for (; played < steps; ++played) {
+      const auto r = continuous ? env->step(actions.data() + played * per_step, obs.data())
+                                : env->step(static_cast<int>(actions[played]), obs.data());
       row(played + 1, r.reward, r.terminated, r.truncated);
       if (r.terminated || r.truncated) {
         ++played;
@@ -99,9 +108,9 @@ Command add_rollout(CLI::App& app) {
       }
     }
     fmt::print("{}", out);
-    if (played < actions.size())
+    if (played < steps)
       fmt::print(stderr, "exac: episode ended after {} steps; {} remaining actions not played\n", played,
-                 actions.size() - played);
+                 steps - played);
     return 0;
   };
   return {cmd, run};

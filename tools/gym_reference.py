@@ -1,9 +1,13 @@
 #!/usr/bin/env python3
-"""Whole trajectories of exac's Acrobot-v1 and MountainCar-v0 against
-Gymnasium's equations, written here in numpy exactly as Gymnasium's
-classic_control/acrobot.py and mountain_car.py compute them (numpy arrays,
-numpy's sin and cos, its rk4, wrap and bound, np.clip, the TimeLimit
-truncation). Gymnasium itself cannot be installed on the development machine
+"""Whole trajectories of exac's Acrobot-v1, MountainCar-v0, Pendulum-v1 and
+MountainCarContinuous-v0 against Gymnasium's equations, written here in numpy
+exactly as Gymnasium's classic_control/acrobot.py, mountain_car.py,
+pendulum.py and continuous_mountain_car.py compute them (numpy arrays,
+numpy's sin and cos, its rk4, wrap and bound, np.clip, the float32 state of
+the continuous mountain car, the TimeLimit truncation), with NumPy 1.x's
+scalar promotion (Debian 12's NumPy 1.24: a float32 scalar and a Python
+float give a float64; NumPy 2 would compute the continuous mountain car's
+steps in float32). Gymnasium itself cannot be installed on the development machine
 (no PyPI); this is the closest independent check, and the one the ctest
 `gym_reference` runs.
 
@@ -12,10 +16,16 @@ truncation). Gymnasium itself cannot be installed on the development machine
 For each environment it draws initial states and uniformly random actions
 (numpy's default_rng, fixed seeds), plays them in the transcription and with
 `exac rollout --init ... --actions ...`, and requires every observation to
-agree within 1e-5 and every reward and flag to be equal. Prints the largest
+agree within 1e-5, every flag to be equal and every reward equal (within
+1e-9 for the continuous tasks, whose rewards are computed from sines that
+NumPy and the C library may round differently in the last bit). The
+continuous tasks take actions outside their bounds (Gymnasium clips them
+inside step), and the continuous mountain car also an energy-pumping
+policy's actions, so that episodes reach the goal. Prints the largest
 difference seen; exit 1 on any mismatch.
 """
 import argparse
+import math
 import os
 import subprocess
 import sys
@@ -133,11 +143,78 @@ class MountainCar:
         return -1.0, terminated
 
 
+# --- Pendulum-v1 -----------------------------------------------------------
+def angle_normalize(x):
+    return ((x + np.pi) % (2 * np.pi)) - np.pi
+
+
+class Pendulum:
+    max_speed, max_torque, dt, g, m, l = 8, 2.0, 0.05, 10.0, 1.0, 1.0
+    max_episode_steps = 200
+    continuous = True
+
+    def __init__(self, state):
+        self.state = np.array(state, dtype=np.float64)
+
+    def obs(self):
+        theta, thetadot = self.state
+        return np.array([np.cos(theta), np.sin(theta), thetadot], dtype=np.float32)
+
+    def step(self, u):
+        th, thdot = self.state
+        g, m, l, dt = self.g, self.m, self.l, self.dt
+        u = np.clip(u, -self.max_torque, self.max_torque)[0]
+        costs = angle_normalize(th) ** 2 + 0.1 * thdot**2 + 0.001 * (u**2)
+        newthdot = thdot + (3 * g / (2 * l) * np.sin(th) + 3.0 / (m * l**2) * u) * dt
+        newthdot = np.clip(newthdot, -self.max_speed, self.max_speed)
+        newth = th + newthdot * dt
+        self.state = np.array([newth, newthdot])
+        return -costs, False
+
+
+# --- MountainCarContinuous-v0 ----------------------------------------------
+class MountainCarContinuous:
+    min_action, max_action, min_position, max_position = -1.0, 1.0, -1.2, 0.6
+    max_speed, goal_position, goal_velocity, power = 0.07, 0.45, 0, 0.0015
+    max_episode_steps = 999
+    continuous = True
+
+    def __init__(self, state):
+        self.state = np.array(state)
+
+    def obs(self):
+        return np.array(self.state, dtype=np.float32)
+
+    def step(self, action):
+        position = self.state[0]
+        velocity = self.state[1]
+        force = min(max(action[0], self.min_action), self.max_action)
+        velocity += force * self.power - 0.0025 * math.cos(3 * position)
+        if velocity > self.max_speed:
+            velocity = self.max_speed
+        if velocity < -self.max_speed:
+            velocity = -self.max_speed
+        position += velocity
+        if position > self.max_position:
+            position = self.max_position
+        if position < self.min_position:
+            position = self.min_position
+        if position == self.min_position and velocity < 0:
+            velocity = 0
+        terminated = bool(position >= self.goal_position and velocity >= self.goal_velocity)
+        reward = 0
+        if terminated:
+            reward = 100.0
+        reward -= math.pow(action[0], 2) * 0.1
+        self.state = np.array([position, velocity], dtype=np.float32)
+        return reward, terminated
+
+
 def reference(cls, init, actions):
     env = cls(init)
     rows = [(env.obs(), 0.0, False, False)]
     for k, a in enumerate(actions):
-        reward, terminated = env.step(int(a))
+        reward, terminated = env.step(np.array([a]) if getattr(cls, "continuous", False) else int(a))
         truncated = k + 1 >= cls.max_episode_steps  # TimeLimit
         rows.append((env.obs(), reward, terminated, truncated))
         if terminated or truncated:
@@ -145,9 +222,10 @@ def reference(cls, init, actions):
     return rows
 
 
-def exac_rollout(exac, name, init, actions):
+def exac_rollout(exac, name, init, actions, continuous):
+    text = ",".join(repr(float(a)) if continuous else str(int(a)) for a in actions)
     out = subprocess.run([exac, "rollout", "--env", name, "--init", ",".join(repr(float(v)) for v in init),
-                          "--actions", ",".join(str(int(a)) for a in actions)],
+                          "--actions", text],
                          check=True, capture_output=True, text=True).stdout
     rows = []
     for line in out.strip().splitlines()[1:]:
@@ -166,6 +244,18 @@ def cases(rng, name, episodes):
             else:
                 init = np.concatenate([rng.uniform(-np.pi, np.pi, 2), rng.uniform(-4, 4, 2)])
             yield init, rng.integers(0, 3, 300)
+        elif name == "Pendulum-v1":
+            if e < episodes // 2:
+                init = rng.uniform([-np.pi, -1.0], [np.pi, 1.0])
+            else:  # angles past +-pi (angle_normalize) and speeds past the clip
+                init = np.array([rng.uniform(-3 * np.pi, 3 * np.pi), rng.uniform(-8.0, 8.0)])
+            yield init, rng.uniform(-3.0, 3.0, 200)  # past the +-2 bounds: clipped inside step
+        elif name == "MountainCarContinuous-v0":
+            init = np.array([rng.uniform(-0.6, -0.4), 0.0])
+            if e % 2 == 0:
+                yield init, rng.uniform(-1.5, 1.5, 999)
+            else:  # push with the velocity (past the bounds): reaches the goal, and the left wall first
+                yield init, pumping_actions(init, rng)
         else:
             if e < episodes // 2:
                 init = np.array([rng.uniform(-0.6, -0.4), 0.0])
@@ -174,18 +264,34 @@ def cases(rng, name, episodes):
             yield init, rng.integers(0, 3, 200)
 
 
+def pumping_actions(init, rng):
+    """The actions of an energy-pumping policy (1.2 in the direction of motion, noise added) until
+    the transcription's episode ends: a trajectory that reaches the goal."""
+    env = MountainCarContinuous(init)
+    actions = []
+    for _ in range(MountainCarContinuous.max_episode_steps):
+        v = float(env.state[1])
+        a = (1.2 if v >= 0 else -1.2) + rng.normal(0, 0.2)
+        actions.append(a)
+        if env.step(np.array([a]))[1]:
+            break
+    return np.array(actions)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--exac", default=os.path.join(ROOT, "build", "exac"))
     parser.add_argument("--episodes", type=int, default=6, help="episodes per environment")
     args = parser.parse_args()
     failures = 0
-    for name, cls in (("Acrobot-v1", Acrobot), ("MountainCar-v0", MountainCar)):
+    for name, cls in (("Acrobot-v1", Acrobot), ("MountainCar-v0", MountainCar), ("Pendulum-v1", Pendulum),
+                      ("MountainCarContinuous-v0", MountainCarContinuous)):
+        continuous = getattr(cls, "continuous", False)
         rng = np.random.default_rng(2026)
         worst, steps, ends = 0.0, 0, {"terminated": 0, "truncated": 0}
         for init, actions in cases(rng, name, args.episodes):
             want = reference(cls, init, actions)
-            got = exac_rollout(args.exac, name, init, actions)
+            got = exac_rollout(args.exac, name, init, actions, continuous)
             if len(want) != len(got):
                 print(f"FAIL {name} init={list(init)}: {len(got) - 1} steps, Gymnasium {len(want) - 1}")
                 failures += 1
@@ -193,7 +299,8 @@ def main():
             for k, ((wo, wr, wt, wu), (go, gr, gt, gu)) in enumerate(zip(want, got)):
                 diff = float(np.max(np.abs(wo.astype(np.float64) - go)))
                 worst = max(worst, diff)
-                if diff > TOLERANCE or wr != gr or wt != gt or wu != gu:
+                reward_ok = abs(wr - gr) <= 1e-9 if continuous else wr == gr
+                if diff > TOLERANCE or not reward_ok or wt != gt or wu != gu:
                     print(f"FAIL {name} init={list(init)} step {k}: obs {list(go)} reward {gr} flags {gt},{gu}; "
                           f"Gymnasium {list(wo)} {wr} {wt},{wu}")
                     failures += 1

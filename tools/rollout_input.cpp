@@ -46,6 +46,25 @@ std::vector<int> parse_action_list(const std::string& text, int num_actions, con
   return actions;
 }
 
+std::vector<double> parse_action_values(const std::string& text, int size, const std::string& origin) {
+  std::vector<double> values;
+  const auto items = split_list(text);
+  for (size_t k = 0; k < items.size(); ++k) {
+    char* end = nullptr;
+    errno = 0;
+    const double v = std::strtod(items[k].c_str(), &end);
+    if (items[k].empty() || *end != '\0' || !std::isfinite(v))
+      throw io::UsageError(fmt::format("--actions: value {} is '{}', expected a finite number{}", k + 1,
+                                       io::printable(items[k]), origin));
+    values.push_back(v);
+  }
+  if (values.empty()) throw io::UsageError("--actions: no actions given" + origin);
+  if (values.size() % static_cast<size_t>(size) != 0)
+    throw io::UsageError(fmt::format("--actions: {} values do not make whole actions of {} values each{}",
+                                     values.size(), size, origin));
+  return values;
+}
+
 std::vector<double> parse_initial_state(const std::string& text, const std::vector<std::string>& names,
                                         const std::string& env_name) {
   const auto items = split_list(text);

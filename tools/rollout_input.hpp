@@ -14,6 +14,12 @@ std::vector<std::string> split_list(const std::string& text);
 // io::UsageError naming the first bad item, or an empty list.
 std::vector<int> parse_action_list(const std::string& text, int num_actions, const std::string& origin);
 
+// Continuous actions: finite numbers, `size` per step (values outside the
+// action's bounds are the environment's to clip). Throws io::UsageError
+// naming the first bad item, a count that is not a multiple of size, or an
+// empty list.
+std::vector<double> parse_action_values(const std::string& text, int size, const std::string& origin);
+
 // The physical state: exactly names.size() finite numbers. Throws
 // io::UsageError naming the count or the first bad value.
 std::vector<double> parse_initial_state(const std::string& text, const std::vector<std::string>& names,

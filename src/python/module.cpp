@@ -12,6 +12,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -66,6 +67,34 @@ std::vector<int> integer_actions(const py::handle& actions, int64_t n, int64_t n
   return out;
 }
 
+// Continuous actions of shape [rows, size] ([size] for one env: single) as doubles: any real
+// array; values must be finite (outside the bounds is the environment's to clip, as Gymnasium's do).
+std::vector<double> real_actions(const py::handle& actions, int64_t rows, int64_t size, bool single) {
+  const py::array a = py::array::ensure(actions);
+  if (!a) throw py::type_error("actions must be an array of numbers");
+  const char kind = a.dtype().kind();
+  if (kind != 'f' && kind != 'i' && kind != 'u')
+    throw py::type_error("actions must be numbers (Box), got dtype " +
+                         py::str(a.dtype()).cast<std::string>());
+  const bool fits = single ? (a.ndim() == 1 && a.shape(0) == size)
+                           : (a.ndim() == 2 && a.shape(0) == rows && a.shape(1) == size);
+  if (!fits)
+    throw py::value_error(
+        "actions must have shape " +
+        (single ? "(" + std::to_string(size) + ",)"
+                : "(" + std::to_string(rows) + ", " + std::to_string(size) + ")") +
+        ", got " +
+        py::str(py::tuple(py::cast(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()))))
+            .cast<std::string>());
+  const auto d = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
+  std::vector<double> out(d.data(), d.data() + d.size());
+  for (size_t i = 0; i < out.size(); ++i)
+    if (!std::isfinite(out[i]))
+      throw py::value_error("action value " + std::to_string(i % size) +
+                            (single ? "" : " of env " + std::to_string(i / size)) + " is not finite");
+  return out;
+}
+
 // One environment: Gymnasium's Env methods on an exac env.
 class SingleEnv {
  public:
@@ -87,6 +116,13 @@ class SingleEnv {
       throw py::value_error("action " + std::to_string(action) + " is out of range");
     FloatArray obs(env_->observation_size());
     const envs::StepResult r = env_->step(static_cast<int>(action), obs.mutable_data());
+    return py::make_tuple(obs, r.reward, r.terminated, r.truncated);
+  }
+
+  py::tuple step_continuous(const py::handle& action) {
+    const std::vector<double> a = real_actions(action, 1, env_->num_actions(), true);
+    FloatArray obs(env_->observation_size());
+    const envs::StepResult r = env_->step(a.data(), obs.mutable_data());
     return py::make_tuple(obs, r.reward, r.terminated, r.truncated);
   }
 
@@ -161,7 +197,11 @@ class BatchEnv {
   py::tuple step(const py::handle& actions) {
     if (!started_) throw std::logic_error("step() before reset(): call reset() first");
     // Checked before any env steps, so that a bad action leaves every env as it was.
-    const std::vector<int> a = integer_actions(actions, num_envs(), envs_.front()->num_actions());
+    const int64_t size = envs_.front()->num_actions();
+    const bool continuous = envs_.front()->continuous_actions();
+    const std::vector<int> a = continuous ? std::vector<int>() : integer_actions(actions, num_envs(), size);
+    const std::vector<double> values =
+        continuous ? real_actions(actions, num_envs(), size, false) : std::vector<double>();
     const int64_t n = num_envs();
     FloatArray obs({n, features_});
     py::array_t<double> rewards(n);
@@ -181,7 +221,8 @@ class BatchEnv {
           te[i] = tr[i] = false;
           continue;
         }
-        const envs::StepResult s = envs_[i]->step(a[static_cast<size_t>(i)], row);
+        const envs::StepResult s = continuous ? envs_[i]->step(values.data() + i * size, row)
+                                              : envs_[i]->step(a[static_cast<size_t>(i)], row);
         r[i] = s.reward;
         te[i] = s.terminated;
         tr[i] = s.truncated;
@@ -227,7 +268,16 @@ void describe(py::class_<C>& c) {
           "observation_names", [](const C& e) { return e.env(0).observation_names(); },
           "one per observed value")
       .def_property_readonly(
-          "action_names", [](const C& e) { return e.env(0).action_names(); }, "one per discrete action")
+          "action_names", [](const C& e) { return e.env(0).action_names(); },
+          "one per discrete action, or per value of a continuous one")
+      .def_property_readonly(
+          "action_space",
+          [](const C& e) {
+            const envs::ActionSpace a = e.env(0).action_space();
+            return py::dict(py::arg("continuous") = a.continuous, py::arg("n") = a.n, py::arg("low") = a.low,
+                            py::arg("high") = a.high);
+          },
+          "continuous (a Box) or not (Discrete), n, and a Box's bounds")
       .def_property_readonly(
           "state_names", [](const C& e) { return e.env(0).state_names(); }, "the physical state's variables")
       .def_property_readonly(
@@ -254,7 +304,10 @@ PYBIND11_MODULE(_exac, m) {
           for (const auto& o : s.options)
             if (o.key != "normalize") options.append(py::make_tuple(o.key, o.default_value, o.help));
           out.append(py::dict(py::arg("id") = s.name, py::arg("summary") = s.summary,
-                              py::arg("family") = s.family, py::arg("reward_threshold") = s.reward_threshold,
+                              py::arg("family") = s.family,
+                              py::arg("reward_threshold") = std::isnan(s.reward_threshold)
+                                                                ? py::object(py::none())
+                                                                : py::object(py::float_(s.reward_threshold)),
                               py::arg("options") = options));
         }
         return out;
@@ -269,6 +322,8 @@ PYBIND11_MODULE(_exac, m) {
            "reset; with a seed, reseed the env's generator first. Returns the observation")
       .def("step", &SingleEnv::step, py::arg("action"),
            "returns (observation, reward, terminated, truncated)")
+      .def("step_continuous", &SingleEnv::step_continuous, py::arg("action"),
+           "a continuous action (float [n]); returns (observation, reward, terminated, truncated)")
       .def("physical_state", [](const SingleEnv& e) { return e.env().physical_state(); })
       .def("ground_truth", [](const SingleEnv& e) { return e.env().ground_truth(); })
       .def_property_readonly("observation_size",

@@ -21,6 +21,11 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   models::ModelSpec s;
   s.kind = io::model_kind_of(config.model);
   s.observation_size = envs::observation_size(env);
+  if (envs::action_space(env).continuous)
+    throw io::UsageError(
+        env.name +
+        " takes continuous actions; exac's agents choose among discrete actions so far (a Gaussian "
+        "policy for continuous actions is not built yet)");
   s.num_actions = envs::num_actions(env);
   s.hidden = config.model.hidden;
   s.layers = config.model.layers;

@@ -1,7 +1,8 @@
 // Fuzzes `exac rollout`'s --actions and --init parsers. The first byte picks
-// the action count (2 or 3) and the state size (1-4); the rest is the text.
-// Accepted actions are in range and accepted states finite; a refusal is an
-// io::UsageError of one printable line.
+// the action count (2 or 3; as a continuous action's size, 2 or 3 values per
+// step) and the state size (1-4); the rest is the text. Accepted actions are
+// in range, accepted values finite and whole steps, accepted states finite;
+// a refusal is an io::UsageError of one printable line.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -26,6 +27,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     for (int a : exac::tools::parse_action_list(text, actions, ""))
       if (a < 0 || a >= actions) __builtin_trap();
+  } catch (const exac::io::UsageError& e) {
+    check_message(e.what());
+  }
+  try {
+    const auto values = exac::tools::parse_action_values(text, actions, "");
+    if (values.empty() || values.size() % static_cast<size_t>(actions) != 0) __builtin_trap();
+    for (double v : values)
+      if (!std::isfinite(v)) __builtin_trap();
   } catch (const exac::io::UsageError& e) {
     check_message(e.what());
   }

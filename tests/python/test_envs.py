@@ -37,11 +37,17 @@ def test_version_is_the_command_lines():
     ("Acrobot-v1", {"mask_velocity": True}, ["--env.mask_velocity", "true"]),
     ("RepeatFirst-v0", {"difficulty": "medium"}, ["--env.difficulty", "medium"]),
     ("CountRecall-v0", {}, []),
+    ("Pendulum-v1", {"mask_velocity": True}, ["--env.mask_velocity", "true"]),
+    ("MountainCarContinuous-v0", {}, []),
 ])
 def test_single_env_plays_the_trajectory_of_exac_rollout(env_id, options, cli):
     env = exac.make(env_id, seed=7, **options)
-    n = env.action_space.n
-    actions = [(3 * k + 1) % n for k in range(40)]
+    continuous = not hasattr(env.action_space, "n")
+    if continuous:  # values past the bounds too: the env clips them
+        actions = [round(-2.5 + (7 * k % 11) * 0.5, 1) for k in range(40)]
+    else:
+        n = env.action_space.n
+        actions = [(3 * k + 1) % n for k in range(40)]
     expected = rollout(env_id, 7, actions, *cli)
     obs, info = env.reset()
     assert info == {}
@@ -50,7 +56,7 @@ def test_single_env_plays_the_trajectory_of_exac_rollout(env_id, options, cli):
     for k, a in enumerate(actions, start=1):
         if k >= len(expected):
             break
-        obs, reward, terminated, truncated, info = env.step(a)
+        obs, reward, terminated, truncated, info = env.step(np.array([a]) if continuous else a)
         row = expected[k]
         np.testing.assert_array_equal(obs, np.float32(row[:f]))
         assert reward == pytest.approx(row[f], rel=1e-8, abs=1e-12)
@@ -205,6 +211,27 @@ def test_actions_as_a_list_or_any_integer_dtype():
 def test_bad_arguments_to_make(call, error, message):
     with pytest.raises(error, match=message):
         call()
+
+
+def test_continuous_actions_are_box_arrays_and_bad_ones_are_refused():
+    env = exac.make("Pendulum-v1", seed=0)
+    assert env.action_space.shape == (1,) and env.action_space.low[0] == -2.0 and env.action_space.high[0] == 2.0
+    env.reset()
+    with pytest.raises(ValueError, match=r"shape \(1,\)"):
+        env.step(1)
+    with pytest.raises(ValueError, match="not finite"):
+        env.step(np.array([np.inf]))
+    with pytest.raises(TypeError, match="numbers"):
+        env.step(np.array(["x"]))
+    envs = exac.make("MountainCarContinuous-v0", num_envs=2, seed=0)
+    assert envs.action_space.shape == (2, 1) and envs.single_action_space.shape == (1,)
+    envs.reset()
+    with pytest.raises(ValueError, match=r"shape \(2, 1\)"):
+        envs.step(np.zeros(2))
+    obs, rewards, *_ = envs.step(np.array([[2.0], [-0.5]]))  # past the bound: charged as given
+    assert rewards[0] == pytest.approx(-0.4) and rewards[1] == pytest.approx(-0.025)
+    assert envs.action_space.sample().shape == (2, 1)
+    assert [s["reward_threshold"] for s in exac.envs() if s["id"] == "Pendulum-v1"] == [None]
 
 
 def test_bad_steps_raise_and_leave_the_envs_as_they_were():

@@ -115,13 +115,17 @@ class Env(_Described, _spaces.EnvBase):
     def __init__(self, core):
         self._core = core
         self.observation_space = _spaces.box(len(core.observation_names))
-        self.action_space = _spaces.discrete(len(core.action_names))
+        self._continuous = core.action_space["continuous"]
+        self.action_space = _spaces.action_space(core.action_space)
 
     def reset(self, *, seed=None, options=None):
         return self._reset(seed, options)
 
     def step(self, action):
-        obs, reward, terminated, truncated = self._core.step(_spaces.discrete_action(action))
+        if self._continuous:
+            obs, reward, terminated, truncated = self._core.step_continuous(action)
+        else:
+            obs, reward, terminated, truncated = self._core.step(_spaces.discrete_action(action))
         return obs, reward, terminated, truncated, {}
 
     def physical_state(self):
@@ -139,7 +143,7 @@ class VectorEnv(_Described, _spaces.VectorEnvBase):
 
     reset(seed=None) returns (observations, infos): observations float32 [num_envs, F]; with a seed S,
     env i is reseeded S + i (as exac's trainer seeds its envs). step(actions) takes an integer array
-    [num_envs] and returns (observations, rewards float64, terminated bool, truncated bool, infos).
+    [num_envs] (continuous actions: a float array [num_envs, n]) and returns (observations, rewards float64, terminated bool, truncated bool, infos).
 
     Autoreset (autoreset_mode at make):
       "next_step" (Gymnasium 1.x's default): the step that ends an episode returns its last
@@ -158,9 +162,9 @@ class VectorEnv(_Described, _spaces.VectorEnvBase):
         self._core = core
         self.num_envs = core.num_envs
         self.single_observation_space = _spaces.box(core.observation_size)
-        self.single_action_space = _spaces.discrete(len(core.action_names))
+        self.single_action_space = _spaces.action_space(core.action_space)
         self.observation_space = _spaces.box(core.observation_size, num_envs=core.num_envs)
-        self.action_space = _spaces.multi_discrete(len(core.action_names), core.num_envs)
+        self.action_space = _spaces.action_space(core.action_space, core.num_envs)
         self.metadata = {"autoreset_mode": _spaces.autoreset_mode(core.autoreset_mode)}
 
     def reset(self, *, seed=None, options=None):

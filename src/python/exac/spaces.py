@@ -46,8 +46,11 @@ class Box(_Space):
             np.all(x >= self.low) and np.all(x <= self.high))
 
     def sample(self):
-        # Unbounded coordinates: standard normals, as gymnasium.spaces.Box samples them.
-        return self._rng.standard_normal(self.shape).astype(self.dtype)
+        # As gymnasium.spaces.Box samples: uniform where bounded, standard normals where not.
+        bounded = np.isfinite(self.low) & np.isfinite(self.high)
+        x = self._rng.standard_normal(self.shape)
+        x[bounded] = self._rng.uniform(self.low[bounded], self.high[bounded])
+        return x.astype(self.dtype)
 
     def __eq__(self, other):
         return (isinstance(other, Box) and self.shape == other.shape and self.dtype == other.dtype
@@ -111,6 +114,19 @@ def box(features, num_envs=None):
     if _gym is not None:
         return _gym.spaces.Box(-np.inf, np.inf, shape, np.float32)
     return Box(-np.inf, np.inf, shape, np.float32)
+
+
+def action_space(space, num_envs=None):
+    """The action space of an exac environment (its core's action_space dict): Discrete(n) or a
+    float32 Box of the bounds; for num_envs environments MultiDiscrete or a Box [num_envs, n]."""
+    if not space["continuous"]:
+        return discrete(space["n"]) if num_envs is None else multi_discrete(space["n"], num_envs)
+    low = np.asarray(space["low"], dtype=np.float32)
+    high = np.asarray(space["high"], dtype=np.float32)
+    if num_envs is not None:
+        low, high = np.tile(low, (num_envs, 1)), np.tile(high, (num_envs, 1))
+    cls = _gym.spaces.Box if _gym is not None else Box
+    return cls(low, high, low.shape, np.float32)
 
 
 def discrete(n):
