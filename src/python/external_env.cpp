@@ -129,13 +129,16 @@ class PythonEnv : public envs::Env {
  public:
   PythonEnv(std::shared_ptr<Entry> entry, uint64_t seed) : entry_(std::move(entry)), seed_(seed) {
     py::gil_scoped_acquire gil;
-    env_ = entry_->factory();
-    const Entry made = describe(entry_->name, env_);
+    // A local first: should a check below throw, it is released while the GIL is still held
+    // (members are destroyed after the body's locals, the GIL guard among them).
+    py::object env = entry_->factory();
+    const Entry made = describe(entry_->name, env);
     if (made.features != entry_->features || made.actions != entry_->actions)
       throw py::value_error(entry_->name + ": the factory made an environment with " +
                             std::to_string(made.features) + " observed values and " +
                             std::to_string(made.actions) + " actions; its first had " +
                             std::to_string(entry_->features) + " and " + std::to_string(entry_->actions));
+    env_ = std::move(env);
     last_.assign(entry_->features, 0.0);
   }
   ~PythonEnv() override {

@@ -137,6 +137,18 @@ class StringObservation(pycartpole.PyCartPole):
         return ("four floats", *rest)
 
 
+class Inconstant(pycartpole.PyCartPole):
+    """The first environment the factory makes has 4 observed values, every later one 3."""
+    made = 0
+
+    def __init__(self):
+        super().__init__()
+        Inconstant.made += 1
+        if Inconstant.made > 1:
+            self.observation_space = exac.spaces.Box(-1.0, 1.0, (3,))
+            self.observation_names = ["a", "b", "c"]
+
+
 class BoxActions(pycartpole.PyCartPole):
     def __init__(self):
         super().__init__()
@@ -172,6 +184,14 @@ def test_an_environment_that_breaks_the_api_raises_naming_it(tmp_path, factory, 
 def test_a_bad_factory_is_refused_before_anything_is_written(tmp_path, env, error, message):
     with pytest.raises(error, match=message):
         exac.train(config=MODEL1, out=tmp_path / "run", overrides=RUN, env=env)
+    assert not os.path.exists(tmp_path / "run")
+
+
+def test_a_factory_whose_environments_differ_is_refused(tmp_path):
+    Inconstant.made = 0
+    with pytest.raises(ValueError, match="the factory made an environment with 3 observed values and 2 actions; "
+                                         "its first had 4 and 2"):
+        exac.train(config=MODEL1, out=tmp_path / "run", overrides=RUN, env=Inconstant)
     assert not os.path.exists(tmp_path / "run")
 
 
