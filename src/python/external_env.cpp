@@ -59,6 +59,23 @@ py::object attribute_or_none(const py::handle& h, const char* name) {
   return py::hasattr(h, name) ? py::object(h.attr(name)) : py::object(py::none());
 }
 
+// The environment's own names (its attribute `attribute`, a list of `count`), or exac's where it
+// has none: prefix + first, prefix + first + 1, ... (x0, x1, ...; the actions 0, 1, ...).
+std::vector<std::string> names(const std::string& name, const py::object& env, const char* attribute,
+                               int count, const char* what, const std::string& prefix, int64_t first) {
+  std::vector<std::string> out;
+  const py::object given = attribute_or_none(env, attribute);
+  if (given.is_none()) {
+    for (int i = 0; i < count; ++i) out.push_back(prefix + std::to_string(first + i));
+    return out;
+  }
+  out = given.cast<std::vector<std::string>>();
+  if (static_cast<int>(out.size()) != count)
+    throw py::value_error(name + ": " + attribute + " has " + std::to_string(out.size()) + " names for " +
+                          std::to_string(count) + " " + what);
+  return out;
+}
+
 // The sizes and names an environment's spaces give; throws TypeError naming what does not fit.
 Entry describe(const std::string& name, const py::object& env) {
   Entry e;
@@ -93,25 +110,8 @@ Entry describe(const std::string& name, const py::object& env) {
   const py::object limit =
       spec.is_none() ? py::object(py::none()) : attribute_or_none(spec, "max_episode_steps");
   e.time_limit = limit.is_none() ? 0 : py::int_(limit).cast<int64_t>();
-  // exac's names where the environment gives none: x0, x1, ... and 0, 1, ...
-  const py::object names = attribute_or_none(env, "observation_names");
-  if (!names.is_none()) {
-    e.observation_names = names.cast<std::vector<std::string>>();
-    if (static_cast<int>(e.observation_names.size()) != e.features)
-      throw py::value_error(name + ": observation_names has " + std::to_string(e.observation_names.size()) +
-                            " names for " + std::to_string(e.features) + " observed values");
-  } else {
-    for (int i = 0; i < e.features; ++i) e.observation_names.push_back("x" + std::to_string(i));
-  }
-  const py::object action_names = attribute_or_none(env, "action_names");
-  if (!action_names.is_none()) {
-    e.action_names = action_names.cast<std::vector<std::string>>();
-    if (static_cast<int>(e.action_names.size()) != e.actions)
-      throw py::value_error(name + ": action_names has " + std::to_string(e.action_names.size()) +
-                            " names for " + std::to_string(e.actions) + " actions");
-  } else {
-    for (int i = 0; i < e.actions; ++i) e.action_names.push_back(std::to_string(e.action_start + i));
-  }
+  e.observation_names = names(name, env, "observation_names", e.features, "observed values", "x", 0);
+  e.action_names = names(name, env, "action_names", e.actions, "actions", "", e.action_start);
   return e;
 }
 
