@@ -20,7 +20,9 @@ struct Attention {
 
 // What a forward pass returns; fields are named, never positional.
 struct PolicyOutput {
-  torch::Tensor logits;                         // [B, A] unnormalised action log-probabilities
+  // [B, A] the actor's outputs: unnormalised action log-probabilities, or
+  // (ModelSpec::continuous) the mean of each action value.
+  torch::Tensor logits;
   torch::Tensor value;                          // [B] state-value estimate V(s)
   Attention actor_attention, critic_attention;  // undefined tensors for the baseline
   // path name -> [B, H] the state of each path that ran at the newest step
@@ -30,7 +32,7 @@ struct PolicyOutput {
 
 // What acting needs of a forward pass: the policy and the critic.
 struct PolicyValue {
-  torch::Tensor logits;  // [B, A]
+  torch::Tensor logits;  // [B, A] as PolicyOutput::logits
   torch::Tensor value;   // [B]
 };
 
@@ -46,6 +48,9 @@ class ActorCriticImpl : public torch::nn::Module {
   // mask: [B, T], 1 for real steps. Models without memory read window[:, T-1].
   virtual PolicyOutput forward(const torch::Tensor& window, const torch::Tensor& mask) = 0;
   virtual const ModelSpec& spec() const = 0;
+  // Continuous actions: the parameter log_std [A], the Gaussian's log
+  // standard deviations for every state; undefined for discrete actions.
+  const torch::Tensor& log_std() const { return log_std_; }
   // Observations per window the model reads (1: the newest only).
   virtual int64_t window_length() const { return 1; }
 
@@ -103,6 +108,14 @@ class ActorCriticImpl : public torch::nn::Module {
   // through at most `bptt` steps (the state is detached every bptt steps).
   virtual PolicyOutput forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
                                         const torch::Tensor& state, int64_t bptt);
+
+ protected:
+  // Registers log_std for a continuous spec (after the model's own modules,
+  // so that a discrete model's parameters are as they were); a no-op otherwise.
+  void register_action_parameters(const ModelSpec& spec);
+
+ private:
+  torch::Tensor log_std_;
 };
 
 std::shared_ptr<ActorCriticImpl> make_model(const ModelSpec& spec);

@@ -42,6 +42,7 @@ BaselineImpl::BaselineImpl(const ModelSpec& spec) : spec_(spec) {
     throw std::invalid_argument("model.activation must be tanh or relu, got '" + spec.activation + "'");
   actor_ = register_module("actor", mlp(spec, spec.num_actions, /*out_gain=*/0.01));
   critic_ = register_module("critic", mlp(spec, 1, /*out_gain=*/1.0));
+  register_action_parameters(spec);
 }
 
 PolicyOutput BaselineImpl::forward(const torch::Tensor& window, const torch::Tensor& mask) {

@@ -14,6 +14,11 @@ void ActorCriticImpl::set_mode(PathMode mode) {
                                 path_mode_name(mode) + "'");
 }
 
+void ActorCriticImpl::register_action_parameters(const ModelSpec& spec) {
+  if (!spec.continuous) return;
+  log_std_ = register_parameter("log_std", torch::full({spec.num_actions}, spec.log_std_init));
+}
+
 PolicyOutput ActorCriticImpl::forward_mode(const torch::Tensor& window, const torch::Tensor& mask,
                                            PathMode mode) {
   set_mode(mode);

@@ -57,7 +57,16 @@ inline bool has_carried_memory(ModelKind kind) {
 struct ModelSpec {
   ModelKind kind = ModelKind::kBaseline;
   int64_t observation_size = 4;
+  // The action space. Discrete: num_actions choices, a categorical policy
+  // over the actor's outputs (logits). Continuous (a Box): num_actions values
+  // drawn from a diagonal Gaussian whose mean is the actor's outputs and whose
+  // log standard deviations are the state-independent parameter log_std,
+  // initialised to log_std_init; actions are clipped to [action_low,
+  // action_high] when applied (docs/continuous.md).
   int64_t num_actions = 2;
+  bool continuous = false;
+  std::vector<double> action_low, action_high;  // continuous: num_actions bounds each
+  double log_std_init = 0.0;                    // continuous
   int64_t hidden = 64;
   int64_t layers = 2;  // the MLPs: hidden layers per MLP
   std::string activation = "tanh";

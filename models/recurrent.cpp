@@ -177,6 +177,7 @@ RecurrentActorCriticImpl::RecurrentActorCriticImpl(const ModelSpec& spec) : spec
   }
   actor_ = register_module("actor", AttentionHead(head_width, f, spec.num_actions, spec.dropout));
   critic_ = register_module("critic", AttentionHead(head_width, f, 1, spec.dropout));
+  register_action_parameters(spec);
   if (backend == GruBackend::kFused) fused_ = std::make_shared<FusedModel>(*this);
 }
 

@@ -6,7 +6,7 @@ target_link_libraries(envs_test PRIVATE exac::envs GTest::gtest_main exac_warnin
 gtest_discover_tests(envs_test DISCOVERY_TIMEOUT 60)
 
 add_executable(core_test core_test.cpp config_test.cpp checkpoint_test.cpp trainer_test.cpp learner_test.cpp
-  models_test.cpp gru_backend_test.cpp carried_memory_test.cpp tensorboard_io_test.cpp)
+  models_test.cpp gru_backend_test.cpp carried_memory_test.cpp tensorboard_io_test.cpp continuous_test.cpp)
 target_link_libraries(core_test PRIVATE exac::core GTest::gtest_main exac_warnings)
 if(EXAC_PCH)
   target_precompile_headers(core_test REUSE_FROM exac_core)
@@ -36,7 +36,8 @@ target_link_libraries(deploy_test PRIVATE exac::deploy GTest::gtest_main exac_wa
 gtest_discover_tests(deploy_test DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "EXAC_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp")
 set(EXPORT_FIXTURES ${CMAKE_CURRENT_BINARY_DIR}/export_fixtures)
-add_test(NAME export_fixtures COMMAND deploy_test --gtest_filter=*CarriesItsMetadataAndWritesFixtures*)
+add_test(NAME export_fixtures COMMAND deploy_test
+  --gtest_filter=*CarriesItsMetadataAndWritesFixtures*:*GivesTheMeanItsClippedActionAndTheLogStd*)
 set_tests_properties(export_fixtures PROPERTIES FIXTURES_SETUP exports ENVIRONMENT
   "EXAC_EXPORT_FIXTURES=${EXPORT_FIXTURES};EXAC_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp_fixtures")
 # exac stats against SciPy (python3-scipy): moments, tests, IQM, probability of improvement, permutations.

@@ -16,6 +16,8 @@ CFG="$SRC/models/configs/baseline.toml"
   --train.eval_episodes 1 --train.stop_reward 0 --out run >/dev/null 2>&1 || { echo "fixture run failed"; exit 1; }
 "$EXAC" export --checkpoint run/latest.pt --out run.ts.pt >/dev/null 2>&1 || { echo "fixture export failed"; exit 1; }
 "$EXAC" evaluate --checkpoint run/latest.pt --episodes 3 --json >ev.json
+"$EXAC" train --config "$CFG" --env Pendulum-v1 --episodes 2 --train.num_envs 2 --train.eval_every 0 \
+  --out pendulum >/dev/null 2>&1 || { echo "fixture run on Pendulum-v1 failed"; exit 1; }
 printf '[model]\nkind = "baseline"\n' >ok.toml
 printf '[model\nkind = "baseline"\n' >syntax.toml
 printf '[model]\nkind = "baseline" # \xff\n' >badutf8.toml
@@ -114,7 +116,12 @@ cases=$(cat <<'TABLE'
 2 | expected 2 values;position,velocity | rollout --env MountainCar-v0 --init 0 --actions 1
 2 | value 2 is 'nan', expected a finite number | rollout --env Pendulum-v1 --actions 0.5,nan
 2 | value 1 is 'inf', expected a finite number | rollout --env MountainCarContinuous-v0 --actions inf
-2 | Pendulum-v1 takes continuous actions;not built yet | train --env Pendulum-v1 --out never
+2 | model.log_std_init must be a finite number;nan | train --env Pendulum-v1 --model.log_std_init nan --out never
+2 | model.log_std_init;[-20, 20];1e+300 | train --env Pendulum-v1 --model.log_std_init 1e300 --out never
+2 | trained on CartPole-v1;Pendulum-v1 has other dynamics | evaluate --checkpoint run/latest.pt --env Pendulum-v1
+2 | trained on Pendulum-v1;CartPole-v1 has other dynamics | evaluate --checkpoint pendulum/latest.pt --env CartPole-v1
+2 | Pendulum-v1 takes continuous actions;not built yet | explain --checkpoint pendulum/latest.pt --out never
+2 | Pendulum-v1 takes continuous actions;not built yet | saliency --checkpoint pendulum/latest.pt
 2 | --format | rollout --env CartPole-v1 --actions 1 --format json
 2 | --actions | rollout --env CartPole-v1
 2 | unknown option '--bogus' for exac envs | envs --bogus

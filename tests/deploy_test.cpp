@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -189,6 +190,107 @@ std::vector<Case> cases() {
 
 INSTANTIATE_TEST_SUITE_P(Models, EveryExport, ::testing::ValuesIn(cases()),
                          [](const auto& info) { return name(info.param); });
+
+// Continuous actions (docs/continuous.md): the export's first output is the
+// Gaussian's mean, act clips it to the bounds, distribution adds log_std,
+// saliency(index) is that of one mean value; a carried export the same per step.
+class ContinuousExport : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(ContinuousExport, GivesTheMeanItsClippedActionAndTheLogStd) {
+  const bool carried = GetParam() == "model1-carried";
+  torch::manual_seed(5);
+  models::ModelSpec spec;
+  spec.kind = models::parse_model_kind(carried ? "model1" : GetParam());
+  spec.memory = carried ? models::Memory::kCarried : models::Memory::kWindow;
+  spec.observation_size = 3;
+  spec.num_actions = 2;  // two values, to tell them apart: bounds [-2, 2] and [-0.5, 1]
+  spec.continuous = true;
+  spec.action_low = {-2.0, -0.5};
+  spec.action_high = {2.0, 1.0};
+  spec.log_std_init = -0.7;
+  spec.hidden = 16;
+  spec.window = 4;
+  auto model = models::make_model(spec);
+  {
+    torch::NoGradGuard no_grad;  // means well past the bounds, so that clipping shows
+    for (auto& p : model->named_parameters())
+      if (p.key().rfind("actor.out.", 0) == 0 || p.key().rfind("actor.4.", 0) == 0) p.value().mul_(1000.0);
+  }
+  model->eval();
+  const envs::EnvSettings env = envs::resolve_env("Pendulum-v1", {});
+  std::stringstream bytes;
+  deploy::build_module(*model, nullptr, env, model->mode()).save(bytes);
+  torch::jit::Module m = torch::jit::load(bytes);
+  EXPECT_TRUE(m.attr("continuous").toBool());
+  const std::string dir = testing::temp_dir("deploy_continuous_" + GetParam());
+  m.save(dir + "/model.pt");
+  const deploy::LoadedExport e = deploy::load_export(dir + "/model.pt");
+  EXPECT_TRUE(e.continuous);
+  EXPECT_EQ(e.action_low, spec.action_low);
+  EXPECT_EQ(e.action_high, spec.action_high);
+  EXPECT_TRUE(torch::equal(e.log_std, model->log_std().detach()));
+
+  torch::manual_seed(6);
+  const torch::Tensor raw = torch::randn({9, carried ? 1 : 4, 3}) * 3;
+  const torch::Tensor mask = torch::ones({9, raw.size(1)});
+  torch::NoGradGuard no_grad;
+  torch::Tensor mean, forward_mean, acted;
+  if (carried) {
+    const torch::Tensor obs = raw.select(1, 0), state = m.run_method("initial_state", 9).toTensor();
+    mean = model->forward_step(obs, state).out.logits;
+    forward_mean = m.forward({obs, state}).toTuple()->elements()[0].toTensor();
+    acted = m.get_method("act")({obs, state}).toTuple()->elements()[0].toTensor();
+    const auto dist = m.get_method("distribution")({obs, state}).toTuple()->elements();
+    EXPECT_TRUE(torch::equal(dist[0].toTensor(), forward_mean));
+    EXPECT_TRUE(torch::equal(dist[1].toTensor(), model->log_std().expand_as(mean)));
+  } else {
+    mean = model->forward(raw, mask).logits;
+    forward_mean = m.forward({raw, mask}).toTuple()->elements()[0].toTensor();
+    const auto dist = m.get_method("distribution")({raw, mask}).toTuple()->elements();
+    EXPECT_TRUE(torch::equal(dist[1].toTensor(), model->log_std().expand_as(mean)));
+    acted = m.get_method("act")({raw, mask}).toTensor();
+    // The saliency of value 1 of the mean, by the native model.
+    torch::AutoGradMode grad(true);
+    torch::Tensor x = raw.clone().requires_grad_(true);
+    const torch::Tensor want =
+        torch::autograd::grad({model->forward(x, mask).logits.select(1, 1).sum()}, {x})[0].abs();
+    torch::Tensor sal = m.get_method("saliency")({raw, mask, 1}).toTensor();
+    EXPECT_TRUE(torch::allclose(sal, want, 1e-5, 1e-7)) << (sal - want).abs().max().item<double>();
+    EXPECT_THROW(m.get_method("saliency")({raw, mask, 2}), std::exception);
+  }
+  EXPECT_LE((forward_mean - mean).abs().max().item<double>(), 1e-5);
+  const torch::Tensor clipped =
+      torch::max(torch::min(mean.to(torch::kDouble), torch::tensor({2.0, 1.0}, torch::kDouble)),
+                 torch::tensor({-2.0, -0.5}, torch::kDouble));
+  EXPECT_TRUE(torch::allclose(acted, clipped, 1e-5, 1e-6));
+  EXPECT_GT((acted.to(torch::kFloat) != mean).sum().item<int64_t>(), 0)
+      << "no mean was clipped: the test proves little";
+
+  const char* fixtures = std::getenv("EXAC_EXPORT_FIXTURES");
+  if (fixtures == nullptr || carried) return;
+  // For tests/export_test.py: PyTorch must give the same means, log_std and clipped actions.
+  const std::filesystem::path out = std::filesystem::path(fixtures) / ("continuous_" + GetParam());
+  std::filesystem::create_directories(out);
+  m.save((out / "model.pt").string());
+  nlohmann::json j = {{"kind", GetParam()},
+                      {"continuous", true},
+                      {"window_shape", raw.sizes().vec()},
+                      {"window", flat(raw)},
+                      {"mask", flat(mask)},
+                      {"mean", flat(mean)},
+                      {"log_std", flat(model->log_std())},
+                      {"action", flat(clipped)}};
+  io::write_file_atomic((out / "expected.json").string(), j.dump());
+}
+
+INSTANTIATE_TEST_SUITE_P(Models, ContinuousExport,
+                         ::testing::Values("baseline", "framestack", "model1", "model3", "model4",
+                                           "model1-carried"),
+                         [](const auto& info) {
+                           std::string n = info.param;
+                           std::replace(n.begin(), n.end(), '-', '_');
+                           return n;
+                         });
 
 TEST(Export, OneModeOfModel4CarriesOnlyThatPath) {
   Built b = build({"model4", "bi", false});

@@ -21,9 +21,45 @@ def close(name, got, want, tol=1e-6):
         failures.append(f"{name}: max difference {diff:g} > {tol:g}")
 
 
-cases = sorted(p for p in fixtures.iterdir() if (p / "expected.json").exists())
-if len(cases) < 14:
-    sys.exit(f"expected 14 fixtures in {fixtures}, found {len(cases)}")
+every = sorted(p for p in fixtures.iterdir() if (p / "expected.json").exists())
+cases = [p for p in every if not p.name.startswith("continuous_")]
+continuous = [p for p in every if p.name.startswith("continuous_")]
+if len(cases) < 14 or len(continuous) < 5:
+    sys.exit(f"expected 14 discrete and 5 continuous fixtures in {fixtures}, found {len(cases)} and "
+             f"{len(continuous)}")
+
+# Continuous actions (docs/continuous.md): the mean, log_std and the mean clipped to the bounds.
+for case in continuous:
+    e = json.loads((case / "expected.json").read_text())
+    m = torch.jit.load(str(case / "model.pt"))
+    window = torch.tensor(e["window"], dtype=torch.float32).reshape(e["window_shape"])
+    mask = torch.tensor(e["mask"], dtype=torch.float32).reshape(e["window_shape"][:2])
+    with torch.no_grad():
+        mean, value = m(window, mask)
+        mean2, log_std = m.distribution(window, mask)
+        action = m.act(window, mask)
+    close(f"{case.name} mean", mean, e["mean"], tol=1e-5)
+    close(f"{case.name} log_std", log_std[0], e["log_std"])
+    close(f"{case.name} action", action, e["action"], tol=1e-5)
+    if not m.continuous or action.dtype != torch.float64 or not torch.equal(mean, mean2):
+        failures.append(f"{case.name}: continuous {m.continuous}, act dtype {action.dtype}")
+    if not (action <= m.action_high).all() or not (action >= m.action_low).all():
+        failures.append(f"{case.name}: act leaves the bounds {m.action_low} {m.action_high}")
+    # exac act on the same export, one observation per line, a reset between
+    # rows (each row its own episode here): the actions PyTorch gives.
+    if len(sys.argv) > 3 and e["window_shape"][1] == 4:
+        import subprocess
+        lines = []
+        for row in range(window.shape[0]):
+            if row:
+                lines.append("reset")
+            lines += [",".join(f"{v:.9g}" for v in window[row, k].tolist()) for k in range(window.shape[1])]
+        acted = subprocess.run([sys.argv[3], "act", "--model", str(case / "model.pt")], input="\n".join(lines) + "\n",
+                               check=True, capture_output=True, text=True).stdout.split("\n")
+        ends = [i for i, l in enumerate(lines) if l != "reset" and (i + 1 == len(lines) or lines[i + 1] == "reset")]
+        got = [[float(v) for v in acted[i].split(",")] for i in ends]
+        close(f"{case.name} exac act", torch.tensor(got, dtype=torch.float64), action.flatten().tolist(), tol=1e-5)
+
 for case in cases:
     e = json.loads((case / "expected.json").read_text())
     m = torch.jit.load(str(case / "model.pt"))

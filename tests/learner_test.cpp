@@ -79,14 +79,50 @@ TEST(Losses, LossTermsPickTheFormsTheSettingsName) {
   b.advantages = t({1, 1});
   b.returns = t({3, 0});
   b.values = t({1, 1});
-  const LossTerms plain = loss_terms(out, b, {false, true, 0.2});
+  const LossTerms plain = loss_terms(out, {}, b, {false, true, 0.2});
   EXPECT_NEAR(scalar(plain.policy), -(std::log(0.75) + std::log(0.5)) / 2, 1e-6);
   EXPECT_NEAR(scalar(plain.value), (1 + 0.25) / 2.0, 1e-6);  // clip_value only with the clipped surrogate
-  const LossTerms clipped = loss_terms(out, b, {true, true, 0.2});
+  const LossTerms clipped = loss_terms(out, {}, b, {true, true, 0.2});
   EXPECT_NEAR(scalar(clipped.policy), -(1.2 + 1.0) / 2, 1e-6);  // ratios 1.5 (clipped) and 1
   EXPECT_NEAR(scalar(clipped.value), 1.94, 1e-5);
   EXPECT_NEAR(scalar(weighted_loss(clipped, 0.5, 0.1)),
               scalar(clipped.policy) + 0.5 * scalar(clipped.value) - 0.1 * scalar(clipped.entropy), 1e-6);
+}
+
+TEST(Losses, GaussianLogProbabilityAndEntropyByHand) {
+  // log N(1 | 0, 1) = -1/2 - log(2 pi) / 2; log N(1 | 0, 2^2) = -(1/2)^2 / 2 - log 2 - log(2 pi) / 2.
+  const double c = 0.5 * std::log(2.0 * M_PI);
+  const torch::Tensor mean = torch::tensor({{0.0f, 0.0f}, {1.0f, -1.0f}});
+  const torch::Tensor log_std = torch::tensor({0.0f, static_cast<float>(std::log(2.0))});
+  const torch::Tensor actions = torch::tensor({{1.0f, 1.0f}, {1.0f, 3.0f}});
+  const torch::Tensor lp = gaussian_log_prob(mean, log_std, actions);
+  ASSERT_EQ(lp.sizes(), (std::vector<int64_t>{2}));
+  EXPECT_NEAR(lp[0].item<double>(), (-0.5 - c) + (-0.125 - std::log(2.0) - c), 1e-6);
+  EXPECT_NEAR(lp[1].item<double>(), (0.0 - c) + (-2.0 - std::log(2.0) - c), 1e-6);  // z = 0 and (3 + 1) / 2
+  // sum over values of log sigma + (1 + log 2 pi) / 2
+  EXPECT_NEAR(scalar(gaussian_entropy(log_std)), std::log(2.0) + 2 * (0.5 + c), 1e-6);
+}
+
+TEST(Losses, LossTermsOfAGaussianPolicy) {
+  // With log_std defined the policy is N(out.logits, exp(log_std)^2) and
+  // actions are the values sampled; the ratio and entropy follow from it.
+  models::PolicyOutput out;
+  out.logits = torch::tensor({{0.5f}, {-1.0f}});
+  out.value = t({0, 0});
+  const torch::Tensor log_std = torch::tensor({-0.5f}, torch::requires_grad());
+  Minibatch b;
+  b.actions = torch::tensor({{1.0f}, {-1.0f}});
+  b.logp = gaussian_log_prob(out.logits, log_std.detach(), b.actions);  // taken by this very policy
+  b.advantages = t({1, -1});
+  b.returns = t({0, 0});
+  b.values = t({0, 0});
+  const LossTerms terms = loss_terms(out, log_std, b, {true, false, 0.2});
+  EXPECT_NEAR(scalar(terms.policy), -(1.0 - 1.0) / 2, 1e-6);  // ratio 1 for both
+  EXPECT_NEAR(scalar(terms.approx_kl), 0.0, 1e-7);
+  EXPECT_NEAR(scalar(terms.entropy), -0.5 + 0.5 * (1 + std::log(2.0 * M_PI)), 1e-6);
+  // The entropy term's gradient reaches log_std: d entropy / d log_std = 1.
+  terms.entropy.backward();
+  EXPECT_NEAR(log_std.grad()[0].item<double>(), 1.0, 1e-6);
 }
 
 TEST(LossScaler, HalvesAndSkipsOnInfAndDoublesAfterItsInterval) {

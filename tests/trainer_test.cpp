@@ -173,13 +173,13 @@ TEST(Evaluation, ProgressCountsTheStepsOfRunningEpisodes) {
   const torch::Tensor x, m;
   const std::vector<std::unique_ptr<envs::Env>> pool;
   for (int step = 0; step < 250; ++step) {
-    observe(StepView{0, 500, done, nullptr, nullptr, x, m, nullptr, pool});
-    observe(StepView{256, 500, done, nullptr, nullptr, x, m, nullptr, pool});
+    observe(StepView{0, 500, done, nullptr, nullptr, x, m, nullptr, nullptr, pool});
+    observe(StepView{256, 500, done, nullptr, nullptr, x, m, nullptr, nullptr, pool});
   }
   EXPECT_EQ(finished, 0);
   EXPECT_DOUBLE_EQ(work, 0.5);
   std::fill(done.begin(), done.begin() + 128, uint8_t{1});  // half of the first chunk ends at step 251
-  observe(StepView{0, 500, done, nullptr, nullptr, x, m, nullptr, pool});
+  observe(StepView{0, 500, done, nullptr, nullptr, x, m, nullptr, nullptr, pool});
   EXPECT_EQ(finished, 128);
   EXPECT_DOUBLE_EQ(work, (128 + 128 * 251.0 / 500 + 256 * 0.5) / 512);
 }

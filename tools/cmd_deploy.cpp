@@ -63,9 +63,10 @@ Command add_act(CLI::App& app) {
   checkpoint->excludes(model);
   cmd->add_option("--mode", o->mode, "with --checkpoint: model4's path, bi | uni | dual (default: the checkpoint's)")
       ->needs(checkpoint);
-  cmd->add_flag("--probs", o->act.probs,
-                "also print the action probabilities and the critic's value (in reward units, as exac evaluate "
-                "--values)");
+  cmd->add_flag(
+      "--probs", o->act.probs,
+      "also print the policy (the action probabilities; continuous actions: the mean and standard "
+      "deviation of each value) and the critic's value (in reward units, as exac evaluate --values)");
   cmd->add_flag("--trained-scale", o->act.trained_scale,
                 "print the value as the critic outputs it, in the scale it was trained in (train.normalize_rewards "
                 "divides returns by their std; the export's value_scale attribute converts)");
@@ -76,7 +77,9 @@ Command add_act(CLI::App& app) {
       "lines; a blank line or the word reset starts a new episode.\n"
       "Output: exactly one line per input line: the action (with --probs: action,p0,p1,value), an empty "
       "line\n"
-      "for an empty one, and for a bad line 'error' (with --json: {\"error\": ..., \"line\": N}) while "
+      "for an empty one (continuous actions: the action's values a0,a1, the policy's mean clipped to the\n"
+      "bounds; with --probs a0,a1,mean0,mean1,std0,std1,value), and for a bad line 'error' (with --json: "
+      "{\"error\": ..., \"line\": N}) while "
       "stderr\n"
       "names the line and the problem. The window is unchanged by a bad line; the exit status is then 1.");
   auto run = [o]() -> int {

@@ -164,7 +164,7 @@ rl::PolicyFn export_policy(LoadedExport& e) {
         (carried ? e.module.forward({x.select(1, x.size(1) - 1), state}) : e.module.forward({x, m}))
             .toTuple();
     return rl::PolicyStep{out->elements()[0].toTensor(), out->elements()[1].toTensor(),
-                          carried ? out->elements()[2].toTensor() : torch::Tensor()};
+                          carried ? out->elements()[2].toTensor() : torch::Tensor(), e.log_std};
   };
 }
 
@@ -203,9 +203,10 @@ namespace {
 // policy: one forward on a raw window [1, T, F], its mask and (carried
 // memory) the stream's state [1, S]. value_scale: reward units per unit of
 // the policy's value; state_size: carried memory's state, kept from line to
-// line (0: none).
+// line (0: none). space: the policy's actions (continuous: the mean, clipped
+// to the bounds, is the action).
 int64_t act_loop(const rl::PolicyFn& policy, int64_t window_length, int64_t observation_size,
-                 int64_t num_actions, int64_t state_size, double value_scale, std::istream& in,
+                 const envs::ActionSpace& space, int64_t state_size, double value_scale, std::istream& in,
                  std::ostream& out, std::ostream& err, const ActOptions& options) {
   at::set_num_threads(1);
   torch::NoGradGuard no_grad;
@@ -216,6 +217,15 @@ int64_t act_loop(const rl::PolicyFn& policy, int64_t window_length, int64_t obse
   std::string line, error;
   std::vector<float> obs;
   int64_t number = 0, bad = 0;
+  const auto row = [](const torch::Tensor& x) {
+    const torch::Tensor d = x.reshape({-1}).to(torch::kDouble).contiguous();
+    return std::vector<double>(d.data_ptr<double>(), d.data_ptr<double>() + d.numel());
+  };
+  const auto text = [](const std::vector<double>& v) {
+    std::string s;
+    for (size_t i = 0; i < v.size(); ++i) s += fmt::format("{}{:.6g}", i > 0 ? "," : "", v[i]);
+    return s;
+  };
   while (std::getline(in, line)) {
     ++number;
     line = trim(line);
@@ -238,27 +248,43 @@ int64_t act_loop(const rl::PolicyFn& policy, int64_t window_length, int64_t obse
     window.push_all(obs.data());
     const torch::Tensor x = torch::from_blob(const_cast<float*>(window.data()), {1, t, f});
     const torch::Tensor m = torch::from_blob(const_cast<float*>(window.mask()), {1, t});
-    const auto [logits, value_tensor, next] = policy(x, m, state);
-    state = next;
-    const int64_t action = logits.argmax(-1).item<int64_t>();
+    const rl::PolicyStep step = policy(x, m, state);
+    state = step.state;
+    nlohmann::json j;
+    std::string plain;
+    std::vector<double> policy_values;  // --probs: the probabilities, or the mean and standard deviations
+    if (space.continuous) {
+      const std::vector<double> mean = row(step.logits);
+      std::vector<double> action(mean.size());
+      for (size_t k = 0; k < mean.size(); ++k) action[k] = std::clamp(mean[k], space.low[k], space.high[k]);
+      j["action"] = action;
+      plain = text(action);
+      if (options.probs) {
+        std::vector<double> sd = row(step.log_std.exp());
+        j["mean"] = mean;
+        j["std"] = sd;
+        policy_values = mean;
+        policy_values.insert(policy_values.end(), sd.begin(), sd.end());
+      }
+    } else {
+      const int64_t action = step.logits.argmax(-1).item<int64_t>();
+      j["action"] = action;
+      plain = std::to_string(action);
+      if (options.probs) {
+        policy_values = row(torch::softmax(step.logits, -1));
+        j["probs"] = policy_values;
+      }
+    }
     if (!options.probs && !options.json) {
-      out << action << '\n' << std::flush;
+      out << plain << '\n' << std::flush;
       continue;
     }
-    const torch::Tensor probs = torch::softmax(logits, -1).contiguous();
-    const double value = value_tensor.item<double>() * (options.trained_scale ? 1.0 : value_scale);
-    std::vector<double> p(probs.data_ptr<float>(), probs.data_ptr<float>() + num_actions);
     if (options.json) {
-      nlohmann::json j = {{"action", action}};
-      if (options.probs) {
-        j["probs"] = p;
-        j["value"] = value;
-      }
+      if (options.probs) j["value"] = step.value.item<double>() * (options.trained_scale ? 1.0 : value_scale);
       out << j.dump() << '\n' << std::flush;
     } else {
-      out << action;
-      for (double v : p) out << fmt::format(",{:.6g}", v);
-      out << fmt::format(",{:.6g}", value) << '\n' << std::flush;
+      const double value = step.value.item<double>() * (options.trained_scale ? 1.0 : value_scale);
+      out << plain << ',' << text(policy_values) << fmt::format(",{:.6g}", value) << '\n' << std::flush;
     }
   }
   return bad;
@@ -272,8 +298,9 @@ int64_t act_stream(const std::string& model_path, std::istream& in, std::ostream
   if (!e.has_value_scale && !options.trained_scale && (options.probs || options.json))
     err << "exac act: note: " << model_path
         << " records no value_scale (an export older than the attribute): values are in the trained scale\n";
-  return act_loop(export_policy(e), e.window_length, e.observation_size, e.num_actions, e.state_size,
-                  e.value_scale, in, out, err, options);
+  const envs::ActionSpace space{e.continuous, static_cast<int>(e.num_actions), e.action_low, e.action_high};
+  return act_loop(export_policy(e), e.window_length, e.observation_size, space, e.state_size, e.value_scale,
+                  in, out, err, options);
 }
 
 int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& mode, std::istream& in,
@@ -289,8 +316,11 @@ int64_t act_stream_checkpoint(const std::string& checkpoint, const std::string& 
   }
   ck.model->eval();
   const int64_t f = ck.model->spec().observation_size;
-  return act_loop(checkpoint_policy(ck), ck.model->window_length(), f, ck.model->spec().num_actions,
-                  ck.model->state_size(), rl::critic_value_scale(ck.header), in, out, err, options);
+  const models::ModelSpec& spec = ck.model->spec();
+  const envs::ActionSpace space{spec.continuous, static_cast<int>(spec.num_actions), spec.action_low,
+                                spec.action_high};
+  return act_loop(checkpoint_policy(ck), ck.model->window_length(), f, space, ck.model->state_size(),
+                  rl::critic_value_scale(ck.header), in, out, err, options);
 }
 
 }  // namespace exac::deploy

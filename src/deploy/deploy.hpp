@@ -33,7 +33,8 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
 rl::EvaluationResult evaluate_export(const std::string& model_path, const rl::EvaluationRequest& request);
 
 struct ActOptions {
-  bool probs = false;  // also print the action probabilities and the value
+  bool probs =
+      false;  // also print the policy (the probabilities, or the mean and standard deviations) and the value
   bool json = false;   // one JSON object per line instead of comma-separated values
   // The value as the critic outputs it, in the scale it was trained in,
   // instead of reward units (train.normalize_rewards scales returns; the

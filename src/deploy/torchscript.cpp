@@ -39,16 +39,19 @@ def forward(self, window: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor]:
     logits, value, temporal, feature = self.policy(x, m)
     return logits, value
 
-def act(self, window: Tensor, mask: Tensor) -> Tensor:
-    x, m = self.prepare(window, mask)
-    logits, value, temporal, feature = self.policy(x, m)
-    return logits.argmax(-1)
-
 def attention(self, window: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor]:
     assert self.model_kind != "baseline" and self.model_kind != "framestack", "exac: the MLP models have no attention"
     x, m = self.prepare(window, mask)
     logits, value, temporal, feature = self.policy(x, m)
     return temporal, feature
+)TS";
+
+// Discrete actions: the greedy action, and the saliency of its log-probability.
+constexpr const char* kDiscreteSource = R"TS(
+def act(self, window: Tensor, mask: Tensor) -> Tensor:
+    x, m = self.prepare(window, mask)
+    logits, value, temporal, feature = self.policy(x, m)
+    return logits.argmax(-1)
 
 def saliency(self, window: Tensor, mask: Tensor) -> Tensor:
     self.check(window, mask)
@@ -59,6 +62,37 @@ def saliency(self, window: Tensor, mask: Tensor) -> Tensor:
     logits, value, temporal, feature = self.policy(x, m)
     chosen = logits.argmax(-1, keepdim=True)
     target = torch.log_softmax(logits, -1).gather(1, chosen).sum()
+    grads = torch.autograd.grad([target], [w])
+    torch.set_grad_enabled(enabled)
+    g = grads[0]
+    assert g is not None
+    return g.abs()
+)TS";
+
+// Continuous actions (a diagonal Gaussian, docs/continuous.md): forward's
+// first output is the mean; distribution adds the log standard deviations;
+// act is the mean clipped to the bounds (float64, as the env applies it);
+// saliency is that of the mean's value `index`.
+constexpr const char* kContinuousSource = R"TS(
+def act(self, window: Tensor, mask: Tensor) -> Tensor:
+    x, m = self.prepare(window, mask)
+    mean, value, temporal, feature = self.policy(x, m)
+    return torch.max(torch.min(mean.double(), self.action_high), self.action_low)
+
+def distribution(self, window: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor]:
+    x, m = self.prepare(window, mask)
+    mean, value, temporal, feature = self.policy(x, m)
+    return mean, self.log_std.expand_as(mean)
+
+def saliency(self, window: Tensor, mask: Tensor, index: int = 0) -> Tensor:
+    self.check(window, mask)
+    assert index >= 0 and index < self.num_actions, "exac: index must name one of the " + str(self.num_actions) + " action values"
+    enabled = torch.is_grad_enabled()
+    torch.set_grad_enabled(True)
+    w = window.detach().float().requires_grad_(True)
+    x, m = self.prepare(w, mask)
+    mean, value, temporal, feature = self.policy(x, m)
+    target = mean.select(1, index).sum()
     grads = torch.autograd.grad([target], [w])
     torch.set_grad_enabled(enabled)
     g = grads[0]
@@ -88,9 +122,22 @@ def forward(self, obs: Tensor, state: Tensor) -> Tuple[Tensor, Tensor, Tensor]:
     self.check(obs, state)
     return self.policy_step(self.prepare(obs), state.float())
 
+)TS";
+
+constexpr const char* kCarriedDiscreteSource = R"TS(
 def act(self, obs: Tensor, state: Tensor) -> Tuple[Tensor, Tensor]:
     logits, value, next_state = self.forward(obs, state)
     return logits.argmax(-1), next_state
+)TS";
+
+constexpr const char* kCarriedContinuousSource = R"TS(
+def act(self, obs: Tensor, state: Tensor) -> Tuple[Tensor, Tensor]:
+    mean, value, next_state = self.forward(obs, state)
+    return torch.max(torch.min(mean.double(), self.action_high), self.action_low), next_state
+
+def distribution(self, obs: Tensor, state: Tensor) -> Tuple[Tensor, Tensor, Tensor]:
+    mean, value, next_state = self.forward(obs, state)
+    return mean, self.log_std.expand_as(mean), next_state
 )TS";
 
 std::string attr(const std::string& parameter) {
@@ -143,7 +190,7 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
 
   torch::jit::Module m("exac.ExportedPolicy");
   for (const auto& p : model.named_parameters()) {
-    if (!model.script_uses(p.key(), mode)) continue;
+    if (p.key() != "log_std" && !model.script_uses(p.key(), mode)) continue;
     m.register_parameter(attr(p.key()), p.value().detach().to(torch::kCPU).clone().set_requires_grad(false),
                          /*is_buffer=*/false);
   }
@@ -176,6 +223,11 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   m.register_attribute("state_size", c10::IntType::get(), model.state_size());
   m.register_attribute("observation_size", c10::IntType::get(), f);
   m.register_attribute("num_actions", c10::IntType::get(), spec.num_actions);
+  m.register_attribute("continuous", c10::BoolType::get(), spec.continuous);
+  if (spec.continuous) {
+    m.register_buffer("action_low", torch::tensor(spec.action_low, f64));
+    m.register_buffer("action_high", torch::tensor(spec.action_high, f64));
+  }
   m.register_attribute("observation_names", c10::ListType::ofStrings(), names);
   m.register_attribute("env_name", c10::StringType::get(), env.name);
   m.register_attribute("env_options", c10::StringType::get(), options.dump());
@@ -183,8 +235,10 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
   m.register_attribute("value_scale", c10::FloatType::get(), value_scale);
 
   m.register_attribute("tensor_crc32", c10::IntType::get(), tensor_checksum(m));
-  const std::string source =
-      model.script_source(mode) + (model.state_size() > 0 ? kCarriedSource : kCommonSource);
+  const bool carried = model.state_size() > 0;
+  const std::string source = model.script_source(mode) + (carried ? kCarriedSource : kCommonSource) +
+                             (spec.continuous ? (carried ? kCarriedContinuousSource : kContinuousSource)
+                                              : (carried ? kCarriedDiscreteSource : kDiscreteSource));
   try {
     m.define(source);
   } catch (const std::exception& e) {
@@ -253,9 +307,29 @@ LoadedExport load_export(const std::string& path) {
     if (attribute<std::string>(e.module, "memory", path) != (e.state_size > 0 ? "carried" : "window"))
       throw std::runtime_error("'" + path + "': inconsistent export metadata (memory and state_size)");
   }
-  const std::vector<const char*> methods =
+  // Exports made before continuous actions have no attribute: discrete.
+  if (e.module.hasattr("continuous") && attribute<bool>(e.module, "continuous", path)) {
+    e.continuous = true;
+    auto bounds = [&](const char* name) {
+      const auto named = e.module.named_buffers(/*recurse=*/false);
+      for (const auto& b : named)
+        if (b.name == name) {
+          const torch::Tensor t = b.value.to(torch::kDouble).contiguous();
+          return std::vector<double>(t.data_ptr<double>(), t.data_ptr<double>() + t.numel());
+        }
+      throw std::runtime_error("'" + path + "': a continuous export without its " + name);
+    };
+    e.action_low = bounds("action_low");
+    e.action_high = bounds("action_high");
+    e.log_std = attribute<torch::Tensor>(e.module, "log_std", path);
+    if (static_cast<int64_t>(e.action_low.size()) != e.num_actions ||
+        static_cast<int64_t>(e.action_high.size()) != e.num_actions || e.log_std.numel() != e.num_actions)
+      throw std::runtime_error("'" + path + "': inconsistent export metadata (action bounds)");
+  }
+  std::vector<const char*> methods =
       e.state_size > 0 ? std::vector<const char*>{"forward", "act", "initial_state"}
                        : std::vector<const char*>{"forward", "act", "attention", "saliency"};
+  if (e.continuous) methods.push_back("distribution");
   for (const char* method : methods)
     if (!e.module.find_method(method))
       throw std::runtime_error("'" + path + "' is not an exac export: it has no method '" + method + "'");

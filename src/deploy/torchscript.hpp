@@ -23,6 +23,9 @@ models::PathMode resolve_mode(const models::ActorCriticImpl& model, const std::s
 // Methods: forward(window, mask) -> (logits, value), act, attention, saliency;
 // with carried memory forward(obs, state) -> (logits, value, next_state),
 // act(obs, state) -> (action, next_state) and initial_state(batch).
+// Continuous actions: logits is the Gaussian's mean, act the mean clipped
+// to the bounds (buffers action_low, action_high), and distribution(...)
+// gives the mean and the log standard deviations (parameter log_std).
 // value_scale (attribute `value_scale`) turns forward's value, in the scale
 // the critic was trained in, into reward units (rl::critic_value_scale).
 // Throws std::invalid_argument for a mode the model does not have.
@@ -35,6 +38,10 @@ struct LoadedExport {
   std::string model_kind, mode, exac_version;
   int64_t window_length = 1, observation_size = 0, num_actions = 0;
   int64_t state_size = 0;  // carried memory's state per stream (0: window memory)
+  // Continuous actions: the bounds of each value and the policy's log standard deviations [A].
+  bool continuous = false;
+  std::vector<double> action_low, action_high;
+  torch::Tensor log_std;
   std::vector<std::string> observation_names;
   envs::EnvSettings env;  // the environment the model was trained on
   // Reward units per unit of forward's value; an export made before the

@@ -276,6 +276,11 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   validate(o);
   rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
   models::ActorCriticImpl& model = *ck.model;
+  if (model.spec().continuous)
+    throw io::UsageError(ck.env.name +
+                         " takes continuous actions, and explanations of a continuous policy "
+                         "(saliency per action value) are not built yet; evaluate, export "
+                         "and act work (docs/continuous.md)");
   model.eval();
   at::set_num_threads(1);
   Recording r = describe(ck, checkpoint);

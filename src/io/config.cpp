@@ -33,12 +33,14 @@ std::vector<Field> fields(Config& c) {
   return {
       {"env.name", "environment name (see `exac envs`)", &c.env.name},
       {"model.kind",
-       "baseline (MLP) | framestack (MLP on the flattened window) | model1 (GRU) | model2 (tuned GRU) | model3 "
+       "baseline (MLP) | framestack (MLP on the flattened window) | model1 (GRU) | model2 (tuned GRU) | "
+       "model3 "
        "(BiGRU) | model4 (Dual-Path)",
        &m.kind},
       {"model.hidden", "hidden units per layer (recurrent models: GRU units per direction)", &m.hidden},
       {"model.layers", "hidden layers of the actor and of the critic", &m.layers},
-      {"model.activation", "baseline and framestack: tanh | relu (the hidden layers' nonlinearity)", &m.activation},
+      {"model.activation", "baseline and framestack: tanh | relu (the hidden layers' nonlinearity)",
+       &m.activation},
       {"model.window", "recurrent models and framestack: observations per window (newest last)", &m.window},
       {"model.dropout", "recurrent models: dropout on the attention context", &m.dropout},
       {"model.mode", "model4: initial path, bi | uni, or dual (both paths fused, no switching)", &m.mode},
@@ -51,6 +53,11 @@ std::vector<Field> fields(Config& c) {
        "model1 and model2: window (re-read the last model.window observations at every step, the paper's) | "
        "carried (one GRU step per observation from the state carried through the episode; docs/memory.md)",
        &m.memory},
+      {"model.log_std_init",
+       "continuous actions: the initial log standard deviation of each action value, a parameter the "
+       "policy learns for all states alike (CleanRL's and Stable-Baselines3's default, 0; "
+       "docs/continuous.md)",
+       &m.log_std_init},
       {"train.algorithm", "episodic (paper: Monte-Carlo returns, one env) | a2c | ppo (GAE over a VectorEnv)",
        &t.algorithm},
       {"train.episodes", "stop at the first update after this many finished episodes", &t.episodes},

@@ -53,6 +53,7 @@ struct ModelConfig {
   std::string mode = "bi";
   std::string gru_backend = default_gru_backend();
   std::string memory = "window";
+  double log_std_init = 0.0;  // continuous actions
 };
 
 // Limits of train.seed and train.num_envs (Config::validate).

@@ -109,6 +109,9 @@ void Config::validate() const {
           "model.window must be in [1, 1024], got " + std::to_string(model.window));
   require(model.dropout >= 0 && model.dropout < 1,
           "model.dropout must be in [0, 1), got " + double_text(model.dropout));
+  require(std::isfinite(model.log_std_init) && std::abs(model.log_std_init) <= 20,
+          "model.log_std_init must be a finite number in [-20, 20] (a log standard deviation), got " +
+              double_text(model.log_std_init));
   (void)path_mode_of(model);
   check_gru_backend(model.gru_backend, "model.gru_backend");
   const models::ModelKind kind = model_kind_of(model);

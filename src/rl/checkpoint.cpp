@@ -21,12 +21,12 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   models::ModelSpec s;
   s.kind = io::model_kind_of(config.model);
   s.observation_size = envs::observation_size(env);
-  if (envs::action_space(env).continuous)
-    throw io::UsageError(
-        env.name +
-        " takes continuous actions; exac's agents choose among discrete actions so far (a Gaussian "
-        "policy for continuous actions is not built yet)");
-  s.num_actions = envs::num_actions(env);
+  const envs::ActionSpace space = envs::action_space(env);
+  s.num_actions = space.n;
+  s.continuous = space.continuous;
+  s.action_low = space.low;
+  s.action_high = space.high;
+  s.log_std_init = config.model.log_std_init;
   s.hidden = config.model.hidden;
   s.layers = config.model.layers;
   s.activation = config.model.activation;
@@ -45,6 +45,15 @@ nlohmann::json describe_parameters(const models::ActorCriticImpl& model) {
   for (const auto& p : model.named_parameters())
     out.push_back({{"name", p.key()}, {"shape", p.value().sizes().vec()}});
   return out;
+}
+
+nlohmann::json action_space_to_json(const models::ModelSpec& spec) {
+  nlohmann::json j = {{"continuous", spec.continuous}, {"n", spec.num_actions}};
+  if (spec.continuous) {
+    j["low"] = spec.action_low;
+    j["high"] = spec.action_high;
+  }
+  return j;
 }
 
 nlohmann::json normalizer_to_json(const envs::RunningNormalizer& norm) {
@@ -87,6 +96,12 @@ LoadedCheckpoint load_checkpoint(const std::string& path) {
   } catch (const std::exception& e) {
     fail(std::string("cannot build its model: ") + first_line(e.what()));
   }
+  // Checkpoints before continuous actions record no action space: discrete.
+  const nlohmann::json& model_entry = ck.header.at("model");
+  if (model_entry.contains("action_space") &&
+      model_entry.at("action_space") != action_space_to_json(ck.model->spec()))
+    fail("its model acts in " + model_entry.at("action_space").dump() + ", but its environment " +
+         ck.env.name + " takes " + action_space_to_json(ck.model->spec()).dump());
   // Architecture check: torch::load would accept another architecture silently.
   const auto saved = ck.header.at("model").at("parameters");
   const auto built = describe_parameters(*ck.model);

@@ -19,6 +19,9 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
 
 // Names and shapes of every parameter, for the architecture check.
 nlohmann::json describe_parameters(const models::ActorCriticImpl& model);
+// The policy's action space, as checkpoints record it (header model.action_space):
+// {"continuous": false, "n": 2} or {"continuous": true, "n": 1, "low": [-2.0], "high": [2.0]}.
+nlohmann::json action_space_to_json(const models::ModelSpec& spec);
 
 nlohmann::json normalizer_to_json(const envs::RunningNormalizer& norm);
 envs::RunningNormalizer normalizer_from_json(const nlohmann::json& j);

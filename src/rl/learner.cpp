@@ -61,15 +61,15 @@ LossTerms Learner::backward_part(models::ActorCriticImpl& net, const Minibatch& 
     AutocastScope autocast(cfg_.train.amp, device_);
     const LossSettings settings{algorithm_ == io::Algorithm::kPpo, cfg_.train.clip_value,
                                 cfg_.train.clip_eps};
-    active = loss_terms(batch.forward(net, cfg_.train.bptt), batch, settings);
+    active = loss_terms(batch.forward(net, cfg_.train.bptt), net.log_std(), batch, settings);
     loss = weighted_loss(active, vc, ec);
     // The inactive path learns from every rollout too, off-policy: one pass
     // (the first epoch) of the clipped surrogate against the acting path's
     // probabilities, i.e. clipped importance weights, so switching to it can help.
     if (with_inactive) {
       const LossSettings off_policy{true, cfg_.train.clip_value, cfg_.train.clip_eps};
-      const LossTerms t =
-          loss_terms(net.forward_mode(batch.windows, batch.masks, inactive), batch, off_policy);
+      const LossTerms t = loss_terms(net.forward_mode(batch.windows, batch.masks, inactive), net.log_std(),
+                                     batch, off_policy);
       loss = loss + t.policy + vc * t.value - ec * t.entropy;
     }
   }

@@ -2,9 +2,22 @@
 
 #include <torch/torch.h>
 
+#include <cmath>
+
 namespace exac::rl {
 
 torch::Tensor entropy(const torch::Tensor& logp) { return -(logp.exp() * logp).sum(-1).mean(); }
+
+torch::Tensor gaussian_log_prob(const torch::Tensor& mean, const torch::Tensor& log_std,
+                                const torch::Tensor& actions) {
+  const double half_log_2pi = 0.5 * std::log(2.0 * M_PI);
+  const torch::Tensor z = (actions - mean) * (-log_std).exp();
+  return (-0.5 * z.pow(2) - log_std - half_log_2pi).sum(-1);
+}
+
+torch::Tensor gaussian_entropy(const torch::Tensor& log_std) {
+  return (log_std + 0.5 * (1.0 + std::log(2.0 * M_PI))).sum();
+}
 
 torch::Tensor policy_gradient_loss(const torch::Tensor& logp_a, const torch::Tensor& advantages) {
   return -(logp_a * advantages).mean();
@@ -26,12 +39,20 @@ torch::Tensor clipped_value_loss(const torch::Tensor& value, const torch::Tensor
   return torch::max((returns - value).pow(2), (returns - v_clip).pow(2)).mean();
 }
 
-LossTerms loss_terms(const models::PolicyOutput& out, const Minibatch& batch, const LossSettings& s) {
-  const torch::Tensor logp = torch::log_softmax(out.logits.to(torch::kFloat), -1);
+LossTerms loss_terms(const models::PolicyOutput& out, const torch::Tensor& log_std, const Minibatch& batch,
+                     const LossSettings& s) {
   const torch::Tensor value = out.value.to(torch::kFloat);
-  const torch::Tensor logp_a = logp.gather(1, batch.actions).squeeze(1);
+  torch::Tensor logp_a;
   LossTerms t;
-  t.entropy = entropy(logp);
+  if (log_std.defined()) {
+    const torch::Tensor ls = log_std.to(torch::kFloat);
+    logp_a = gaussian_log_prob(out.logits.to(torch::kFloat), ls, batch.actions);
+    t.entropy = gaussian_entropy(ls);
+  } else {
+    const torch::Tensor logp = torch::log_softmax(out.logits.to(torch::kFloat), -1);
+    logp_a = logp.gather(1, batch.actions).squeeze(1);
+    t.entropy = entropy(logp);
+  }
   t.policy = s.clipped ? clipped_surrogate_loss(logp_a, batch.logp, batch.advantages, s.clip_eps)
                        : policy_gradient_loss(logp_a, batch.advantages);
   t.value = s.clipped && s.clip_value ? clipped_value_loss(value, batch.values, batch.returns, s.clip_eps)

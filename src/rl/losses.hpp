@@ -12,6 +12,12 @@ namespace exac::rl {
 
 // Mean entropy of the action distributions: -sum_a pi(a) log pi(a).
 torch::Tensor entropy(const torch::Tensor& logp);
+// A diagonal Gaussian (continuous actions), mean [B, A], log_std [A]:
+// log N(actions | mean, exp(log_std)^2) summed over the A values, [B], and
+// its entropy, sum_a (log_std_a + (1 + log 2 pi) / 2), the same in every state.
+torch::Tensor gaussian_log_prob(const torch::Tensor& mean, const torch::Tensor& log_std,
+                                const torch::Tensor& actions);
+torch::Tensor gaussian_entropy(const torch::Tensor& log_std);
 // eq. 23: -mean(log pi(a_t|s_t) * A_t).
 torch::Tensor policy_gradient_loss(const torch::Tensor& logp_a, const torch::Tensor& advantages);
 // PPO's clipped surrogate: -mean(min(r A, clip(r, 1 - eps, 1 + eps) A)), r = exp(logp_a - old_logp).
@@ -38,8 +44,11 @@ struct LossSettings {
 };
 
 // The three terms of one forward pass on a minibatch (computed in float32
-// whatever autocast produced).
-LossTerms loss_terms(const models::PolicyOutput& out, const Minibatch& batch, const LossSettings& settings);
+// whatever autocast produced). log_std: the model's (ActorCriticImpl::log_std),
+// defined for continuous actions, whose policy is then a Gaussian of mean
+// out.logits and batch.actions the values sampled (before any clipping).
+LossTerms loss_terms(const models::PolicyOutput& out, const torch::Tensor& log_std, const Minibatch& batch,
+                     const LossSettings& settings);
 
 // policy + value_coef * value - entropy_coef * entropy
 torch::Tensor weighted_loss(const LossTerms& terms, double value_coef, double entropy_coef);

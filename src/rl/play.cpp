@@ -32,12 +32,12 @@ PolicyFn model_policy(models::ActorCriticImpl& model, bool values) {
   if (model.state_size() > 0)
     return [&model](const torch::Tensor& x, const torch::Tensor&, const torch::Tensor& state) {
       models::CarriedStep step = model.forward_step_policy_value(x.select(1, x.size(1) - 1), state);
-      return PolicyStep{step.out.logits, step.out.value, step.state};
+      return PolicyStep{step.out.logits, step.out.value, step.state, model.log_std()};
     };
   return [&model, values](const torch::Tensor& x, const torch::Tensor& m, const torch::Tensor&) {
-    if (!values) return PolicyStep{model.forward_logits(x, m), {}, {}};
+    if (!values) return PolicyStep{model.forward_logits(x, m), {}, {}, model.log_std()};
     auto out = model.forward_policy_value(x, m);
-    return PolicyStep{out.logits, out.value, {}};
+    return PolicyStep{out.logits, out.value, {}, model.log_std()};
   };
 }
 
@@ -68,12 +68,34 @@ struct Play {
   int t, f;                 // window length, observation size
   int64_t state_size;       // carried memory's state per episode (0: none)
   int64_t time_limit;       // the env's time_limit()
+  envs::ActionSpace space;  // the env's
   std::vector<double>& rewards;
   Rng rng;                  // sampled actions (one generator: sampled chunks run in order)
   std::mutex observer;      // on_step is called from one thread at a time
 
   void play_chunk(int64_t first);
+  // Continuous actions for b rows: the mean, or (sampled) mean + std * z, clipped to the bounds.
+  void choose_values(const PolicyStep& out, double* values, int b);
 };
+
+void Play::choose_values(const PolicyStep& out, double* values, int b) {
+  const int64_t a = space.n;
+  const torch::Tensor mean = out.logits.to(torch::kCPU).to(torch::kDouble).contiguous();
+  if (mean.dim() != 2 || mean.size(0) != b || mean.size(1) != a)
+    throw std::logic_error("play_episodes: a continuous policy gives [B, " + std::to_string(a) + "] means");
+  const double* mu = mean.data_ptr<double>();
+  torch::Tensor sd;
+  if (options.sample) {
+    if (!out.log_std.defined()) throw std::logic_error("play_episodes: sampling needs the policy's log_std");
+    sd = out.log_std.to(torch::kCPU).to(torch::kDouble).exp().contiguous();
+  }
+  for (int i = 0; i < b; ++i)
+    for (int64_t k = 0; k < a; ++k) {
+      double v = mu[i * a + k];
+      if (options.sample) v += sd.data_ptr<double>()[k] * rng.normal();
+      values[i * a + k] = std::clamp(v, space.low[k], space.high[k]);
+    }
+}
 
 // The episodes first .. first + b - 1, each in its own env.
 struct Chunk {
@@ -86,12 +108,21 @@ struct Chunk {
   int pending = 0;                       // episodes waiting for their bootstrap value
   int active;                            // episodes not done
   ObservationWindow window;
-  std::vector<int> actions;
+  std::vector<int> actions;    // discrete actions
+  std::vector<double> values;  // continuous actions [b, A], clipped to the bounds
   torch::Tensor state;  // carried memory: [b, S], one episode per row from its start
 
   Chunk(const Play& p, int64_t first_episode, int size)
-      : first(first_episode), b(size), raw(static_cast<size_t>(size) * p.f), obs(raw.size()), done(size, 0),
-        wants_bootstrap(size, 0), active(size), window(size, p.t, p.f), actions(size, 0) {
+      : first(first_episode),
+        b(size),
+        raw(static_cast<size_t>(size) * p.f),
+        obs(raw.size()),
+        done(size, 0),
+        wants_bootstrap(size, 0),
+        active(size),
+        window(size, p.t, p.f),
+        actions(size, 0),
+        values(p.space.continuous ? static_cast<size_t>(size) * p.space.n : 0, 0.0) {
     pool.reserve(b);
     for (int i = 0; i < b; ++i) {
       pool.push_back(envs::make_env(p.env));
@@ -121,7 +152,10 @@ struct Chunk {
     std::vector<ValueTrace>* traces = p.options.traces;
     for (int i = 0; i < b; ++i) {
       if (done[i]) continue;
-      const auto r = pool[i]->step(actions[i], raw.data() + static_cast<size_t>(i) * p.f);
+      float* next = raw.data() + static_cast<size_t>(i) * p.f;
+      const auto r = p.space.continuous
+                         ? pool[i]->step(values.data() + static_cast<size_t>(i) * p.space.n, next)
+                         : pool[i]->step(actions[i], next);
       p.rewards[first + i] += r.reward;
       if (traces != nullptr) (*traces)[first + i].rewards.push_back(static_cast<float>(r.reward));
       if (r.terminated || r.truncated) {
@@ -156,7 +190,9 @@ void Play::play_chunk(int64_t first) {
       c.record_values(*options.traces, out.value);
       if (c.active == 0) break;  // only bootstraps were left
     }
-    if (options.sample) {
+    if (space.continuous) {
+      choose_values(out, c.values.data(), b);
+    } else if (options.sample) {
       const torch::Tensor probs = torch::softmax(out.logits, -1).to(torch::kCPU).contiguous();
       sample_actions(probs.data_ptr<float>(), b, num_actions, rng, c.actions.data());
     } else {
@@ -165,7 +201,9 @@ void Play::play_chunk(int64_t first) {
     }
     if (options.on_step) {
       std::lock_guard<std::mutex> lock(observer);
-      options.on_step(StepView{first, time_limit, c.done, c.raw.data(), c.obs.data(), x, m, c.actions.data(), c.pool});
+      options.on_step(StepView{first, time_limit, c.done, c.raw.data(), c.obs.data(), x, m,
+                               space.continuous ? nullptr : c.actions.data(),
+                               space.continuous ? c.values.data() : nullptr, c.pool});
     }
     c.step_envs(*this);
   }
@@ -188,6 +226,7 @@ std::vector<double> play_episodes(const PolicyFn& policy, int64_t window_length,
             envs::observation_size(env),
             state_size,
             envs::make_env(env)->time_limit(),
+            envs::action_space(env),
             rewards,
             Rng(options.sample_seed),
             {}};

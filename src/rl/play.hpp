@@ -20,7 +20,8 @@ namespace exac::rl {
 // an episode's start) and returns the next; others get and leave it undefined.
 struct PolicyStep {
   torch::Tensor logits, value;
-  torch::Tensor state;  // carried memory: the next state [B, S]
+  torch::Tensor state;    // carried memory: the next state [B, S]
+  torch::Tensor log_std;  // continuous actions: [A], logits being the Gaussian's mean
 };
 using PolicyFn = std::function<PolicyStep(const torch::Tensor& window, const torch::Tensor& mask,
                                           const torch::Tensor& state)>;
@@ -35,7 +36,8 @@ struct StepView {
   const float* obs;                  // [B, F] as the policy saw them (normalised)
   const torch::Tensor& window;       // [B, T, F] and [B, T]: the policy's input
   const torch::Tensor& mask;
-  const int* actions;  // [B] chosen
+  const int* actions;           // [B] chosen (discrete actions; null for continuous ones)
+  const double* action_values;  // [B, A] chosen, as applied (continuous actions; null for discrete ones)
   const std::vector<std::unique_ptr<envs::Env>>& envs;  // [B] in the state that gave raw (ground truth)
 };
 using StepFn = std::function<void(const StepView&)>;
@@ -45,7 +47,8 @@ using StepFn = std::function<void(const StepView&)>;
 // PlayOptions(100, seed).sampled(seed ^ kSamplingStream).parallel(2).
 struct PlayOptions {
   PlayOptions(int64_t episodes, uint64_t seed) : episodes(episodes), seed(seed) {}
-  // Sample actions from the policy, with a generator seeded sampler_seed (greedy: the argmax).
+  // Sample actions from the policy, with a generator seeded sampler_seed
+  // (greedy: the argmax, or a continuous policy's mean, clipped to the bounds).
   PlayOptions& sampled(uint64_t sampler_seed) {
     sample = true;
     sample_seed = sampler_seed;

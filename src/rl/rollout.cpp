@@ -68,6 +68,7 @@ void Rollout::resize(int64_t max_steps) {
   masks.resize(rows * static_cast<size_t>(window));
   for (auto* v : {&values, &next_values, &rewards, &logp}) v->resize(rows);
   actions.resize(rows);
+  action_values.resize(rows * static_cast<size_t>(action_size));
   terminated.resize(rows);
   ended.resize(rows);
   starts.resize(state_size > 0 ? rows : 0);
@@ -77,7 +78,8 @@ Minibatch Rollout::tensors(const torch::Device& device) {
   const int64_t n = rows();
   Minibatch b{torch::from_blob(windows.data(), {n, window, features}).to(device),
               torch::from_blob(masks.data(), {n, window}).to(device),
-              torch::from_blob(actions.data(), {n, 1}, torch::kInt64).to(device),
+              action_size > 0 ? torch::from_blob(action_values.data(), {n, action_size}).to(device)
+                              : torch::from_blob(actions.data(), {n, 1}, torch::kInt64).to(device),
               torch::from_blob(advantages.data(), {n}).to(device),
               torch::from_blob(returns.data(), {n}).to(device),
               torch::from_blob(logp.data(), {n}).to(device),
@@ -172,9 +174,49 @@ void RolloutCollector::peek_values(models::ActorCriticImpl& model, const torch::
   std::copy(v.data_ptr<float>(), v.data_ptr<float>() + m, values_out);
 }
 
-bool RolloutCollector::record_step(int64_t t, const int* act, const float* p, int64_t num_actions,
-                                   Rollout& out, std::vector<int>& truncated_envs,
-                                   const EpisodeEnd& on_episode_end) {
+void RolloutCollector::act(int64_t t, const models::PolicyValue& policy, const torch::Tensor& log_std,
+                           Rng& rng, Rollout& out, float* logp) {
+  const int n = num_envs_;
+  const torch::Tensor out_cpu = policy.logits.to(torch::kCPU).to(torch::kFloat).contiguous();
+  if (!log_std.defined()) {
+    const torch::Tensor probs = torch::softmax(out_cpu, -1).contiguous();
+    const float* p = probs.data_ptr<float>();
+    const int64_t a = probs.size(1);
+    act_.resize(n);
+    sample_actions(p, n, a, rng, act_.data());
+    for (int i = 0; i < n; ++i) {
+      out.actions[t * n + i] = act_[i];
+      logp[i] = std::log(std::max(p[i * a + act_[i]], 1e-30f));
+    }
+    venv_.step(act_.data());
+    return;
+  }
+  // A diagonal Gaussian: a = mean + std * z, its log-density in double;
+  // the env steps with a clipped to its bounds (Stable-Baselines3's rule).
+  const int64_t a = out.action_size;
+  const torch::Tensor ls = log_std.to(torch::kCPU).to(torch::kDouble).contiguous();
+  const double* log_sd = ls.data_ptr<double>();
+  const float* mean = out_cpu.data_ptr<float>();
+  const envs::ActionSpace space = venv_.env(0).action_space();
+  applied_.resize(static_cast<size_t>(n) * a);
+  const double half_log_2pi = 0.5 * std::log(2.0 * M_PI);
+  for (int i = 0; i < n; ++i) {
+    double lp = 0.0;
+    for (int64_t k = 0; k < a; ++k) {
+      const double z = rng.normal();
+      const auto v = static_cast<float>(mean[i * a + k] + std::exp(log_sd[k]) * z);
+      out.action_values[(t * n + i) * a + k] = v;
+      applied_[i * a + k] = std::clamp(static_cast<double>(v), space.low[k], space.high[k]);
+      const double zf = (static_cast<double>(v) - mean[i * a + k]) * std::exp(-log_sd[k]);
+      lp += -0.5 * zf * zf - log_sd[k] - half_log_2pi;
+    }
+    logp[i] = static_cast<float>(lp);
+  }
+  venv_.step(applied_.data());
+}
+
+bool RolloutCollector::record_step(int64_t t, const float* logp, Rollout& out,
+                                   std::vector<int>& truncated_envs, const EpisodeEnd& on_episode_end) {
   const int n = num_envs_;
   bool first_env_ended = false;
   if (reward_scaling_) {
@@ -187,8 +229,7 @@ bool RolloutCollector::record_step(int64_t t, const int* act, const float* p, in
   const double reward_scale = reward_scaling_ ? 1.0 / std::sqrt(return_stats_.var()[0] + 1e-8) : 1.0;
   for (int i = 0; i < n; ++i) {
     const int64_t k = t * n + i;
-    out.actions[k] = act[i];
-    out.logp[k] = std::log(std::max(p[i * num_actions + act[i]], 1e-30f));
+    out.logp[k] = logp[i];
     const float raw = venv_.rewards()[i];
     out.rewards[k] = reward_scaling_ ? static_cast<float>(std::clamp(raw * reward_scale, -10.0, 10.0)) : raw;
     out.terminated[k] = venv_.terminated(i);
@@ -232,7 +273,6 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
   torch::NoGradGuard no_grad;
   model.eval();  // act without dropout; updates run in training mode
   const int n = num_envs_, f = features_, w = window_;
-  const int64_t num_actions = model.spec().num_actions;
   const size_t per_step = static_cast<size_t>(n) * w * f;
   out.num_envs = n;
   out.window = w;
@@ -241,9 +281,9 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
   if (state_size > 0) begin_carried(state_size, w);
   out.state_size = state_size;
   out.initial_state = carried_;
+  out.action_size = model.spec().continuous ? model.spec().num_actions : 0;
   out.resize(max_steps);
-  std::vector<int> act(n);
-  std::vector<float> norm(static_cast<size_t>(n) * f), boot(n);
+  std::vector<float> norm(static_cast<size_t>(n) * f), boot(n), logp(n);
   std::vector<int> truncated_envs;
   int64_t t = 0;
   for (; t < max_steps; ++t) {
@@ -261,15 +301,12 @@ void RolloutCollector::collect(models::ActorCriticImpl& model, const torch::Devi
     } else {
       policy = forward(model, device, wslot, mslot, n);
     }
-    const torch::Tensor probs = torch::softmax(policy.logits, -1).to(torch::kCPU).contiguous();
     const torch::Tensor v = policy.value.to(torch::kCPU).contiguous();
     std::copy(v.data_ptr<float>(), v.data_ptr<float>() + n, out.values.begin() + t * n);
-    sample_actions(probs.data_ptr<float>(), n, num_actions, rng, act.data());
-    venv_.step(act.data());
+    act(t, policy, model.log_std(), rng, out, logp.data());
     env_steps_ += n;
     truncated_envs.clear();
-    const bool first_env_ended =
-        record_step(t, act.data(), probs.data_ptr<float>(), num_actions, out, truncated_envs, on_episode_end);
+    const bool first_env_ended = record_step(t, logp.data(), out, truncated_envs, on_episode_end);
     if (!truncated_envs.empty()) {
       // Bootstrap truncated episodes from V(final observation), never terminated ones.
       peek_values(

@@ -23,7 +23,7 @@ namespace exac::rl {
 struct Minibatch {
   torch::Tensor windows;     // [B, T, F] what the policy saw (carried: T = 1)
   torch::Tensor masks;       // [B, T]
-  torch::Tensor actions;     // [B, 1] int64
+  torch::Tensor actions;     // [B, 1] int64, or (continuous actions) [B, A] float: the values sampled
   torch::Tensor advantages;  // [B]
   torch::Tensor returns;     // [B]
   torch::Tensor logp;        // [B] log-probability of the action when it was taken
@@ -49,6 +49,10 @@ struct Rollout {
   std::vector<float> masks;    // [steps, N, T]
   std::vector<float> values, next_values, rewards, logp;
   std::vector<int64_t> actions;
+  // Continuous actions (action_size > 0): [steps, N, A] the values sampled,
+  // before the clipping to the env's bounds that stepped it.
+  int64_t action_size = 0;
+  std::vector<float> action_values;
   std::vector<uint8_t> terminated, ended;  // ended = terminated or truncated
   std::vector<float> advantages, returns;  // compute_advantages fills them
   // Carried memory (state_size > 0): where episodes begin, and each env's state at step 0.
@@ -141,8 +145,12 @@ class RolloutCollector {
   // after VectorEnv::step; finished episodes go to on_episode_end and the
   // envs whose episode was truncated into truncated_envs. True when env 0's
   // episode ended.
-  bool record_step(int64_t t, const int* actions, const float* probs, int64_t num_actions, Rollout& out,
-                   std::vector<int>& truncated_envs, const EpisodeEnd& on_episode_end);
+  bool record_step(int64_t t, const float* logp, Rollout& out, std::vector<int>& truncated_envs,
+                   const EpisodeEnd& on_episode_end);
+  // Chooses step t's actions from the policy into out (actions or
+  // action_values) and logp [N], and steps the envs with them.
+  void act(int64_t t, const models::PolicyValue& policy, const torch::Tensor& log_std, Rng& rng, Rollout& out,
+           float* logp);
   // next_values of steps 0 .. t - 1 where the episode goes on: V of the next
   // step's window, for the last step V of the window each env sees next.
   void bootstrap(models::ActorCriticImpl& model, const torch::Device& device, int64_t t, Rollout& out);
@@ -165,6 +173,8 @@ class RolloutCollector {
   std::vector<float> carried_;          // [N, S] each env's carried state
   std::vector<uint8_t> fresh_;          // [N] the next step begins an episode
   std::vector<float> peek_s_;           // scratch states
+  std::vector<int> act_;                // scratch: discrete actions [N]
+  std::vector<double> applied_;         // scratch: continuous actions as clipped [N, A]
 };
 
 }  // namespace exac::rl

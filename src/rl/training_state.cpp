@@ -156,6 +156,7 @@ void save_training_state(const std::string& path, const TrainingParts& parts) {
   h["config"] = nlohmann::json::parse(io::to_json(parts.config));
   h["model"] = {{"kind", parts.config.model.kind},
                 {"mode", models::path_mode_name(learner.model().mode())},
+                {"action_space", action_space_to_json(learner.model().spec())},
                 {"parameters", describe_parameters(learner.model())}};
   h["normalizer"] = normalizer_to_json(collector.normalizer);
   h["counters"] = counters_to_json(parts.counters, parts.progress, learner.loss_scaler());
