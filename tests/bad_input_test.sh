@@ -116,7 +116,7 @@ cases=$(cat <<'TABLE'
 2 | expected 2 values;position,velocity | rollout --env MountainCar-v0 --init 0 --actions 1
 2 | value 2 is 'nan', expected a finite number | rollout --env Pendulum-v1 --actions 0.5,nan
 2 | value 1 is 'inf', expected a finite number | rollout --env MountainCarContinuous-v0 --actions inf
-2 | model.log_std_init must be a finite number;nan | train --env Pendulum-v1 --model.log_std_init nan --out never
+2 | model.log_std_init: expected a number;nan | train --env Pendulum-v1 --model.log_std_init nan --out never
 2 | model.log_std_init;[-20, 20];1e+300 | train --env Pendulum-v1 --model.log_std_init 1e300 --out never
 2 | trained on CartPole-v1;Pendulum-v1 has other dynamics | evaluate --checkpoint run/latest.pt --env Pendulum-v1
 2 | trained on Pendulum-v1;CartPole-v1 has other dynamics | evaluate --checkpoint pendulum/latest.pt --env CartPole-v1

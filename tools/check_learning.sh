@@ -9,6 +9,11 @@
 #   acrobot-baseline      Acrobot-v1                 mean >= -100 within 300 s (Gymnasium's threshold)
 #   acrobot-model4        Acrobot-v1                 mean >= -100 within 300 s
 #   mountaincar-baseline  MountainCar-v0             mean >= -130 within 600 s
+#   pendulum-baseline     Pendulum-v1                mean >= -200 within 60 s (continuous actions)
+#   pendulum-model1       Pendulum-v1                mean >= -200 within 120 s
+#   pendulum-novel-model1 Pendulum-v1, no velocity   mean >= -250 within 300 s
+#   mountaincar-continuous-baseline  MountainCarContinuous-v0  mean >= 90 within 300 s
+# (tools/continuous_targets.sh runs the continuous ones over 5 seeds.)
 # usage: tools/check_learning.sh [SEED] [MODEL...]   (default: seed 0, every model)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -48,8 +53,12 @@ for m in "${models[@]}"; do
     model1|model2|model3) check "models/configs/$m.toml" CartPole-v1 120 ;;
     acrobot-baseline|acrobot-model4) check "models/configs/$m.toml" Acrobot-v1 300 -100 ;;
     mountaincar-baseline) check "models/configs/$m.toml" MountainCar-v0 600 -130 ;;
+    pendulum-baseline|pendulum-model1) check "models/configs/$m.toml" Pendulum-v1 "$([ "$m" = pendulum-baseline ] && echo 60 || echo 120)" -200 ;;
+    pendulum-novel-model1) check "models/configs/$m.toml" Pendulum-v1 300 -250 ;;
+    mountaincar-continuous-baseline) check "models/configs/$m.toml" MountainCarContinuous-v0 300 90 ;;
     *) echo "unknown model '$m' (baseline, model1, model2, model3, model4, acrobot-baseline, acrobot-model4," \
-         "mountaincar-baseline)" >&2; exit 2 ;;
+         "mountaincar-baseline, pendulum-baseline, pendulum-model1, pendulum-novel-model1," \
+         "mountaincar-continuous-baseline)" >&2; exit 2 ;;
   esac
 done
 exit $status

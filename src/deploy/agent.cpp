@@ -28,7 +28,8 @@ void run_policy(const rl::PolicyFn& policy, const AgentInfo& info, const float* 
   const torch::Tensor m = torch::from_blob(const_cast<float*>(mask), {rows, t});
   const torch::Tensor h = s > 0 ? torch::from_blob(const_cast<float*>(states), {rows, s}) : torch::Tensor();
   const rl::PolicyStep out = policy(x, m, h);
-  const torch::Tensor p = torch::softmax(out.logits.to(torch::kFloat), -1).contiguous();
+  const torch::Tensor p = info.continuous ? out.logits.to(torch::kFloat).contiguous()
+                                          : torch::softmax(out.logits.to(torch::kFloat), -1).contiguous();
   std::copy(p.data_ptr<float>(), p.data_ptr<float>() + rows * info.num_actions, probs);
   const torch::Tensor v = out.value.to(torch::kFloat).reshape({rows}).contiguous();
   std::copy(v.data_ptr<float>(), v.data_ptr<float>() + rows, values);
@@ -122,6 +123,13 @@ std::unique_ptr<Agent> Agent::load(const std::string& path, const std::string& m
     info.value_scale = rl::critic_value_scale(ck.header);
     info.observation_names = envs::observation_names(ck.env);
     info.action_names = envs::action_names(ck.env);
+    if (spec.continuous) {
+      info.continuous = true;
+      info.action_low = spec.action_low;
+      info.action_high = spec.action_high;
+      const torch::Tensor ls = ck.model->log_std().detach().to(torch::kDouble).contiguous();
+      info.log_std.assign(ls.data_ptr<double>(), ls.data_ptr<double>() + ls.numel());
+    }
     return std::make_unique<CheckpointAgent>(std::move(ck), std::move(info));
   }
   if (!mode.empty()) throw io::UsageError("mode: an export plays the mode it was exported in; give no mode");
@@ -138,6 +146,13 @@ std::unique_ptr<Agent> Agent::load(const std::string& path, const std::string& m
   info.value_scale = e.value_scale;
   info.observation_names = e.observation_names;
   info.action_names = envs::action_names(e.env);
+  if (e.continuous) {
+    info.continuous = true;
+    info.action_low = e.action_low;
+    info.action_high = e.action_high;
+    const torch::Tensor ls = e.log_std.detach().to(torch::kDouble).contiguous();
+    info.log_std.assign(ls.data_ptr<double>(), ls.data_ptr<double>() + ls.numel());
+  }
   return std::make_unique<ExportAgent>(std::move(e), std::move(info));
 }
 

@@ -25,6 +25,10 @@ struct AgentInfo {
   int64_t window_length = 1;  // observations each decision reads (window memory)
   int64_t state_size = 0;     // carried memory's state per stream (0: none)
   double value_scale = 1.0;   // reward units per unit of the critic's output
+  // Continuous actions (docs/continuous.md): the bounds of each value and the
+  // Gaussian's log standard deviations, the same in every state.
+  bool continuous = false;
+  std::vector<double> action_low, action_high, log_std;
   std::vector<std::string> observation_names, action_names;
 };
 
@@ -57,7 +61,8 @@ class Agent {
 
   // Appends each row's raw observation (obs [rows, F]) to its stream, then
   // runs the policy on every stream: probs [rows, A] (the softmax of the
-  // logits) and values [rows] in reward units. Throws std::invalid_argument
+  // logits; continuous actions: the Gaussian's mean) and values [rows] in
+  // reward units. Throws std::invalid_argument
   // when state.rows != rows or the state's sizes do not fit the agent.
   void step(const float* obs, int64_t rows, AgentState& state, float* probs, float* values);
 

@@ -181,7 +181,9 @@ PYBIND11_MODULE(_torch, m) {
                 py::arg("env_options") = i.env.options, py::arg("observation_size") = i.observation_size,
                 py::arg("num_actions") = i.num_actions, py::arg("window_length") = i.window_length,
                 py::arg("state_size") = i.state_size, py::arg("value_scale") = i.value_scale,
-                py::arg("observation_names") = i.observation_names, py::arg("action_names") = i.action_names);
+                py::arg("observation_names") = i.observation_names, py::arg("action_names") = i.action_names,
+                py::arg("continuous") = i.continuous, py::arg("action_low") = i.action_low,
+                py::arg("action_high") = i.action_high, py::arg("log_std") = i.log_std);
           })
       .def("initial_state", &deploy::Agent::initial_state, py::arg("rows"))
       .def(
@@ -209,8 +211,8 @@ PYBIND11_MODULE(_torch, m) {
             return py::make_tuple(probs, values, single);
           },
           py::arg("obs"), py::arg("state"),
-          "append each row's observation to its stream and run the policy: (probs [B, A], values [B], "
-          "single)")
+          "append each row's observation to its stream and run the policy: (probs [B, A] (continuous "
+          "actions: the Gaussian's mean), values [B], single)")
       .def(
           "evaluate",
           [](deploy::Agent& a, const std::string& env, const std::map<std::string, std::string>& options,

@@ -17,6 +17,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -35,8 +36,12 @@ namespace {
 struct Entry {
   std::string name;
   py::object factory;
-  int features = 0, actions = 0;
+  int features = 0, actions = 0;  // actions: Discrete's n, or a Box's values
   int64_t action_start = 0;  // Discrete(n, start): exac's action a is start + a
+  // A 1-D Box action space (docs/continuous.md): its bounds, and the dtype step() is given.
+  bool continuous = false;
+  std::vector<double> low, high;
+  py::object action_dtype;
   int64_t time_limit = 0;    // env.spec.max_episode_steps, or 0: not known
   std::vector<std::string> observation_names, action_names;
   bool warned_unpicklable = false;
@@ -45,8 +50,10 @@ struct Entry {
     if (Py_IsInitialized()) {
       py::gil_scoped_acquire gil;
       factory = py::object();
+      action_dtype = py::object();
     } else {
       factory.release();  // the interpreter is gone: nothing to release into
+      action_dtype.release();
     }
   }
 };
@@ -98,20 +105,56 @@ Entry describe(const std::string& name, const py::object& env) {
   e.features = static_cast<int>(dims[0]);
   const py::object act_space = attribute_or_none(env, "action_space");
   const py::object n = act_space.is_none() ? py::object(py::none()) : attribute_or_none(act_space, "n");
-  if (n.is_none())
-    throw py::type_error(
-        name + ": exac's agents choose among Discrete actions; the action_space is " +
-        (act_space.is_none() ? std::string("missing") : py::repr(act_space).cast<std::string>()));
-  e.actions = py::int_(n).cast<int>();
-  if (e.actions < 1) throw py::value_error(name + ": the action_space has n = " + std::to_string(e.actions));
-  const py::object start = attribute_or_none(act_space, "start");
-  e.action_start = start.is_none() ? 0 : py::int_(start).cast<int64_t>();
+  const py::object act_shape =
+      act_space.is_none() ? py::object(py::none()) : attribute_or_none(act_space, "shape");
+  const bool box =
+      n.is_none() && !act_shape.is_none() && py::hasattr(act_space, "low") && py::hasattr(act_space, "high");
+  const auto space_text = [&] {
+    return act_space.is_none() ? std::string("missing") : py::repr(act_space).cast<std::string>();
+  };
+  if (box) {
+    const auto adims = act_shape.cast<std::vector<int64_t>>();
+    if (adims.size() != 1 || adims[0] < 1)
+      throw py::type_error(
+          name + ": exac's agents act in a Discrete or a 1-D Box action space; the action_space is " +
+          space_text());
+    e.continuous = true;
+    e.actions = static_cast<int>(adims[0]);
+    const py::module_ np = py::module_::import("numpy");
+    auto bounds = [&](const char* which) {
+      const auto v = np.attr("broadcast_to")(np.attr("asarray")(act_space.attr(which), "float64"), act_shape)
+                         .attr("tolist")()
+                         .cast<std::vector<double>>();
+      for (double x : v)
+        if (std::isnan(x)) throw py::value_error(name + ": the action_space's " + which + " holds NaN");
+      return v;
+    };
+    e.low = bounds("low");
+    e.high = bounds("high");
+    for (int k = 0; k < e.actions; ++k)
+      if (!(e.low[k] <= e.high[k]))
+        throw py::value_error(name + ": the action_space's low exceeds its high at value " +
+                              std::to_string(k));
+    const py::object dtype = attribute_or_none(act_space, "dtype");
+    e.action_dtype = dtype.is_none() ? py::object(np.attr("float32")) : dtype;
+  } else {
+    if (n.is_none())
+      throw py::type_error(
+          name + ": exac's agents act in a Discrete or a 1-D Box action space; the action_space is " +
+          space_text());
+    e.actions = py::int_(n).cast<int>();
+    if (e.actions < 1)
+      throw py::value_error(name + ": the action_space has n = " + std::to_string(e.actions));
+    const py::object start = attribute_or_none(act_space, "start");
+    e.action_start = start.is_none() ? 0 : py::int_(start).cast<int64_t>();
+  }
   const py::object spec = attribute_or_none(env, "spec");
   const py::object limit =
       spec.is_none() ? py::object(py::none()) : attribute_or_none(spec, "max_episode_steps");
   e.time_limit = limit.is_none() ? 0 : py::int_(limit).cast<int64_t>();
   e.observation_names = names(name, env, "observation_names", e.features, "observed values", "x", 0);
-  e.action_names = names(name, env, "action_names", e.actions, "actions", "", e.action_start);
+  e.action_names = e.continuous ? names(name, env, "action_names", e.actions, "action values", "a", 0)
+                                : names(name, env, "action_names", e.actions, "actions", "", e.action_start);
   return e;
 }
 
@@ -133,11 +176,14 @@ class PythonEnv : public envs::Env {
     // (members are destroyed after the body's locals, the GIL guard among them).
     py::object env = entry_->factory();
     const Entry made = describe(entry_->name, env);
-    if (made.features != entry_->features || made.actions != entry_->actions)
+    if (made.features != entry_->features || made.actions != entry_->actions ||
+        made.continuous != entry_->continuous)
       throw py::value_error(entry_->name + ": the factory made an environment with " +
                             std::to_string(made.features) + " observed values and " +
-                            std::to_string(made.actions) + " actions; its first had " +
-                            std::to_string(entry_->features) + " and " + std::to_string(entry_->actions));
+                            std::to_string(made.actions) + (made.continuous ? " action values" : " actions") +
+                            "; its first had " + std::to_string(entry_->features) + " and " +
+                            std::to_string(entry_->actions) +
+                            (entry_->continuous ? " action values" : " actions"));
     env_ = std::move(env);
     last_.assign(entry_->features, 0.0);
   }
@@ -163,10 +209,33 @@ class PythonEnv : public envs::Env {
     throw std::invalid_argument(entry_->name + ": a Python environment cannot be reset to a given state");
   }
 
+  envs::ActionSpace action_space() const override {
+    if (!entry_->continuous) return {false, entry_->actions, {}, {}};
+    return {true, entry_->actions, entry_->low, entry_->high};
+  }
+
   envs::StepResult step(int action, float* observation) override {
+    if (entry_->continuous)
+      throw std::logic_error(entry_->name + ": a Box action space is stepped with action values");
     envs::check_step(entry_->name.c_str(), book_, action, entry_->actions);
     py::gil_scoped_acquire gil;
-    const py::object out = env_.attr("step")(py::int_(entry_->action_start + action));
+    return finish_step(env_.attr("step")(py::int_(entry_->action_start + action)), observation);
+  }
+
+  // A Box action: the values as a NumPy array of the action space's dtype (clipped to its
+  // bounds by exac's agents already, as Stable-Baselines3 clips).
+  envs::StepResult step(const double* action, float* observation) override {
+    if (!entry_->continuous)
+      throw std::logic_error(entry_->name + ": a Discrete action space is stepped with an action index");
+    envs::check_step(entry_->name.c_str(), book_, action, entry_->actions);
+    py::gil_scoped_acquire gil;
+    py::array_t<double> values(entry_->actions);
+    std::copy(action, action + entry_->actions, values.mutable_data());
+    return finish_step(env_.attr("step")(values.attr("astype")(entry_->action_dtype)), observation);
+  }
+
+  // The second half of either step: the result tuple checked and read.
+  envs::StepResult finish_step(const py::object& out, float* observation) {
     const py::tuple t = result_tuple(out, "step", 5);
     envs::StepResult r;
     r.reward = number(t[1], "step", "reward");
@@ -324,7 +393,8 @@ py::dict register_env(const std::string& name, const py::object& factory) {
   return py::dict(py::arg("name") = name, py::arg("observation_size") = entry->features,
                   py::arg("num_actions") = entry->actions, py::arg("time_limit") = entry->time_limit,
                   py::arg("observation_names") = entry->observation_names,
-                  py::arg("action_names") = entry->action_names);
+                  py::arg("action_names") = entry->action_names, py::arg("continuous") = entry->continuous,
+                  py::arg("action_low") = entry->low, py::arg("action_high") = entry->high);
 }
 
 }  // namespace

@@ -3,11 +3,11 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cmath>
 #include <mutex>
 #include <stdexcept>
 
 #include "src/common/parallel.hpp"
-
 #include "src/rl/window.hpp"
 
 namespace exac::rl {
@@ -25,6 +25,22 @@ void sample_actions(const float* probs, int64_t rows, int64_t actions, Rng& rng,
       }
     }
     out[r] = a;
+  }
+}
+
+void sample_gaussian(const float* mean, const double* log_std, int64_t rows, int64_t a, Rng& rng, float* out,
+                     float* logp) {
+  const double half_log_2pi = 0.5 * std::log(2.0 * M_PI);
+  for (int64_t r = 0; r < rows; ++r) {
+    double lp = 0.0;
+    for (int64_t k = 0; k < a; ++k) {
+      const double mu = mean[r * a + k];
+      const auto v = static_cast<float>(mu + std::exp(log_std[k]) * rng.normal());
+      out[r * a + k] = v;
+      const double z = (static_cast<double>(v) - mu) * std::exp(-log_std[k]);
+      lp += -0.5 * z * z - log_std[k] - half_log_2pi;
+    }
+    logp[r] = static_cast<float>(lp);
   }
 }
 

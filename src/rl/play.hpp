@@ -107,5 +107,10 @@ std::vector<double> play_episodes(models::ActorCriticImpl& model, const envs::Ru
 
 // Samples one action per row of probs [B, A] (CPU, contiguous float) with u ~ U[0,1).
 void sample_actions(const float* probs, int64_t rows, int64_t actions, Rng& rng, int* out);
+// A diagonal Gaussian per row: values[r, k] = mean[r, k] + exp(log_std[k]) z,
+// z ~ N(0, 1) drawn row by row, and logp[r] the log-density of the row's
+// values (summed over the A values, computed in double).
+void sample_gaussian(const float* mean, const double* log_std, int64_t rows, int64_t values, Rng& rng,
+                     float* out, float* logp);
 
 }  // namespace exac::rl

@@ -191,27 +191,17 @@ void RolloutCollector::act(int64_t t, const models::PolicyValue& policy, const t
     venv_.step(act_.data());
     return;
   }
-  // A diagonal Gaussian: a = mean + std * z, its log-density in double;
-  // the env steps with a clipped to its bounds (Stable-Baselines3's rule).
+  // A diagonal Gaussian: a = mean + std * z and its log-density; the env
+  // steps with a clipped to its bounds (Stable-Baselines3's rule).
   const int64_t a = out.action_size;
   const torch::Tensor ls = log_std.to(torch::kCPU).to(torch::kDouble).contiguous();
-  const double* log_sd = ls.data_ptr<double>();
-  const float* mean = out_cpu.data_ptr<float>();
+  float* values = out.action_values.data() + static_cast<size_t>(t) * n * a;
+  sample_gaussian(out_cpu.data_ptr<float>(), ls.data_ptr<double>(), n, a, rng, values, logp);
   const envs::ActionSpace space = venv_.env(0).action_space();
   applied_.resize(static_cast<size_t>(n) * a);
-  const double half_log_2pi = 0.5 * std::log(2.0 * M_PI);
-  for (int i = 0; i < n; ++i) {
-    double lp = 0.0;
-    for (int64_t k = 0; k < a; ++k) {
-      const double z = rng.normal();
-      const auto v = static_cast<float>(mean[i * a + k] + std::exp(log_sd[k]) * z);
-      out.action_values[(t * n + i) * a + k] = v;
-      applied_[i * a + k] = std::clamp(static_cast<double>(v), space.low[k], space.high[k]);
-      const double zf = (static_cast<double>(v) - mean[i * a + k]) * std::exp(-log_sd[k]);
-      lp += -0.5 * zf * zf - log_sd[k] - half_log_2pi;
-    }
-    logp[i] = static_cast<float>(lp);
-  }
+  for (int i = 0; i < n; ++i)
+    for (int64_t k = 0; k < a; ++k)
+      applied_[i * a + k] = std::clamp(static_cast<double>(values[i * a + k]), space.low[k], space.high[k]);
   venv_.step(applied_.data());
 }
 

@@ -14,6 +14,9 @@
 #include "models/actor_critic.hpp"
 #include "models/executors/fused_heads.hpp"
 #include "models/recurrent.hpp"
+#include "src/rl/losses.hpp"
+#include "src/rl/play.hpp"
+#include "src/rl/rollout.hpp"
 #include "src/rl/trainer.hpp"
 
 namespace exac::models {
@@ -166,6 +169,85 @@ void update(benchmark::State& state, const char* kind) {
 BENCHMARK_CAPTURE(update, model1, "model1")->ArgsProduct({{0}, {0, 1}})->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(update, model3, "model3")->ArgsProduct({{0}, {0, 1}})->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(update, model4, "model4")->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond);
+
+// The Gaussian head against the discrete one (docs/continuous.md): the same
+// model with 2 outputs read as 2 action logits or as the means of 2 action
+// values. args: kind (0 baseline, 1 model1, 2 model4 bi), head (0 discrete,
+// 1 Gaussian). head_act: the collector's step, forward_policy_value at B = 16
+// and the action drawn with its log-probability (sample_actions or
+// sample_gaussian); head_update: one PPO minibatch (B = 512) through
+// loss_terms, backward, clip and Adam.
+const char* kHeadKinds[] = {"baseline", "model1", "model4"};
+
+std::shared_ptr<ActorCriticImpl> build_head(int64_t kind, bool gaussian) {
+  at::set_num_threads(1);
+  torch::manual_seed(0);
+  ModelSpec spec;
+  spec.kind = parse_model_kind(kHeadKinds[kind]);
+  spec.window = 8;
+  spec.hidden = 64;
+  spec.num_actions = 2;
+  spec.continuous = gaussian;
+  spec.action_low = {-1.0, -1.0};
+  spec.action_high = {1.0, 1.0};
+  spec.gru_backend = GruBackend::kFused;
+  return make_model(spec);
+}
+
+void head_act(benchmark::State& state) {
+  const bool gaussian = state.range(1) == 1;
+  auto m = build_head(state.range(0), gaussian);
+  m->eval();
+  const int64_t b = 16;
+  const torch::Tensor w = torch::randn({b, 8, 4});
+  const torch::Tensor mask = torch::ones({b, 8});
+  Rng rng(1);
+  std::vector<int> actions(b);
+  std::vector<float> values(b * 2), logp(b);
+  torch::NoGradGuard no_grad;
+  for (auto _ : state) {
+    const PolicyValue out = m->forward_policy_value(w, mask);
+    const torch::Tensor logits = out.logits.contiguous();
+    if (gaussian) {
+      const torch::Tensor ls = m->log_std().to(torch::kDouble).contiguous();
+      rl::sample_gaussian(logits.data_ptr<float>(), ls.data_ptr<double>(), b, 2, rng, values.data(),
+                          logp.data());
+    } else {
+      const torch::Tensor probs = torch::softmax(logits, -1).contiguous();
+      rl::sample_actions(probs.data_ptr<float>(), b, 2, rng, actions.data());
+      for (int64_t i = 0; i < b; ++i) logp[i] = std::log(probs.data_ptr<float>()[i * 2 + actions[i]]);
+    }
+    benchmark::DoNotOptimize(logp.data());
+  }
+  state.SetLabel(std::string(kHeadKinds[state.range(0)]) + (gaussian ? " gaussian" : " discrete"));
+}
+BENCHMARK(head_act)->ArgsProduct({{0, 1, 2}, {0, 1}})->Unit(benchmark::kMicrosecond);
+
+void head_update(benchmark::State& state) {
+  const bool gaussian = state.range(1) == 1;
+  auto m = build_head(state.range(0), gaussian);
+  m->train();
+  torch::optim::Adam opt(m->parameters(), torch::optim::AdamOptions(1e-3));
+  rl::Minibatch batch;
+  batch.windows = torch::randn({512, 8, 4});
+  batch.masks = torch::ones({512, 8});
+  batch.actions = gaussian ? torch::randn({512, 2}) : torch::randint(0, 2, {512, 1}, torch::kInt64);
+  batch.advantages = torch::randn({512});
+  batch.returns = torch::randn({512});
+  batch.logp = torch::full({512}, -1.0f);
+  batch.values = torch::zeros({512});
+  const rl::LossSettings settings{true, false, 0.2};
+  for (auto _ : state) {
+    const rl::LossTerms terms = rl::loss_terms(batch.forward(*m, 16), m->log_std(), batch, settings);
+    const torch::Tensor loss = rl::weighted_loss(terms, 0.5, 0.0);
+    opt.zero_grad();
+    loss.backward();
+    torch::nn::utils::clip_grad_norm_(m->parameters(), 0.5);
+    opt.step();
+  }
+  state.SetLabel(std::string(kHeadKinds[state.range(0)]) + (gaussian ? " gaussian" : " discrete"));
+}
+BENCHMARK(head_update)->ArgsProduct({{0, 1, 2}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // End to end: model4, PPO, 16 envs x 128 steps, 4 epochs x 4 minibatches;
 // args: mode (0 bi, 1 uni), update threads, backend.

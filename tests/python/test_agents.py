@@ -39,12 +39,14 @@ def cli_act(flag, path, lines):
 
 
 def observations(env_id, seed, steps, **options):
-    """A trajectory of raw observations from exac's own env, acting 0/1 alternately."""
+    """A trajectory of raw observations from exac's own env, acting 0/1 alternately (continuous: -1/+1)."""
     env = exac.make(env_id, seed=seed, **options)
     obs, _ = env.reset()
     out = [obs]
     for k in range(steps - 1):
-        obs, _, terminated, truncated, _ = env.step(k % env.action_space.n)
+        discrete = hasattr(env.action_space, "n")
+        action = k % env.action_space.n if discrete else np.array([1.0 if k % 2 else -1.0], dtype=np.float32)
+        obs, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             break
         out.append(obs)
@@ -212,3 +214,60 @@ def test_saliency_through_carried_memory(carried):
         exac.load(MODEL4, mode="uni").saliency()
     with pytest.raises(ValueError, match="method"):
         exac.load(MODEL4).saliency(method="smooth")
+
+
+@pytest.fixture(scope="module")
+def pendulum(tmp_path_factory):
+    """A model1 with a Gaussian policy trained a little on Pendulum-v1 (docs/continuous.md), and its export."""
+    d = tmp_path_factory.mktemp("pendulum")
+    subprocess.run([EXAC, "train", "--config", os.path.join(SOURCE, "models", "configs", "pendulum-model1.toml"),
+                    "--train.max_env_steps", "4096", "--train.eval_every", "0", "--out", str(d / "run")],
+                   check=True, capture_output=True)
+    ck = str(d / "run" / "latest.pt")
+    ts = str(d / "pendulum.ts.pt")
+    subprocess.run([EXAC, "export", "--checkpoint", ck, "--out", ts], check=True, capture_output=True)
+    return ck, ts
+
+
+@pytest.mark.parametrize("which", ["checkpoint", "export"])
+def test_a_continuous_agent_acts_as_exac_act(pendulum, which):
+    ck, ts = pendulum
+    path, flag = (ck, "--checkpoint") if which == "checkpoint" else (ts, "--model")
+    agent = exac.load(path, seed=3)
+    assert agent.continuous and agent.action_space.shape == (1,)
+    assert list(agent.action_space.low) == [-2.0] and list(agent.action_space.high) == [2.0]
+    obs = observations("Pendulum-v1", 4, 12)
+    text = "\n".join(",".join(f"{v:.9g}" for v in o) for o in obs) + "\n"
+    out = subprocess.run([EXAC, "act", flag, path, "--probs", "--json"], input=text, check=True,
+                         capture_output=True, text=True).stdout.split("\n")
+    for o, line in zip(obs, out):
+        want = json.loads(line)
+        mean, std = agent.distribution(o)
+        assert mean.shape == (1,) and std.shape == (1,)
+        np.testing.assert_allclose(mean, want["mean"], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(std, want["std"], rtol=1e-6)
+        assert agent.value(o) == pytest.approx(want["value"], rel=1e-5, abs=1e-5)
+        action = agent.act(o)
+        assert action.dtype == np.float64 and action.shape == (1,)
+        np.testing.assert_allclose(action, want["action"], rtol=1e-5, atol=1e-6)
+        assert -2.0 <= action[0] <= 2.0
+    # Sampled: mean + std z, clipped; a batch gives [B, A].
+    agent.reset()
+    batch = np.stack(obs[:5])
+    sampled = agent.act(batch, greedy=False)
+    assert sampled.shape == (5, 1) and np.all(np.abs(sampled) <= 2.0)
+    agent.reset()
+    assert not np.allclose(sampled, agent.act(batch))
+    with pytest.raises(ValueError, match="continuous actions: a Gaussian policy has no action probabilities"):
+        agent.probabilities(obs[0])
+    # Evaluation is exac evaluate's.
+    cli = json.loads(subprocess.run([EXAC, "evaluate", flag, path, "--episodes", "3", "--json"], check=True,
+                                    capture_output=True, text=True).stdout)
+    np.testing.assert_allclose(agent.evaluate(episodes=3), cli["rewards"], rtol=1e-9)
+
+
+def test_a_discrete_agent_has_no_gaussian():
+    agent = exac.load(BASELINE)
+    assert not agent.continuous
+    with pytest.raises(ValueError, match="takes discrete actions"):
+        agent.distribution([0.0, 0.0, 0.0, 0.0])

@@ -152,7 +152,42 @@ class Inconstant(pycartpole.PyCartPole):
 class BoxActions(pycartpole.PyCartPole):
     def __init__(self):
         super().__init__()
-        self.action_space = exac.spaces.Box(-1.0, 1.0, (1,))
+        self.action_space = exac.spaces.Box(-1.0, 1.0, (2, 2))
+
+
+class NativePendulum:
+    """exac's own Pendulum-v1 behind Gymnasium's API, its Box actions declared float64 so that
+    they reach the native step unrounded (a float32 Box would round them, as Gymnasium's would)."""
+
+    def __init__(self):
+        self._env = exac.make("Pendulum-v1")
+        self.observation_space = self._env.observation_space
+        self.action_space = exac.spaces.Box(-2.0, 2.0, (1,), np.float64)
+        self.observation_names = ["cos_theta", "sin_theta", "theta_dot"]
+
+    def reset(self, seed=None, options=None):
+        return self._env.reset(seed=seed)
+
+    def step(self, action):
+        assert isinstance(action, np.ndarray) and action.dtype == np.float64 and action.shape == (1,)
+        return self._env.step(action)
+
+
+@pytest.mark.filterwarnings("ignore:.*cannot be pickled")  # exac.make's env is not picklable
+def test_a_box_action_space_trains_as_the_native_continuous_env(tmp_path):
+    """Continuous actions through the bridge (docs/continuous.md): the same run as on exac's own
+    Pendulum-v1, bit for bit, and an agent that acts within the bounds."""
+    config = os.path.join(SOURCE, "models", "configs", "pendulum-baseline.toml")
+    run = {**RUN, "train.eval_every": 4}
+    native = exac.train(config=config, out=tmp_path / "native", overrides={**run, "env.name": "Pendulum-v1"})
+    python = exac.train(config=config, out=tmp_path / "python", overrides=run, env=NativePendulum)
+    assert python["parameters_crc"] == native["parameters_crc"]
+    assert without_wall_time(tmp_path / "python" / "evals.csv") == without_wall_time(tmp_path / "native" / "evals.csv")
+    agent = exac.load(python["checkpoint"])
+    assert agent.continuous and list(agent.action_space.high) == [2.0]
+    action = agent.act(np.array([1.0, 0.0, 0.0], dtype=np.float32))
+    assert action.shape == (1,) and -2.0 <= action[0] <= 2.0
+    np.testing.assert_array_equal(agent.evaluate(episodes=3), exac.load(native["checkpoint"]).evaluate(episodes=3))
 
 
 @pytest.mark.parametrize("factory,error,message", [
@@ -178,7 +213,8 @@ def test_an_environment_that_breaks_the_api_raises_naming_it(tmp_path, factory, 
     ("pycartpole", ValueError, "named 'module:factory'"),
     ("pycartpole:nothing", AttributeError, "has no 'nothing'"),
     ("no_such_module:make", ImportError, "cannot import module 'no_such_module'"),
-    (BoxActions, TypeError, "exac's agents choose among Discrete actions"),
+    (BoxActions, TypeError, r"exac's agents act in a Discrete or a 1-D Box action space; the action_space is "
+                            r"Box\(-1.0, 1.0, \(2, 2\)"),
     (lambda: object(), TypeError, r"has no reset\(\) method"),
 ])
 def test_a_bad_factory_is_refused_before_anything_is_written(tmp_path, env, error, message):

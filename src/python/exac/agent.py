@@ -28,6 +28,7 @@ class Agent:
         actions = agent.act(obs_batch, episode_start=starts)     # obs [B, F] -> int64 [B]
         actions, state = agent.act(obs_batch, state=state)       # explicit context, returned updated
         values = agent.value(obs_batch)                          # the critic, in reward units
+        mean, std = agent.distribution(obs_batch)                # continuous actions: the Gaussian
         rewards = agent.evaluate(episodes=100)                   # as `exac evaluate`
 
     episode_start (bool [B]) marks the streams whose episode begins with this observation (their
@@ -41,7 +42,15 @@ class Agent:
         info = core.info
         self.info = info
         self.observation_space = _spaces.box(info["observation_size"])
-        self.action_space = _spaces.discrete(info["num_actions"])
+        self.continuous = bool(info.get("continuous", False))
+        if self.continuous:
+            self.action_space = _spaces.action_space(
+                {"continuous": True, "n": info["num_actions"], "low": info["action_low"], "high": info["action_high"]})
+            self._low = np.asarray(info["action_low"], dtype=np.float64)
+            self._high = np.asarray(info["action_high"], dtype=np.float64)
+            self._std = np.exp(np.asarray(info["log_std"], dtype=np.float64))
+        else:
+            self.action_space = _spaces.discrete(info["num_actions"])
         self._state = None
         from . import _exac
 
@@ -95,16 +104,27 @@ class Agent:
 
     def act(self, obs, state=None, episode_start=None, greedy=True):
         """The action for each stream after this observation: the argmax of the policy (greedy), or
-        a sample from it drawn with exac's generator (seeded by exac.load's seed).
+        a sample from it drawn with exac's generator (seeded by exac.load's seed). Continuous
+        actions: the Gaussian's mean (greedy) or mean + std * z, clipped to the bounds, as exac
+        evaluate applies them.
 
-        Returns an int for one observation [F], int64 [B] for a batch; with state=..., a pair
-        (actions, state) where state is the updated context (the one passed is left unchanged).
+        Returns an int for one observation [F], int64 [B] for a batch (continuous: float64 [A] and
+        [B, A]); with state=..., a pair (actions, state) where state is the updated context (the
+        one passed is left unchanged).
         """
         rows = self._rows(obs)
         if state is not None:
             state = copy.copy(state)
         ctx, explicit = self._context(rows, state, episode_start)
         probs, _, single = self._core.step(obs, ctx)
+        if self.continuous:
+            values = probs.astype(np.float64)
+            if not greedy:
+                z = np.array([[self._rng.normal() for _ in range(values.shape[1])] for _ in range(values.shape[0])])
+                values = values + self._std * z
+            values = np.clip(values, self._low, self._high)
+            out = values[0] if single else values
+            return (out, ctx) if explicit else out
         if greedy:
             actions = probs.argmax(axis=1).astype(np.int64)
         else:
@@ -117,8 +137,20 @@ class Agent:
     def probabilities(self, obs, state=None, episode_start=None):
         """The policy's action probabilities [B, A] ([A] for one observation), without advancing the
         context the agent keeps (an explicit state is not changed either)."""
+        if self.continuous:
+            raise ValueError(f"{self.env_id} takes continuous actions: a Gaussian policy has no action "
+                             "probabilities; agent.distribution(obs) gives its mean and standard deviation")
         probs, _ = self._peek(obs, state, episode_start)
         return probs
+
+    def distribution(self, obs, state=None, episode_start=None):
+        """Continuous actions: the Gaussian policy's (mean, std), each float64 [B, A] ([A] for one
+        observation), before any clipping, without advancing the context."""
+        if not self.continuous:
+            raise ValueError(f"{self.env_id} takes discrete actions: agent.probabilities(obs) gives the policy")
+        mean, _ = self._peek(obs, state, episode_start)
+        mean = np.asarray(mean, dtype=np.float64)
+        return mean, np.broadcast_to(self._std, mean.shape).copy()
 
     def value(self, obs, state=None, episode_start=None):
         """The critic's value of each stream after this observation, in reward units (as `exac act

@@ -3,7 +3,7 @@ environment".
 
 An environment is given by its factory: a callable that returns an object with Gymnasium's Env API
 (reset(seed=...) -> (obs, info), step(action) -> (obs, reward, terminated, truncated, info),
-observation_space a 1-D Box, action_space a Discrete), or the text "module:factory". exac records it
+observation_space a 1-D Box, action_space a Discrete or a 1-D Box), or the text "module:factory". exac records it
 in configs, checkpoints and exports as "python:module:qualname"; a file whose factory can be imported
 by that name finds it again by itself, any other (a lambda, a local function) needs env= again.
 """
