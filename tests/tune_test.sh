@@ -36,6 +36,15 @@ assert abs(c['train']['lr'] - $best_lr) < 1e-12 * $best_lr, (c['train']['lr'], $
 tune --space space.toml --n-trials 1 --study tiny --out out >/dev/null 2>&1
 check "a study resumes" test "$(states out/tiny.db tiny)" = "complete=4 pruned=0 fail=0"
 
+# --- a continuous-action task: the Gaussian's log_std_init is a parameter like any other ---------
+printf '[model.log_std_init]\ntype = "float"\nlow = -1.0\nhigh = 0.5\n' >space_continuous.toml
+/usr/bin/python3 "$SRC/tools/tune.py" --exac "$EXAC" --config "$SRC/models/configs/pendulum-baseline.toml" \
+  --space space_continuous.toml --set train.max_env_steps=4096 --set train.eval_every=0 --eval-episodes 3 \
+  --n-trials 2 --study pendulum --out out --quiet >pendulum.out 2>pendulum.err
+check "continuous search exit 0" test $? -eq 0
+check "continuous: 2 complete with rewards of Pendulum's range" bash -c "
+test \"\$(grep -c '| complete | -' pendulum.out)\" -eq 2 && grep -q '^log_std_init = ' out/pendulum/best.toml"
+
 # --- two processes on one SQLite study complete distinct trials -----------------------------------
 tune --space space.toml --n-trials 2 --study shared --out out --seed 1 >p1.out 2>p1.err &
 p1=$!
