@@ -44,24 +44,20 @@ def attention(self, window: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor]:
     x, m = self.prepare(window, mask)
     logits, value, temporal, feature = self.policy(x, m)
     return temporal, feature
-)TS";
 
-// Discrete actions: the greedy action, and the saliency of its log-probability.
-constexpr const char* kDiscreteSource = R"TS(
-def act(self, window: Tensor, mask: Tensor) -> Tensor:
-    x, m = self.prepare(window, mask)
-    logits, value, temporal, feature = self.policy(x, m)
-    return logits.argmax(-1)
-
-def saliency(self, window: Tensor, mask: Tensor) -> Tensor:
+# |d target / d raw window|: the greedy action's log-probability, or (continuous) the mean's value `index`.
+def saliency_of(self, window: Tensor, mask: Tensor, index: int) -> Tensor:
     self.check(window, mask)
     enabled = torch.is_grad_enabled()
     torch.set_grad_enabled(True)
     w = window.detach().float().requires_grad_(True)
     x, m = self.prepare(w, mask)
     logits, value, temporal, feature = self.policy(x, m)
-    chosen = logits.argmax(-1, keepdim=True)
-    target = torch.log_softmax(logits, -1).gather(1, chosen).sum()
+    if self.continuous:
+        target = logits.select(1, index).sum()
+    else:
+        chosen = logits.argmax(-1, keepdim=True)
+        target = torch.log_softmax(logits, -1).gather(1, chosen).sum()
     grads = torch.autograd.grad([target], [w])
     torch.set_grad_enabled(enabled)
     g = grads[0]
@@ -69,10 +65,21 @@ def saliency(self, window: Tensor, mask: Tensor) -> Tensor:
     return g.abs()
 )TS";
 
+// Discrete actions: the greedy action, and the saliency of its log-probability (saliency_of).
+constexpr const char* kDiscreteSource = R"TS(
+def act(self, window: Tensor, mask: Tensor) -> Tensor:
+    x, m = self.prepare(window, mask)
+    logits, value, temporal, feature = self.policy(x, m)
+    return logits.argmax(-1)
+
+def saliency(self, window: Tensor, mask: Tensor) -> Tensor:
+    return self.saliency_of(window, mask, 0)
+)TS";
+
 // Continuous actions (a diagonal Gaussian, docs/continuous.md): forward's
 // first output is the mean; distribution adds the log standard deviations;
 // act is the mean clipped to the bounds (float64, as the env applies it);
-// saliency is that of the mean's value `index`.
+// saliency is that of the mean's value `index` (saliency_of).
 constexpr const char* kContinuousSource = R"TS(
 def act(self, window: Tensor, mask: Tensor) -> Tensor:
     x, m = self.prepare(window, mask)
@@ -85,19 +92,8 @@ def distribution(self, window: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor]:
     return mean, self.log_std.expand_as(mean)
 
 def saliency(self, window: Tensor, mask: Tensor, index: int = 0) -> Tensor:
-    self.check(window, mask)
     assert index >= 0 and index < self.num_actions, "exac: index must name one of the " + str(self.num_actions) + " action values"
-    enabled = torch.is_grad_enabled()
-    torch.set_grad_enabled(True)
-    w = window.detach().float().requires_grad_(True)
-    x, m = self.prepare(w, mask)
-    mean, value, temporal, feature = self.policy(x, m)
-    target = mean.select(1, index).sum()
-    grads = torch.autograd.grad([target], [w])
-    torch.set_grad_enabled(enabled)
-    g = grads[0]
-    assert g is not None
-    return g.abs()
+    return self.saliency_of(window, mask, index)
 )TS";
 
 // The methods of an export with carried memory (docs/memory.md): one step

@@ -53,18 +53,23 @@ def observations(env_id, seed, steps, **options):
     return out
 
 
-@pytest.fixture(scope="module")
-def carried(tmp_path_factory):
-    """A small carried model1 trained for a few updates, and its export."""
-    d = tmp_path_factory.mktemp("carried")
-    subprocess.run([EXAC, "train", "--config", os.path.join(SOURCE, "models", "configs", "model1.toml"), "--env",
-                    "CartPole-v1", "--env.mask_velocity", "true", "--model.memory", "carried", "--train.bptt", "32",
+def trained_and_exported(tmp_path_factory, name, config, *flags):
+    """A run of a few updates of `config` with `flags`: its latest.pt and that checkpoint's export."""
+    d = tmp_path_factory.mktemp(name)
+    subprocess.run([EXAC, "train", "--config", os.path.join(SOURCE, "models", "configs", config), *flags,
                     "--train.max_env_steps", "4096", "--train.eval_every", "0", "--out", str(d / "run")],
                    check=True, capture_output=True)
     ck = str(d / "run" / "latest.pt")
-    ts = str(d / "carried.ts.pt")
+    ts = str(d / f"{name}.ts.pt")
     subprocess.run([EXAC, "export", "--checkpoint", ck, "--out", ts], check=True, capture_output=True)
     return ck, ts
+
+
+@pytest.fixture(scope="module")
+def carried(tmp_path_factory):
+    """A small carried model1 trained for a few updates, and its export."""
+    return trained_and_exported(tmp_path_factory, "carried", "model1.toml", "--env", "CartPole-v1",
+                                "--env.mask_velocity", "true", "--model.memory", "carried", "--train.bptt", "32")
 
 
 def streams_match_cli(agent, flag, path, episodes):
@@ -219,14 +224,7 @@ def test_saliency_through_carried_memory(carried):
 @pytest.fixture(scope="module")
 def pendulum(tmp_path_factory):
     """A model1 with a Gaussian policy trained a little on Pendulum-v1 (docs/continuous.md), and its export."""
-    d = tmp_path_factory.mktemp("pendulum")
-    subprocess.run([EXAC, "train", "--config", os.path.join(SOURCE, "models", "configs", "pendulum-model1.toml"),
-                    "--train.max_env_steps", "4096", "--train.eval_every", "0", "--out", str(d / "run")],
-                   check=True, capture_output=True)
-    ck = str(d / "run" / "latest.pt")
-    ts = str(d / "pendulum.ts.pt")
-    subprocess.run([EXAC, "export", "--checkpoint", ck, "--out", ts], check=True, capture_output=True)
-    return ck, ts
+    return trained_and_exported(tmp_path_factory, "pendulum", "pendulum-model1.toml")
 
 
 @pytest.mark.parametrize("which", ["checkpoint", "export"])
