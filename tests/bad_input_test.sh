@@ -120,8 +120,8 @@ cases=$(cat <<'TABLE'
 2 | model.log_std_init;[-20, 20];1e+300 | train --env Pendulum-v1 --model.log_std_init 1e300 --out never
 2 | trained on CartPole-v1;Pendulum-v1 has other dynamics | evaluate --checkpoint run/latest.pt --env Pendulum-v1
 2 | trained on Pendulum-v1;CartPole-v1 has other dynamics | evaluate --checkpoint pendulum/latest.pt --env CartPole-v1
-2 | Pendulum-v1 takes continuous actions;not built yet | explain --checkpoint pendulum/latest.pt --out never
-2 | Pendulum-v1 takes continuous actions;not built yet | saliency --checkpoint pendulum/latest.pt
+2 | --action-value must be in [0, 0] for Pendulum-v1;got 1 | explain --checkpoint pendulum/latest.pt --out never --action-value 1
+2 | --action-value applies to continuous actions;CartPole-v1 | saliency --checkpoint run/latest.pt --action-value 0
 2 | --format | rollout --env CartPole-v1 --actions 1 --format json
 2 | --actions | rollout --env CartPole-v1
 2 | unknown option '--bogus' for exac envs | envs --bogus

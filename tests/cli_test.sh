@@ -116,6 +116,10 @@ for w in model4-challenging baseline-challenging; do
   check "weights/$w.pt solves ChallengingCartPole-v1" /usr/bin/python3 -c "
 import json; d=json.load(open('$w.json')); assert d['env']=='ChallengingCartPole-v1' and d['mean_reward']>=475, d['mean_reward']"
 done
+# The shipped Gaussian policy (docs/continuous.md): its 1000-episode mean is -170.49 (weights/README.md).
+"$EXAC" evaluate --checkpoint "$SRC/weights/pendulum-model1.pt" --episodes 50 --json >pendulum.json
+check "weights/pendulum-model1.pt swings Pendulum-v1 up" /usr/bin/python3 -c "
+import json; d=json.load(open('pendulum.json')); assert d['env']=='Pendulum-v1' and d['mean_reward']>=-250, d['mean_reward']"
 
 # --- export, act, evaluate --model ---------------------------------------------------------------
 check "export --help" bash -c "'$EXAC' export --help | grep -q -- '--mode'"
@@ -131,6 +135,13 @@ for w in model4-challenging baseline-challenging; do
   "$EXAC" evaluate --model "$SRC/weights/$w.torchscript.pt" --episodes 5 --sample --json | json /dev/stdin "d['rewards']" >w_ts.txt
   check "weights/$w.torchscript.pt equals its checkpoint" cmp -s w_ck.txt w_ts.txt
 done
+# A continuous action follows the mean's float rounding (the export's standard ops against the
+# fused kernels, docs/gru_kernels.md), so the rewards agree closely, not bit for bit.
+"$EXAC" evaluate --checkpoint "$SRC/weights/pendulum-model1.pt" --episodes 5 --sample --json >p_ck.json
+"$EXAC" evaluate --model "$SRC/weights/pendulum-model1.torchscript.pt" --episodes 5 --sample --json >p_ts.json
+check "weights/pendulum-model1.torchscript.pt follows its checkpoint" /usr/bin/python3 -c "
+import json, math; a, b = (json.load(open(f))['rewards'] for f in ('p_ck.json', 'p_ts.json'))
+assert len(a) == len(b) == 5 and all(math.isclose(x, y, rel_tol=1e-5) for x, y in zip(a, b)), (a, b)"
 printf '0.01,0.02,0.03,0.04\n[0.01, 0.1, -0.02, 0.3]\n\n0.0 0.0 0.05 0.0\n' >obs.txt
 "$EXAC" act --model "$SRC/weights/model4-challenging.torchscript.pt" <obs.txt >act.out 2>act.err
 rc=$?

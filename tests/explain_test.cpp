@@ -446,6 +446,89 @@ TEST(SanityChecks, DeletionOfAModelThatReadsOneInputDropsAtKOne) {
   EXPECT_GT(grad.flip_area, random.flip_area);
 }
 
+// Continuous actions (docs/continuous.md): a Gaussian policy's saliency is
+// that of the mean, and deletion measures how far the applied action moves.
+TEST(SanityChecks, AGaussianPolicyThatReadsOneInputMovesAtKOne) {
+  torch::manual_seed(3);
+  models::ModelSpec spec = mlp_spec(4);
+  spec.num_actions = 1;
+  spec.continuous = true;
+  spec.action_low = {-2.0};
+  spec.action_high = {2.0};
+  auto model = models::make_model(spec);
+  model->eval();
+  {
+    torch::NoGradGuard no_grad;
+    auto params = model->named_parameters();
+    torch::Tensor w = *params.find("actor.0.weight");
+    for (int64_t j : {0, 1, 3}) w.select(1, j).zero_();  // only input 2 reaches the mean
+    params.find("actor.4.weight")->mul_(300.0);          // means that span the bounds
+  }
+  CheckInputs in = random_inputs(400, 1, 4, 11);
+  in.value_index = 0;
+  in.low = -2.0;
+  in.high = 2.0;
+  RecordOptions o;
+  o.integrated = false;
+  const SaliencyMaps m = maps_of(*model, in, o);
+  // The policy's map is |d mean / d input|: zero on every input but the one read.
+  torch::Tensor x = in.windows.clone().requires_grad_(true);
+  const torch::Tensor want = torch::autograd::grad({model->forward(x, in.masks).logits.sum()}, {x})[0].abs();
+  const torch::Tensor got = torch::from_blob(const_cast<float*>(m.grad_policy.data()), want.sizes());
+  EXPECT_TRUE(torch::allclose(got, want, 1e-5, 1e-7));
+  EXPECT_EQ(got.select(2, 0).abs().sum().item<double>(), 0.0);
+  const auto curves = deletion_curves(*model, in, {{"gradient", &m.grad_policy}}, {0.f, 0.f, 0.f, 0.f}, 5);
+  const auto& grad = curves[0];
+  const auto& random = curves[1];
+  EXPECT_GT(grad.flips[0], 0.2);  // the read input replaced: the action moves past a tenth of its range
+  EXPECT_GT(grad.drop[0], 0.05);
+  EXPECT_LE(grad.drop[0], 1.0);  // a share of the range
+  for (size_t k = 1; k < 4; ++k) EXPECT_NEAR(grad.drop[k], grad.drop[0], 1e-6);
+  EXPECT_LT(random.flips[0], 0.6 * grad.flips[0]);
+  EXPECT_GT(grad.drop_area, random.drop_area);
+}
+
+TEST(Recorder, RecordsAGaussianPolicysValuesAndMeans) {
+  io::Config c;
+  c.env.name = "Pendulum-v1";
+  c.model.kind = "model1";
+  c.model.hidden = 8;
+  c.model.window = 3;
+  c.train.algorithm = "ppo";
+  c.train.num_envs = 2;
+  c.train.n_steps = 16;
+  c.train.ppo_minibatches = 2;
+  c.train.episodes = 2;
+  c.train.stop_reward = 0;
+  c.validate();
+  rl::Trainer trainer(c);
+  trainer.run(nullptr);
+  const std::string path = exac::testing::temp_dir("explain_gaussian") + "/pendulum.pt";
+  trainer.save_checkpoint(path);
+  RecordOptions o;
+  o.episodes = 2;
+  o.checks = true;
+  o.check_samples = 32;
+  const Recording r = record(path, o);
+  ASSERT_TRUE(r.continuous);
+  EXPECT_TRUE(r.action.empty() && r.probs.empty());
+  ASSERT_EQ(static_cast<int64_t>(r.action_values.size()), r.steps);
+  ASSERT_EQ(r.steps, 400);  // two episodes of 200 steps
+  for (int64_t i = 0; i < r.steps; ++i)
+    EXPECT_FLOAT_EQ(r.action_values[i], std::clamp(r.mean[i], -2.0f, 2.0f));
+  rl::EvaluationRequest req;
+  req.episodes = 2;
+  req.seed = o.seed;
+  EXPECT_EQ(r.episode_rewards, rl::evaluate_checkpoint(path, req).rewards);
+  EXPECT_EQ(policy_target(r), "the policy's mean torque");
+  EXPECT_EQ(r.checks.deletion.size(), 3u);
+  for (const auto& d : r.checks.deletion)
+    for (double v : d.drop) EXPECT_TRUE(v >= 0 && v <= 1) << d.ranking;
+  RecordOptions bad = o;
+  bad.action_value = 1;
+  EXPECT_THROW(record(path, bad), io::UsageError);
+}
+
 TEST(SanityChecks, RandomisationKeepsAnIdenticalModelAndLosesARandomisedOne) {
   torch::manual_seed(4);
   // 100 inputs: a random MLP's map is nearly the same on every row, so the

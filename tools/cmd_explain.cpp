@@ -24,6 +24,10 @@ void add_record_options(CLI::App& cmd, explain::RecordOptions& r) {
                              "state (default {}); a window model's explanation covers its window",
                              explain::RecordOptions::kDefaultHorizon))
       ->check(CLI::Range(int64_t{1}, int64_t{4096}));
+  cmd.add_option("--action-value", r.action_value,
+                 "continuous actions: the action value (0, 1, ...) whose mean the policy's saliency and the "
+                 "deletion check explain (default 0; docs/continuous.md)")
+      ->check(CLI::NonNegativeNumber);
 }
 
 // exac saliency --checks, as text: the last randomisation stage and the deletion areas.
@@ -39,7 +43,8 @@ void print_checks(const explain::Recording& r) {
                rho, rho_value);
   }
   for (const auto& d : c.deletion)
-    fmt::print("  deletion by {:<21} greedy action changed at k = 1: {:5.1f}%, area {:.3f}\n", d.ranking + ":",
+    fmt::print("  deletion by {:<21} {} at k = 1: {:5.1f}%, area {:.3f}\n", d.ranking + ":",
+               r.continuous ? "action moved by over a tenth of its range" : "greedy action changed",
                100.0 * d.flips[0], d.flip_area);
 }
 
@@ -131,18 +136,22 @@ Command add_saliency(CLI::App& app) {
                                         : (o->target == "policy" ? r.ig_policy : r.ig_value);
     const auto imp = explain::importance(s, r.steps, r.window, r.features);
     if (o->json) {
-      nlohmann::json j{{"variables", r.variables},   {"importance", imp},
-                       {"method", o->method},         {"target", o->target},
-                       {"episodes", o->record.episodes}, {"steps", r.steps},
+      nlohmann::json j{{"variables", r.variables},
+                       {"importance", imp},
+                       {"policy_target", explain::policy_target(r)},
+                       {"method", o->method},
+                       {"target", o->target},
+                       {"episodes", o->record.episodes},
+                       {"steps", r.steps},
                        {"checkpoint", o->checkpoint}};
       if (o->record.checks) j["checks"] = explain::checks_json(r);
       if (r.window > 1) j["lag"] = explain::lag_json(r, s);
       fmt::print("{}\n", j.dump());
       return 0;
     }
-    fmt::print("{} saliency of the {} ({} over {} steps of {} episodes):\n",
+    fmt::print("{} saliency of {} ({} over {} steps of {} episodes):\n",
                o->method == "grad" ? "gradient" : "integrated-gradients",
-               o->target == "policy" ? "chosen action's log-probability" : "value",
+               o->target == "policy" ? explain::policy_target(r) : "the value",
                models::model_kind_name(r.model_kind), r.steps, o->record.episodes);
     for (size_t j = 0; j < imp.size(); ++j)
       fmt::print("  {:<24} {:6.1f}%  {}\n", r.variables[j], 100.0 * imp[j],

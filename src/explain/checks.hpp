@@ -32,6 +32,8 @@ struct RandomisationStage {
 // Deletion: the top-k inputs by |saliency| (or k random ones) replaced, k = 1..T*F.
 struct DeletionCurve {
   std::string ranking;        // gradient | integrated_gradients | random
+  // Continuous actions: flips are the steps whose action moves by more than a
+  // tenth of its range, drop the mean |change| as a share of the range.
   std::vector<double> flips;  // [T*F]: share of steps whose greedy action changes
   std::vector<double> drop;   // [T*F]: mean drop of the chosen action's probability
   double flip_area = 0, drop_area = 0;  // means over k (normalised areas under the curves)

@@ -60,6 +60,13 @@ LagProfile lag_profile(const std::vector<float>& saliency, int64_t steps, int64_
   return p;
 }
 
+std::string policy_target(const Recording& r) {
+  if (!r.continuous) return "the chosen action's log-probability";
+  const auto k = static_cast<size_t>(r.value_index);
+  return "the policy's mean " +
+         (k < r.action_names.size() ? r.action_names[k] : "value " + std::to_string(k));
+}
+
 void validate(const RecordOptions& o) {
   if (o.episodes <= 0 || o.episodes > 10000)
     throw io::UsageError("--episodes must be in [1, 10000], got " + std::to_string(o.episodes));
@@ -69,6 +76,8 @@ void validate(const RecordOptions& o) {
     throw io::UsageError("--ig-steps must be >= 1, got " + std::to_string(o.ig_steps));
   if (o.horizon < 0 || o.horizon > 4096)
     throw io::UsageError("--horizon must be in [1, 4096] (0: the default), got " + std::to_string(o.horizon));
+  if (o.action_value < -1)
+    throw io::UsageError("--action-value must be >= 0, got " + std::to_string(o.action_value));
   if (o.checks && (o.check_samples < 1 || o.check_samples > 100000))
     throw io::UsageError("--check-samples must be in [1, 100000], got " + std::to_string(o.check_samples));
 }
@@ -96,6 +105,8 @@ void sort_by_episode(Recording& r) {
   permute(r.normalized, f);
   permute(r.action, 1);
   permute(r.probs, r.actions);
+  permute(r.action_values, r.actions);
+  permute(r.mean, r.actions);
   permute(r.value, 1);
   permute(r.truth, static_cast<int64_t>(r.truth_variables.size()));
   permute(r.windows, t * f);
@@ -134,10 +145,18 @@ void horizon_inputs(Recording& r) {
 
 CheckInputs inputs(Recording& r) {
   const int64_t n = r.steps;
-  std::vector<int64_t> chosen(r.action.begin(), r.action.end());
-  return {torch::from_blob(r.windows.data(), {n, r.window, r.features}),
-          torch::from_blob(r.masks.data(), {n, r.window}), torch::tensor(chosen, torch::kLong),
-          r.initial.empty() ? torch::Tensor() : torch::from_blob(r.initial.data(), {n, r.state_size})};
+  // Continuous actions choose nothing: the mean of value_index stands for the decision.
+  std::vector<int64_t> chosen(r.continuous ? std::vector<int64_t>(n, 0)
+                                           : std::vector<int64_t>(r.action.begin(), r.action.end()));
+  CheckInputs in{torch::from_blob(r.windows.data(), {n, r.window, r.features}),
+                 torch::from_blob(r.masks.data(), {n, r.window}), torch::tensor(chosen, torch::kLong),
+                 r.initial.empty() ? torch::Tensor() : torch::from_blob(r.initial.data(), {n, r.state_size})};
+  if (r.continuous) {
+    in.value_index = r.value_index;
+    in.low = r.action_low[r.value_index];
+    in.high = r.action_high[r.value_index];
+  }
+  return in;
 }
 
 // Saliency in batches over the recorded windows [N, T, F], on o.threads model copies.
@@ -183,9 +202,13 @@ SanityChecks sanity_checks(models::ActorCriticImpl& model, bool normalized, cons
   const CheckInputs all = inputs(r);
   const torch::Tensor idx = torch::tensor(c.rows, torch::kLong);
   const CheckInputs in{
-      all.windows.index_select(0, idx).contiguous(), all.masks.index_select(0, idx).contiguous(),
+      all.windows.index_select(0, idx).contiguous(),
+      all.masks.index_select(0, idx).contiguous(),
       all.chosen.index_select(0, idx).contiguous(),
-      all.initial.defined() ? all.initial.index_select(0, idx).contiguous() : torch::Tensor()};
+      all.initial.defined() ? all.initial.index_select(0, idx).contiguous() : torch::Tensor(),
+      all.value_index,
+      all.low,
+      all.high};
   auto subset = [&](const std::vector<float>& v) {
     std::vector<float> out;
     if (v.empty()) return out;
@@ -225,6 +248,9 @@ Recording describe(const rl::LoadedCheckpoint& ck, const std::string& checkpoint
   r.window = model.window_length();
   r.features = model.spec().observation_size;
   r.actions = model.spec().num_actions;
+  r.continuous = model.spec().continuous;
+  r.action_low = model.spec().action_low;
+  r.action_high = model.spec().action_high;
   r.truth_variables = envs::make_env(ck.env)->ground_truth_variables();
   return r;
 }
@@ -244,12 +270,19 @@ void record_step(const rl::StepView& v, const models::PolicyOutput& last, const 
     r.step.push_back(length[v.first_episode + i]++);
     r.raw.insert(r.raw.end(), v.raw + i * f, v.raw + (i + 1) * f);
     r.normalized.insert(r.normalized.end(), v.obs + i * f, v.obs + (i + 1) * f);
-    r.action.push_back(v.actions[i]);
+    if (r.continuous)
+      r.action_values.insert(r.action_values.end(), v.action_values + i * r.actions,
+                             v.action_values + (i + 1) * r.actions);
+    else
+      r.action.push_back(v.actions[i]);
     r.value.push_back(value.data_ptr<float>()[i]);
     const auto truth = v.envs[i]->ground_truth();
     r.truth.insert(r.truth.end(), truth.begin(), truth.end());
   }
-  append(r.probs, torch::softmax(last.logits, -1).index_select(0, idx));
+  if (r.continuous)
+    append(r.mean, last.logits.index_select(0, idx));
+  else
+    append(r.probs, torch::softmax(last.logits, -1).index_select(0, idx));
   if (r.state_size > 0) {
     // Carried memory: the state after the step; the horizon windows come after sorting. Its
     // heads' attention spans one step, which says nothing: not recorded.
@@ -276,14 +309,19 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
   validate(o);
   rl::LoadedCheckpoint ck = rl::load_checkpoint(checkpoint);
   models::ActorCriticImpl& model = *ck.model;
-  if (model.spec().continuous)
-    throw io::UsageError(ck.env.name +
-                         " takes continuous actions, and explanations of a continuous policy "
-                         "(saliency per action value) are not built yet; evaluate, export "
-                         "and act work (docs/continuous.md)");
   model.eval();
   at::set_num_threads(1);
   Recording r = describe(ck, checkpoint);
+  if (r.continuous) {
+    if (o.action_value >= r.actions)
+      throw io::UsageError(fmt::format("--action-value must be in [0, {}] for {} ({} action value{}), got {}",
+                                       r.actions - 1, r.env_name, r.actions, r.actions == 1 ? "" : "s",
+                                       o.action_value));
+    r.value_index = std::max<int64_t>(o.action_value, 0);
+  } else if (o.action_value >= 0) {
+    throw io::UsageError("--action-value applies to continuous actions; " + r.env_name +
+                         " takes discrete ones, whose saliency is that of the chosen action");
+  }
   const int t = static_cast<int>(r.window);
   r.state_size = model.state_size();
   if (r.state_size > 0)
@@ -302,10 +340,10 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
       models::CarriedStep step = model.forward_step(x.select(1, x.size(1) - 1), state);
       last = step.out;
       last_state = step.state;
-      return rl::PolicyStep{last.logits, last.value, step.state};
+      return rl::PolicyStep{last.logits, last.value, step.state, model.log_std()};
     }
     last = model.forward(x, m);
-    return rl::PolicyStep{last.logits, last.value, {}};
+    return rl::PolicyStep{last.logits, last.value, {}, model.log_std()};
   };
   std::vector<int64_t> length(o.episodes, 0);
   // Progress as exac evaluate estimates it (episodes that end together).
@@ -326,7 +364,7 @@ Recording record(const std::string& checkpoint, const RecordOptions& o) {
         rl::play_episodes(policy, t, r.actions, ck.env.normalize ? &ck.normalizer : nullptr, ck.env,
                           rl::PlayOptions(o.episodes, o.seed).observe(on_step), r.state_size);
   }
-  r.steps = static_cast<int64_t>(r.action.size());
+  r.steps = static_cast<int64_t>(r.episode.size());
   if (o.progress) o.progress("recording episodes", o.episodes, o.episodes, 1.0);
   sort_by_episode(r);
   if (r.state_size > 0) horizon_inputs(r);

@@ -33,6 +33,10 @@ struct RecordOptions : SaliencyOptions {
   // covers its own window, and giving a horizon for one is a usage error.
   int64_t horizon = 0;
   static constexpr int64_t kDefaultHorizon = 32;
+  // Continuous actions (docs/continuous.md): the action value whose mean the
+  // policy's saliency and the deletion check explain (-1: the first; giving
+  // one for discrete actions is a usage error).
+  int64_t action_value = -1;
   // Progress of each stage (often: throttle it), from the calling thread:
   // "recording episodes" (episodes finished, of o.episodes), "saliency"
   // (recorded steps whose maps are done, of all) and "sanity checks" (parts
@@ -66,8 +70,15 @@ struct Recording {
   // [N, S]; T is then the horizon. Empty for a window model.
   int64_t state_size = 0;
   std::vector<float> state, initial;
-  std::vector<int> action;             // [N] greedy
-  std::vector<float> probs;            // [N, A]
+  std::vector<int> action;   // [N] greedy (discrete actions; empty for continuous ones)
+  std::vector<float> probs;  // [N, A] (discrete actions; empty for continuous ones)
+  // Continuous actions (docs/continuous.md): A values per step, applied (the
+  // mean clipped to [action_low, action_high]) and the policy's mean, [N, A];
+  // value_index: the value whose mean the "policy" saliency differentiates.
+  bool continuous = false;
+  std::vector<float> action_values, mean;
+  std::vector<double> action_low, action_high;
+  int64_t value_index = 0;
   std::vector<float> value;            // [N], in reward units (the critic's output x value_scale)
   double value_scale = 1.0;            // rl::critic_value_scale: 1 unless trained with reward scaling
   // Attention (empty for the baseline): temporal [N, T] over window positions
@@ -77,7 +88,8 @@ struct Recording {
   std::map<std::string, std::vector<float>> hidden;
   std::map<std::string, int64_t> hidden_size;
   // Saliency over the window [N, T, F] with respect to the normalised input,
-  // for the chosen action's log-probability ("policy") and the value ("value").
+  // for the chosen action's log-probability, or (continuous) the mean of
+  // action value value_index ("policy"), and the value ("value").
   // grad_*: |d target / d input|. ig_*: integrated gradients (signed; they sum
   // to target(input) - target(zero window)). Empty when not computed. The
   // value's maps are in reward units too.
@@ -87,6 +99,10 @@ struct Recording {
 
 // Throws io::UsageError naming the bad option.
 void validate(const RecordOptions& options);
+
+// What the policy's saliency differentiates, in words: "the chosen action's
+// log-probability", or "the policy's mean torque" for a continuous action.
+std::string policy_target(const Recording& r);
 
 // Throws std::runtime_error for a bad checkpoint, io::UsageError for bad options.
 Recording record(const std::string& checkpoint, const RecordOptions& options);

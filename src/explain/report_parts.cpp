@@ -90,8 +90,13 @@ std::string steps_csv(const Recording& r) {
   for (const auto& v : r.variables) h += ",obs_" + v;
   for (const auto& v : r.variables) h += ",norm_" + v;
   for (const auto& v : r.truth_variables) h += ",state_" + v.name;
-  h += ",action";
-  for (int64_t k = 0; k < a; ++k) h += fmt::format(",prob_{}", k);
+  if (r.continuous) {  // the values applied, then the policy's mean (docs/continuous.md)
+    for (const auto& n : r.action_names) h += ",action_" + n;
+    for (const auto& n : r.action_names) h += ",mean_" + n;
+  } else {
+    h += ",action";
+    for (int64_t k = 0; k < a; ++k) h += fmt::format(",prob_{}", k);
+  }
   h += ",value";
   const bool att = !r.actor_temporal.empty();
   if (att) {
@@ -118,8 +123,13 @@ std::string steps_csv(const Recording& r) {
     for (int64_t j = 0; j < f; ++j) s += fmt::format(",{:.7g}", r.normalized[i * f + j]);
     const size_t g = r.truth_variables.size();
     for (size_t j = 0; j < g; ++j) s += fmt::format(",{:.17g}", r.truth[i * g + j]);
-    s += fmt::format(",{}", r.action[i]);
-    for (int64_t k = 0; k < a; ++k) s += fmt::format(",{:.6g}", r.probs[i * a + k]);
+    if (r.continuous) {
+      for (int64_t k = 0; k < a; ++k) s += fmt::format(",{:.6g}", r.action_values[i * a + k]);
+      for (int64_t k = 0; k < a; ++k) s += fmt::format(",{:.6g}", r.mean[i * a + k]);
+    } else {
+      s += fmt::format(",{}", r.action[i]);
+      for (int64_t k = 0; k < a; ++k) s += fmt::format(",{:.6g}", r.probs[i * a + k]);
+    }
     s += fmt::format(",{:.6g}", r.value[i]);
     if (att) {
       auto add = [&](const std::vector<float>& v, int64_t w) {

@@ -21,9 +21,11 @@ struct Targets {
   torch::Tensor policy, value;  // [B] per row: log pi(chosen | window), V(window)
 };
 
+// value_index >= 0 (continuous actions): the mean of that action value instead of log pi(chosen).
 Targets targets(models::ActorCriticImpl& model, const torch::Tensor& x, const torch::Tensor& mask,
-                const torch::Tensor& initial, const torch::Tensor& chosen) {
+                const torch::Tensor& initial, const torch::Tensor& chosen, int64_t value_index) {
   const auto out = window_forward(model, x, mask, initial);
+  if (value_index >= 0) return {out.logits.select(1, value_index), out.value};
   return {torch::log_softmax(out.logits, -1).gather(1, chosen.unsqueeze(1)).squeeze(1), out.value};
 }
 
@@ -90,7 +92,7 @@ void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_
     const torch::Tensor h0 = rows_of(in.initial, b, e);
     if (o.gradients) {
       const torch::Tensor xg = x.clone().requires_grad_(true);
-      const Targets t = targets(model, xg, m, h0, a);
+      const Targets t = targets(model, xg, m, h0, a, in.value_index);
       const auto gp = torch::autograd::grad({t.policy.sum()}, {xg}, {}, /*retain_graph=*/true)[0];
       const auto gv = torch::autograd::grad({t.value.sum()}, {xg})[0];
       store(out.grad_policy, b * tf, gp.abs());
@@ -103,7 +105,7 @@ void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_
       for (int k = 1; k <= o.ig_steps; ++k) {
         const double alpha = (k - 0.5) / o.ig_steps;
         const torch::Tensor xa = (x * alpha).requires_grad_(true);
-        const Targets t = targets(model, xa, m, h0, a);
+        const Targets t = targets(model, xa, m, h0, a, in.value_index);
         sp += torch::autograd::grad({t.policy.sum()}, {xa}, {}, /*retain_graph=*/true)[0];
         sv += torch::autograd::grad({t.value.sum()}, {xa})[0];
       }
@@ -210,8 +212,12 @@ std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const
   const torch::Tensor windows = in.windows.contiguous(), masks = in.masks.contiguous();
   const float* w = windows.data_ptr<float>();
   const float* m = masks.data_ptr<float>();
-  const int64_t* chosen = in.chosen.data_ptr<int64_t>();
-  // Probabilities of every window in `batch` [R, T, F] whose masks are rows `of` of the inputs.
+  const bool continuous = in.value_index >= 0;
+  // An unbounded Box (a user's environment) has no range: changes are then in action units.
+  const double range = std::isfinite(in.high - in.low) && in.high > in.low ? in.high - in.low : 1.0;
+  const int64_t* chosen = continuous ? nullptr : in.chosen.data_ptr<int64_t>();
+  // Probabilities of every window in `batch` [R, T, F] whose masks are rows `of` of the inputs
+  // (continuous actions: the applied value, [R, 1]).
   auto probabilities = [&](const std::vector<float>& batch, const std::vector<int64_t>& of) {
     torch::NoGradGuard no_grad;
     const int64_t r = static_cast<int64_t>(of.size());
@@ -223,8 +229,10 @@ std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const
     constexpr int64_t kChunk = 1024;
     for (int64_t b = 0; b < r; b += kChunk) {
       const int64_t e = std::min(r, b + kChunk);
-      parts.push_back(torch::softmax(
-          window_forward(model, x.slice(0, b, e), mk.slice(0, b, e), rows_of(h0, b, e)).logits, -1));
+      const torch::Tensor logits =
+          window_forward(model, x.slice(0, b, e), mk.slice(0, b, e), rows_of(h0, b, e)).logits;
+      parts.push_back(continuous ? logits.select(1, in.value_index).unsqueeze(1).clamp(in.low, in.high)
+                                 : torch::softmax(logits, -1));
     }
     return torch::cat(parts).contiguous();
   };
@@ -281,6 +289,12 @@ std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const
     for (int64_t k = 0; k < tf; ++k) {
       for (int64_t i = 0; i < s; ++i) {
         const float* row = q + (k * s + i) * a;
+        if (continuous) {
+          const double change = std::abs(static_cast<double>(row[0]) - q0[i]) / range;
+          c.flips[k] += change > 0.1 ? 1.0 / s : 0.0;
+          c.drop[k] += change / s;
+          continue;
+        }
         const int64_t best = std::max_element(row, row + a) - row;
         const int64_t before = std::max_element(q0 + i * a, q0 + (i + 1) * a) - (q0 + i * a);
         c.flips[k] += best != before ? 1.0 / s : 0.0;

@@ -21,8 +21,12 @@ namespace exac::explain {
 // reached before each window's first step (zeros where the window holds the
 // episode's start), and the window is the last T observations, the horizon
 // of the explanation; undefined for a window model.
+// Continuous actions: value_index >= 0 names the action value whose mean
+// stands for the decision (chosen is then unused), and low/high its bounds.
 struct CheckInputs {
   torch::Tensor windows, masks, chosen, initial;
+  int64_t value_index = -1;
+  double low = 0.0, high = 0.0;
 };
 
 // The model's output at each window's newest step: model.forward for a
@@ -73,6 +77,10 @@ std::vector<RandomisationStage> randomisation_check(models::ActorCriticImpl& mod
 // real window entries of each row are set to replacement[variable], k = 1..T*F
 // (a row with fewer real entries keeps all of them replaced), and the greedy
 // action and the chosen action's probability compared with the unmodified window.
+// Continuous actions (in.value_index >= 0): the applied value (the mean
+// clipped to [low, high]) instead; a curve's flips are then the steps whose
+// value moves by more than a tenth of the range, its drop the mean |change|
+// as a share of the range (in action units where the range is unbounded).
 std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const CheckInputs& in,
                                            const std::vector<std::pair<std::string, const std::vector<float>*>>& rankings,
                                            const std::vector<float>& replacement, uint64_t seed);

@@ -16,7 +16,7 @@ namespace {
 constexpr const char* kChecksFigure = R"(set multiplot layout 1,2
 set title 'Deletion: top-k inputs replaced by their mean'
 set xlabel 'k (inputs replaced, of {{inputs}})'
-set ylabel 'share of steps whose greedy action changes'
+set ylabel '{{changed}}'
 set yrange [0:1]
 set key bottom right
 set grid
@@ -29,7 +29,6 @@ set xtics 1
 plot {{randomisation}}
 unset multiplot
 )";
-
 
 using nlohmann::json;
 
@@ -121,6 +120,12 @@ std::string randomisation_reading(const Recording& r) {
       num(last.grad_policy.rho, 2), num(last.ig_policy.rho, 2), verdict, coarse);
 }
 
+// What a deletion curve counts, in words: the greedy action changing, or
+// (continuous actions) the action moving by more than a tenth of its range.
+std::string changed_words(const Recording& r) {
+  return r.continuous ? "moves the action by more than a tenth of its range" : "changes the greedy action";
+}
+
 std::string deletion_reading(const Recording& r) {
   const DeletionCurve* random = curve(r, "random");
   const DeletionCurve* grad = curve(r, "gradient");
@@ -133,11 +138,12 @@ std::string deletion_reading(const Recording& r) {
   if (ig != nullptr) areas += fmt::format("{} for integrated gradients, ", num(ig->flip_area, 2));
   const bool better = best->flip_area > random->flip_area + 0.02 || best->drop_area > random->drop_area + 0.02;
   return fmt::format(
-      "Deletion: replacing the one input that {} ranks first with {} changes the greedy action in {} of the "
-      "checked steps (one random input: {}); over k = 1..{} the area under that curve is {}against {} for random "
+      "Deletion: replacing the one input that {} ranks first with {} {} in {} of the "
+      "checked steps (one random input: {}); over k = 1..{} the area under that curve is {}against {} for "
+      "random "
       "inputs, {}. ",
-      grad != nullptr ? "the gradient" : "integrated gradients", r.checks.replacement, pct(best->flips[0]),
-      pct(random->flips[0]), k, areas, num(random->flip_area, 2),
+      grad != nullptr ? "the gradient" : "integrated gradients", r.checks.replacement, changed_words(r),
+      pct(best->flips[0]), pct(random->flips[0]), k, areas, num(random->flip_area, 2),
       better ? "so the ranking finds the inputs the decision rests on"
              : "so the ranking does no better than chance at finding what the decision rests on");
 }
@@ -170,8 +176,14 @@ json checks_json(const Recording& r) {
                     {"integrated_gradients", {{"policy", number(st.ig_policy)}, {"value", number(st.ig_value)}}}});
   json del = json::object();
   for (const auto& c : r.checks.deletion)
-    del[c.ranking] = {{"flips", c.flips}, {"probability_drop", c.drop}, {"flip_area", c.flip_area},
-                      {"drop_area", c.drop_area}};
+    del[c.ranking] = r.continuous ? json{{"moved", c.flips},
+                                         {"action_change", c.drop},
+                                         {"moved_area", c.flip_area},
+                                         {"change_area", c.drop_area}}
+                                  : json{{"flips", c.flips},
+                                         {"probability_drop", c.drop},
+                                         {"flip_area", c.flip_area},
+                                         {"drop_area", c.drop_area}};
   json agree = json::array();
   for (const auto& row : agreement(r))
     agree.push_back({{"variable", row.variable},
@@ -183,24 +195,33 @@ json checks_json(const Recording& r) {
                       {{"gradient_vs_integrated_gradients", number(row.v[3])},
                        {"gradient_vs_attention", number(row.v[4])},
                        {"integrated_gradients_vs_attention", number(row.v[5])}}}});
-  return {{"samples", r.checks.rows.size()},
-          {"sample_rows", r.checks.rows},
-          {"randomisation",
-           {{"method",
-             "cascading re-initialisation from the heads down; mean Spearman correlation of |trained map| and "
-             "|randomised map| per step over its real window entries"},
-            {"stages", rand}}},
-          {"deletion",
-           {{"method",
-             "top-k real window entries by |saliency of the chosen action's log-probability| (or k random ones) "
-             "set to the replacement; share of steps whose greedy action changes and mean drop of the chosen "
-             "action's probability, k = 1..T*F"},
-            {"replacement", r.checks.replacement},
-            {"curves", del}}},
-          {"agreement",
-           {{"method", "Spearman correlation over recorded steps of each variable's importance (|saliency| summed "
-                       "over the window; attention: the head's feature weight)"},
-            {"variables", agree}}}};
+  return {
+      {"samples", r.checks.rows.size()},
+      {"sample_rows", r.checks.rows},
+      {"randomisation",
+       {{"method",
+         "cascading re-initialisation from the heads down; mean Spearman correlation of |trained map| and "
+         "|randomised map| per step over its real window entries"},
+        {"stages", rand}}},
+      {"deletion",
+       {{"method",
+         r.continuous
+             ? "top-k real window entries by |saliency of " + policy_target(r) +
+                   "| (or k random ones) set to the replacement; share of steps whose applied action (the "
+                   "mean clipped to the bounds) moves by more than a tenth of its range (moved), and its "
+                   "mean "
+                   "|change| as a share of the range (action_change), k = 1..T*F"
+             : "top-k real window entries by |saliency of the chosen action's log-probability| (or k random "
+               "ones) set to the replacement; share of steps whose greedy action changes and mean drop of "
+               "the "
+               "chosen action's probability, k = 1..T*F"},
+        {"replacement", r.checks.replacement},
+        {"curves", del}}},
+      {"agreement",
+       {{"method",
+         "Spearman correlation over recorded steps of each variable's importance (|saliency| summed "
+         "over the window; attention: the head's feature weight)"},
+        {"variables", agree}}}};
 }
 
 Section checks_section(const Recording& r, Output& out) {
@@ -219,8 +240,11 @@ Section checks_section(const Recording& r, Output& out) {
     rd += fmt::format("{} {} {}\n", k + 1, num(st.grad_policy.rho, 6), num(st.ig_policy.rho, 6));
   }
   // Deletion table and data.
-  Table dt{{"ranking", "action changed at k = 1", "probability drop at k = 1", "area (action changed)",
-            "area (probability drop)"},
+  Table dt{r.continuous
+               ? std::vector<std::string>{"ranking", "action moved at k = 1", "action change at k = 1",
+                                          "area (action moved)", "area (action change)"}
+               : std::vector<std::string>{"ranking", "action changed at k = 1", "probability drop at k = 1",
+                                          "area (action changed)", "area (probability drop)"},
            {}};
   std::string dd = "# k";
   for (const auto& c : r.checks.deletion) dd += " " + c.ranking + "_flips";
@@ -256,21 +280,25 @@ Section checks_section(const Recording& r, Output& out) {
   out.write("checks_deletion.dat", dd);
   out.write("checks_randomisation.dat", rd);
   out.write("checks.gp",
-            io::figure_script(kChecksFigure, "checks", 1100, 450,
-                              {{"inputs", std::to_string(inputs)},
-                               {"deletion", lines},
-                               {"randomisation",
-                                "'checks_randomisation.dat' using 1:2 with linespoints pt 7 title 'policy, "
-                                "gradient', '' using 1:3 with linespoints pt 5 title 'policy, integrated "
-                                "gradients'"}}));
+            io::figure_script(
+                kChecksFigure, "checks", 1100, 450,
+                {{"inputs", std::to_string(inputs)},
+                 {"changed", r.continuous ? "share of steps whose action moves by over 10% of its range"
+                                          : "share of steps whose greedy action changes"},
+                 {"deletion", lines},
+                 {"randomisation",
+                  "'checks_randomisation.dat' using 1:2 with linespoints pt 7 title 'policy, "
+                  "gradient', '' using 1:3 with linespoints pt 5 title 'policy, integrated "
+                  "gradients'"}}));
   sec.figures.push_back(
       {"checks",
        "Sanity checks of the saliency maps",
-       fmt::format("Left: the share of {} checked steps whose greedy action changes when the k inputs ranked "
-                   "highest by each method (or k random ones) are replaced. Right: how much the saliency map of "
-                   "a model with its layers re-drawn at random, from the heads down, still resembles the trained "
-                   "model's (Adebayo et al. 2018).",
-                   r.checks.rows.size()),
+       fmt::format(
+           "Left: the share of {} checked steps in which replacing the k inputs ranked highest by "
+           "each method (or k random ones) {}. Right: how much the saliency map of "
+           "a model with its layers re-drawn at random, from the heads down, still resembles the trained "
+           "model's (Adebayo et al. 2018).",
+           r.checks.rows.size(), changed_words(r)),
        {"checks_deletion.dat", "checks_randomisation.dat"}});
   sec.reading = randomisation_reading(r) + deletion_reading(r) + agreement_reading(rows, !r.actor_feature.empty());
   sec.table_html = "<p>Model randomisation, stage by stage (rank correlation with the trained map; 1: unchanged, "

@@ -34,11 +34,15 @@ json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, 
   const Pca& sp = s.pca;
   json arr = json::array();
   for (const auto& c : cluster_stats(s.states, v.km->labels, k)) {
+    // Discrete actions: how often each action is chosen; continuous ones: the mean applied value of each.
     std::vector<double> chosen(static_cast<size_t>(std::max<int64_t>(r.actions, 1)), 0.0);
     double value = 0;
     for (int64_t i = 0; i < n; ++i)
       if (v.km->labels[i] == c.cluster) {
-        chosen[static_cast<size_t>(r.action[i])] += 1;
+        if (r.continuous)
+          for (int64_t a = 0; a < r.actions; ++a) chosen[a] += r.action_values[i * r.actions + a];
+        else
+          chosen[static_cast<size_t>(r.action[i])] += 1;
         value += r.value[i];
       }
     const double size = std::max<double>(1.0, static_cast<double>(c.size));
@@ -46,11 +50,17 @@ json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, 
     std::vector<double> shares;
     for (double k_chosen : chosen) shares.push_back(k_chosen / size);
     const std::string top_name = top < r.action_names.size() ? r.action_names[top] : std::to_string(top);
+    std::string action_cell = top_name + " " + num(shares[top], 3);
+    if (r.continuous) {
+      action_cell.clear();
+      for (int64_t a = 0; a < r.actions; ++a)
+        action_cell += (a ? ", " : "") + r.action_names[a] + " " + num(shares[a], 3);
+    }
     std::vector<std::string> row = {v.name == "pca" ? "PCA" : "t-SNE",
                                     std::to_string(c.cluster),
                                     std::to_string(c.size),
                                     num(c.size / static_cast<double>(n), 3),
-                                    top_name + " " + num(shares[top], 3),
+                                    action_cell,
                                     num(value / size, 4)};
     std::vector<std::string> shown = row;
     for (size_t j = 0; j < c.mean.size(); ++j) shown.push_back(num(c.mean[j], 3) + " \u00b1 " + num(c.std[j], 3));
@@ -58,14 +68,15 @@ json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, 
     for (double m : c.mean) row.push_back(num(m, 3));
     for (double sdv : c.std) row.push_back(num(sdv, 3));
     tab.rows.push_back(row);
-    arr.push_back({{"cluster", c.cluster},
-                   {"steps", c.size},
-                   {"share", c.size / static_cast<double>(n)},
-                   {"action_shares", shares},
-                   {"top_action", top_name},
-                   {"mean_value", value / size},
-                   {"mean", c.mean},
-                   {"std", c.std}});
+    json entry = {{"cluster", c.cluster},       {"steps", c.size}, {"share", c.size / static_cast<double>(n)},
+                  {"mean_value", value / size}, {"mean", c.mean},  {"std", c.std}};
+    if (r.continuous) {
+      entry["mean_action"] = shares;
+    } else {
+      entry["action_shares"] = shares;
+      entry["top_action"] = top_name;
+    }
+    arr.push_back(entry);
     if (v.name != "tsne") continue;
     // The variable that most sets this cluster apart, in units of the overall spread.
     int64_t best = 0;
@@ -74,11 +85,14 @@ json cluster_rows(const Recording& r, const StatesPca& s, const ClusterView& v, 
       const double d = std::abs(c.mean[j] - sp.mean[j]) / sp.scale[j];
       if (d > dev) dev = d, best = j;
     }
+    const std::string acts = r.continuous
+                                 ? fmt::format("applies {} {:.3g} on average", r.action_names[r.value_index],
+                                               shares[r.value_index])
+                                 : fmt::format("chooses {} in {} of its steps", top_name, pct(shares[top]));
     sentences += fmt::format(
-        "cluster {} ({} of steps) stands out by {} {} (mean {:.3g} against {:.3g} overall) and chooses {} in {} "
-        "of its steps; ",
+        "cluster {} ({} of steps) stands out by {} {} (mean {:.3g} against {:.3g} overall) and {}; ",
         c.cluster, pct(c.size / static_cast<double>(n)), c.mean[best] > sp.mean[best] ? "higher" : "lower",
-        r.variables[best], c.mean[best], sp.mean[best], top_name, pct(shares[top]));
+        r.variables[best], c.mean[best], sp.mean[best], acts);
   }
   return {{"clusters", arr}, {"inertia", v.km->inertia}};
 }
@@ -141,7 +155,9 @@ Section clusters_section(const Recording& r, const StatesPca& s, const ExplainOp
   const int k = static_cast<int>(std::min<int64_t>(o.clusters, n));
   const Matrix pc2 = s.pca.projections.leftCols(std::min<int64_t>(2, f));
   const KMeans kp = kmeans(pc2, k, o.seed), kt = kmeans(ts.embedding, k, o.seed);
-  Table tab{{"embedding", "cluster", "steps", "share", "most chosen action (share)", "mean value"}, {}};
+  Table tab{{"embedding", "cluster", "steps", "share",
+             r.continuous ? "mean action" : "most chosen action (share)", "mean value"},
+            {}};
   for (const auto& v : r.variables) tab.header.push_back(v + " mean");
   for (const auto& v : r.variables) tab.header.push_back(v + " std");
   Table page{std::vector<std::string>(tab.header.begin(), tab.header.begin() + 6), {}};

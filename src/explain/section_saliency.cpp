@@ -71,9 +71,9 @@ json lag_figure(const Recording& r, Section& s, Output& out) {
   s.figures.push_back(
       {"saliency_lag",
        "How far back the decisions look",
-       carried ? "Share of the policy's saliency at each lag: the gradient of the chosen action's "
-                 "log-probability with respect to each of the last observations, reaching back through the "
-                 "state the GRU carries; dashed lines: the lags within which half and 90% of it lie."
+       carried ? "Share of the policy's saliency at each lag: the gradient of " + policy_target(r) +
+                     " with respect to each of the last observations, reaching back through the "
+                     "state the GRU carries; dashed lines: the lags within which half and 90% of it lie."
                : "Share of the policy's saliency at each lag of the window (0: the newest observation); "
                  "dashed lines: the lags within which half and 90% of it lie.",
        {"saliency_lag.dat"}});
@@ -98,7 +98,8 @@ std::vector<double> window_heat(const Recording& r) {
 void heatmap_figure(const Recording& r, Section& s, Output& out) {
   const int64_t t = r.window, f = r.features;
   const auto heat = window_heat(r);
-  std::string hm = "# rows: window step (0 oldest), columns: variables; mean |d log pi(a*) / d input|\n";
+  std::string hm = std::string("# rows: window step (0 oldest), columns: variables; mean |d ") +
+                   (r.continuous ? "mean" : "log pi(a*)") + " / d input|\n";
   double newest = 0, total = 0;
   for (int64_t k = 0; k < t; ++k) {
     for (int64_t j = 0; j < f; ++j) {
@@ -116,12 +117,12 @@ void heatmap_figure(const Recording& r, Section& s, Output& out) {
                                                       {"newest", std::to_string(t - 1)},
                                                       {"xmax", fmt::format("{}", f - 0.5)},
                                                       {"ymax", fmt::format("{}", t - 0.5)}}));
-  s.figures.push_back(
-      {"saliency_heatmap",
-       "Saliency over the window",
-       "Mean absolute gradient of the chosen action's log-probability with respect to each input "
-       "of the window: which past steps and which variables the decision reads.",
-       {"saliency_heatmap.dat"}});
+  s.figures.push_back({"saliency_heatmap",
+                       "Saliency over the window",
+                       "Mean absolute gradient of " + policy_target(r) +
+                           " with respect to each input of the window: which past steps and which variables "
+                           "the decision reads.",
+                       {"saliency_heatmap.dat"}});
   if (t > 1)
     s.reading += fmt::format(
         " {} of the policy's gradient falls on the newest observation, {} on the {} earlier ones{}.",
@@ -193,11 +194,12 @@ Section saliency_section(const Recording& r, const ExplainOptions& o, Output& ou
                r.state_size > 0 ? "zero horizon window, the same carried state before it" : "zero window"}}}};
   out.write("saliency_bars.dat", dat);
   out.write("saliency_bars.gp", io::figure_script(kSaliencyBarsFigure, "saliency_bars", 900, 500));
-  s.figures.push_back({"saliency_bars",
-                       "Saliency per variable",
-                       "Share of each state variable in the saliency of the chosen action's log-probability "
-                       "(policy) and of the value, by the absolute gradient and by integrated gradients.",
-                       {"saliency_bars.dat"}});
+  s.figures.push_back(
+      {"saliency_bars",
+       "Saliency per variable",
+       "Share of each state variable in the saliency of " + policy_target(r) +
+           " (policy) and of the value, by the absolute gradient and by integrated gradients.",
+       {"saliency_bars.dat"}});
   const auto top = std::max_element(gp.begin(), gp.end()) - gp.begin();
   s.reading = fmt::format(
       "{} carries {} of the policy's saliency (integrated gradients: {}); the value depends most on {} ({}).",

@@ -92,7 +92,12 @@ py::dict saliency(const std::string& checkpoint, const std::string& method, cons
   d["episode"] = array(r.episode, {r.steps});
   d["step"] = array(r.step, {r.steps});
   d["observations"] = array(r.raw, {r.steps, r.features});
-  d["actions"] = array(r.action, {r.steps});
+  // Continuous actions: the applied values [N, A] (docs/continuous.md).
+  if (r.continuous)
+    d["actions"] = array(r.action_values, {r.steps, r.actions});
+  else
+    d["actions"] = array(r.action, {r.steps});
+  d["policy_target"] = explain::policy_target(r);
   d["episode_rewards"] = array(r.episode_rewards, {static_cast<py::ssize_t>(r.episode_rewards.size())});
   if (r.window > 1) {
     const auto lag = explain::lag_profile(maps, r.steps, r.window, r.features);

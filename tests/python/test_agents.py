@@ -264,6 +264,17 @@ def test_a_continuous_agent_acts_as_exac_act(pendulum, which):
     np.testing.assert_allclose(agent.evaluate(episodes=3), cli["rewards"], rtol=1e-9)
 
 
+def test_a_continuous_agents_saliency_is_that_of_its_mean(pendulum):
+    ck, _ = pendulum
+    s = exac.load(ck).saliency(episodes=2)
+    assert s["policy_target"] == "the policy's mean torque"
+    assert s["actions"].shape == (400, 1) and np.all(np.abs(s["actions"]) <= 2.0)
+    cli = json.loads(subprocess.run([EXAC, "saliency", "--checkpoint", ck, "--episodes", "2", "--json"], check=True,
+                                    capture_output=True, text=True).stdout)
+    np.testing.assert_allclose(s["importance"], cli["importance"], rtol=1e-6)
+    assert cli["policy_target"] == s["policy_target"]
+
+
 def test_a_discrete_agent_has_no_gaussian():
     agent = exac.load(BASELINE)
     assert not agent.continuous
