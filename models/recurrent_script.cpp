@@ -118,8 +118,8 @@ def policy(self, x: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor, Tensor, Tenso
 }
 
 bool RecurrentActorCriticImpl::script_uses(const std::string& parameter, PathMode mode) const {
-  // model4 in one mode needs one path.
-  if (!has_path_modes(spec_.kind) || mode == PathMode::kDual) return true;
+  // model4 in one mode needs one path; log_std (continuous actions) serves every mode.
+  if (!has_path_modes(spec_.kind) || mode == PathMode::kDual || parameter == "log_std") return true;
   const std::string other = mode == PathMode::kBi ? "uni_" : "bi_";
   return parameter.rfind(other, 0) != 0;
 }

@@ -171,28 +171,33 @@ TEST(Saliency, MatchesFiniteDifferencesAndIntegratedGradientsAreComplete) {
   }
 }
 
+// A small model1 (8 units) after a short PPO run of `episodes` on `env`, with `memory`, saved as
+// NAME.pt in a temporary folder of its own.
+std::string short_model1_run(const std::string& env, const std::string& memory, int64_t episodes,
+                             const std::string& name) {
+  io::Config c;
+  c.env.name = env;
+  c.model.kind = "model1";
+  c.model.memory = memory;
+  c.model.hidden = 8;
+  c.train.algorithm = "ppo";
+  c.train.num_envs = 2;
+  c.train.n_steps = 16;
+  c.train.ppo_minibatches = 2;
+  c.train.episodes = episodes;
+  c.train.stop_reward = 0;
+  if (memory == "window") c.model.window = 3;
+  c.validate();
+  rl::Trainer trainer(c);
+  trainer.run(nullptr);
+  const std::string p = exac::testing::temp_dir("explain_" + name) + "/" + name + ".pt";
+  trainer.save_checkpoint(p);
+  return p;
+}
+
 // A carried model1 checkpoint (model.memory = carried) after a short run on CartPole.
 const std::string& carried_checkpoint() {
-  static const std::string path = [] {
-    io::Config c;
-    c.env.name = "CartPole-v1";
-    c.model.kind = "model1";
-    c.model.memory = "carried";
-    c.model.hidden = 8;
-    c.train.algorithm = "ppo";
-    c.train.num_envs = 2;
-    c.train.n_steps = 16;
-    c.train.bptt = 16;
-    c.train.ppo_minibatches = 2;
-    c.train.episodes = 4;
-    c.train.stop_reward = 0;
-    c.validate();
-    rl::Trainer trainer(c);
-    trainer.run(nullptr);
-    const std::string p = exac::testing::temp_dir("explain_carried") + "/carried.pt";
-    trainer.save_checkpoint(p);
-    return p;
-  }();
+  static const std::string path = short_model1_run("CartPole-v1", "carried", 4, "carried");
   return path;
 }
 
@@ -489,22 +494,7 @@ TEST(SanityChecks, AGaussianPolicyThatReadsOneInputMovesAtKOne) {
 }
 
 TEST(Recorder, RecordsAGaussianPolicysValuesAndMeans) {
-  io::Config c;
-  c.env.name = "Pendulum-v1";
-  c.model.kind = "model1";
-  c.model.hidden = 8;
-  c.model.window = 3;
-  c.train.algorithm = "ppo";
-  c.train.num_envs = 2;
-  c.train.n_steps = 16;
-  c.train.ppo_minibatches = 2;
-  c.train.episodes = 2;
-  c.train.stop_reward = 0;
-  c.validate();
-  rl::Trainer trainer(c);
-  trainer.run(nullptr);
-  const std::string path = exac::testing::temp_dir("explain_gaussian") + "/pendulum.pt";
-  trainer.save_checkpoint(path);
+  const std::string path = short_model1_run("Pendulum-v1", "window", 2, "gaussian");  // window 3
   RecordOptions o;
   o.episodes = 2;
   o.checks = true;

@@ -75,6 +75,16 @@ class ExportAgent final : public PolicyAgent<LoadedExport> {
   }
 };
 
+// A continuous policy's bounds and log standard deviations, from a checkpoint's model or an export.
+void set_continuous(AgentInfo& info, const std::vector<double>& low, const std::vector<double>& high,
+                    const torch::Tensor& log_std) {
+  info.continuous = true;
+  info.action_low = low;
+  info.action_high = high;
+  const torch::Tensor ls = log_std.detach().to(torch::kDouble).contiguous();
+  info.log_std.assign(ls.data_ptr<double>(), ls.data_ptr<double>() + ls.numel());
+}
+
 bool is_checkpoint(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open (no such file, or not readable)");
@@ -123,13 +133,7 @@ std::unique_ptr<Agent> Agent::load(const std::string& path, const std::string& m
     info.value_scale = rl::critic_value_scale(ck.header);
     info.observation_names = envs::observation_names(ck.env);
     info.action_names = envs::action_names(ck.env);
-    if (spec.continuous) {
-      info.continuous = true;
-      info.action_low = spec.action_low;
-      info.action_high = spec.action_high;
-      const torch::Tensor ls = ck.model->log_std().detach().to(torch::kDouble).contiguous();
-      info.log_std.assign(ls.data_ptr<double>(), ls.data_ptr<double>() + ls.numel());
-    }
+    if (spec.continuous) set_continuous(info, spec.action_low, spec.action_high, ck.model->log_std());
     return std::make_unique<CheckpointAgent>(std::move(ck), std::move(info));
   }
   if (!mode.empty()) throw io::UsageError("mode: an export plays the mode it was exported in; give no mode");
@@ -146,13 +150,7 @@ std::unique_ptr<Agent> Agent::load(const std::string& path, const std::string& m
   info.value_scale = e.value_scale;
   info.observation_names = e.observation_names;
   info.action_names = envs::action_names(e.env);
-  if (e.continuous) {
-    info.continuous = true;
-    info.action_low = e.action_low;
-    info.action_high = e.action_high;
-    const torch::Tensor ls = e.log_std.detach().to(torch::kDouble).contiguous();
-    info.log_std.assign(ls.data_ptr<double>(), ls.data_ptr<double>() + ls.numel());
-  }
+  if (e.continuous) set_continuous(info, e.action_low, e.action_high, e.log_std);
   return std::make_unique<ExportAgent>(std::move(e), std::move(info));
 }
 

@@ -186,7 +186,7 @@ torch::jit::Module build_module(models::ActorCriticImpl& model, const envs::Runn
 
   torch::jit::Module m("exac.ExportedPolicy");
   for (const auto& p : model.named_parameters()) {
-    if (p.key() != "log_std" && !model.script_uses(p.key(), mode)) continue;
+    if (!model.script_uses(p.key(), mode)) continue;
     m.register_parameter(attr(p.key()), p.value().detach().to(torch::kCPU).clone().set_requires_grad(false),
                          /*is_buffer=*/false);
   }

@@ -106,6 +106,7 @@ RolloutCollector::RolloutCollector(const envs::EnvSettings& env, int num_envs, u
       ep_return_(num_envs, 0.0),
       ep_length_(num_envs, 0) {
   features_ = venv_.observation_size();
+  action_space_ = venv_.env(0).action_space();
   obs_window_ = ObservationWindow(num_envs, window, features_);
   normalizer_ = envs::RunningNormalizer(features_);
   const size_t per_step = static_cast<size_t>(num_envs) * window * features_;
@@ -197,7 +198,7 @@ void RolloutCollector::act(int64_t t, const models::PolicyValue& policy, const t
   const torch::Tensor ls = log_std.to(torch::kCPU).to(torch::kDouble).contiguous();
   float* values = out.action_values.data() + static_cast<size_t>(t) * n * a;
   sample_gaussian(out_cpu.data_ptr<float>(), ls.data_ptr<double>(), n, a, rng, values, logp);
-  const envs::ActionSpace space = venv_.env(0).action_space();
+  const envs::ActionSpace& space = action_space_;
   applied_.resize(static_cast<size_t>(n) * a);
   for (int i = 0; i < n; ++i)
     for (int64_t k = 0; k < a; ++k)

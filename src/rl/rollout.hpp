@@ -175,6 +175,7 @@ class RolloutCollector {
   std::vector<float> peek_s_;           // scratch states
   std::vector<int> act_;                // scratch: discrete actions [N]
   std::vector<double> applied_;         // scratch: continuous actions as clipped [N, A]
+  envs::ActionSpace action_space_;      // the envs', read once (bounds for clipping)
 };
 
 }  // namespace exac::rl
