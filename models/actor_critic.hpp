@@ -106,8 +106,21 @@ class ActorCriticImpl : public torch::nn::Module {
   // episode begins: the state is zeroed before that step), state [B, S] at
   // the segment's start; the outputs of rows l * B + i. Gradients flow back
   // through at most `bptt` steps (the state is detached every bptt steps).
-  virtual PolicyOutput forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
-                                        const torch::Tensor& state, int64_t bptt);
+  PolicyOutput forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
+                                const torch::Tensor& state, int64_t bptt) {
+    return forward_sequence_mode(obs, starts, state, bptt, mode());
+  }
+  // The same through the named path(s) whatever the current mode is (model4's
+  // inactive path learns from the active path's segments). Throws
+  // std::logic_error for a model that carries no state.
+  virtual PolicyOutput forward_sequence_mode(const torch::Tensor& obs, const torch::Tensor& starts,
+                                             const torch::Tensor& state, int64_t bptt, PathMode mode);
+  // forward_sequence's output at the segment's last step alone (B rows),
+  // through time over the whole segment: explain's saliency over a horizon,
+  // which reads no other step's heads. The same values as those rows of
+  // forward_sequence(obs, starts, state, L), to float rounding.
+  virtual PolicyOutput forward_sequence_last(const torch::Tensor& obs, const torch::Tensor& starts,
+                                             const torch::Tensor& state);
 
  protected:
   // Registers log_std for a continuous spec (after the model's own modules,

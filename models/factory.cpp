@@ -29,15 +29,28 @@ CarriedStep ActorCriticImpl::forward_step(const torch::Tensor& /*obs*/, const to
   throw std::logic_error(std::string("model ") + model_kind_name(spec().kind) + " carries no state");
 }
 
-PolicyOutput ActorCriticImpl::forward_sequence(const torch::Tensor& /*obs*/, const torch::Tensor& /*starts*/,
-                                               const torch::Tensor& /*state*/, int64_t /*bptt*/) {
+PolicyOutput ActorCriticImpl::forward_sequence_mode(const torch::Tensor& /*obs*/,
+                                                    const torch::Tensor& /*starts*/,
+                                                    const torch::Tensor& /*state*/, int64_t /*bptt*/,
+                                                    PathMode /*mode*/) {
   throw std::logic_error(std::string("model ") + model_kind_name(spec().kind) + " carries no state");
+}
+
+PolicyOutput ActorCriticImpl::forward_sequence_last(const torch::Tensor& obs, const torch::Tensor& starts,
+                                                    const torch::Tensor& state) {
+  const int64_t l = obs.size(0), b = obs.size(1);
+  const PolicyOutput all = forward_sequence(obs, starts, state, l);
+  PolicyOutput out;
+  out.logits = all.logits.slice(0, (l - 1) * b, l * b);
+  out.value = all.value.slice(0, (l - 1) * b, l * b);
+  for (const auto& [path, h] : all.hidden) out.hidden[path] = h.slice(0, (l - 1) * b, l * b);
+  return out;
 }
 
 std::shared_ptr<ActorCriticImpl> make_model(const ModelSpec& spec) {
   if (spec.memory == Memory::kCarried && !has_carried_memory(spec.kind))
     throw std::invalid_argument(std::string("model.memory = carried: ") + model_kind_name(spec.kind) +
-                                " has no carried mode; model1 and model2 have one");
+                                " has no carried mode; model1, model2 and model4 have one");
   if (is_mlp(spec.kind)) return std::make_shared<BaselineImpl>(spec);
   return std::make_shared<RecurrentActorCriticImpl>(spec);
 }

@@ -44,14 +44,16 @@ GruBackend parse_gru_backend(const std::string& name);  // std::invalid_argument
 // re-reads the last `window` observations from a zero state at every step.
 // kCarried: the GRU takes one step per observation from the state it carried
 // from the episode's previous step (zero at the episode's start), and the
-// heads read that state; model1 and model2 only (docs/memory.md).
+// heads read that state; model1, model2 and model4 (docs/memory.md).
 enum class Memory { kWindow, kCarried };
 const char* memory_name(Memory memory);        // "window" | "carried"
 Memory parse_memory(const std::string& name);  // std::invalid_argument for another name
-// Whether `kind` has a carried mode: the unidirectional GRUs. A BiGRU's
-// backward direction reads the window's future (model3, model4's bi path).
+// Whether `kind` has a carried mode: the models with a unidirectional GRU
+// (model4 carries its uni path's state, and its bi path reads the newest
+// observation from that state). model3's BiGRU alone would have to read the
+// episode's future (docs/memory.md, "Which models carry, and why").
 inline bool has_carried_memory(ModelKind kind) {
-  return kind == ModelKind::kModel1 || kind == ModelKind::kModel2;
+  return kind == ModelKind::kModel1 || kind == ModelKind::kModel2 || kind == ModelKind::kModel4;
 }
 
 struct ModelSpec {

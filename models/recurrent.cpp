@@ -90,6 +90,15 @@ torch::Tensor WindowGRUImpl::step(const torch::Tensor& x, const torch::Tensor& h
   return std::get<0>(forward_->forward(x.unsqueeze(1), h.unsqueeze(0))).squeeze(1);
 }
 
+torch::Tensor WindowGRUImpl::step_backward(const torch::Tensor& x) {
+  TORCH_CHECK(bidirectional_, "step_backward: this GRU has no backward direction");
+  ++calls_;
+  const torch::Tensor zero = torch::zeros({x.size(0), backward_->options.hidden_size()}, x.options());
+  if (fused_ && fused_->applies(x))
+    return fused_->carried(x.unsqueeze(0), zero, torch::Tensor(), 1, backward_, 1).squeeze(0);
+  return std::get<0>(backward_->forward(x.unsqueeze(1), zero.unsqueeze(0))).squeeze(1);
+}
+
 torch::Tensor WindowGRUImpl::sequence(const torch::Tensor& x, const torch::Tensor& h0,
                                       const torch::Tensor& keep, int64_t bptt) {
   ++calls_;
@@ -249,10 +258,16 @@ PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window,
                                                     PathMode mode) {
   check_inputs(window, mask, mode);
   if (carried()) {
-    // The window from a zero state: the GRU's state after its real steps.
-    const torch::Tensor h =
-        paths_.at(PathMode::kUni).gru->forward(window, mask).select(1, window.size(1) - 1);
-    return carried_heads(h, window.select(1, window.size(1) - 1));
+    // The window from a zero state: the GRU's state after its real steps,
+    // and (model4's bi path) the one before the newest step.
+    const int64_t t = window.size(1);
+    const torch::Tensor all = paths_.at(PathMode::kUni).gru->forward(window, mask);
+    const torch::Tensor h = all.select(1, t - 1);
+    const torch::Tensor prev =
+        t > 1 ? all.select(1, t - 2) * mask.select(1, t - 2).unsqueeze(-1).to(all.dtype())
+              : torch::zeros_like(h);
+    const torch::Tensor newest = window.select(1, t - 1);
+    return carried_output(carried_read(prev, h, newest, mode), newest);
   }
   if (fused_infers(window)) return fused_->infer(window, mask, mode);
   if (fused_ && fused_->training_applies(window)) return fused_->train(window, mask, mode);
@@ -286,29 +301,43 @@ PolicyOutput RecurrentActorCriticImpl::carried_heads(const torch::Tensor& h, con
   return with_heads(std::move(out), actor, critic);
 }
 
-CarriedStep RecurrentActorCriticImpl::forward_step(const torch::Tensor& obs, const torch::Tensor& state) {
+RecurrentActorCriticImpl::CarriedRead RecurrentActorCriticImpl::carried_read(const torch::Tensor& prev,
+                                                                             const torch::Tensor& h,
+                                                                             const torch::Tensor& obs,
+                                                                             PathMode mode) {
+  if (!has_path_modes(spec_.kind)) return {h, {{path_mode_name(PathMode::kUni), h}}};
+  CarriedRead read;
+  torch::Tensor bi, uni;
+  if (mode != PathMode::kUni) {
+    Path& p = paths_.at(PathMode::kBi);
+    bi = p.project->forward(
+        p.norm->forward(torch::cat({p.gru->step(obs, prev), p.gru->step_backward(obs)}, -1)));
+    read.hidden[path_mode_name(PathMode::kBi)] = bi;
+  }
+  if (mode != PathMode::kBi) {
+    uni = paths_.at(PathMode::kUni).norm->forward(h);
+    read.hidden[path_mode_name(PathMode::kUni)] = uni;
+  }
+  read.heads = mode == PathMode::kDual ? 0.5 * (bi + uni) : mode == PathMode::kBi ? bi : uni;
+  return read;
+}
+
+PolicyOutput RecurrentActorCriticImpl::carried_output(const CarriedRead& read, const torch::Tensor& obs) {
+  PolicyOutput out = carried_heads(read.heads, obs);
+  out.hidden = read.hidden;
+  return out;
+}
+
+void RecurrentActorCriticImpl::check_step_inputs(const torch::Tensor& obs, const torch::Tensor& state) const {
   TORCH_CHECK(carried(), "model ", model_kind_name(spec_.kind), " reads windows, it carries no state");
   TORCH_CHECK(obs.dim() == 2 && obs.size(1) == spec_.observation_size, "expected observations [B, ",
               spec_.observation_size, "], got ", obs.sizes());
   TORCH_CHECK(state.dim() == 2 && state.size(0) == obs.size(0) && state.size(1) == spec_.hidden,
               "expected state [B, ", spec_.hidden, "] matching the observations, got ", state.sizes());
-  const torch::Tensor h = paths_.at(PathMode::kUni).gru->step(obs, state);
-  return {carried_heads(h, obs), h};
 }
 
-CarriedStep RecurrentActorCriticImpl::forward_step_policy_value(const torch::Tensor& obs,
-                                                                const torch::Tensor& state) {
-  if (!carried() || !fused_ || !fused_->inference_applies(obs)) return forward_step(obs, state);
-  TORCH_CHECK(obs.dim() == 2 && obs.size(1) == spec_.observation_size, "expected observations [B, ",
-              spec_.observation_size, "], got ", obs.sizes());
-  TORCH_CHECK(state.dim() == 2 && state.size(0) == obs.size(0) && state.size(1) == spec_.hidden,
-              "expected state [B, ", spec_.hidden, "] matching the observations, got ", state.sizes());
-  const torch::Tensor h = paths_.at(PathMode::kUni).gru->step(obs, state);
-  return {fused_->carried_policy_value(h, obs), h};
-}
-
-PolicyOutput RecurrentActorCriticImpl::forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
-                                                        const torch::Tensor& state, int64_t bptt) {
+void RecurrentActorCriticImpl::check_sequence_inputs(const torch::Tensor& obs, const torch::Tensor& starts,
+                                                     const torch::Tensor& state, int64_t bptt) const {
   TORCH_CHECK(carried(), "model ", model_kind_name(spec_.kind), " reads windows, it carries no state");
   TORCH_CHECK(obs.dim() == 3 && obs.size(2) == spec_.observation_size, "expected observations [L, B, ",
               spec_.observation_size, "], got ", obs.sizes());
@@ -318,9 +347,60 @@ PolicyOutput RecurrentActorCriticImpl::forward_sequence(const torch::Tensor& obs
   TORCH_CHECK(state.dim() == 2 && state.size(0) == b && state.size(1) == spec_.hidden, "expected state [B, ",
               spec_.hidden, "], got ", state.sizes());
   TORCH_CHECK(bptt >= 1, "bptt must be >= 1, got ", bptt);
-  const torch::Tensor states =
-      paths_.at(PathMode::kUni).gru->sequence(obs, state, 1 - starts.to(state.dtype()), bptt);
-  return carried_heads(states.reshape({l * b, spec_.hidden}), obs.reshape({l * b, obs.size(2)}));
+}
+
+CarriedStep RecurrentActorCriticImpl::forward_step(const torch::Tensor& obs, const torch::Tensor& state) {
+  check_step_inputs(obs, state);
+  const torch::Tensor h = paths_.at(PathMode::kUni).gru->step(obs, state);
+  return {carried_output(carried_read(state, h, obs, spec_.mode), obs), h};
+}
+
+CarriedStep RecurrentActorCriticImpl::forward_step_policy_value(const torch::Tensor& obs,
+                                                                const torch::Tensor& state) {
+  if (!carried() || !fused_ || !fused_->inference_applies(obs)) return forward_step(obs, state);
+  check_step_inputs(obs, state);
+  const torch::Tensor h = paths_.at(PathMode::kUni).gru->step(obs, state);
+  const torch::Tensor heads = has_path_modes(spec_.kind) ? carried_read(state, h, obs, spec_.mode).heads : h;
+  return {fused_->carried_policy_value(heads, obs), h};
+}
+
+PolicyOutput RecurrentActorCriticImpl::forward_sequence_mode(const torch::Tensor& obs,
+                                                             const torch::Tensor& starts,
+                                                             const torch::Tensor& state, int64_t bptt,
+                                                             PathMode mode) {
+  check_sequence_inputs(obs, starts, state, bptt);
+  const int64_t l = obs.size(0), b = obs.size(1);
+  const torch::Tensor keep = 1 - starts.to(state.dtype());
+  const torch::Tensor states = paths_.at(PathMode::kUni).gru->sequence(obs, state, keep, bptt);
+  const torch::Tensor flat_obs = obs.reshape({l * b, obs.size(2)});
+  const torch::Tensor flat = states.reshape({l * b, spec_.hidden});
+  if (!has_path_modes(spec_.kind)) return carried_heads(flat, flat_obs);
+  torch::Tensor prev = flat;  // model4's uni path reads no previous state
+  if (mode != PathMode::kUni) {
+    // The state each step started from, as the recurrence saw it: the
+    // segment's initial state, or the step before, detached where truncated
+    // BPTT cuts, zeroed where an episode begins.
+    std::vector<torch::Tensor> parts;
+    for (int64_t k0 = 0; k0 < l; k0 += bptt) {
+      parts.push_back((k0 == 0 ? state : states[k0 - 1].detach()).unsqueeze(0));
+      const int64_t n = std::min(bptt, l - k0);
+      if (n > 1) parts.push_back(states.narrow(0, k0, n - 1));
+    }
+    prev = (torch::cat(parts) * keep.unsqueeze(-1)).reshape({l * b, spec_.hidden});
+  }
+  return carried_output(carried_read(prev, flat, flat_obs, mode), flat_obs);
+}
+
+PolicyOutput RecurrentActorCriticImpl::forward_sequence_last(const torch::Tensor& obs,
+                                                             const torch::Tensor& starts,
+                                                             const torch::Tensor& state) {
+  const int64_t l = obs.size(0);
+  check_sequence_inputs(obs, starts, state, l);
+  const torch::Tensor keep = 1 - starts.to(state.dtype());
+  const torch::Tensor states = paths_.at(PathMode::kUni).gru->sequence(obs, state, keep, l);
+  const torch::Tensor h = states[l - 1], newest = obs[l - 1];
+  const torch::Tensor prev = (l > 1 ? states[l - 2] : state) * keep[l - 1].unsqueeze(-1);
+  return carried_output(carried_read(prev, h, newest, spec_.mode), newest);
 }
 
 }  // namespace exac::models

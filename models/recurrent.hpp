@@ -38,6 +38,9 @@ class WindowGRUImpl : public torch::nn::Module {
   torch::Tensor forward_reference(const torch::Tensor& x, const torch::Tensor& mask);
   // One step of the forward direction: x [B, F], h [B, H] -> the next state [B, H].
   torch::Tensor step(const torch::Tensor& x, const torch::Tensor& h);
+  // One step of the backward direction from a zero state (a BiGRU over a
+  // window of one observation reads it so): x [B, F] -> [B, H].
+  torch::Tensor step_backward(const torch::Tensor& x);
   // Carried memory over a segment: x [L, B, F] from h0 [B, H], the state
   // zeroed before step k of row b where keep[k][b] = 0, the state entering
   // step k detached where k is a positive multiple of bptt -> every step's
@@ -120,8 +123,10 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   int64_t state_size() const override { return carried() ? spec_.hidden : 0; }
   CarriedStep forward_step(const torch::Tensor& obs, const torch::Tensor& state) override;
   CarriedStep forward_step_policy_value(const torch::Tensor& obs, const torch::Tensor& state) override;
-  PolicyOutput forward_sequence(const torch::Tensor& obs, const torch::Tensor& starts,
-                                const torch::Tensor& state, int64_t bptt) override;
+  PolicyOutput forward_sequence_mode(const torch::Tensor& obs, const torch::Tensor& starts,
+                                     const torch::Tensor& state, int64_t bptt, PathMode mode) override;
+  PolicyOutput forward_sequence_last(const torch::Tensor& obs, const torch::Tensor& starts,
+                                     const torch::Tensor& state) override;
   std::vector<PathMode> switchable_modes() const override;
   PathMode mode() const override { return spec_.mode; }
   void set_mode(PathMode mode) override;
@@ -145,6 +150,24 @@ class RecurrentActorCriticImpl : public ActorCriticImpl {
   // The heads on states h [R, H], each with its newest observation [R, F]
   // (carried memory: a sequence of one state per row).
   PolicyOutput carried_heads(const torch::Tensor& h, const torch::Tensor& newest);
+  // Carried memory: what the heads read in `mode` at a step that took the
+  // carried state from prev [R, H] (zero at an episode's start) to h [R, H]
+  // on observations obs [R, F], and each path's part of it (PolicyOutput::
+  // hidden). model1 and model2: h itself. model4: its uni path is h after
+  // the LayerNorm; its bi path is the BiGRU over the window of one
+  // observation, the forward direction starting from prev, the backward
+  // from zero, then LayerNorm and projection; dual averages the two.
+  struct CarriedRead {
+    torch::Tensor heads;
+    std::map<std::string, torch::Tensor> hidden;
+  };
+  CarriedRead carried_read(const torch::Tensor& prev, const torch::Tensor& h, const torch::Tensor& obs,
+                           PathMode mode);
+  // The carried read's heads, with its paths' states in out.hidden.
+  PolicyOutput carried_output(const CarriedRead& read, const torch::Tensor& obs);
+  void check_step_inputs(const torch::Tensor& obs, const torch::Tensor& state) const;
+  void check_sequence_inputs(const torch::Tensor& obs, const torch::Tensor& starts,
+                             const torch::Tensor& state, int64_t bptt) const;
   // The path's states for the heads; without project, before its projection.
   torch::Tensor run_path(PathMode name, const torch::Tensor& window, const torch::Tensor& mask, bool project = true);
   ModelSpec spec_;

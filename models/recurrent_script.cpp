@@ -72,25 +72,43 @@ std::string path_source(const std::string& path, bool bidirectional, bool norm, 
   return s;
 }
 
-// Carried memory (forward_step): one step of the GRU from the state, then the heads on it.
-std::string carried_source() {
+// Carried memory (forward_step): one step of the GRU from the state, then
+// what the heads read (carried_read: the state itself, or model4's paths in
+// `mode`), then the heads.
+std::string carried_source(bool paths, PathMode mode) {
+  std::string read = "    e = s\n";
+  if (paths) {
+    const std::string uni =
+        "    hu = torch.layer_norm(s, [s.size(-1)], self.uni_norm_weight, self.uni_norm_bias, 1e-05)\n";
+    const std::string bi = fmt::format(
+        "    f, fn = torch.gru(x.unsqueeze(1), h.unsqueeze(0), [{}], True, 1, 0.0, False, False, True)\n"
+        "    z = torch.zeros_like(h).unsqueeze(0)\n"
+        "    r, rn = torch.gru(x.unsqueeze(1), z, [{}], True, 1, 0.0, False, False, True)\n"
+        "    hb = torch.cat([f.squeeze(1), r.squeeze(1)], -1)\n"
+        "    hb = torch.layer_norm(hb, [hb.size(-1)], self.bi_norm_weight, self.bi_norm_bias, 1e-05)\n"
+        "    hb = torch.linear(hb, self.bi_project_weight, self.bi_project_bias)\n",
+        gru_args("bi_gru_forward"), gru_args("bi_gru_backward"));
+    read = mode == PathMode::kUni  ? uni + "    e = hu\n"
+           : mode == PathMode::kBi ? bi + "    e = hb\n"
+                                   : bi + uni + "    e = 0.5 * (hb + hu)\n";
+  }
   return std::string(kHelpers) + fmt::format(R"TS(
 def policy_step(self, x: Tensor, h: Tensor) -> Tuple[Tensor, Tensor, Tensor]:
     out, hn = torch.gru(x.unsqueeze(1), h.unsqueeze(0), [{}], True, 1, 0.0, False, False, True)
     s = out.squeeze(1)
-    one = torch.ones_like(s.narrow(1, 0, 1))
-    logits, temporal, feature = self.head(s.unsqueeze(1), one, x{})
-    value, critic_temporal, critic_feature = self.head(s.unsqueeze(1), one, x{})
+{}    one = torch.ones_like(e.narrow(1, 0, 1))
+    logits, temporal, feature = self.head(e.unsqueeze(1), one, x{})
+    value, critic_temporal, critic_feature = self.head(e.unsqueeze(1), one, x{})
     return logits, value.squeeze(-1), s
 )TS",
-                                             gru_args("uni_gru_forward"), head_args("actor"),
+                                             gru_args("uni_gru_forward"), read, head_args("actor"),
                                              head_args("critic"));
 }
 
 }  // namespace
 
 std::string RecurrentActorCriticImpl::script_source(PathMode mode) const {
-  if (carried()) return carried_source();
+  if (carried()) return carried_source(has_path_modes(spec_.kind), mode);
   const ModelSpec& spec = spec_;
   std::string encode = "def encode(self, x: Tensor, mask: Tensor) -> Tensor:\n";
   if (spec.kind == ModelKind::kModel1 || spec.kind == ModelKind::kModel2) {
@@ -118,8 +136,10 @@ def policy(self, x: Tensor, mask: Tensor) -> Tuple[Tensor, Tensor, Tensor, Tenso
 }
 
 bool RecurrentActorCriticImpl::script_uses(const std::string& parameter, PathMode mode) const {
-  // model4 in one mode needs one path; log_std (continuous actions) serves every mode.
+  // model4 in one mode needs one path; log_std (continuous actions) serves
+  // every mode, and carried memory's uni GRU carries the state in every mode.
   if (!has_path_modes(spec_.kind) || mode == PathMode::kDual || parameter == "log_std") return true;
+  if (carried() && parameter.rfind("uni_gru", 0) == 0) return true;
   const std::string other = mode == PathMode::kBi ? "uni_" : "bi_";
   return parameter.rfind(other, 0) != 0;
 }

@@ -26,17 +26,20 @@ std::shared_ptr<models::ActorCriticImpl> carried(
   s.num_actions = 4;
   s.hidden = 8;
   s.memory = models::Memory::kCarried;
+  if (kind == models::ModelKind::kModel4) s.mode = models::PathMode::kDual;
   auto m = models::make_model(s);
   m->eval();
   return m;
 }
 
-TEST(CarriedMemory, OnlyTheUnidirectionalGrusCarry) {
+TEST(CarriedMemory, TheModelsWithAUnidirectionalGruCarry) {
   auto m = carried();
   EXPECT_EQ(m->state_size(), 8);
   EXPECT_EQ(m->window_length(), 1);
   EXPECT_EQ(carried(models::ModelKind::kModel2)->state_size(), 8);
-  for (auto kind : {models::ModelKind::kModel3, models::ModelKind::kModel4, models::ModelKind::kBaseline}) {
+  EXPECT_EQ(carried(models::ModelKind::kModel4)->state_size(), 8);  // its uni path's state
+  EXPECT_EQ(carried(models::ModelKind::kModel4)->window_length(), 1);
+  for (auto kind : {models::ModelKind::kModel3, models::ModelKind::kBaseline}) {
     models::ModelSpec s;
     s.kind = kind;
     s.memory = models::Memory::kCarried;
@@ -81,6 +84,9 @@ TEST_P(CarriedBackends, SequenceEqualsStepByStepWithResets) {
   const models::CarriedStep first = m->forward_step(obs[0], torch::zeros({b, 8}));
   const models::PolicyOutput window = m->forward(obs[0].unsqueeze(1), torch::ones({b, 1}));
   EXPECT_TRUE(torch::allclose(first.out.logits, window.logits, 1e-6, 1e-7));
+  const auto last = m->forward_sequence_last(obs, starts, h0);
+  EXPECT_TRUE(torch::allclose(last.logits, seq.logits.narrow(0, (l - 1) * b, b), 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(last.hidden.at("uni"), seq.hidden.at("uni").narrow(0, (l - 1) * b, b)));
   // The state carries what the episode showed: another first observation changes a later step.
   const torch::Tensor other = obs.clone();
   other[1][1] += 1.0;
@@ -88,6 +94,89 @@ TEST_P(CarriedBackends, SequenceEqualsStepByStepWithResets) {
   EXPECT_FALSE(torch::allclose(seq2.logits.narrow(0, 2 * b + 1, 1), seq.logits.narrow(0, 2 * b + 1, 1)));
   EXPECT_TRUE(torch::allclose(seq2.logits.narrow(0, 4 * b + 1, 1), seq.logits.narrow(0, 4 * b + 1, 1)))
       << "the episode start at step 3 of env 1 forgets step 1";
+}
+
+// model4 carries its uni path's state in every mode; its bi path reads the
+// newest observation from the state before it. In each mode a sequence
+// equals its steps, the state returned is the uni GRU's whatever the mode,
+// and the bi path reads the past only through that state.
+class CarriedModel4 : public ::testing::TestWithParam<std::tuple<models::GruBackend, models::PathMode>> {};
+INSTANTIATE_TEST_SUITE_P(BackendsAndModes, CarriedModel4,
+                         ::testing::Combine(::testing::Values(models::GruBackend::kReference,
+                                                              models::GruBackend::kFused),
+                                            ::testing::Values(models::PathMode::kBi, models::PathMode::kUni,
+                                                              models::PathMode::kDual)),
+                         [](const auto& info) {
+                           return std::string(models::gru_backend_name(std::get<0>(info.param))) + "_" +
+                                  models::path_mode_name(std::get<1>(info.param));
+                         });
+
+TEST_P(CarriedModel4, SequenceEqualsStepByStepInEveryMode) {
+  const auto [backend, mode] = GetParam();
+  if (backend == models::GruBackend::kFused && !models::onednn_available()) GTEST_SKIP() << "no oneDNN";
+  auto m = carried(models::ModelKind::kModel4, backend);
+  m->set_mode(mode);
+  auto uni = carried(models::ModelKind::kModel4, backend);  // the same parameters (seeded), in uni mode
+  uni->set_mode(models::PathMode::kUni);
+  torch::NoGradGuard no_grad;
+  const int64_t l = 6, b = 3;
+  const torch::Tensor obs = torch::randn({l, b, 3});
+  torch::Tensor starts = torch::zeros({l, b});
+  starts[2][1] = 1;
+  const torch::Tensor h0 = torch::randn({b, 8});
+  const models::PolicyOutput seq = m->forward_sequence(obs, starts, h0, l);
+  torch::Tensor h = h0;
+  for (int64_t k = 0; k < l; ++k) {
+    h = h * (1 - starts[k]).unsqueeze(-1);
+    const models::CarriedStep step = m->forward_step(obs[k], h);
+    EXPECT_TRUE(torch::allclose(step.out.logits, seq.logits.narrow(0, k * b, b), 1e-5, 1e-6)) << k;
+    EXPECT_TRUE(torch::allclose(step.out.value, seq.value.narrow(0, k * b, b), 1e-5, 1e-6)) << k;
+    const models::CarriedStep pv = m->forward_step_policy_value(obs[k], h);
+    EXPECT_TRUE(torch::allclose(pv.out.logits, step.out.logits, 1e-5, 1e-6)) << k;
+    EXPECT_TRUE(torch::allclose(pv.out.value, step.out.value, 1e-5, 1e-6)) << k;
+    EXPECT_TRUE(torch::allclose(step.state, uni->forward_step(obs[k], h).state, 1e-6, 1e-7)) << k;
+    EXPECT_EQ(step.out.hidden.count("bi"), mode != models::PathMode::kUni ? 1u : 0u);
+    EXPECT_EQ(step.out.hidden.count("uni"), mode != models::PathMode::kBi ? 1u : 0u);
+    h = step.state;
+  }
+  // The same through forward_sequence_mode from a model in another mode.
+  const auto other = uni->forward_sequence_mode(obs, starts, h0, l, mode);
+  EXPECT_TRUE(torch::allclose(other.logits, seq.logits, 1e-5, 1e-6));
+  // The last step alone (explain's horizon) is the sequence's last rows.
+  const auto last = m->forward_sequence_last(obs, starts, h0);
+  EXPECT_TRUE(torch::allclose(last.logits, seq.logits.narrow(0, (l - 1) * b, b), 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(last.value, seq.value.narrow(0, (l - 1) * b, b), 1e-5, 1e-6));
+  EXPECT_EQ(last.hidden.size(), seq.hidden.size());
+  // A window is read from a zero state: its first step is an episode's first step.
+  const models::CarriedStep first = m->forward_step(obs[0], torch::zeros({b, 8}));
+  const models::PolicyOutput window = m->forward(obs[0].unsqueeze(1), torch::ones({b, 1}));
+  EXPECT_TRUE(torch::allclose(first.out.logits, window.logits, 1e-5, 1e-6));
+  const models::CarriedStep second = m->forward_step(obs[1], first.state);
+  const models::PolicyOutput two = m->forward(obs.narrow(0, 0, 2).transpose(0, 1), torch::ones({b, 2}));
+  EXPECT_TRUE(torch::allclose(second.out.logits, two.logits, 1e-5, 1e-6));
+}
+
+// The bi path's read of the state before its step is cut where truncated
+// BPTT cuts the recurrence: step 4 of a block of 4 starting there reads
+// step 3's state detached, so its gradient reaches its own observation only.
+TEST_P(CarriedModel4, BiPathGradientsStopWhereBpttCuts) {
+  const auto [backend, mode] = GetParam();
+  if (backend == models::GruBackend::kFused && !models::onednn_available()) GTEST_SKIP() << "no oneDNN";
+  auto m = carried(models::ModelKind::kModel4, backend);
+  m->set_mode(mode);
+  m->train();
+  const int64_t l = 6, b = 2;
+  auto reach = [&](int64_t bptt, int64_t k) {
+    torch::Tensor obs = torch::randn({l, b, 3}, torch::requires_grad());
+    const auto out = m->forward_sequence(obs, torch::zeros({l, b}), torch::zeros({b, 8}), bptt);
+    out.logits.narrow(0, k * b, 1).sum().backward();
+    std::vector<bool> touched;
+    for (int64_t j = 0; j < l; ++j) touched.push_back(obs.grad()[j][0].abs().sum().item<double>() > 0);
+    return touched;
+  };
+  EXPECT_EQ(reach(4, 4), (std::vector<bool>{false, false, false, false, true, false}));
+  EXPECT_EQ(reach(4, 5), (std::vector<bool>{false, false, false, false, true, true}));
+  EXPECT_EQ(reach(l, 3), (std::vector<bool>{true, true, true, true, false, false}));
 }
 
 // Truncated BPTT: the gradient of step k's policy reaches back to the start
@@ -191,6 +280,12 @@ TEST(CarriedMemory, ConfigChecksNameTheProblem) {
   bad = c;
   bad.model.kind = "model3";
   fails(bad, "model.memory = carried: model3 has no carried mode");
+  bad.model.kind = "baseline";
+  fails(bad, "model.memory = carried: baseline has no recurrent state to carry");
+  io::Config dual = c;
+  dual.model.kind = "model4";
+  EXPECT_NO_THROW(dual.validate());
+  EXPECT_EQ(io::unused_reason(dual, "model.memory"), "");
   bad = c;
   bad.train.bptt = 0;
   fails(bad, "train.bptt must be in [1, train.n_steps = 8]");

@@ -182,6 +182,31 @@ assert abs(sum(j['mass']) - 1) < 1e-9 and 0 <= j['median'] <= j['p90'] < 16, j"
 check "explain of a carried model: the lag figure and readings that agree with it" bash -c \
   "test -s car_expl/saliency_lag.dat && grep -q 'through the carried state' car_expl.out && \
    /usr/bin/python3 '$SRC/tests/readings_check.py' car_expl >/dev/null"
+# model4 carried: its uni path carries the state, its bi path reads the newest observation from it;
+# the switcher compares the two paths, each playing from a zero state.
+car4=("${car[@]}" --train.switch_every 2 --train.switch_episodes 2)
+"$EXAC" train --config "$SRC/models/configs/model4.toml" "${car4[@]}" --episodes 12 --out car4_whole >car4.out 2>&1
+check "carried model4 trains and compares its modes" bash -c \
+  "test \$((\$(wc -l <car4_whole/switches.csv) - 1)) -ge 2 && grep -q 'memory = \"carried\"' car4_whole/config.toml"
+"$EXAC" train --config "$SRC/models/configs/model4.toml" "${car4[@]}" --episodes 6 --out car4_part >/dev/null 2>&1
+"$EXAC" train --resume car4_part --episodes 12 >/dev/null 2>&1
+check "carried model4 resume equals uninterrupted" test "$(json car4_part/summary.json "d['parameters_crc32']")" = \
+  "$(json car4_whole/summary.json "d['parameters_crc32']")"
+for mode in bi uni dual; do
+  "$EXAC" export --checkpoint car4_whole/latest.pt --mode "$mode" --out "car4_$mode.ts.pt" >/dev/null 2>&1
+  check "carried model4 export in $mode mode, self-checked" test -s "car4_$mode.ts.pt"
+  { cat obs_car.txt; echo reset; cat obs_car.txt; cat obs_car.txt; } |
+    EXAC_GRU_BACKEND=reference "$EXAC" act --checkpoint car4_whole/latest.pt --mode "$mode" --probs >"act_car4_$mode.out"
+  { cat obs_car.txt; echo reset; cat obs_car.txt; cat obs_car.txt; } |
+    "$EXAC" act --model "car4_$mode.ts.pt" --probs >"act_car4_${mode}_ts.out"
+  check "act on the carried model4 export ($mode) equals its checkpoint's reference backend" \
+    cmp -s "act_car4_$mode.out" "act_car4_${mode}_ts.out"
+done
+check "model4's carried modes act differently" bash -c "! cmp -s act_car4_bi.out act_car4_uni.out"
+"$EXAC" saliency --checkpoint car4_whole/latest.pt --episodes 1 --horizon 8 --json >sal_car4.json 2>/dev/null
+check "saliency of carried model4 over its horizon" /usr/bin/python3 -c "
+import json; j = json.load(open('sal_car4.json'))['lag']
+assert j['memory'] == 'carried' and j['horizon'] == 8 and abs(sum(j['mass']) - 1) < 1e-9, j"
 expect_error 2 "--horizon: Value 0 not in range" -- \
   "$EXAC" saliency --checkpoint car_whole/latest.pt --horizon 0
 expect_error 2 "--horizon applies to carried memory; this model4 reads a window of 8" -- \

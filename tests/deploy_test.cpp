@@ -197,10 +197,13 @@ INSTANTIATE_TEST_SUITE_P(Models, EveryExport, ::testing::ValuesIn(cases()),
 class ContinuousExport : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(ContinuousExport, GivesTheMeanItsClippedActionAndTheLogStd) {
-  const bool carried = GetParam() == "model1-carried";
+  const std::string suffix = "-carried";
+  const bool carried = GetParam().size() > suffix.size() &&
+                       GetParam().compare(GetParam().size() - suffix.size(), suffix.size(), suffix) == 0;
   torch::manual_seed(5);
   models::ModelSpec spec;
-  spec.kind = models::parse_model_kind(carried ? "model1" : GetParam());
+  spec.kind =
+      models::parse_model_kind(GetParam().substr(0, GetParam().size() - (carried ? suffix.size() : 0)));
   spec.memory = carried ? models::Memory::kCarried : models::Memory::kWindow;
   spec.observation_size = 3;
   spec.num_actions = 2;  // two values, to tell them apart: bounds [-2, 2] and [-0.5, 1]
@@ -285,7 +288,7 @@ TEST_P(ContinuousExport, GivesTheMeanItsClippedActionAndTheLogStd) {
 
 INSTANTIATE_TEST_SUITE_P(Models, ContinuousExport,
                          ::testing::Values("baseline", "framestack", "model1", "model3", "model4",
-                                           "model1-carried"),
+                                           "model1-carried", "model4-carried"),
                          [](const auto& info) {
                            std::string n = info.param;
                            std::replace(n.begin(), n.end(), '-', '_');

@@ -512,8 +512,8 @@ GruWeights weights_of(torch::nn::GRU& gru) {
 }  // namespace
 
 torch::Tensor FusedGru::carried(const torch::Tensor& x, const torch::Tensor& h0, const torch::Tensor& keep,
-                                int64_t bptt, torch::nn::GRU& gru) {
-  return fused_carried_gru(x, h0, keep, bptt, weights_of(gru), caches_);
+                                int64_t bptt, torch::nn::GRU& gru, int direction) {
+  return fused_carried_gru(x, h0, keep, bptt, weights_of(gru), &caches_[direction == 0 ? 0 : 1]);
 }
 
 torch::Tensor FusedGru::forward(const torch::Tensor& x, const torch::Tensor& mask, torch::nn::GRU& forward,

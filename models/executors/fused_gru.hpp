@@ -77,9 +77,10 @@ class FusedGru {
   // x: [B, T, F], mask: [B, T]; backward: nullptr for a unidirectional GRU.
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask, torch::nn::GRU& forward,
                         torch::nn::GRU* backward);
-  // fused_carried_gru with gru's weights (the forward direction's cache).
+  // fused_carried_gru with gru's weights and the cache of `direction` (0
+  // forward, 1 backward: model4's bi path steps both from a carried state).
   torch::Tensor carried(const torch::Tensor& x, const torch::Tensor& h0, const torch::Tensor& keep,
-                        int64_t bptt, torch::nn::GRU& gru);
+                        int64_t bptt, torch::nn::GRU& gru, int direction = 0);
 
  private:
   GruWeightCache caches_[2];

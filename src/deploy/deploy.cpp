@@ -126,6 +126,7 @@ ExportResult export_checkpoint(const std::string& checkpoint, const std::string&
   const int64_t b = 64, t = ck.model->window_length();
   double diff = 0.0, scale = 1.0;
   if (ck.model->state_size() > 0) {
+    if (mode != ck.model->mode()) ck.model->set_mode(mode);  // the step that the export takes
     diff = carried_difference(ck, reloaded, b, scale);
   } else {
     const auto [raw, mask] = check_inputs(ck, b, t);

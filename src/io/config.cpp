@@ -50,8 +50,10 @@ std::vector<Field> fields(Config& c) {
        "either (docs/gru_kernels.md)",
        &m.gru_backend},
       {"model.memory",
-       "model1 and model2: window (re-read the last model.window observations at every step, the paper's) | "
-       "carried (one GRU step per observation from the state carried through the episode; docs/memory.md)",
+       "model1, model2 and model4: window (re-read the last model.window observations at every step, the "
+       "paper's) | carried (one GRU step per observation from the state carried through the episode; "
+       "model4's "
+       "bi path reads the newest observation from that state; docs/memory.md)",
        &m.memory},
       {"model.log_std_init",
        "continuous actions: the initial log standard deviation of each action value, a parameter the "

@@ -116,12 +116,11 @@ void Config::validate() const {
   check_gru_backend(model.gru_backend, "model.gru_backend");
   const models::ModelKind kind = model_kind_of(model);
   if (memory_of(model) == models::Memory::kCarried) {
-    const char* why = models::is_mlp(kind) ? " has no recurrent state to carry"
-                      : kind == models::ModelKind::kModel3
-                          ? " has no carried mode (its BiGRU reads the future of its window; docs/memory.md)"
-                          : " has no carried mode yet (docs/memory.md)";
+    const char* why = models::is_mlp(kind)
+                          ? " has no recurrent state to carry"
+                          : " has no carried mode (its BiGRU reads the future of its window; docs/memory.md)";
     require(models::has_carried_memory(kind),
-            "model.memory = carried: " + model.kind + why + "; model1 and model2 have one");
+            "model.memory = carried: " + model.kind + why + "; model1, model2 and model4 have one");
     require(algorithm_of(t) == Algorithm::kEpisodic || (t.bptt >= 1 && t.bptt <= t.n_steps),
             "train.bptt must be in [1, train.n_steps = " + std::to_string(t.n_steps) +
                 "] (steps of backpropagation through time within one rollout segment), got " +
@@ -196,7 +195,7 @@ std::string unused_reason(const Config& c, const std::string& key) {
       !(models::has_path_modes(kind) && in({"train.clip_eps", "train.clip_value"})))
     return "it applies to train.algorithm = ppo, not " + c.train.algorithm;
   if (in({"model.memory"}) && !models::has_carried_memory(kind))
-    return "it applies to model1 and model2, not to " + name;
+    return "it applies to model1, model2 and model4, not to " + name;
   if (in({"train.bptt"}) && memory_of(c.model) != models::Memory::kCarried)
     return "it applies to model.memory = carried";
   if (in({"train.num_envs", "train.n_steps", "train.gae_lambda"}) && algorithm == Algorithm::kEpisodic)

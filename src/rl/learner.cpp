@@ -68,8 +68,8 @@ LossTerms Learner::backward_part(models::ActorCriticImpl& net, const Minibatch& 
     // probabilities, i.e. clipped importance weights, so switching to it can help.
     if (with_inactive) {
       const LossSettings off_policy{true, cfg_.train.clip_value, cfg_.train.clip_eps};
-      const LossTerms t = loss_terms(net.forward_mode(batch.windows, batch.masks, inactive), net.log_std(),
-                                     batch, off_policy);
+      const LossTerms t =
+          loss_terms(batch.forward_mode(net, cfg_.train.bptt, inactive), net.log_std(), batch, off_policy);
       loss = loss + t.policy + vc * t.value - ec * t.entropy;
     }
   }

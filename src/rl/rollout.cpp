@@ -62,6 +62,13 @@ models::PolicyOutput Minibatch::forward(models::ActorCriticImpl& net, int64_t bp
   return net.forward_sequence(windows.reshape({l, n, windows.size(2)}), starts, state, bptt);
 }
 
+models::PolicyOutput Minibatch::forward_mode(models::ActorCriticImpl& net, int64_t bptt,
+                                             models::PathMode mode) const {
+  if (!sequences()) return net.forward_mode(windows, masks, mode);
+  const int64_t l = starts.size(0), n = starts.size(1);
+  return net.forward_sequence_mode(windows.reshape({l, n, windows.size(2)}), starts, state, bptt, mode);
+}
+
 void Rollout::resize(int64_t max_steps) {
   const auto rows = static_cast<size_t>(max_steps) * static_cast<size_t>(num_envs);
   windows.resize(rows * static_cast<size_t>(window) * static_cast<size_t>(features));

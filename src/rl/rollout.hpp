@@ -39,6 +39,8 @@ struct Minibatch {
   // The model's output for this batch: forward(windows, masks), or carried
   // memory's forward_sequence through at most bptt steps.
   models::PolicyOutput forward(models::ActorCriticImpl& net, int64_t bptt) const;
+  // The same through the named path(s) whatever net's mode is.
+  models::PolicyOutput forward_mode(models::ActorCriticImpl& net, int64_t bptt, models::PathMode mode) const;
 };
 
 // Time-major [steps, N] storage: index t * N + i is env i's step t.
