@@ -275,7 +275,7 @@ check "explain --clusters 5000 on few steps names --clusters ($(tail -1 clus.err
 EXAC_PROGRESS_SECONDS=0 "$EXAC" saliency --checkpoint "$SRC/weights/model4-challenging.pt" --episodes 1 --ig-steps 2 \
   --method ig --checks --check-samples 16 >/dev/null 2>salp.err
 check "saliency: progress of recording, saliency and checks on stderr ($(head -c 300 salp.err))" bash -c \
-  "grep -q '^recording episodes: 100% (1/1 finished)' salp.err && grep -Eq '^saliency: [0-9]+/[0-9]+ \(100%\)' salp.err && grep -q '^sanity checks: 2/2 (100%)' salp.err"
+  "grep -q '^recording episodes: 100% (1/1 finished)' salp.err && grep -Eq '^saliency: [0-9]+/[0-9]+ \(100%\)' salp.err && grep -Eq '^sanity checks: ([0-9]+)/\\1 \\(100%\\)' salp.err && grep -q '^sanity checks: 1/3 ' salp.err"
 expect_error 2 "EXAC_PROGRESS_SECONDS must be a number" -- env EXAC_PROGRESS_SECONDS=soon "$EXAC" evaluate --checkpoint run1/latest.pt
 "$EXAC" saliency --checkpoint "$SRC/weights/baseline-challenging.pt" --episodes 2 --json >sal.json
 check "saliency --json" /usr/bin/python3 -c "

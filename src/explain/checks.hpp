@@ -34,9 +34,12 @@ struct DeletionCurve {
   std::string ranking;        // gradient | integrated_gradients | random
   // Continuous actions: flips are the steps whose action moves by more than a
   // tenth of its range, drop the mean |change| as a share of the range.
-  std::vector<double> flips;  // [T*F]: share of steps whose greedy action changes
-  std::vector<double> drop;   // [T*F]: mean drop of the chosen action's probability
-  double flip_area = 0, drop_area = 0;  // means over k (normalised areas under the curves)
+  // The curve's points: k inputs replaced, k = 1..T*F, or (T*F past
+  // kMaxDeletionPoints in src/explain/sanity.hpp) that many k evenly spaced from 1 to T*F.
+  std::vector<int64_t> k;
+  std::vector<double> flips;            // [points]: share of steps whose greedy action changes
+  std::vector<double> drop;             // [points]: mean drop of the chosen action's probability
+  double flip_area = 0, drop_area = 0;  // means over the points (normalised areas under the curves)
 };
 
 struct SanityChecks {

@@ -216,9 +216,15 @@ SanityChecks sanity_checks(models::ActorCriticImpl& model, bool normalized, cons
     return out;
   };
   SaliencyMaps trained{subset(r.grad_policy), subset(r.grad_value), subset(r.ig_policy), subset(r.ig_value)};
-  if (o.progress) o.progress("sanity checks", 0, 2, -1.0);
+  // Progress: the randomisation cascade, then each deletion curve (the rankings and a random one).
+  std::vector<std::pair<std::string, const std::vector<float>*>> rankings;
+  if (!trained.grad_policy.empty()) rankings.emplace_back("gradient", &trained.grad_policy);
+  if (!trained.ig_policy.empty()) rankings.emplace_back("integrated_gradients", &trained.ig_policy);
+  const int64_t units = 2 + static_cast<int64_t>(rankings.size());
+  int64_t done = 0;
+  if (o.progress) o.progress("sanity checks", done, units, -1.0);
   c.randomisation = randomisation_check(model, in, trained, cascade(model), o, o.seed);
-  if (o.progress) o.progress("sanity checks", 1, 2, -1.0);
+  if (o.progress) o.progress("sanity checks", ++done, units, -1.0);
   std::vector<float> replacement(f, 0.f);
   if (normalized) {
     c.replacement = "the normaliser's mean (0 in the model's input)";
@@ -227,11 +233,9 @@ SanityChecks sanity_checks(models::ActorCriticImpl& model, bool normalized, cons
       for (int64_t j = 0; j < f; ++j) replacement[j] += r.normalized[i * f + j] / static_cast<float>(n);
     c.replacement = "each variable's mean over the recorded steps (the checkpoint does not normalise)";
   }
-  std::vector<std::pair<std::string, const std::vector<float>*>> rankings;
-  if (!trained.grad_policy.empty()) rankings.emplace_back("gradient", &trained.grad_policy);
-  if (!trained.ig_policy.empty()) rankings.emplace_back("integrated_gradients", &trained.ig_policy);
-  c.deletion = deletion_curves(model, in, rankings, replacement, o.seed);
-  if (o.progress) o.progress("sanity checks", 2, 2, -1.0);
+  c.deletion = deletion_curves(model, in, rankings, replacement, o.seed, [&] {
+    if (o.progress) o.progress("sanity checks", ++done, units, -1.0);
+  });
   return c;
 }
 

@@ -61,12 +61,7 @@ models::PolicyOutput window_forward(models::ActorCriticImpl& model, const torch:
   const torch::Tensor before = torch::cat({torch::ones({1, b}, real.options()), real.slice(0, 0, t - 1)});
   const torch::Tensor starts = real * (1 - before);
   // Masked steps (before the episode began) feed zeros into a state that the start then resets.
-  const models::PolicyOutput all = model.forward_sequence(obs * real.unsqueeze(-1), starts, initial, t);
-  models::PolicyOutput out;
-  out.logits = all.logits.slice(0, (t - 1) * b, t * b);
-  out.value = all.value.slice(0, (t - 1) * b, t * b);
-  for (const auto& [path, h] : all.hidden) out.hidden[path] = h.slice(0, (t - 1) * b, t * b);
-  return out;
+  return model.forward_sequence_last(obs * real.unsqueeze(-1), starts, initial);
 }
 
 void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_t begin, int64_t end,
@@ -84,10 +79,14 @@ void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_
       for (size_t j = 0; j < params.size(); ++j) params[j].requires_grad_(was[j]);
     }
   } frozen(model);
-  constexpr int64_t kChunk = 512;
-  const int64_t tf = in.windows.size(1) * in.windows.size(2);
-  for (int64_t b = begin; b < end; b += kChunk) {
-    const int64_t e = std::min(end, b + kChunk);
+  // Rows per pass: 512 windows of up to 32 steps; fewer over a long horizon
+  // (carried memory), so that a pass holds about as many steps (the hand
+  // GRU keeps every step's gates) and progress comes as often.
+  constexpr int64_t kChunk = 512, kChunkSteps = 32;
+  const int64_t steps = in.windows.size(1), tf = steps * in.windows.size(2);
+  const int64_t chunk = std::max<int64_t>(16, kChunk * kChunkSteps / std::max(kChunkSteps, steps));
+  for (int64_t b = begin; b < end; b += chunk) {
+    const int64_t e = std::min(end, b + chunk);
     const torch::Tensor x = in.windows.slice(0, b, e), m = in.masks.slice(0, b, e), a = in.chosen.slice(0, b, e);
     const torch::Tensor h0 = rows_of(in.initial, b, e);
     if (o.gradients) {
@@ -205,9 +204,23 @@ std::vector<RandomisationStage> randomisation_check(models::ActorCriticImpl& mod
   return out;
 }
 
-std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const CheckInputs& in,
-                                           const std::vector<std::pair<std::string, const std::vector<float>*>>& rankings,
-                                           const std::vector<float>& replacement, uint64_t seed) {
+std::vector<int64_t> deletion_points(int64_t inputs) {
+  std::vector<int64_t> k;
+  if (inputs <= kMaxDeletionPoints) {
+    for (int64_t j = 1; j <= inputs; ++j) k.push_back(j);
+    return k;
+  }
+  for (int64_t j = 0; j < kMaxDeletionPoints; ++j)  // distinct: the step (inputs - 1) / (P - 1) exceeds 1
+    k.push_back(1 +
+                static_cast<int64_t>(std::llround(static_cast<double>(j) * static_cast<double>(inputs - 1) /
+                                                  static_cast<double>(kMaxDeletionPoints - 1))));
+  return k;
+}
+
+std::vector<DeletionCurve> deletion_curves(
+    models::ActorCriticImpl& model, const CheckInputs& in,
+    const std::vector<std::pair<std::string, const std::vector<float>*>>& rankings,
+    const std::vector<float>& replacement, uint64_t seed, const std::function<void()>& on_curve) {
   const int64_t s = in.windows.size(0), t = in.windows.size(1), f = in.windows.size(2), tf = t * f;
   const torch::Tensor windows = in.windows.contiguous(), masks = in.masks.contiguous();
   const float* w = windows.data_ptr<float>();
@@ -226,9 +239,11 @@ std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const
     const torch::Tensor mk = masks.index_select(0, idx);
     const torch::Tensor h0 = in.initial.defined() ? in.initial.index_select(0, idx) : in.initial;
     std::vector<torch::Tensor> parts;
-    constexpr int64_t kChunk = 1024;
-    for (int64_t b = 0; b < r; b += kChunk) {
-      const int64_t e = std::min(r, b + kChunk);
+    // 1024 windows of up to 32 steps per pass; fewer over a long horizon, as in saliency_rows.
+    constexpr int64_t kChunk = 1024, kChunkSteps = 32;
+    const int64_t chunk = std::max<int64_t>(32, kChunk * kChunkSteps / std::max(kChunkSteps, t));
+    for (int64_t b = 0; b < r; b += chunk) {
+      const int64_t e = std::min(r, b + chunk);
       const torch::Tensor logits =
           window_forward(model, x.slice(0, b, e), mk.slice(0, b, e), rows_of(h0, b, e)).logits;
       parts.push_back(continuous ? logits.select(1, in.value_index).unsqueeze(1).clamp(in.low, in.high)
@@ -271,22 +286,24 @@ std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const
   }
   std::vector<DeletionCurve> curves;
   const float* q0 = p0.data_ptr<float>();
+  const std::vector<int64_t> points = deletion_points(tf);
+  const auto np = static_cast<int64_t>(points.size());
   for (const auto& [name, per] : orders) {
-    // Every k at once: rows (k - 1) * S + i hold row i with its top k replaced.
-    std::vector<float> batch(static_cast<size_t>(tf * s * tf));
-    std::vector<int64_t> of(static_cast<size_t>(tf * s));
-    for (int64_t k = 1; k <= tf; ++k)
+    // Every point at once: rows j * S + i hold row i with its top points[j] replaced.
+    std::vector<float> batch(static_cast<size_t>(np * s * tf));
+    std::vector<int64_t> of(static_cast<size_t>(np * s));
+    for (int64_t j = 0; j < np; ++j)
       for (int64_t i = 0; i < s; ++i) {
-        float* dst = batch.data() + ((k - 1) * s + i) * tf;
+        float* dst = batch.data() + (j * s + i) * tf;
         std::copy(w + i * tf, w + (i + 1) * tf, dst);
-        const int64_t replaced = std::min<int64_t>(k, per[i].size());
-        for (int64_t j = 0; j < replaced; ++j) dst[per[i][j]] = replacement[per[i][j] % f];
-        of[(k - 1) * s + i] = i;
+        const int64_t replaced = std::min<int64_t>(points[j], per[i].size());
+        for (int64_t e = 0; e < replaced; ++e) dst[per[i][e]] = replacement[per[i][e] % f];
+        of[j * s + i] = i;
       }
     const torch::Tensor p = probabilities(batch, of);
     const float* q = p.data_ptr<float>();
-    DeletionCurve c{name, std::vector<double>(tf, 0.0), std::vector<double>(tf, 0.0), 0, 0};
-    for (int64_t k = 0; k < tf; ++k) {
+    DeletionCurve c{name, points, std::vector<double>(np, 0.0), std::vector<double>(np, 0.0), 0, 0};
+    for (int64_t k = 0; k < np; ++k) {
       for (int64_t i = 0; i < s; ++i) {
         const float* row = q + (k * s + i) * a;
         if (continuous) {
@@ -300,10 +317,11 @@ std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const
         c.flips[k] += best != before ? 1.0 / s : 0.0;
         c.drop[k] += (q0[i * a + chosen[i]] - row[chosen[i]]) / s;
       }
-      c.flip_area += c.flips[k] / tf;
-      c.drop_area += c.drop[k] / tf;
+      c.flip_area += c.flips[k] / static_cast<double>(np);
+      c.drop_area += c.drop[k] / static_cast<double>(np);
     }
     curves.push_back(std::move(c));
+    if (on_curve) on_curve();
   }
   return curves;
 }

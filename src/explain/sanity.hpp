@@ -81,8 +81,16 @@ std::vector<RandomisationStage> randomisation_check(models::ActorCriticImpl& mod
 // clipped to [low, high]) instead; a curve's flips are then the steps whose
 // value moves by more than a tenth of the range, its drop the mean |change|
 // as a share of the range (in action units where the range is unbounded).
-std::vector<DeletionCurve> deletion_curves(models::ActorCriticImpl& model, const CheckInputs& in,
-                                           const std::vector<std::pair<std::string, const std::vector<float>*>>& rankings,
-                                           const std::vector<float>& replacement, uint64_t seed);
+// A window or horizon of T*F inputs past kMaxDeletionPoints is measured at
+// that many k, evenly spaced from 1 to T*F (deletion_points): every point
+// costs a forward pass over the checked rows, and over a carried model's
+// horizon of K steps the inputs grow with K, so all of them would cost
+// O(K^2) (K = 415: 1660 points, minutes). on_curve is called after each curve.
+constexpr int64_t kMaxDeletionPoints = 128;
+std::vector<int64_t> deletion_points(int64_t inputs);
+std::vector<DeletionCurve> deletion_curves(
+    models::ActorCriticImpl& model, const CheckInputs& in,
+    const std::vector<std::pair<std::string, const std::vector<float>*>>& rankings,
+    const std::vector<float>& replacement, uint64_t seed, const std::function<void()>& on_curve = {});
 
 }  // namespace exac::explain

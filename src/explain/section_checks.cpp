@@ -132,18 +132,21 @@ std::string deletion_reading(const Recording& r) {
   const DeletionCurve* ig = curve(r, "integrated_gradients");
   const DeletionCurve* best = grad != nullptr ? grad : ig;
   if (random == nullptr || best == nullptr) return "";
-  const int64_t k = static_cast<int64_t>(random->flips.size());
+  const int64_t k = random->k.empty() ? 0 : random->k.back();
+  const std::string spaced = static_cast<int64_t>(random->k.size()) < k
+                                 ? fmt::format(" (at {} evenly spaced k)", random->k.size())
+                                 : "";
   std::string areas;
   if (grad != nullptr) areas += fmt::format("{} for gradients, ", num(grad->flip_area, 2));
   if (ig != nullptr) areas += fmt::format("{} for integrated gradients, ", num(ig->flip_area, 2));
   const bool better = best->flip_area > random->flip_area + 0.02 || best->drop_area > random->drop_area + 0.02;
   return fmt::format(
       "Deletion: replacing the one input that {} ranks first with {} {} in {} of the "
-      "checked steps (one random input: {}); over k = 1..{} the area under that curve is {}against {} for "
+      "checked steps (one random input: {}); over k = 1..{}{} the area under that curve is {}against {} for "
       "random "
       "inputs, {}. ",
       grad != nullptr ? "the gradient" : "integrated gradients", r.checks.replacement, changed_words(r),
-      pct(best->flips[0]), pct(random->flips[0]), k, areas, num(random->flip_area, 2),
+      pct(best->flips[0]), pct(random->flips[0]), k, spaced, areas, num(random->flip_area, 2),
       better ? "so the ranking finds the inputs the decision rests on"
              : "so the ranking does no better than chance at finding what the decision rests on");
 }
@@ -176,11 +179,13 @@ json checks_json(const Recording& r) {
                     {"integrated_gradients", {{"policy", number(st.ig_policy)}, {"value", number(st.ig_value)}}}});
   json del = json::object();
   for (const auto& c : r.checks.deletion)
-    del[c.ranking] = r.continuous ? json{{"moved", c.flips},
+    del[c.ranking] = r.continuous ? json{{"k", c.k},
+                                         {"moved", c.flips},
                                          {"action_change", c.drop},
                                          {"moved_area", c.flip_area},
                                          {"change_area", c.drop_area}}
-                                  : json{{"flips", c.flips},
+                                  : json{{"k", c.k},
+                                         {"flips", c.flips},
                                          {"probability_drop", c.drop},
                                          {"flip_area", c.flip_area},
                                          {"drop_area", c.drop_area}};
@@ -251,7 +256,7 @@ Section checks_section(const Recording& r, Output& out) {
   dd += "\n";
   const int64_t inputs = r.checks.deletion.empty() ? 0 : static_cast<int64_t>(r.checks.deletion[0].flips.size());
   for (int64_t k = 0; k < inputs; ++k) {
-    dd += std::to_string(k + 1);
+    dd += std::to_string(r.checks.deletion[0].k[k]);
     for (const auto& c : r.checks.deletion) dd += fmt::format(" {}", c.flips[k]);
     dd += "\n";
   }

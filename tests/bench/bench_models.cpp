@@ -71,7 +71,8 @@ void act_carried(benchmark::State& state) {
   at::set_num_threads(1);
   torch::manual_seed(0);
   ModelSpec spec;
-  spec.kind = ModelKind::kModel1;
+  spec.kind = state.range(3) == 0 ? ModelKind::kModel1 : ModelKind::kModel4;
+  spec.mode = state.range(3) == 2 ? PathMode::kUni : PathMode::kBi;  // model4's
   spec.hidden = 64;
   spec.memory = Memory::kCarried;
   spec.gru_backend = models::parse_gru_backend(kBackends[state.range(1)]);
@@ -86,10 +87,12 @@ void act_carried(benchmark::State& state) {
     h = step.state;
     benchmark::DoNotOptimize(step.out.logits.argmax(-1).data_ptr<int64_t>());
   }
-  state.SetLabel(std::string("carried ") + kBackends[state.range(1)] +
+  const char* kinds[] = {"model1", "model4 bi", "model4 uni"};
+  state.SetLabel(std::string(kinds[state.range(3)]) + " carried " + kBackends[state.range(1)] +
                  (state.range(2) ? " policy-value" : ""));
 }
-BENCHMARK(act_carried)->ArgsProduct({{1, 16}, {0, 1}, {0, 1}})->Unit(benchmark::kMicrosecond);
+// args: batch, backend, policy-value, model (0 model1, 1 model4 bi, 2 model4 uni)
+BENCHMARK(act_carried)->ArgsProduct({{1, 16}, {0, 1}, {0, 1}, {0, 1, 2}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model1, "model1")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model3, "model3")->ArgsProduct({{1, 16}, {0}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(act, model4, "model4")->ArgsProduct({{1, 16, 256}, {1, 2, 3}, {0, 1}})->Unit(benchmark::kMicrosecond);
@@ -145,6 +148,41 @@ void saliency(benchmark::State& state) {
   state.SetLabel(std::string(kModes[state.range(0)]) + (state.range(1) ? " frozen" : " full backward"));
 }
 BENCHMARK(saliency)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond);
+
+// Saliency over a horizon (carried memory, exac explain --horizon K): 512
+// rows, each K observations from a state, forward and the two backward
+// passes as src/explain/sanity.cpp, with the heads at the last step alone
+// (forward_sequence_last, 1) or at every step and then sliced (0, the way
+// it was done before forward_sequence_last). args: horizon, last-only; fused, frozen.
+void saliency_carried(benchmark::State& state) {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  at::set_num_threads(1);
+  torch::manual_seed(0);
+  ModelSpec spec;
+  spec.kind = ModelKind::kModel1;
+  spec.hidden = 64;
+  spec.memory = Memory::kCarried;
+  spec.gru_backend = GruBackend::kFused;
+  auto m = make_model(spec);
+  m->eval();
+  for (auto& p : m->parameters()) p.requires_grad_(false);
+  const int64_t k = state.range(0), b = 512;
+  const torch::Tensor obs = torch::randn({k, b, 4}), starts = torch::zeros({k, b}),
+                      h0 = torch::randn({b, 64});
+  const torch::Tensor a = torch::randint(0, 2, {b, 1}, torch::kInt64);
+  for (auto _ : state) {
+    const torch::Tensor x = obs.clone().requires_grad_(true);
+    const auto out = state.range(1) ? m->forward_sequence_last(x, starts, h0)
+                                    : m->ActorCriticImpl::forward_sequence_last(x, starts, h0);
+    const auto policy = torch::log_softmax(out.logits, -1).gather(1, a).sum();
+    const auto gp = torch::autograd::grad({policy}, {x}, {}, /*retain_graph=*/true)[0];
+    const auto gv = torch::autograd::grad({out.value.sum()}, {x})[0];
+    benchmark::DoNotOptimize(gp.data_ptr<float>());
+    benchmark::DoNotOptimize(gv.data_ptr<float>());
+  }
+  state.SetLabel(state.range(1) ? "heads at the last step" : "heads at every step");
+}
+BENCHMARK(saliency_carried)->ArgsProduct({{32, 64, 128, 256, 415}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // One PPO minibatch step (forward, backward, clip, Adam) at B = 512.
 void update(benchmark::State& state, const char* kind) {
