@@ -441,6 +441,22 @@ check "compare SIGTERM message" grep -q "rerun the same command to resume" int.e
 check "interrupted run kept its checkpoint" test -f cmp_int/runs/small-seed0/latest.pt
 "$EXAC" "${long[@]}" >int2.out 2>&1
 check "compare resumes after SIGTERM" bash -c "test -s cmp_int/table.md && grep -q '^resuming' cmp_int/runs/small-seed0.log"
+# Stop signals reach no computing thread (docs/reliability.md, "Stop signals"): every thread of a
+# training run but the one in sigwait blocks SIGINT and SIGTERM, and Ctrl-C still stops the run.
+"$EXAC" train --config "$SRC/models/configs/model1.toml" --episodes 100000000 --train.stop_reward 0 \
+  --train.eval_every 0 --out sig_run >sig.out 2>&1 &
+pid=$!
+for _ in $(seq 1 100); do [ -f sig_run/metrics.csv ] && break; sleep 0.1; done
+check "every thread of exac train but its signal thread blocks SIGINT and SIGTERM" /usr/bin/python3 -c "
+import glob
+masks = [int(l.split()[1], 16) for f in glob.glob('/proc/$pid/task/*/status') for l in open(f) if l.startswith('SigBlk:')]
+stop = (1 << 1) | (1 << 14)  # SIGINT (2) and SIGTERM (15)
+open_to_them = [m for m in masks if m & stop != stop]  # the signal thread, whose sigwait unblocks them
+assert len(masks) >= 3 and len(open_to_them) <= 1, [hex(m) for m in masks]"
+kill -INT $pid
+wait $pid
+check "exac train stops on SIGINT with exit 130 and its checkpoint" bash -c \
+  "test $? -eq 130 && test -f sig_run/latest.pt && grep -q 'interrupted by SIGINT' sig.out"
 expect_error 2 "--seeds must be > 0" -- "$EXAC" compare --configs small.toml wide.toml --seeds 0 --out cmp_bad
 expect_error 2 "--configs is required" -- "$EXAC" compare --out cmp_bad
 printf '[train]\nlrr = 1\n' >typo.toml

@@ -1,12 +1,15 @@
 #include <fmt/format.h>
+#include <pthread.h>
+#include <spawn.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
-#include <csignal>
+#include <thread>
 
 #include "src/io/config.hpp"
 #include "src/io/suggest.hpp"
@@ -17,20 +20,54 @@ namespace exac::tools {
 namespace {
 std::atomic<bool> g_stop{false};
 std::atomic<int> g_signal{0};
-extern "C" void on_stop_signal(int sig) {
-  g_signal.store(sig);
-  g_stop.store(true);
+std::atomic<bool> g_handled{false};  // install_stop_handlers was called
+
+sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  return set;
 }
 }  // namespace
 
+void start_stop_signal_thread() {
+  const sigset_t set = stop_signals();
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);  // inherited by every thread created from here on
+  std::thread([set] {
+    while (true) {
+      int sig = 0;
+      if (sigwait(&set, &sig) != 0) continue;
+      if (g_handled.load()) {
+        g_signal.store(sig);
+        g_stop.store(true);
+        continue;
+      }
+      // No command asked for it: the default action, which ends exac by that signal.
+      std::signal(sig, SIG_DFL);
+      sigset_t one;
+      sigemptyset(&one);
+      sigaddset(&one, sig);
+      pthread_sigmask(SIG_UNBLOCK, &one, nullptr);
+      raise(sig);
+    }
+  }).detach();
+}
+
 const std::atomic<bool>& install_stop_handlers() {
-  struct sigaction sa {};
-  sa.sa_handler = on_stop_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  g_handled.store(true);
   return g_stop;
 }
+
+SpawnAttributes::SpawnAttributes() {
+  posix_spawnattr_init(&attr_);
+  sigset_t none;
+  sigemptyset(&none);
+  posix_spawnattr_setsigmask(&attr_, &none);
+  posix_spawnattr_setflags(&attr_, POSIX_SPAWN_SETSIGMASK);
+}
+
+SpawnAttributes::~SpawnAttributes() { posix_spawnattr_destroy(&attr_); }
 
 int stop_signal() { return g_signal.load(); }
 

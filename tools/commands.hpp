@@ -3,11 +3,13 @@
 // returns the action to run after parsing (its exit code).
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
 #include <string>
-#include <cstdint>
+
+#include "tools/signals.hpp"
 
 namespace exac::tools {
 
@@ -27,10 +29,6 @@ Command add_export(CLI::App& app);
 Command add_act(CLI::App& app);
 Command add_explain(CLI::App& app);
 Command add_saliency(CLI::App& app);
-
-// Installs SIGINT/SIGTERM handlers that set the returned flag.
-const std::atomic<bool>& install_stop_handlers();
-int stop_signal();  // the signal that set the flag (0: none)
 
 // Progress of long work on stderr: on a terminal a live line redrawn at most
 // every 0.2 s, otherwise a plain line at most every 5 s (EXAC_PROGRESS_SECONDS

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -14,9 +15,11 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <thread>
 
 #include "src/io/files.hpp"
 #include "src/io/run_files.hpp"
+#include "tools/signals.hpp"
 
 extern char** environ;
 
@@ -37,7 +40,8 @@ pid_t spawn(const std::vector<std::string>& args, const std::string& out, const 
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
   pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  const SpawnAttributes attributes;
+  const int rc = posix_spawn(&pid, argv[0], &actions, attributes.get(), argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(rc));
   return pid;
@@ -127,7 +131,12 @@ bool run_compare_jobs(const std::vector<CompareRun>& runs, const CompareJobs& j,
       forwarded = true;
     }
     int status = 0;
-    const pid_t pid = ::waitpid(-1, &status, 0);
+    // Polled: a stop signal is taken by a thread of its own and interrupts no waitpid.
+    const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+    if (pid == 0) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
     if (pid < 0) {
       if (errno == EINTR) continue;
       throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));

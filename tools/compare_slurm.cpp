@@ -22,6 +22,7 @@
 #include "src/io/config.hpp"
 #include "src/io/files.hpp"
 #include "src/io/run_files.hpp"
+#include "tools/signals.hpp"
 
 extern char** environ;
 
@@ -57,7 +58,8 @@ Captured capture(const std::vector<std::string>& args) {
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
   pid_t pid = 0;
-  const int rc = posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  const SpawnAttributes attributes;
+  const int rc = posix_spawnp(&pid, argv[0], &actions, attributes.get(), argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   ::close(out_pipe[1]);
   ::close(err_pipe[1]);

@@ -128,6 +128,8 @@ int run(const std::vector<exac::tools::Command>& commands) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Before any other thread exists, so that every thread inherits the blocked stop signals.
+  exac::tools::start_stop_signal_thread();
   // glibc's default mmap threshold makes batch timings swing 2-6x (docs/platform.md).
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);

@@ -6,17 +6,20 @@
 // the run at a resumable point, writes latest.pt and then raises
 // KeyboardInterrupt, as the command line exits on SIGINT. An exception in the
 // callback stops the run the same way and is raised after the checkpoint.
+#include <pthread.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include <atomic>
 #include <chrono>
+#include <csignal>
 #include <exception>
 #include <filesystem>
 #include <map>
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "src/io/config.hpp"
 #include "src/io/files.hpp"
@@ -29,6 +32,54 @@ namespace py = pybind11;
 
 namespace exac::python {
 namespace {
+
+// While a run trains, SIGINT and SIGTERM are blocked in this thread and so in
+// every thread the run starts (the update's workers, OpenMP's), and a thread
+// of their own takes them with sigwait and hands each to Python as if it had
+// arrived (PyErr_SetInterruptEx), or, where Python leaves the signal at its
+// default action, ends the process by it as before. A signal handler that ran
+// on a thread inside LibTorch's or oneDNN's kernels corrupted the heap now and
+// then (docs/reliability.md, "Stop signals"); tools/signals.hpp does the same
+// for the exac program.
+class StopSignals {
+ public:
+  StopSignals() {
+    sigemptyset(&set_);
+    sigaddset(&set_, SIGINT);
+    sigaddset(&set_, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &set_, &old_);
+    thread_ = std::thread([this] {
+      const timespec tick{0, 50'000'000};
+      while (!done_.load()) {
+        const int sig = sigtimedwait(&set_, nullptr, &tick);
+        if (sig < 0) continue;
+        struct sigaction now {};
+        sigaction(sig, nullptr, &now);
+        if (now.sa_handler != SIG_DFL) {
+          PyErr_SetInterruptEx(sig);  // Python's handler runs at the sink's next PyErr_CheckSignals
+          continue;
+        }
+        sigset_t one;
+        sigemptyset(&one);
+        sigaddset(&one, sig);
+        pthread_sigmask(SIG_UNBLOCK, &one, nullptr);
+        raise(sig);  // the default action: the process ends by the signal
+      }
+    });
+  }
+  ~StopSignals() {
+    done_.store(true);
+    thread_.join();
+    pthread_sigmask(SIG_SETMASK, &old_, nullptr);  // one that came after the thread stopped arrives now
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  sigset_t set_{}, old_{};
+  std::atomic<bool> done_{false};
+  std::thread thread_;
+};
 
 py::dict progress_dict(const rl::Progress& p) {
   py::dict d;
@@ -122,6 +173,8 @@ py::dict train(const std::string& config_path, const std::string& out,
     throw py::type_error("progress must be callable (it is called with a dict), got " +
                          py::str(py::type::of(progress).attr("__name__")).cast<std::string>());
   if (!(progress_every_s >= 0)) throw py::value_error("progress_every must be >= 0 seconds");
+  // Before the trainer exists, so that the threads it starts inherit the blocked signals.
+  const StopSignals signals;
   rl::RunRequest request;
   if (!config_path.empty()) request.configs.push_back(config_path);
   request.out = out;
