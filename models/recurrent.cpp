@@ -99,6 +99,13 @@ torch::Tensor WindowGRUImpl::step_backward(const torch::Tensor& x) {
   return std::get<0>(backward_->forward(x.unsqueeze(1), zero.unsqueeze(0))).squeeze(1);
 }
 
+bool WindowGRUImpl::step_host(const float* x, const float* h, int64_t rows, float* dst) {
+  if (!fused_) return false;
+  ++calls_;
+  fused_->step_host(x, h, rows, dst, forward_);
+  return true;
+}
+
 torch::Tensor WindowGRUImpl::sequence(const torch::Tensor& x, const torch::Tensor& h0,
                                       const torch::Tensor& keep, int64_t bptt) {
   ++calls_;
@@ -359,6 +366,22 @@ CarriedStep RecurrentActorCriticImpl::forward_step_policy_value(const torch::Ten
                                                                 const torch::Tensor& state) {
   if (!carried() || !fused_ || !fused_->inference_applies(obs)) return forward_step(obs, state);
   check_step_inputs(obs, state);
+  if (!has_path_modes(spec_.kind) && obs.scalar_type() == torch::kFloat &&
+      state.scalar_type() == torch::kFloat && obs.is_contiguous() && state.is_contiguous()) {
+    // Acting's common case on host floats: the same kernels without the
+    // tensor operations between them, which cost about as much as the
+    // kernels at B = 1 (docs/memory.md, "Speed").
+    const int64_t rows = obs.size(0);
+    CarriedStep step;
+    step.state = torch::empty({rows, spec_.hidden});
+    step.out.logits = torch::empty({rows, spec_.num_actions});
+    step.out.value = torch::empty({rows});
+    const float* x = obs.data_ptr<float>();
+    paths_.at(PathMode::kUni).gru->step_host(x, state.data_ptr<float>(), rows, step.state.data_ptr<float>());
+    fused_->carried_policy_value_host(step.state.data_ptr<float>(), x, rows,
+                                      step.out.logits.data_ptr<float>(), step.out.value.data_ptr<float>());
+    return step;
+  }
   const torch::Tensor h = paths_.at(PathMode::kUni).gru->step(obs, state);
   const torch::Tensor heads = has_path_modes(spec_.kind) ? carried_read(state, h, obs, spec_.mode).heads : h;
   return {fused_->carried_policy_value(heads, obs), h};

@@ -41,6 +41,10 @@ class WindowGRUImpl : public torch::nn::Module {
   // One step of the backward direction from a zero state (a BiGRU over a
   // window of one observation reads it so): x [B, F] -> [B, H].
   torch::Tensor step_backward(const torch::Tensor& x);
+  // step() on host floats without tensors (acting on the fused backend):
+  // x [rows, F], h [rows, H] -> dst [rows, H]. False (nothing written)
+  // without the fused executor.
+  bool step_host(const float* x, const float* h, int64_t rows, float* dst);
   // Carried memory over a segment: x [L, B, F] from h0 [B, H], the state
   // zeroed before step k of row b where keep[k][b] = 0, the state entering
   // step k detached where k is a positive multiple of bptt -> every step's

@@ -4,6 +4,7 @@
 #include <torch/autograd.h>
 #include <torch/torch.h>
 
+#include <array>
 #include <cstring>
 #include <memory>
 #include <mutex>
@@ -123,18 +124,18 @@ std::shared_ptr<PackedGru> pack(const Dims& d, const GruWeights& w) {
 
 struct GruWeightCache::Impl {
   std::mutex mutex;
-  std::vector<const void*> storage;
-  std::vector<int64_t> versions;
+  std::array<const void*, 4> storage{};
+  std::array<int64_t, 4> versions{};
   std::shared_ptr<PackedGru> packed;
 
   std::shared_ptr<PackedGru> get(const Dims& d, const GruWeights& w) {
-    const std::vector<const torch::Tensor*> ts{&w.weight_ih, &w.weight_hh, &w.bias_ih, &w.bias_hh};
-    std::vector<const void*> now_storage;
-    std::vector<int64_t> now_versions;
-    for (const auto* t : ts) {
-      if (t->is_inference()) return pack(d, w);  // no version counter: never cached
-      now_storage.push_back(t->data_ptr());
-      now_versions.push_back(t->_version());
+    const std::array<const torch::Tensor*, 4> ts{&w.weight_ih, &w.weight_hh, &w.bias_ih, &w.bias_hh};
+    std::array<const void*, 4> now_storage{};
+    std::array<int64_t, 4> now_versions{};
+    for (size_t i = 0; i < ts.size(); ++i) {
+      if (ts[i]->is_inference()) return pack(d, w);  // no version counter: never cached
+      now_storage[i] = ts[i]->data_ptr();
+      now_versions[i] = ts[i]->_version();
     }
     std::lock_guard<std::mutex> lock(mutex);
     if (!packed || now_storage != storage || now_versions != versions) {
@@ -514,6 +515,20 @@ GruWeights weights_of(torch::nn::GRU& gru) {
 torch::Tensor FusedGru::carried(const torch::Tensor& x, const torch::Tensor& h0, const torch::Tensor& keep,
                                 int64_t bptt, torch::nn::GRU& gru, int direction) {
   return fused_carried_gru(x, h0, keep, bptt, weights_of(gru), &caches_[direction == 0 ? 0 : 1]);
+}
+
+void FusedGru::step_host(const float* x, const float* h0, int64_t rows, float* dst, torch::nn::GRU& gru) {
+#ifdef EXAC_HAVE_ONEDNN
+  const GruWeights w = weights_of(gru);
+  const Dims d{rows, 1, w.weight_ih.size(1), w.weight_hh.size(1)};
+  const auto packed = caches_[0].impl().get(d, w);
+  at::parallel_for(0, rows, kInferenceRows, [&](int64_t begin, int64_t end) {
+    packed->run(x, 1, rows, begin, end - begin, dst, nullptr, h0, nullptr);
+  });
+#else
+  (void)x, (void)h0, (void)rows, (void)dst, (void)gru;
+  throw std::runtime_error("this exac was built without oneDNN (install libdnnl-dev and rebuild)");
+#endif
 }
 
 torch::Tensor FusedGru::forward(const torch::Tensor& x, const torch::Tensor& mask, torch::nn::GRU& forward,

@@ -81,6 +81,11 @@ class FusedGru {
   // forward, 1 backward: model4's bi path steps both from a carried state).
   torch::Tensor carried(const torch::Tensor& x, const torch::Tensor& h0, const torch::Tensor& keep,
                         int64_t bptt, torch::nn::GRU& gru, int direction = 0);
+  // One carried step on host floats, without tensors or autograd (acting):
+  // x [rows, F], h0 [rows, H] -> dst [rows, H] (not aliasing h0), by the
+  // inference kernel with gru's weights (the forward direction's cache):
+  // fused_carried_gru's values, bit for bit.
+  void step_host(const float* x, const float* h0, int64_t rows, float* dst, torch::nn::GRU& gru);
 
  private:
   GruWeightCache caches_[2];

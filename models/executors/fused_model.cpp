@@ -123,4 +123,11 @@ PolicyOutput FusedModel::carried_policy_value(const torch::Tensor& h_in, const t
   return out;
 }
 
+void FusedModel::carried_policy_value_host(const float* h, const float* newest, int64_t rows, float* logits,
+                                           float* value) {
+  const int64_t width = model_.actor().hidden()->weight.size(1) - model_.actor().features();  // the states'
+  head_step_inference(model_.actor(), h, rows, width, newest, logits);
+  head_step_inference(model_.critic(), h, rows, width, newest, value);
+}
+
 }  // namespace exac::models

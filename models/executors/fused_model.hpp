@@ -36,6 +36,10 @@ class FusedModel {
   // The same heads' logits and value alone, without the attention weights:
   // the same values bit for bit. inference_applies(h).
   PolicyOutput carried_policy_value(const torch::Tensor& h, const torch::Tensor& newest);
+  // The same on host floats: h [rows, H], newest [rows, F] -> logits
+  // [rows, A], value [rows]; the same values bit for bit.
+  void carried_policy_value_host(const float* h, const float* newest, int64_t rows, float* logits,
+                                 float* value);
 
  private:
   // The path's states before its projection (the inference GRU, then LayerNorm in place).
