@@ -377,7 +377,9 @@ CarriedStep RecurrentActorCriticImpl::forward_step_policy_value(const torch::Ten
     step.out.logits = torch::empty({rows, spec_.num_actions});
     step.out.value = torch::empty({rows});
     const float* x = obs.data_ptr<float>();
-    paths_.at(PathMode::kUni).gru->step_host(x, state.data_ptr<float>(), rows, step.state.data_ptr<float>());
+    const bool stepped = paths_.at(PathMode::kUni)
+                             .gru->step_host(x, state.data_ptr<float>(), rows, step.state.data_ptr<float>());
+    TORCH_CHECK(stepped, "internal error: the fused model's GRU has no fused executor");
     fused_->carried_policy_value_host(step.state.data_ptr<float>(), x, rows,
                                       step.out.logits.data_ptr<float>(), step.out.value.data_ptr<float>());
     return step;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <functional>
 #include <vector>
 
 #include "models/actor_critic.hpp"
@@ -30,6 +31,28 @@ std::shared_ptr<models::ActorCriticImpl> carried(
   auto m = models::make_model(s);
   m->eval();
   return m;
+}
+
+// forward_step over a segment one step at a time from h0, the state zeroed
+// where starts is 1: each step's output and state, checked against the
+// sequence's rows of that step; `also` adds a test's own checks per step.
+std::vector<models::CarriedStep> steps_match_sequence(
+    models::ActorCriticImpl& m, const torch::Tensor& obs, const torch::Tensor& starts,
+    const torch::Tensor& h0, const models::PolicyOutput& seq,
+    const std::function<void(int64_t, const models::CarriedStep&, const torch::Tensor&)>& also = {}) {
+  const int64_t l = obs.size(0), b = obs.size(1);
+  std::vector<models::CarriedStep> steps;
+  torch::Tensor h = h0;
+  for (int64_t k = 0; k < l; ++k) {
+    h = h * (1 - starts[k]).unsqueeze(-1);
+    const models::CarriedStep step = m.forward_step(obs[k], h);
+    EXPECT_TRUE(torch::allclose(step.out.logits, seq.logits.narrow(0, k * b, b), 1e-5, 1e-6)) << k;
+    EXPECT_TRUE(torch::allclose(step.out.value, seq.value.narrow(0, k * b, b), 1e-5, 1e-6)) << k;
+    if (also) also(k, step, h);
+    steps.push_back(step);
+    h = step.state;
+  }
+  return steps;
 }
 
 TEST(CarriedMemory, TheModelsWithAUnidirectionalGruCarry) {
@@ -72,15 +95,10 @@ TEST_P(CarriedBackends, SequenceEqualsStepByStepWithResets) {
   starts[5][2] = 1;
   const torch::Tensor h0 = torch::randn({b, 8});
   const models::PolicyOutput seq = m->forward_sequence(obs, starts, h0, l);
-  torch::Tensor h = h0;
-  for (int64_t k = 0; k < l; ++k) {
-    h = h * (1 - starts[k]).unsqueeze(-1);
-    const models::CarriedStep step = m->forward_step(obs[k], h);
-    EXPECT_TRUE(torch::allclose(step.out.logits, seq.logits.narrow(0, k * b, b), 1e-5, 1e-6)) << k;
-    EXPECT_TRUE(torch::allclose(step.out.value, seq.value.narrow(0, k * b, b), 1e-5, 1e-6)) << k;
-    EXPECT_TRUE(torch::allclose(step.state, step.out.hidden.at("uni")));
-    h = step.state;
-  }
+  steps_match_sequence(*m, obs, starts, h0, seq,
+                       [](int64_t, const models::CarriedStep& step, const torch::Tensor&) {
+                         EXPECT_TRUE(torch::allclose(step.state, step.out.hidden.at("uni")));
+                       });
   const models::CarriedStep first = m->forward_step(obs[0], torch::zeros({b, 8}));
   const models::PolicyOutput window = m->forward(obs[0].unsqueeze(1), torch::ones({b, 1}));
   EXPECT_TRUE(torch::allclose(first.out.logits, window.logits, 1e-6, 1e-7));
@@ -125,20 +143,16 @@ TEST_P(CarriedModel4, SequenceEqualsStepByStepInEveryMode) {
   starts[2][1] = 1;
   const torch::Tensor h0 = torch::randn({b, 8});
   const models::PolicyOutput seq = m->forward_sequence(obs, starts, h0, l);
-  torch::Tensor h = h0;
-  for (int64_t k = 0; k < l; ++k) {
-    h = h * (1 - starts[k]).unsqueeze(-1);
-    const models::CarriedStep step = m->forward_step(obs[k], h);
-    EXPECT_TRUE(torch::allclose(step.out.logits, seq.logits.narrow(0, k * b, b), 1e-5, 1e-6)) << k;
-    EXPECT_TRUE(torch::allclose(step.out.value, seq.value.narrow(0, k * b, b), 1e-5, 1e-6)) << k;
-    const models::CarriedStep pv = m->forward_step_policy_value(obs[k], h);
-    EXPECT_TRUE(torch::allclose(pv.out.logits, step.out.logits, 1e-5, 1e-6)) << k;
-    EXPECT_TRUE(torch::allclose(pv.out.value, step.out.value, 1e-5, 1e-6)) << k;
-    EXPECT_TRUE(torch::allclose(step.state, uni->forward_step(obs[k], h).state, 1e-6, 1e-7)) << k;
-    EXPECT_EQ(step.out.hidden.count("bi"), mode != models::PathMode::kUni ? 1u : 0u);
-    EXPECT_EQ(step.out.hidden.count("uni"), mode != models::PathMode::kBi ? 1u : 0u);
-    h = step.state;
-  }
+  const models::PathMode path = mode;  // a lambda captures no structured binding in C++17
+  steps_match_sequence(
+      *m, obs, starts, h0, seq, [&](int64_t k, const models::CarriedStep& step, const torch::Tensor& h) {
+        const models::CarriedStep pv = m->forward_step_policy_value(obs[k], h);
+        EXPECT_TRUE(torch::allclose(pv.out.logits, step.out.logits, 1e-5, 1e-6)) << k;
+        EXPECT_TRUE(torch::allclose(pv.out.value, step.out.value, 1e-5, 1e-6)) << k;
+        EXPECT_TRUE(torch::allclose(step.state, uni->forward_step(obs[k], h).state, 1e-6, 1e-7)) << k;
+        EXPECT_EQ(step.out.hidden.count("bi"), path != models::PathMode::kUni ? 1u : 0u);
+        EXPECT_EQ(step.out.hidden.count("uni"), path != models::PathMode::kBi ? 1u : 0u);
+      });
   // The same through forward_sequence_mode from a model in another mode.
   const auto other = uni->forward_sequence_mode(obs, starts, h0, l, mode);
   EXPECT_TRUE(torch::allclose(other.logits, seq.logits, 1e-5, 1e-6));

@@ -44,6 +44,15 @@ uint64_t name_seed(uint64_t seed, const std::string& name) {
   return h;
 }
 
+// Rows per pass over windows of `steps` steps: `rows` windows of up to 32
+// steps, fewer over a long horizon (carried memory), so that a pass holds
+// about as many window steps (the hand GRU keeps every step's gates in cache)
+// and progress comes as often.
+int64_t rows_per_pass(int64_t rows, int64_t steps, int64_t fewest) {
+  constexpr int64_t kSteps = 32;
+  return std::max<int64_t>(fewest, rows * kSteps / std::max(kSteps, steps));
+}
+
 // Rows [b, e) of a tensor that may be undefined (CheckInputs::initial of a window model).
 torch::Tensor rows_of(const torch::Tensor& t, int64_t b, int64_t e) {
   return t.defined() ? t.slice(0, b, e) : t;
@@ -79,12 +88,8 @@ void saliency_rows(models::ActorCriticImpl& model, const CheckInputs& in, int64_
       for (size_t j = 0; j < params.size(); ++j) params[j].requires_grad_(was[j]);
     }
   } frozen(model);
-  // Rows per pass: 512 windows of up to 32 steps; fewer over a long horizon
-  // (carried memory), so that a pass holds about as many steps (the hand
-  // GRU keeps every step's gates) and progress comes as often.
-  constexpr int64_t kChunk = 512, kChunkSteps = 32;
   const int64_t steps = in.windows.size(1), tf = steps * in.windows.size(2);
-  const int64_t chunk = std::max<int64_t>(16, kChunk * kChunkSteps / std::max(kChunkSteps, steps));
+  const int64_t chunk = rows_per_pass(512, steps, 16);
   for (int64_t b = begin; b < end; b += chunk) {
     const int64_t e = std::min(end, b + chunk);
     const torch::Tensor x = in.windows.slice(0, b, e), m = in.masks.slice(0, b, e), a = in.chosen.slice(0, b, e);
@@ -239,9 +244,7 @@ std::vector<DeletionCurve> deletion_curves(
     const torch::Tensor mk = masks.index_select(0, idx);
     const torch::Tensor h0 = in.initial.defined() ? in.initial.index_select(0, idx) : in.initial;
     std::vector<torch::Tensor> parts;
-    // 1024 windows of up to 32 steps per pass; fewer over a long horizon, as in saliency_rows.
-    constexpr int64_t kChunk = 1024, kChunkSteps = 32;
-    const int64_t chunk = std::max<int64_t>(32, kChunk * kChunkSteps / std::max(kChunkSteps, t));
+    const int64_t chunk = rows_per_pass(1024, t, 32);
     for (int64_t b = 0; b < r; b += chunk) {
       const int64_t e = std::min(r, b + chunk);
       const torch::Tensor logits =
