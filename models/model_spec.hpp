@@ -79,6 +79,11 @@ struct ModelSpec {
   PathMode mode = PathMode::kBi;
   GruBackend gru_backend = GruBackend::kReference;  // recurrent models
   Memory memory = Memory::kWindow;                  // recurrent models
+  // Carried memory: whether the critic's loss reaches the GRU (and model4's
+  // paths). False: the heads read the memory's output with the critic's
+  // gradient stopped there, so the memory learns from the actor's loss alone
+  // (docs/memory.md, "Value scale"). The forward pass is the same either way.
+  bool critic_trains_memory = false;
 };
 
 }  // namespace exac::models

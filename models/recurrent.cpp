@@ -298,13 +298,16 @@ PolicyOutput RecurrentActorCriticImpl::forward_mode(const torch::Tensor& window,
 }
 
 PolicyOutput RecurrentActorCriticImpl::carried_heads(const torch::Tensor& h, const torch::Tensor& newest) {
-  if (fused_ && fused_->training_applies(h)) return fused_->carried_heads(h, newest);
+  // The critic reads the same memory; unless critic_trains_memory, its
+  // gradient stops there, so that fitting returns far from the critic's start
+  // cannot saturate the carried state (docs/memory.md, "Value scale").
+  const torch::Tensor critic_h = spec_.critic_trains_memory ? h : h.detach();
+  if (fused_ && fused_->training_applies(h)) return fused_->carried_heads(h, critic_h, newest);
   const torch::Tensor one = torch::ones({h.size(0), 1}, h.options().dtype(torch::kFloat));
-  const torch::Tensor seq = h.unsqueeze(1);
   PolicyOutput out;
   out.hidden = {{path_mode_name(PathMode::kUni), h}};
-  auto actor = actor_->forward(seq, one, newest);
-  auto critic = critic_->forward(seq, one, newest);
+  auto actor = actor_->forward(h.unsqueeze(1), one, newest);
+  auto critic = critic_->forward(critic_h.unsqueeze(1), one, newest);
   return with_heads(std::move(out), actor, critic);
 }
 

@@ -118,6 +118,7 @@ cases=$(cat <<'TABLE'
 2 | value 1 is 'inf', expected a finite number | rollout --env MountainCarContinuous-v0 --actions inf
 2 | model.log_std_init: expected a number;nan | train --env Pendulum-v1 --model.log_std_init nan --out never
 2 | model.log_std_init;[-20, 20];1e+300 | train --env Pendulum-v1 --model.log_std_init 1e300 --out never
+2 | model.critic_trains_memory: expected true or false, got 'maybe' | train --model.kind model1 --model.memory carried --model.critic_trains_memory maybe --out never
 2 | trained on CartPole-v1;Pendulum-v1 has other dynamics | evaluate --checkpoint run/latest.pt --env Pendulum-v1
 2 | trained on Pendulum-v1;CartPole-v1 has other dynamics | evaluate --checkpoint pendulum/latest.pt --env CartPole-v1
 2 | --action-value must be in [0, 0] for Pendulum-v1;got 1 | explain --checkpoint pendulum/latest.pt --out never --action-value 1

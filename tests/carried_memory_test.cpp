@@ -16,13 +16,14 @@
 namespace exac {
 namespace {
 
-std::shared_ptr<models::ActorCriticImpl> carried(
-    models::ModelKind kind = models::ModelKind::kModel1,
-    models::GruBackend backend = models::GruBackend::kReference) {
+std::shared_ptr<models::ActorCriticImpl> carried(models::ModelKind kind = models::ModelKind::kModel1,
+                                                 models::GruBackend backend = models::GruBackend::kReference,
+                                                 bool critic_trains_memory = false) {
   torch::manual_seed(3);
   models::ModelSpec s;
   s.kind = kind;
   s.gru_backend = backend;
+  s.critic_trains_memory = critic_trains_memory;
   s.observation_size = 3;
   s.num_actions = 4;
   s.hidden = 8;
@@ -218,6 +219,58 @@ TEST_P(CarriedBackends, GradientsFlowThroughAtMostBpttSteps) {
   EXPECT_EQ(reach(l, reset, 5), (std::vector<bool>{false, false, false, true, true, true}));
 }
 
+// The critic's loss trains the memory only where critic_trains_memory asks:
+// by default its gradient stops at the memory's output (the GRU, and model4's
+// paths), on either backend, while the actor's reaches it; the outputs are the
+// same either way (docs/memory.md, "Value scale").
+class CriticGradient : public ::testing::TestWithParam<std::tuple<models::ModelKind, models::GruBackend>> {};
+INSTANTIATE_TEST_SUITE_P(
+    ModelsAndBackends, CriticGradient,
+    ::testing::Combine(::testing::Values(models::ModelKind::kModel1, models::ModelKind::kModel4),
+                       ::testing::Values(models::GruBackend::kReference, models::GruBackend::kFused)),
+    [](const auto& info) {
+      return std::string(models::model_kind_name(std::get<0>(info.param))) + "_" +
+             models::gru_backend_name(std::get<1>(info.param));
+    });
+
+TEST_P(CriticGradient, StopsAtTheMemoryUnlessAsked) {
+  const auto [kind, backend] = GetParam();
+  if (backend == models::GruBackend::kFused && !models::onednn_available()) GTEST_SKIP() << "no oneDNN";
+  const int64_t l = 5, b = 2;
+  torch::manual_seed(11);
+  const torch::Tensor obs = torch::randn({l, b, 3}), starts = torch::zeros({l, b}), h0 = torch::randn({b, 8});
+  // The summed |gradient| of the memory's parameters and of the critic head's.
+  struct Reach {
+    double memory = 0, critic = 0;
+    torch::Tensor value;
+  };
+  auto reach = [&](bool trains, bool of_value) {
+    auto m = carried(kind, backend, trains);
+    m->train();
+    const auto out = m->forward_sequence(obs, starts, h0, l);
+    (of_value ? out.value.sum() : out.logits.sum()).backward();
+    Reach r;
+    r.value = out.value.detach();
+    for (const auto& p : m->named_parameters()) {
+      if (!p.value().grad().defined()) continue;
+      const double g = p.value().grad().abs().sum().item<double>();
+      const std::string& name = p.key();
+      if (name.rfind("critic.", 0) == 0)
+        r.critic += g;
+      else if (name.rfind("actor.", 0) != 0)
+        r.memory += g;
+    }
+    return r;
+  };
+  const Reach stopped = reach(false, true), through = reach(true, true);
+  EXPECT_EQ(stopped.memory, 0.0) << "the critic's loss reached the memory";
+  EXPECT_GT(stopped.critic, 0.0);
+  EXPECT_GT(through.memory, 0.0) << "critic_trains_memory = true: the critic's loss trains the memory";
+  EXPECT_DOUBLE_EQ(stopped.critic, through.critic);
+  EXPECT_TRUE(torch::equal(stopped.value, through.value));
+  EXPECT_GT(reach(false, false).memory, 0.0) << "the actor's loss trains the memory";
+}
+
 // A carried rollout stores each env's state at the segment's start and where
 // episodes begin; its minibatches are whole env sequences, and a slice of
 // envs gives the same outputs as the whole batch's rows of those envs.
@@ -314,6 +367,8 @@ TEST(CarriedMemory, ConfigChecksNameTheProblem) {
   io::Config window = c;
   window.model.memory = "window";
   EXPECT_EQ(io::unused_reason(window, "train.bptt"), "it applies to model.memory = carried");
+  EXPECT_EQ(io::unused_reason(c, "model.critic_trains_memory"), "");
+  EXPECT_EQ(io::unused_reason(window, "model.critic_trains_memory"), "it applies to model.memory = carried");
 }
 
 }  // namespace

@@ -91,7 +91,8 @@ PolicyOutput FusedModel::infer(const torch::Tensor& window_in, const torch::Tens
   return with_heads(std::move(out), actor, critic);
 }
 
-PolicyOutput FusedModel::carried_heads(const torch::Tensor& h, const torch::Tensor& newest) {
+PolicyOutput FusedModel::carried_heads(const torch::Tensor& h, const torch::Tensor& critic_h,
+                                       const torch::Tensor& newest) {
   const int64_t rows = h.size(0);
   PolicyOutput out;
   out.hidden = {{path_mode_name(PathMode::kUni), h}};
@@ -104,9 +105,8 @@ PolicyOutput FusedModel::carried_heads(const torch::Tensor& h, const torch::Tens
     return with_heads(std::move(out), actor, critic);
   }
   const torch::Tensor one = torch::ones({rows, 1});
-  const std::vector<HeadTrainPart> parts{{h.unsqueeze(1), nullptr, 1.0}};
-  auto actor = head_training(model_.actor(), parts, one, newest);
-  auto critic = head_training(model_.critic(), parts, one, newest);
+  auto actor = head_training(model_.actor(), {{h.unsqueeze(1), nullptr, 1.0}}, one, newest);
+  auto critic = head_training(model_.critic(), {{critic_h.unsqueeze(1), nullptr, 1.0}}, one, newest);
   return with_heads(std::move(out), actor, critic);
 }
 

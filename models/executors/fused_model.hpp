@@ -31,8 +31,11 @@ class FusedModel {
 
   // Carried memory's heads on states h [R, H], each with its newest
   // observation [R, F] (a sequence of one step per row): the inference heads
-  // where inference_applies(h), else the training heads. training_applies(h).
-  PolicyOutput carried_heads(const torch::Tensor& h, const torch::Tensor& newest);
+  // where inference_applies(h), else the training heads, the critic's on
+  // critic_h (h's values, detached where the critic does not train the
+  // memory). training_applies(h).
+  PolicyOutput carried_heads(const torch::Tensor& h, const torch::Tensor& critic_h,
+                             const torch::Tensor& newest);
   // The same heads' logits and value alone, without the attention weights:
   // the same values bit for bit. inference_applies(h).
   PolicyOutput carried_policy_value(const torch::Tensor& h, const torch::Tensor& newest);

@@ -55,6 +55,11 @@ std::vector<Field> fields(Config& c) {
        "model4's "
        "bi path reads the newest observation from that state; docs/memory.md)",
        &m.memory},
+      {"model.critic_trains_memory",
+       "model.memory = carried: whether the critic's loss trains the memory too (false: its gradient stops "
+       "at the memory's output and the GRU learns from the actor's loss alone, as sb3-contrib's "
+       "RecurrentPPO; docs/memory.md, \"Value scale\")",
+       &m.critic_trains_memory},
       {"model.log_std_init",
        "continuous actions: the initial log standard deviation of each action value, a parameter the "
        "policy learns for all states alike (CleanRL's and Stable-Baselines3's default, 0; "

@@ -53,6 +53,7 @@ struct ModelConfig {
   std::string mode = "bi";
   std::string gru_backend = default_gru_backend();
   std::string memory = "window";
+  bool critic_trains_memory = false;  // model.memory = carried: the critic's gradient reaches the GRU
   double log_std_init = 0.0;  // continuous actions
 };
 

@@ -196,7 +196,7 @@ std::string unused_reason(const Config& c, const std::string& key) {
     return "it applies to train.algorithm = ppo, not " + c.train.algorithm;
   if (in({"model.memory"}) && !models::has_carried_memory(kind))
     return "it applies to model1, model2 and model4, not to " + name;
-  if (in({"train.bptt"}) && memory_of(c.model) != models::Memory::kCarried)
+  if (in({"train.bptt", "model.critic_trains_memory"}) && memory_of(c.model) != models::Memory::kCarried)
     return "it applies to model.memory = carried";
   if (in({"train.num_envs", "train.n_steps", "train.gae_lambda"}) && algorithm == Algorithm::kEpisodic)
     return "train.algorithm = episodic plays one env to the end of each episode";

@@ -34,6 +34,7 @@ models::ModelSpec model_spec(const io::Config& config, const envs::EnvSettings& 
   s.dropout = config.model.dropout;
   s.mode = io::path_mode_of(config.model);
   s.memory = io::memory_of(config.model);
+  s.critic_trains_memory = config.model.critic_trains_memory;
   const std::string forced = io::gru_backend_override();
   const std::string backend = forced.empty() ? config.model.gru_backend : forced;
   s.gru_backend = models::parse_gru_backend(io::canonical_gru_backend(backend));
