@@ -16,6 +16,8 @@
 # repeats it with train.normalize_rewards = true for both arms (docs/memory.md, "Value scale").
 # repeatfirst-medium-whole is exploratory too: tried after repeatfirst-medium's carried runs failed
 # on 4 of 5 seeds, it trains through whole episodes (train.n_steps = train.bptt = 512 > 415 steps).
+# Both exploratory tasks ran under the former rule (the critic training the carried memory,
+# model.critic_trains_memory = true); rerun now, they run today's default (docs/memory.md).
 # The masked-CartPole tasks run one job at a time so that its training times are not shared.
 # usage: tools/studies/memory_targets.sh   (SEEDS=5 FIRST_SEED=100 EVAL=100 STEPS=2000000 JOBS=2
 #                                           TASKS="..." EXAC=build/exac; LAUNCHER=slurm as the others)
@@ -69,6 +71,6 @@ for name in $tasks; do
   (cd "$work/$name" && cp table.md table.csv ./*.dat ./*.gp "../../../../$out/$name/" &&
     { cp ./*.png "../../../../$out/$name/" 2>/dev/null || true; })
 done
-done_tasks=$(for t in $all_tasks; do [ -f "$work/$t/results.json" ] && printf '%s ' "$t"; done)
+done_tasks=$(for t in $all_tasks; do if [ -f "$work/$t/results.json" ]; then printf '%s ' "$t"; fi; done)
 /usr/bin/python3 tools/studies/memory_targets.py "$work" "$out" $done_tasks
 echo "written: $out/table.md and $out/TASK/ for: $tasks"
