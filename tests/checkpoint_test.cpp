@@ -96,6 +96,31 @@ TEST(Checkpoint, ArchitectureThatDoesNotMatchItsConfigIsRejected) {
   EXPECT_NE(e.find("architecture mismatch"), std::string::npos) << e;
 }
 
+// Carried memory saved before model.critic_trains_memory existed trained the
+// memory with the critic's gradient too, and resumes so; a new one keeps its
+// setting.
+TEST(Checkpoint, CarriedMemoryFromBeforeTheCriticRuleResumesAsItBegan) {
+  const auto dir = exac::testing::temp_dir("ck_critic_rule");
+  io::Config c = tiny_config();
+  c.env.name = "CartPole-v1";
+  c.model.kind = "model1";
+  c.model.memory = "carried";
+  c.train.bptt = 8;
+  c.train.episodes = 2;
+  Trainer t(c);
+  t.run();
+  t.save_checkpoint(dir + "/ck.pt");
+  EXPECT_FALSE(load_checkpoint(dir + "/ck.pt").config.model.critic_trains_memory);
+  auto blob = io::decode_checkpoint(io::read_file(dir + "/ck.pt"), dir + "/ck.pt");
+  auto header = nlohmann::json::parse(blob.header);
+  ASSERT_TRUE(header["config"]["model"].contains("critic_trains_memory"));
+  header["config"]["model"].erase("critic_trains_memory");
+  blob.header = header.dump();
+  io::write_file_atomic(dir + "/old.pt", io::encode_checkpoint(blob));
+  EXPECT_TRUE(load_checkpoint(dir + "/old.pt").config.model.critic_trains_memory);
+  EXPECT_TRUE(Trainer::resume(dir + "/old.pt")->config().model.critic_trains_memory);
+}
+
 TEST(Checkpoint, UnsupportedVersionIsNamed) {
   const auto path = saved_checkpoint("ck_version");
   std::string bytes = io::read_file(path);

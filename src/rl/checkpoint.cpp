@@ -86,6 +86,12 @@ LoadedCheckpoint load_checkpoint(const std::string& path) {
     // The backend computes, it is not part of the model: a checkpoint trained
     // with the fused kernels loads where exac was built without them (docs/gru_kernels.md).
     if (io::default_gru_backend() != "fused") ck.config.model.gru_backend = "reference";
+    // Carried memory saved before model.critic_trains_memory existed trained
+    // with the critic's gradient in the memory: it resumes as it began
+    // (docs/memory.md, "Value scale").
+    if (!ck.header.at("config").at("model").contains("critic_trains_memory") &&
+        io::memory_of(ck.config.model) == models::Memory::kCarried)
+      ck.config.model.critic_trains_memory = true;
     ck.config.validate();
     ck.env = ck.config.env.resolve();
     ck.normalizer = normalizer_from_json(ck.header.at("normalizer"));
