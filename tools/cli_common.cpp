@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <thread>
 
+#include "src/common/stop_signals.hpp"
 #include "src/io/config.hpp"
 #include "src/io/suggest.hpp"
 #include "src/rl/seeds.hpp"
@@ -21,18 +22,10 @@ namespace {
 std::atomic<bool> g_stop{false};
 std::atomic<int> g_signal{0};
 std::atomic<bool> g_handled{false};  // install_stop_handlers was called
-
-sigset_t stop_signals() {
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  return set;
-}
 }  // namespace
 
 void start_stop_signal_thread() {
-  const sigset_t set = stop_signals();
+  const sigset_t set = stop_signal_set();
   pthread_sigmask(SIG_BLOCK, &set, nullptr);  // inherited by every thread created from here on
   std::thread([set] {
     while (true) {
@@ -43,13 +36,7 @@ void start_stop_signal_thread() {
         g_stop.store(true);
         continue;
       }
-      // No command asked for it: the default action, which ends exac by that signal.
-      std::signal(sig, SIG_DFL);
-      sigset_t one;
-      sigemptyset(&one);
-      sigaddset(&one, sig);
-      pthread_sigmask(SIG_UNBLOCK, &one, nullptr);
-      raise(sig);
+      end_by_default_action(sig);  // no command asked for it
     }
   }).detach();
 }

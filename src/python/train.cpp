@@ -21,6 +21,7 @@
 #include <string>
 #include <thread>
 
+#include "src/common/stop_signals.hpp"
 #include "src/io/config.hpp"
 #include "src/io/files.hpp"
 #include "src/io/run_files.hpp"
@@ -43,10 +44,7 @@ namespace {
 // for the exac program.
 class StopSignals {
  public:
-  StopSignals() {
-    sigemptyset(&set_);
-    sigaddset(&set_, SIGINT);
-    sigaddset(&set_, SIGTERM);
+  StopSignals() : set_(stop_signal_set()) {
     pthread_sigmask(SIG_BLOCK, &set_, &old_);
     thread_ = std::thread([this] {
       const timespec tick{0, 50'000'000};
@@ -59,11 +57,7 @@ class StopSignals {
           PyErr_SetInterruptEx(sig);  // Python's handler runs at the sink's next PyErr_CheckSignals
           continue;
         }
-        sigset_t one;
-        sigemptyset(&one);
-        sigaddset(&one, sig);
-        pthread_sigmask(SIG_UNBLOCK, &one, nullptr);
-        raise(sig);  // the default action: the process ends by the signal
+        end_by_default_action(sig);
       }
     });
   }
@@ -76,7 +70,8 @@ class StopSignals {
   StopSignals& operator=(const StopSignals&) = delete;
 
  private:
-  sigset_t set_{}, old_{};
+  const sigset_t set_;
+  sigset_t old_{};
   std::atomic<bool> done_{false};
   std::thread thread_;
 };
