@@ -107,8 +107,15 @@ check "evaluate --values fits the critic over every step" /usr/bin/python3 -c "
 import json; d=json.load(open('eval_values.json')); v=d['value']; e=json.load(open('eval.json'))
 assert d['rewards']==e['rewards'], 'values changed the episodes'
 assert v['steps']==sum(d['rewards']) and v['gamma']==0.99 and v['value_scale']==1, v
-assert set(['mean_value','mean_return','explained_variance','correlation','mean_abs_error']) <= set(v)"
+assert set(['mean_value','mean_return','explained_variance','correlation','mean_abs_error']) <= set(v)
+m=v['monte_carlo']
+assert m['tolerance']==0.01 and m['horizon']==459, m
+# every step of a terminated episode, the first 42 of one truncated at 500 (reward 1 per step)
+assert m['steps']==sum(int(r) if r<500 else 42 for r in d['rewards']), (m, d['rewards'])
+assert m['terminated_episodes']==sum(r<500 for r in d['rewards'])
+assert set(['r_squared','rmse','constant_rmse','mean_abs_error','constant_mean_abs_error']) <= set(m)"
 check "evaluate --values says it in text" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 3 --values | grep -q '^critic over [0-9]* steps: '"
+check "evaluate --values gives the Monte-Carlo fit in text" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 3 --values | grep -q '^critic on Monte-Carlo returns'"
 
 # --- shipped weights load and still solve the task ------------------------------------------------
 for w in model4-challenging baseline-challenging; do

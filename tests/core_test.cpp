@@ -64,6 +64,61 @@ TEST(Returns, GaeIsTimeMajorAcrossEnvs) {
   EXPECT_FLOAT_EQ(adv[1], 20.0f);  // env 1, t 0: 10 + 10
 }
 
+TEST(Returns, MonteCarloFitAgainstAWorkedExample) {
+  // gamma 0.5, tolerance 0.25: a truncated episode's step counts 2 or more steps before its end.
+  // A terminates after rewards 1, 1 (returns 1.5, 1; every step counts). B is truncated after
+  // rewards 2, 2, 2; nothing is bootstrapped (its 100 is ignored): returns 3.5, 3 at its first
+  // two steps, the third is too near the end. C, truncated after one step, has no step counted.
+  const ValueTrace a{{1.5f, 1.0f}, {1, 1}, false, 0.0f};
+  const ValueTrace b{{3.0f, 3.0f, 9.0f}, {2, 2, 2}, true, 100.0f};
+  const ValueTrace c{{5.0f}, {1}, true, 5.0f};
+  const MonteCarloFit f = monte_carlo_fit({a, b, c}, 0.5, 1.0, 0.25);
+  EXPECT_EQ(f.horizon, 2);
+  EXPECT_EQ(f.steps, 4);
+  EXPECT_EQ(f.episodes, 2);
+  EXPECT_EQ(f.terminated_episodes, 1);
+  EXPECT_NEAR(f.mean_return, 2.25, 1e-9);  // returns 1.5, 1, 3.5, 3 against values 1.5, 1, 3, 3
+  EXPECT_NEAR(f.mean_value, 2.125, 1e-9);
+  EXPECT_NEAR(f.r_squared, 1.0 - 0.25 / 4.25, 1e-9);  // sum (R - V)^2 0.25, sum (R - mean R)^2 4.25
+  EXPECT_NEAR(f.explained_variance, 1.0 - 0.1875 / 4.25, 1e-9);  // the errors' spread about their mean 0.125
+  EXPECT_NEAR(f.rmse, 0.25, 1e-9);
+  EXPECT_NEAR(f.constant_rmse, std::sqrt(4.25 / 4), 1e-9);
+  EXPECT_NEAR(f.mean_abs_error, 0.125, 1e-9);
+  EXPECT_NEAR(f.constant_mean_abs_error, 1.0, 1e-9);
+
+  // Values scaled back before the fit, as value_fit does.
+  const ValueTrace a2{{0.75f, 0.5f}, {1, 1}, false, 0.0f};
+  EXPECT_NEAR(monte_carlo_fit({a2}, 0.5, 2.0, 0.25).r_squared, 1.0, 1e-9);
+
+  // The constant predictor scores 0; a critic off by a constant explains the variance but loses to it.
+  const ValueTrace mean_critic{{1.25f, 1.25f}, {1, 1}, false, 0.0f};
+  EXPECT_NEAR(monte_carlo_fit({mean_critic}, 0.5, 1.0, 0.25).r_squared, 0.0, 1e-9);
+  const ValueTrace biased{{2.5f, 2.0f}, {1, 1}, false, 0.0f};
+  const MonteCarloFit off = monte_carlo_fit({biased}, 0.5, 1.0, 0.25);
+  EXPECT_NEAR(off.explained_variance, 1.0, 1e-9);
+  EXPECT_NEAR(off.r_squared, 1.0 - 2.0 / 0.125, 1e-9);  // errors 1, 1 against deviations 0.25, 0.25
+
+  // With gamma 0.99 and the default 1%, a 500-step truncated episode counts its first 42 steps.
+  const ValueTrace long_one{std::vector<float>(500, 50.0f), std::vector<float>(500, 1.0f), true, 99.0f};
+  const MonteCarloFit cartpole = monte_carlo_fit({long_one}, 0.99);
+  EXPECT_EQ(cartpole.horizon, 459);  // 0.99^459 <= 0.01 < 0.99^458
+  EXPECT_EQ(cartpole.steps, 42);
+  EXPECT_EQ(cartpole.terminated_episodes, 0);
+
+  // Nothing counts: NaN, not a number made of nothing. Undiscounted, no truncated step counts.
+  EXPECT_TRUE(std::isnan(monte_carlo_fit({c}, 0.5, 1.0, 0.25).r_squared));
+  EXPECT_EQ(monte_carlo_fit({b}, 1.0).steps, 0);
+  EXPECT_EQ(monte_carlo_fit({a, b}, 1.0).steps, 2);
+  // Returns all the same leave nothing to explain.
+  const ValueTrace flat{{3.0f, 2.0f}, {0, 0}, false, 0.0f};
+  EXPECT_TRUE(std::isnan(monte_carlo_fit({flat}, 0.5).r_squared));
+  EXPECT_NEAR(monte_carlo_fit({flat}, 0.5).rmse, std::sqrt(6.5), 1e-9);
+
+  EXPECT_THROW(monte_carlo_fit({a}, 0.0), std::invalid_argument);
+  EXPECT_THROW(monte_carlo_fit({a}, 0.5, 1.0, 1.0), std::invalid_argument);
+  EXPECT_THROW(monte_carlo_fit({ValueTrace{{1.0f}, {1, 1}, false, 0.0f}}, 0.5), std::invalid_argument);
+}
+
 TEST(Returns, ValueFitAgainstAWorkedExample) {
   // Episode A terminates after rewards 1, 1: returns 1.5, 1 (gamma 0.5).
   // Episode B is truncated after reward 2 with V(final) = 2: return 2 + 0.5 * 2 = 3.

@@ -23,6 +23,48 @@ struct EvaluateOpts {
   rl::EvaluationRequest request;
 };
 
+nlohmann::json monte_carlo_json(const rl::MonteCarloFit& m) {
+  return {{"tolerance", m.tolerance},
+          {"horizon", m.horizon},
+          {"steps", m.steps},
+          {"episodes", m.episodes},
+          {"terminated_episodes", m.terminated_episodes},
+          {"mean_value", json_number(m.mean_value)},
+          {"mean_return", json_number(m.mean_return)},
+          {"std_return", json_number(m.std_return)},
+          {"r_squared", json_number(m.r_squared)},
+          {"explained_variance", json_number(m.explained_variance)},
+          {"correlation", json_number(m.correlation)},
+          {"rmse", json_number(m.rmse)},
+          {"constant_rmse", json_number(m.constant_rmse)},
+          {"mean_abs_error", json_number(m.mean_abs_error)},
+          {"constant_mean_abs_error", json_number(m.constant_mean_abs_error)}};
+}
+
+// The Monte-Carlo line of --values: which steps count, then the critic against the constant predictor.
+std::string monte_carlo_text(const rl::MonteCarloFit& m, double gamma) {
+  const std::string which =
+      gamma < 1.0 ? fmt::format("of the truncated, the steps at least {} before the end", m.horizon)
+                  : std::string("no truncated one, gamma being 1");
+  if (m.steps == 0)
+    return fmt::format(
+        "critic on Monte-Carlo returns: no step counts (no episode terminated, and none was truncated {} or "
+        "more steps in; a longer --env.max_episode_steps gives it some)",
+        gamma < 1.0 ? std::to_string(m.horizon) : std::string("any number of"));
+  const std::string fit =
+      std::isfinite(m.r_squared)
+          ? fmt::format(
+                "R^2 {:.3f} against the constant predictor (RMSE {:.3g} against {:.3g}), explained "
+                "variance {:.3f}, correlation {:.3f}",
+                m.r_squared, m.rmse, m.constant_rmse, m.explained_variance, m.correlation)
+          : std::string("R^2 n/a (every return is the same)");
+  return fmt::format(
+      "critic on Monte-Carlo returns (nothing bootstrapped) over {} steps of {} episodes ({} terminated; "
+      "{}): "
+      "{}; return {:.2f} +- {:.2f}, value {:.2f}",
+      m.steps, m.episodes, m.terminated_episodes, which, fit, m.mean_return, m.std_return, m.mean_value);
+}
+
 // exac evaluate's work once its flags are parsed (o.request gets the progress line).
 int run_evaluate(EvaluateOpts& o) {
   if (o.checkpoint.empty() && o.model.empty())
@@ -61,6 +103,7 @@ int run_evaluate(EvaluateOpts& o) {
                     {"explained_variance", json_number(v.explained_variance)},
                     {"correlation", json_number(v.correlation)},
                     {"mean_abs_error", v.mean_abs_error}};
+      if (r.monte_carlo) j["value"]["monte_carlo"] = monte_carlo_json(*r.monte_carlo);
     }
     fmt::print("{}\n", j.dump());
   } else {
@@ -76,6 +119,7 @@ int run_evaluate(EvaluateOpts& o) {
           "critic over {} steps: {}; value {:.2f} +- {:.2f} against discounted return {:.2f} +- {:.2f} "
           "(gamma {}), mean |error| {:.2f}\n",
           v.steps, fit, v.mean_value, v.std_value, v.mean_return, v.std_return, r.gamma, v.mean_abs_error);
+      if (r.monte_carlo) fmt::print("{}\n", monte_carlo_text(*r.monte_carlo, r.gamma));
     }
   }
   return 0;
@@ -99,7 +143,8 @@ Command add_evaluate(CLI::App& app) {
   cmd->add_flag("--sample", o->request.sample, "sample actions from the policy instead of the greedy argmax");
   cmd->add_flag("--values", o->request.values,
                 "also report how well the critic's values track the discounted returns of these episodes "
-                "(explained variance; --checkpoint only)");
+                "(explained variance), and the Monte-Carlo returns alone against the constant predictor "
+                "(R^2; --checkpoint only)");
   cmd->add_flag("--json", o->json, "print one JSON object");
   add_env_option_flags(*cmd, o->request.env_overrides);
   cmd->footer("Environment options apply on top of the checkpoint's environment (or of --env's defaults).");

@@ -119,6 +119,7 @@ EvaluationResult evaluate_checkpoint(LoadedCheckpoint& ck, const EvaluationReque
     result.gamma = ck.config.train.gamma;
     result.value_scale = critic_value_scale(ck.header);
     result.value = value_fit(traces, result.gamma, result.value_scale);
+    result.monte_carlo = monte_carlo_fit(traces, result.gamma, result.value_scale);
   }
   return result;
 }

@@ -54,6 +54,9 @@ struct EvaluationResult {
   // played episodes, in reward units (gamma of the checkpoint's config;
   // value_scale undoes train.normalize_rewards' scaling, 1 without it).
   std::optional<ValueFit> value;
+  // With request.values: the critic against Monte-Carlo returns alone (no
+  // bootstrap), with the constant predictor as the reference.
+  std::optional<MonteCarloFit> monte_carlo;
   double gamma = 0.0, value_scale = 1.0;
 };
 

@@ -61,6 +61,74 @@ ValueFit value_fit(const std::vector<ValueTrace>& traces, double gamma, double v
   return f;
 }
 
+MonteCarloFit monte_carlo_fit(const std::vector<ValueTrace>& traces, double gamma, double value_scale,
+                              double tolerance) {
+  if (!(gamma > 0.0 && gamma <= 1.0))
+    throw std::invalid_argument("monte_carlo_fit: gamma must be in (0, 1], got " + std::to_string(gamma));
+  if (!(tolerance > 0.0 && tolerance < 1.0))
+    throw std::invalid_argument("monte_carlo_fit: tolerance must be in (0, 1), got " +
+                                std::to_string(tolerance));
+  MonteCarloFit f;
+  f.tolerance = tolerance;
+  // Undiscounted (gamma 1), a truncated episode's tail never fades: only terminated episodes count.
+  f.horizon = gamma < 1.0 ? static_cast<int64_t>(std::ceil(std::log(tolerance) / std::log(gamma) - 1e-9))
+                          : std::numeric_limits<int64_t>::max();
+  std::vector<double> returns, values;
+  for (const auto& tr : traces) {
+    if (tr.values.size() != tr.rewards.size())
+      throw std::invalid_argument("monte_carlo_fit: a trace has " + std::to_string(tr.values.size()) +
+                                  " values for " + std::to_string(tr.rewards.size()) + " rewards");
+    const int64_t length = static_cast<int64_t>(tr.rewards.size());
+    // Steps t with T - t >= horizon of a truncated episode; every step of a terminated one.
+    const int64_t counted = !tr.truncated ? length : length >= f.horizon ? length - f.horizon + 1 : 0;
+    if (counted == 0) continue;
+    const auto r = discounted_returns(tr.rewards, gamma, 0.0);
+    for (int64_t t = 0; t < counted; ++t) {
+      returns.push_back(r[t]);
+      values.push_back(value_scale * tr.values[t]);
+    }
+    ++f.episodes;
+    if (!tr.truncated) ++f.terminated_episodes;
+  }
+  f.steps = static_cast<int64_t>(returns.size());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (f.steps == 0) {
+    f.mean_value = f.mean_return = f.std_return = f.r_squared = f.explained_variance = f.correlation = nan;
+    f.rmse = f.constant_rmse = f.mean_abs_error = f.constant_mean_abs_error = nan;
+    return f;
+  }
+  const double n = static_cast<double>(f.steps);
+  double sv = 0, sr = 0;
+  for (int64_t k = 0; k < f.steps; ++k) {
+    sv += values[k];
+    sr += returns[k];
+  }
+  f.mean_value = sv / n;
+  f.mean_return = sr / n;
+  double vv = 0, rr = 0, vr = 0, se = 0, abs_err = 0, abs_dev = 0, se_mean = 0;
+  const double mean_error = f.mean_return - f.mean_value;
+  for (int64_t k = 0; k < f.steps; ++k) {
+    const double dv = values[k] - f.mean_value, dr = returns[k] - f.mean_return, e = returns[k] - values[k];
+    vv += dv * dv;
+    rr += dr * dr;
+    vr += dv * dr;
+    se += e * e;
+    se_mean += (e - mean_error) * (e - mean_error);
+    abs_err += std::abs(e);
+    abs_dev += std::abs(dr);
+  }
+  f.std_return = std::sqrt(rr / n);
+  f.rmse = std::sqrt(se / n);
+  f.constant_rmse = f.std_return;
+  f.mean_abs_error = abs_err / n;
+  f.constant_mean_abs_error = abs_dev / n;
+  const bool constant = f.std_return <= 1e-4 * std::max(1.0, std::abs(f.mean_return));
+  f.r_squared = constant ? nan : 1.0 - se / rr;
+  f.explained_variance = constant ? nan : 1.0 - se_mean / rr;
+  f.correlation = constant ? nan : (vv > 0 ? vr / std::sqrt(vv * rr) : 0.0);
+  return f;
+}
+
 void gae(int64_t steps, int64_t envs, double gamma, double lambda, const float* rewards, const float* values,
          const float* next_values, const uint8_t* terminated, const uint8_t* ended, float* advantages,
          float* returns) {

@@ -51,6 +51,39 @@ struct ValueFit {
 };
 ValueFit value_fit(const std::vector<ValueTrace>& traces, double gamma, double value_scale = 1.0);
 
+// The critic against Monte-Carlo returns alone, so that it is not graded
+// against its own bootstrap (docs/studies/README.md, item 7). R_t is the
+// discounted sum of the rewards that followed, with nothing bootstrapped,
+// over the steps whose true return gives the cut-off tail a weight of at
+// most `tolerance`: every step of an episode that terminated, and the steps
+// of a truncated one at least ceil(log(tolerance) / log(gamma)) steps before
+// its end (gamma^(T - t) <= tolerance; R_t then misses at most tolerance
+// times the return that the time limit cut off; with gamma 1 only
+// terminated episodes count). Values are scaled by
+// value_scale as in value_fit. The reference is the constant predictor:
+// the mean of those returns, the best constant in hindsight, whose squared
+// error is their variance, so r_squared = 1 - sum (R - V)^2 / sum (R -
+// mean R)^2 is above 0 only where the critic beats it (bias included,
+// unlike the explained variance).
+inline constexpr double kMonteCarloTolerance = 0.01;
+struct MonteCarloFit {
+  double tolerance = kMonteCarloTolerance;
+  int64_t horizon = 0;  // steps before a truncated episode's end that a step needs to count
+  int64_t steps = 0;
+  int64_t episodes = 0;                                          // episodes with at least one step counted
+  int64_t terminated_episodes = 0;                               // of those, the ones that terminated
+  double mean_value = 0.0, mean_return = 0.0, std_return = 0.0;  // population
+  // NaN where no step counts, or (r_squared, explained variance,
+  // correlation) where the returns are constant to float rounding.
+  double r_squared = 0.0, explained_variance = 0.0, correlation = 0.0;
+  double rmse = 0.0, constant_rmse = 0.0;                      // sqrt mean (R - V)^2; std_return
+  double mean_abs_error = 0.0, constant_mean_abs_error = 0.0;  // mean |R - V|; mean |R - mean R|
+};
+// Throws std::invalid_argument for gamma outside (0, 1], tolerance outside (0, 1), or a
+// trace whose values and rewards do not pair up.
+MonteCarloFit monte_carlo_fit(const std::vector<ValueTrace>& traces, double gamma, double value_scale = 1.0,
+                              double tolerance = kMonteCarloTolerance);
+
 // z-score in place: (x - mean) / (std + eps), population std. A single
 // element or a constant vector becomes zeros.
 void zscore(float* x, int64_t n, double eps = 1e-8);
