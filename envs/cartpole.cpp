@@ -40,10 +40,16 @@ std::vector<Regime> parse_regimes(const std::string& text) {
             "regime '" + entry + "': episode must be an integer in [0, " +
                 std::to_string(std::numeric_limits<int64_t>::max()) + "]");
     r.value = std::strtod(val.c_str(), &end);
-    require(!val.empty() && *end == '\0' && std::isfinite(r.value) && r.value > 0,
-            "regime '" + entry + "': value must be a positive number");
     require(r.param == "masspole" || r.param == "length" || r.param == "force_mag",
             "regime '" + entry + "': parameter must be masspole, length or force_mag");
+    // A negative force_mag reverses the push (the actions swap their effect): a shift that a
+    // converged policy cannot absorb, where no positive value we tried unsettles it
+    // (docs/studies/switching-cyclic/PLAN.md). Masses and lengths stay positive.
+    const bool reversible = r.param == "force_mag";
+    require(
+        !val.empty() && *end == '\0' && std::isfinite(r.value) && (reversible ? r.value != 0 : r.value > 0),
+        "regime '" + entry + "': value must be " +
+            (reversible ? "a non-zero number (negative reverses the push)" : "a positive number"));
     for (const auto& earlier : out) {
       if (earlier.episode != r.episode || earlier.param != r.param) continue;
       const std::string was = format_regimes({earlier});
@@ -111,7 +117,9 @@ std::vector<OptionSpec> CartPole::options() {
       {"perturb_freq_min", T::kDouble, "lower bound (Hz) of f ~ U[min, max], per episode", "0.1"},
       {"perturb_freq_max", T::kDouble, "upper bound (Hz) of f ~ U[min, max], per episode", "1"},
       {"drag_coef", T::kDouble, "C_d of the drag force F_d = -C_d v |v| added to F", "0"},
-      {"regimes", T::kString, "parameter schedule 'EPISODE:PARAM=VALUE;...' (PARAM: masspole, length, force_mag)",
+      {"regimes", T::kString,
+       "parameter schedule 'EPISODE:PARAM=VALUE;...' (PARAM: masspole, length, force_mag; "
+       "a negative force_mag reverses the push)",
        ""},
   };
 }

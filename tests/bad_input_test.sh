@@ -72,6 +72,8 @@ cases=$(cat <<'TABLE'
 2 | regime;gravity | train --env.regimes 3:gravity=1 --out never
 2 | regime '99999999999999999999:length=1';episode must be an integer in [0, 9223372036854775807] | train --env.regimes 99999999999999999999:length=1 --out never
 2 | regime '0:length=0.6';length is already set at episode 0 (to 0.5) | train --env.regimes 0:length=0.5;0:length=0.6 --out never
+2 | regime '3:force_mag=0';value must be a non-zero number (negative reverses the push) | train --env.regimes 3:force_mag=0 --out never
+2 | regime '3:length=-1';value must be a positive number | train --env.regimes 3:length=-1 --out never
 2 | model.hidden must be at most 4096, got 100000000;GiB | train --model.hidden 100000000 --out never
 2 | unknown option '--env.bogus' for exac train;environment options:;--env.noise_std | train --env.bogus 1 --out never
 2 | unknown option '--episodez' for exac train;did you mean '--episodes' | train --episodez 5 --out never

@@ -240,6 +240,23 @@ TEST(ChallengingCartPole, VelocityMaskingObservesPositionAndAngle) {
   EXPECT_FLOAT_EQ(obs[1], -0.02f);
 }
 
+TEST(ChallengingCartPole, NegativeForceMagReversesThePush) {
+  CartPoleOptions reversed;
+  reversed.regimes = parse_regimes("1:force_mag=-10");
+  CartPole plain, env(reversed, 0);
+  float a[4], b[4];
+  plain.reset_to({0.0, 0.0, 0.0, 0.0}, a);
+  env.reset_to({0.0, 0.0, 0.0, 0.0}, b);  // episode 0: the push as shipped
+  plain.step(1, a);
+  env.step(1, b);
+  EXPECT_GT(a[1], 0.0f);  // action 1 pushes right
+  EXPECT_FLOAT_EQ(b[1], a[1]);
+  env.reset_to({0.0, 0.0, 0.0, 0.0}, b);  // episode 1: reversed
+  env.step(1, b);
+  EXPECT_FLOAT_EQ(b[1], -a[1]);
+  EXPECT_DOUBLE_EQ(env.force_mag(), -10.0);
+}
+
 TEST(ChallengingCartPole, RegimeScheduleChangesParametersAcrossEpisodes) {
   CartPoleOptions o;
   o.regimes = parse_regimes("2:masspole=0.5;3:length=1.0");
@@ -258,6 +275,9 @@ TEST(ChallengingCartPole, RegimeScheduleChangesParametersAcrossEpisodes) {
   EXPECT_THROW(parse_regimes("x:masspole=1"), std::invalid_argument);
   EXPECT_THROW(parse_regimes("3:gravity=1"), std::invalid_argument);
   EXPECT_THROW(parse_regimes("3:length=-1"), std::invalid_argument);
+  EXPECT_THROW(parse_regimes("3:masspole=-0.1"), std::invalid_argument);
+  EXPECT_THROW(parse_regimes("3:force_mag=0"), std::invalid_argument);
+  EXPECT_EQ(parse_regimes("3:force_mag=-10")[0].value, -10.0);  // the push reversed
 }
 
 TEST(CartPole, SavedStateContinuesExactly) {
