@@ -1,0 +1,141 @@
+#!/usr/bin/env python3
+"""Tabulate the switching study (docs/studies/switching-cyclic/PLAN.md) from exac compare's results.json.
+
+usage: switching_cyclic.py COMPARE OUT   (reads COMPARE/results.json and each run's
+eval_regime_b.json; writes OUT/table.md and OUT/table.csv)
+
+Per run and shift, the training episodes to recover (exac compare's regime-shift table); a shift
+never recovered within its phase counts as the episodes its phase lasted (censored). R_A: the mean
+over the returns to A (regimes 2 and 4); R_B: over the shifts to B (regimes 1 and 3). The tests are
+the plan's: paired by seed, Holm within each family.
+"""
+import csv
+import json
+import math
+import pathlib
+import statistics
+import sys
+
+from scipy import stats
+
+ARMS = ["switching", "fixed-bi", "fixed-uni"]
+RETURNS_TO_A, SHIFTS_TO_B = (2, 4), (1, 3)
+PRIMARY = [("fixed-bi", "R_A"), ("fixed-bi", "eval_A")]
+SECONDARY = [("fixed-bi", "R_B"), ("fixed-bi", "eval_B")] + \
+    [("fixed-uni", m) for m in ("R_A", "eval_A", "R_B", "eval_B")]
+
+
+def holm(p):
+    order = sorted(range(len(p)), key=lambda i: p[i])
+    out, running = [math.nan] * len(p), 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(p) - rank) * p[i]))
+        out[i] = running
+    return out
+
+
+def num(x, digits=1):
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def run_measures(seed_entry, eval_b):
+    """R_A, R_B, censored count and the recoveries per regime of one run."""
+    shifts = sorted(seed_entry["regime_shifts"], key=lambda s: s["regime"])
+    total = len(seed_entry["training_rewards"])
+    recovery, censored = {}, 0
+    for i, s in enumerate(shifts):
+        end = shifts[i + 1]["episode"] if i + 1 < len(shifts) else total + 1
+        r = s["episodes_to_recover"]
+        if r is None or (isinstance(r, float) and math.isnan(r)):
+            r, censored = end - s["episode"], censored + 1
+        recovery[s["regime"]] = r
+
+    def mean_of(regimes):
+        values = [recovery[k] for k in regimes if k in recovery]
+        return statistics.fmean(values) if len(values) == len(regimes) else math.nan
+
+    return {"R_A": mean_of(RETURNS_TO_A), "R_B": mean_of(SHIFTS_TO_B), "eval_A": seed_entry["mean"],
+            "eval_B": eval_b, "censored": censored, "recovery": recovery,
+            "missing": [k for k in (1, 2, 3, 4) if k not in recovery]}
+
+
+def main(argv):
+    if len(argv) != 2:
+        sys.exit("usage: switching_cyclic.py COMPARE OUT")
+    compare, out = pathlib.Path(argv[0]), pathlib.Path(argv[1])
+    res = json.loads((compare / "results.json").read_text())
+    runs = {}
+    for arm in ARMS:
+        runs[arm] = []
+        for entry in res["configs"][arm]["per_seed"]:
+            f = compare / "runs" / f"{arm}-seed{entry['seed']}" / "eval_regime_b.json"
+            eval_b = json.loads(f.read_text())["mean_reward"] if f.exists() else math.nan
+            runs[arm].append(run_measures(entry, eval_b))
+        runs[arm + "_switches"] = res["configs"][arm].get("switches_per_100_episodes")
+    md = ["# Switching through repeated, cyclic regime shifts", "",
+          "Written by tools/studies/switching_cyclic.py from `bash tools/studies/switching_cyclic.sh` "
+          "(docs/studies/switching-cyclic/PLAN.md). Recovery: training episodes until the mean of the last 20 "
+          "is within 5% of the 20 before the shift; a shift never recovered counts its phase's episodes "
+          "(censored). R_A: mean over the two returns to A; R_B: over the two shifts to B. Evaluation: greedy "
+          "mean of 1000 unseen episodes in regime A and in regime B. Intervals: 95% t across seeds.", "",
+          "| arm | seeds | R_A | R_B | eval A | eval B | censored shifts | shifts not reached | switches per 100 episodes |",
+          "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+
+    def mean_ci(x):
+        x = [v for v in x if not math.isnan(v)]
+        if len(x) < 2:
+            return "n/a"
+        m = statistics.fmean(x)
+        h = stats.t.ppf(0.975, len(x) - 1) * statistics.stdev(x) / math.sqrt(len(x))
+        return f"{num(m)} [{num(m - h)}, {num(m + h)}]"
+
+    for arm in ARMS:
+        r = runs[arm]
+        md.append(f"| {arm} | {len(r)} | {mean_ci([x['R_A'] for x in r])} | {mean_ci([x['R_B'] for x in r])} | "
+                  f"{mean_ci([x['eval_A'] for x in r])} | {mean_ci([x['eval_B'] for x in r])} | "
+                  f"{sum(x['censored'] for x in r)} | {sum(len(x['missing']) for x in r)} | "
+                  f"{num(runs[arm + '_switches'], 2)} |")
+    rows = []
+
+    def family(name, members):
+        raw, lines = [], []
+        for other, measure in members:
+            a = [x[measure] for x in runs["switching"]]
+            b = [x[measure] for x in runs[other]]
+            pairs = [(u, v) for u, v in zip(a, b) if not (math.isnan(u) or math.isnan(v))]
+            d = [u - v for u, v in pairs]
+            if len(d) >= 2 and statistics.pstdev(d) > 0:
+                p = stats.ttest_rel([u for u, _ in pairs], [v for _, v in pairs]).pvalue
+                h = stats.t.ppf(0.975, len(d) - 1) * statistics.stdev(d) / math.sqrt(len(d))
+                ci = (statistics.fmean(d) - h, statistics.fmean(d) + h)
+            else:
+                p, ci = (1.0 if d else math.nan), (math.nan, math.nan)
+            raw.append(p)
+            lines.append((other, measure, len(d), statistics.fmean(d) if d else math.nan, ci, p))
+        adjusted = holm([1.0 if math.isnan(p) else p for p in raw])
+        md.extend(["", f"## {name} (paired by seed, Holm over {len(members)})", "",
+                   "| switching against | measure | seed pairs | mean paired difference [95% CI] | paired t p | Holm p |",
+                   "| --- | --- | --- | --- | --- | --- |"])
+        for (other, measure, n, mean, ci, p), p_holm in zip(lines, adjusted):
+            md.append(f"| {other} | {measure} | {n} | {num(mean)} [{num(ci[0])}, {num(ci[1])}] | {num(p, 4)} | "
+                      f"{num(p_holm, 4)} |")
+            rows.append([name, other, measure, n, mean, ci[0], ci[1], p, p_holm])
+
+    family("Primary", PRIMARY)
+    family("Secondary", SECONDARY)
+    md.extend(["", "## Per run", "", "| arm | seed | recovery at regimes 1, 2, 3, 4 | eval A | eval B |",
+               "| --- | --- | --- | --- | --- |"])
+    for arm in ARMS:
+        for entry, x in zip(res["configs"][arm]["per_seed"], runs[arm]):
+            rec = ", ".join(num(x["recovery"].get(k), 0) for k in (1, 2, 3, 4))
+            md.append(f"| {arm} | {entry['seed']} | {rec} | {num(x['eval_A'])} | {num(x['eval_B'])} |")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.md").write_text("\n".join(md) + "\n")
+    with open(out / "table.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["family", "against", "measure", "pairs", "mean_difference", "lo", "hi", "paired_p", "holm_p"])
+        w.writerows(rows)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
