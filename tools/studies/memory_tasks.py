@@ -1,0 +1,129 @@
+#!/usr/bin/env python3
+"""Tabulate the memory study (docs/studies/memory-tasks/PLAN.md) from exac compare's results.json.
+
+usage: memory_tasks.py WORK OUT   (reads WORK/TASK/results.json of every task that has run; writes
+OUT/table.md and OUT/table.csv)
+
+The analysis is the plan's. Primary family: carried against window on each of the three tasks
+(Welch's t across seed means, Holm over the 3). Secondary family: carried against model3 and
+framestack on each task and against each window length of the ablation, Holm within it. A family
+whose comparisons have not all run is corrected with the missing p-values set to 1: Holm's adjusted
+p-values never fall as a raw p-value rises, so these are upper bounds of the final ones.
+"""
+import csv
+import json
+import math
+import pathlib
+import sys
+
+TASKS = ["repeatfirst-medium", "countrecall-easy", "cartpole-masked"]
+ABLATION_TASKS = ["repeatfirst-medium", "cartpole-masked"]
+WINDOWS = [1, 2, 4, 16, 32]
+TARGET = "cartpole-masked-100k"  # #29's target, reported beside the families, in neither
+CHANCE = {"repeatfirst-medium": -0.5, "countrecall-easy": -12 / 13}
+PRIMARY = [(t, "window") for t in TASKS]
+SECONDARY = [(t, b) for t in TASKS for b in ("model3", "framestack")] + \
+    [(t, f"window-{w}") for t in ABLATION_TASKS for w in WINDOWS]
+
+
+def holm(p):
+    """Holm's step-down adjusted p-values, in the order given."""
+    order = sorted(range(len(p)), key=lambda i: p[i])
+    out, running = [1.0] * len(p), 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(p) - rank) * p[i]))
+        out[i] = running
+    return out
+
+
+def num(x, digits=3):
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def pval(p):
+    return "n/a" if p is None or (isinstance(p, float) and math.isnan(p)) else f"{p:.3g}"
+
+
+def interval(pair, digits=3):
+    return "n/a" if pair is None else f"[{num(pair[0], digits)}, {num(pair[1], digits)}]"
+
+
+def main(argv):
+    if len(argv) != 2:
+        sys.exit("usage: memory_tasks.py WORK OUT")
+    work, out = pathlib.Path(argv[0]), pathlib.Path(argv[1])
+    results = {t: json.loads((work / t / "results.json").read_text())
+               for t in TASKS + [TARGET] if (work / t / "results.json").exists()}
+    if not results:
+        sys.exit(f"memory_tasks.py: no task has run yet (no {work}/TASK/results.json)")
+    arms_md = ["| task | env steps | arm | seeds | mean of seed means [95% t CI] | IQM [95% bootstrap CI] | "
+               "per seed | chance |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    arm_rows = []
+    found = {}
+    for task, res in results.items():
+        digits = 1 if task.startswith("cartpole") else 3
+        for arm, c in res["configs"].items():
+            seeds = [s["mean"] for s in c["per_seed"]]
+            arms_md.append(f"| {task} | {res['train_steps']} | {arm} | {len(seeds)} | {num(c['mean'], digits)} "
+                           f"{interval(c['mean_of_seed_means_ci95'], digits)} | {num(c['iqm_of_seed_means'], digits)} "
+                           f"{interval(c['iqm_of_seed_means_ci95'], digits)} | "
+                           + ", ".join(num(x, digits) for x in seeds) + f" | {num(CHANCE.get(task), 3)} |")
+            arm_rows.append([task, res["train_steps"], arm, len(seeds), c["mean"], *(c["mean_of_seed_means_ci95"] or [None, None]),
+                             c["iqm_of_seed_means"], *(c["iqm_of_seed_means_ci95"] or [None, None])])
+        for comp in res["comparisons"]:
+            if comp["a"] == "carried":
+                found[(task, comp["b"])] = comp
+
+    def family(name, members):
+        raw = [found[m]["welch_t_over_seeds"]["p_value"] if m in found else None for m in members]
+        raw = [1.0 if p is None or (isinstance(p, float) and math.isnan(p)) else p for p in raw]
+        adjusted = holm(raw)
+        missing = [m for m in members if m not in found]
+        md = [f"### {name} family ({len(members)} comparisons" +
+              (f"; {len(missing)} not run yet, counted as p = 1, so the Holm p-values are upper bounds)"
+               if missing else ", all run)"), "",
+              "| task | carried against | carried minus arm [95% t CI] | Welch p | Holm p | P(carried > arm) [95% CI] |",
+              "| --- | --- | --- | --- | --- | --- |"]
+        rows = []
+        for m, p_holm in zip(members, adjusted):
+            if m not in found:
+                continue
+            c = found[m]
+            digits = 1 if m[0].startswith("cartpole") else 3
+            p = c["welch_t_over_seeds"]["p_value"]
+            md.append(f"| {m[0]} | {m[1]} | {num(c['mean_difference'], digits)} "
+                      f"{interval(c['mean_difference_t_ci95_over_seeds'], digits)} | {pval(p)} | {pval(p_holm)} | "
+                      f"{num(c['probability_of_improvement_over_seeds'], 2)} "
+                      f"{interval(c['probability_of_improvement_over_seeds_ci95'], 2)} |")
+            rows.append([name, m[0], m[1], c["mean_difference"], *c["mean_difference_t_ci95_over_seeds"], p, p_holm,
+                         c["probability_of_improvement_over_seeds"], *c["probability_of_improvement_over_seeds_ci95"]])
+        return md + [""], rows
+
+    primary_md, primary_rows = family("Primary", PRIMARY)
+    secondary_md, secondary_rows = family("Secondary", SECONDARY)
+    md = ["# When does memory past the window pay? The memory study's table", "",
+          "Written by tools/studies/memory_tasks.py from exac compare's results.json of each task "
+          "(runs/studies/memory-tasks/TASK/, made by tools/studies/memory_tasks.sh), as "
+          "docs/studies/memory-tasks/PLAN.md registers the analysis. Greedy evaluation of each run's final "
+          "model on 100 unseen episodes. Tasks run so far: " + ", ".join(results) + ".", "",
+          "## Arms", "", *arms_md, "", "## Comparisons (Welch's t across seed means)", "",
+          *primary_md, *secondary_md]
+    if (TARGET, "window") in found:
+        c = found[(TARGET, "window")]
+        md += [f"### #29's target, in neither family: masked CartPole at 100 000 env steps", "",
+               f"carried minus window {num(c['mean_difference'], 1)} {interval(c['mean_difference_t_ci95_over_seeds'], 1)}, "
+               f"Welch p {pval(c['welch_t_over_seeds']['p_value'])}.", ""]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.md").write_text("\n".join(md) + "\n")
+    with open(out / "table.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["task", "env_steps", "arm", "seeds", "mean", "mean_lo", "mean_hi", "iqm", "iqm_lo", "iqm_hi"])
+        w.writerows(arm_rows)
+        w.writerow([])
+        w.writerow(["family", "task", "against", "difference", "lo", "hi", "welch_p", "holm_p", "p_improvement",
+                    "p_improvement_lo", "p_improvement_hi"])
+        w.writerows(primary_rows + secondary_rows)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
