@@ -14,3 +14,12 @@ case ${LAUNCHER:-local} in
   *) echo "$(basename "$0"): LAUNCHER must be local or slurm, got '$LAUNCHER'" >&2; exit 2 ;;
 esac
 launch+=(--seed-spacing "${SEED_SPACING:-1}" --first-seed "${FIRST_SEED:-0}")
+
+# copy_compare_outputs FROM TO: what exac compare wrote in FROM that a study keeps in docs: its tables,
+# the figures' data and gnuplot scripts, and the figures where gnuplot rendered them (results.json,
+# with every training episode of every run, stays in runs/).
+copy_compare_outputs() {
+  mkdir -p "$2"
+  cp "$1"/table.md "$1"/table.csv "$1"/*.dat "$1"/*.gp "$2"/
+  cp "$1"/*.png "$2"/ 2>/dev/null || true
+}

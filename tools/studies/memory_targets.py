@@ -18,7 +18,7 @@ import pathlib
 import statistics
 import sys
 
-from scipy import stats
+import study_stats
 
 BLOCK = 65536
 SMOOTHING = 100
@@ -56,11 +56,7 @@ def mmer(env_steps, rewards):
 
 
 def t_interval(xs):
-    m = statistics.fmean(xs)
-    if len(xs) < 3:
-        return m, math.nan, math.nan
-    half = stats.t.ppf(0.975, len(xs) - 1) * statistics.stdev(xs) / math.sqrt(len(xs))
-    return m, m - half, m + half
+    return study_stats.t_interval(xs, min_n=3)
 
 
 def fmt(x, digits=3):

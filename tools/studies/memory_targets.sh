@@ -65,11 +65,7 @@ for name in $tasks; do
   echo "== $name: $env ${opts[*]}, $agents x $seeds seeds x $budget env steps"
   "$exac" compare --configs "${configs[@]}" --env "$env" "${opts[@]}" --seeds "$seeds" --train-steps "$budget" \
     --eval-episodes "$eval" "${jobs[@]}" --out "$work/$name" >"$work/$name.log"
-  mkdir -p "$out/$name"
-  # results.json stays in runs/ (every training episode of every run: tens of MB); table.csv and the
-  # figures' data come to docs/.
-  (cd "$work/$name" && cp table.md table.csv ./*.dat ./*.gp "../../../../$out/$name/" &&
-    { cp ./*.png "../../../../$out/$name/" 2>/dev/null || true; })
+  copy_compare_outputs "$work/$name" "$out/$name"
 done
 done_tasks=$(for t in $all_tasks; do if [ -f "$work/$t/results.json" ]; then printf '%s ' "$t"; fi; done)
 /usr/bin/python3 tools/studies/memory_targets.py "$work" "$out" $done_tasks

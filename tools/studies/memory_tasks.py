@@ -16,6 +16,8 @@ import math
 import pathlib
 import sys
 
+from study_stats import holm, num, pval
+
 TASKS = ["repeatfirst-medium", "countrecall-easy", "cartpole-masked"]
 ABLATION_TASKS = ["repeatfirst-medium", "cartpole-masked"]
 WINDOWS = [1, 2, 4, 16, 32]
@@ -24,24 +26,6 @@ CHANCE = {"repeatfirst-medium": -0.5, "countrecall-easy": -12 / 13}
 PRIMARY = [(t, "window") for t in TASKS]
 SECONDARY = [(t, b) for t in TASKS for b in ("model3", "framestack")] + \
     [(t, f"window-{w}") for t in ABLATION_TASKS for w in WINDOWS]
-
-
-def holm(p):
-    """Holm's step-down adjusted p-values, in the order given."""
-    order = sorted(range(len(p)), key=lambda i: p[i])
-    out, running = [1.0] * len(p), 0.0
-    for rank, i in enumerate(order):
-        running = max(running, min(1.0, (len(p) - rank) * p[i]))
-        out[i] = running
-    return out
-
-
-def num(x, digits=3):
-    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
-
-
-def pval(p):
-    return "n/a" if p is None or (isinstance(p, float) and math.isnan(p)) else f"{p:.3g}"
 
 
 def interval(pair, digits=3):

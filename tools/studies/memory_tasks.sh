@@ -52,9 +52,6 @@ for name in $tasks; do
   echo "== $name: $env ${opts[*]}, ${#configs[@]} arms x $seeds seeds x $budget env steps"
   "$exac" compare --configs "${configs[@]}" --env "$env" "${opts[@]}" --seeds "$seeds" --train-steps "$budget" \
     --eval-episodes "$eval" "${launch[@]}" --out "$work/$name" >"$work/$name.log"
-  mkdir -p "$out/$name"
-  # results.json stays in runs/ (every training episode of every run: tens of MB).
-  (cd "$work/$name" && cp table.md table.csv ./*.dat ./*.gp "../../../../$out/$name/" &&
-    { cp ./*.png "../../../../$out/$name/" 2>/dev/null || true; })
+  copy_compare_outputs "$work/$name" "$out/$name"
 done
 echo "written: $out/TASK/ for: $tasks"

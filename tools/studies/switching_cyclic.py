@@ -18,24 +18,13 @@ import sys
 
 from scipy import stats
 
+from study_stats import holm, num, t_interval
+
 ARMS = ["switching", "fixed-bi", "fixed-uni"]
 RETURNS_TO_A, SHIFTS_TO_B = (2, 4), (1, 3)
 PRIMARY = [("fixed-bi", "R_A"), ("fixed-bi", "eval_A")]
 SECONDARY = [("fixed-bi", "R_B"), ("fixed-bi", "eval_B")] + \
     [("fixed-uni", m) for m in ("R_A", "eval_A", "R_B", "eval_B")]
-
-
-def holm(p):
-    order = sorted(range(len(p)), key=lambda i: p[i])
-    out, running = [math.nan] * len(p), 0.0
-    for rank, i in enumerate(order):
-        running = max(running, min(1.0, (len(p) - rank) * p[i]))
-        out[i] = running
-    return out
-
-
-def num(x, digits=1):
-    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
 
 def run_measures(seed_entry, eval_b):
@@ -85,9 +74,8 @@ def main(argv):
         x = [v for v in x if not math.isnan(v)]
         if len(x) < 2:
             return "n/a"
-        m = statistics.fmean(x)
-        h = stats.t.ppf(0.975, len(x) - 1) * statistics.stdev(x) / math.sqrt(len(x))
-        return f"{num(m)} [{num(m - h)}, {num(m + h)}]"
+        m, lo, hi = t_interval(x)
+        return f"{num(m)} [{num(lo)}, {num(hi)}]"
 
     for arm in ARMS:
         r = runs[arm]
@@ -106,8 +94,7 @@ def main(argv):
             d = [u - v for u, v in pairs]
             if len(d) >= 2 and statistics.pstdev(d) > 0:
                 p = stats.ttest_rel([u for u, _ in pairs], [v for _, v in pairs]).pvalue
-                h = stats.t.ppf(0.975, len(d) - 1) * statistics.stdev(d) / math.sqrt(len(d))
-                ci = (statistics.fmean(d) - h, statistics.fmean(d) + h)
+                ci = t_interval(d)[1:]
             else:
                 p, ci = (1.0 if d else math.nan), (math.nan, math.nan)
             raw.append(p)

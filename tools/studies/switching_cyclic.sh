@@ -49,8 +49,6 @@ for run in "$work/compare"/runs/*/; do
     >"$run/eval_regime_b.json.part"
   mv "$run/eval_regime_b.json.part" "$run/eval_regime_b.json"
 done
-mkdir -p "$out/compare"
-(cd "$work/compare" && cp table.md table.csv ./*.dat ./*.gp "../../../../$out/compare/" &&
-  { cp ./*.png "../../../../$out/compare/" 2>/dev/null || true; })
+copy_compare_outputs "$work/compare" "$out/compare"
 /usr/bin/python3 tools/studies/switching_cyclic.py "$work/compare" "$out"
 echo "written: $out/table.md, $out/table.csv, $out/configs/"

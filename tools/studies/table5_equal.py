@@ -11,43 +11,11 @@ import csv
 import json
 import math
 import pathlib
-import statistics
 import sys
 
-from scipy import stats
+from study_stats import holm, num as fmt, pval as fmt_p, t_interval
 
 ARMS = ["model4", "baseline", "baseline-ppo"]
-
-
-def holm(p):
-    """Holm's step-down adjusted p-values, in the order given; NaN (no test possible) stays NaN."""
-    finite = [i for i in range(len(p)) if not math.isnan(p[i])]
-    order = sorted(finite, key=lambda i: p[i])
-    out, running = [math.nan] * len(p), 0.0
-    for rank, i in enumerate(order):
-        running = max(running, min(1.0, (len(order) - rank) * p[i]))
-        out[i] = running
-    return out
-
-
-def nan_if_none(x):
-    return math.nan if x is None else x
-
-
-def t_interval(x):
-    m = statistics.fmean(x)
-    if len(x) < 2:
-        return m, math.nan, math.nan
-    h = stats.t.ppf(0.975, len(x) - 1) * statistics.stdev(x) / math.sqrt(len(x))
-    return m, m - h, m + h
-
-
-def fmt(x, digits=1):
-    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
-
-
-def fmt_p(p):
-    return "n/a" if math.isnan(p) else f"{p:.3g}"
 
 
 def main(argv):
@@ -69,7 +37,7 @@ def main(argv):
             lo, hi = comp["mean_difference_t_ci95_over_seeds"]
             pi_lo, pi_hi = comp["probability_of_improvement_over_seeds_ci95"]
             comparisons.append({"steps": steps, "a": comp["a"], "b": comp["b"], "diff": comp["mean_difference"],
-                                "lo": lo, "hi": hi, "p": nan_if_none(comp["welch_t_over_seeds"]["p_value"]),
+                                "lo": lo, "hi": hi, "p": comp["welch_t_over_seeds"]["p_value"],
                                 "pi": comp["probability_of_improvement_over_seeds"], "pi_lo": pi_lo,
                                 "pi_hi": pi_hi})
         for f in sorted((work / part / "runs").glob("*-seed*/critic.json")):

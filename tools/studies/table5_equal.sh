@@ -32,9 +32,7 @@ for spec in ${BUDGETS:-15000@20 500000@10}; do
   echo "== $part: model4 against baseline and baseline-ppo, $seeds seeds x $steps env steps"
   "$exac" compare --configs "${configs[@]}" --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \
     --eval-episodes "$eval" "${launch[@]}" --out "$work/$part" >"$work/$part.log"
-  mkdir -p "$out/$part"
-  (cd "$work/$part" && cp table.md table.csv ./*.dat ./*.gp "../../../../$out/$part/" &&
-    { cp ./*.png "../../../../$out/$part/" 2>/dev/null || true; })
+  copy_compare_outputs "$work/$part" "$out/$part"
   if [ "$steps" = "$critic_steps" ]; then
     echo "== $part: the critics on Monte-Carlo returns"
     for run in "$work/$part"/runs/*-seed*/; do
