@@ -116,6 +116,11 @@ assert m['terminated_episodes']==sum(r<500 for r in d['rewards'])
 assert set(['r_squared','rmse','constant_rmse','mean_abs_error','constant_mean_abs_error']) <= set(m)"
 check "evaluate --values says it in text" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 3 --values | grep -q '^critic over [0-9]* steps: '"
 check "evaluate --values gives the Monte-Carlo fit in text" bash -c "'$EXAC' evaluate --checkpoint run1/latest.pt --episodes 3 --values | grep -q '^critic on Monte-Carlo returns'"
+"$EXAC" evaluate --checkpoint "$SRC/weights/model4-challenging.pt" --episodes 2 --values --env.max_episode_steps 100 --json >eval_mc_none.json
+check "evaluate --values: no Monte-Carlo step counts when every episode is truncated early" /usr/bin/python3 -c "
+import json; m=json.load(open('eval_mc_none.json'))['value']['monte_carlo']
+assert m['steps']==0 and m['episodes']==0 and m['r_squared'] is None, m"
+check "evaluate --values says so in text" bash -c "'$EXAC' evaluate --checkpoint '$SRC/weights/model4-challenging.pt' --episodes 2 --values --env.max_episode_steps 100 | grep -q 'no step counts (no episode terminated, and none was truncated 459 or more steps in'"
 
 # --- shipped weights load and still solve the task ------------------------------------------------
 for w in model4-challenging baseline-challenging; do

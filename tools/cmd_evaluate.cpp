@@ -46,11 +46,14 @@ std::string monte_carlo_text(const rl::MonteCarloFit& m, double gamma) {
   const std::string which =
       gamma < 1.0 ? fmt::format("of the truncated, the steps at least {} before the end", m.horizon)
                   : std::string("no truncated one, gamma being 1");
-  if (m.steps == 0)
+  if (m.steps == 0 && gamma < 1.0)
     return fmt::format(
         "critic on Monte-Carlo returns: no step counts (no episode terminated, and none was truncated {} or "
         "more steps in; a longer --env.max_episode_steps gives it some)",
-        gamma < 1.0 ? std::to_string(m.horizon) : std::string("any number of"));
+        m.horizon);
+  if (m.steps == 0)
+    return "critic on Monte-Carlo returns: no step counts (no episode terminated; with gamma 1 a truncated "
+           "episode never counts)";
   const std::string fit =
       std::isfinite(m.r_squared)
           ? fmt::format(
@@ -59,9 +62,8 @@ std::string monte_carlo_text(const rl::MonteCarloFit& m, double gamma) {
                 m.r_squared, m.rmse, m.constant_rmse, m.explained_variance, m.correlation)
           : std::string("R^2 n/a (every return is the same)");
   return fmt::format(
-      "critic on Monte-Carlo returns (nothing bootstrapped) over {} steps of {} episodes ({} terminated; "
-      "{}): "
-      "{}; return {:.2f} +- {:.2f}, value {:.2f}",
+      "critic on Monte-Carlo returns (nothing bootstrapped) over {} steps of {} episodes "
+      "({} terminated; {}): {}; return {:.2f} +- {:.2f}, value {:.2f}",
       m.steps, m.episodes, m.terminated_episodes, which, fit, m.mean_return, m.std_return, m.mean_value);
 }
 
