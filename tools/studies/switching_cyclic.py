@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """Tabulate the switching study (docs/studies/switching-cyclic/PLAN.md) from exac compare's results.json.
 
-usage: switching_cyclic.py COMPARE OUT   (reads COMPARE/results.json and each run's
-eval_regime_b.json; writes OUT/table.md and OUT/table.csv)
+usage: switching_cyclic.py COMPARE OUT   (reads COMPARE/results.json and each run's metrics.csv
+and eval_regime_b.json; writes OUT/table.md and OUT/table.csv)
 
-Per run and shift, the training episodes to recover (exac compare's regime-shift table); a shift
-never recovered within its phase counts as the episodes its phase lasted (censored). R_A: the mean
+Per run and shift, from its metrics.csv: the episodes of the new regime until the mean of its last 20
+is at least 95% of L, the mean of the last 20 episodes before the first shift; a shift never
+recovered within its phase counts as the episodes its phase lasted (censored). R_A: the mean
 over the returns to A (regimes 2 and 4); R_B: over the shifts to B (regimes 1 and 3). The tests are
 the plan's: paired by seed, Holm within each family.
 """
@@ -22,28 +23,40 @@ from study_stats import holm, num, t_interval
 
 ARMS = ["switching", "fixed-bi", "fixed-uni"]
 RETURNS_TO_A, SHIFTS_TO_B = (2, 4), (1, 3)
+W = 20  # training episodes in the moving mean
 PRIMARY = [("fixed-bi", "R_A"), ("fixed-bi", "eval_A")]
 SECONDARY = [("fixed-bi", "R_B"), ("fixed-bi", "eval_B")] + \
     [("fixed-uni", m) for m in ("R_A", "eval_A", "R_B", "eval_B")]
 
 
-def run_measures(seed_entry, eval_b):
-    """R_A, R_B, censored count and the recoveries per regime of one run."""
-    shifts = sorted(seed_entry["regime_shifts"], key=lambda s: s["regime"])
-    total = len(seed_entry["training_rewards"])
+def run_measures(metrics_csv, eval_a, eval_b, window=W, share=0.95):
+    """R_A, R_B, L, censored count and the recoveries per regime of one run (its metrics.csv)."""
+    with open(metrics_csv, newline="") as f:
+        rows = [(float(r["reward"]), int(float(r["regime"]))) for r in csv.DictReader(f)]
+    by_regime = {}
+    for reward, regime in rows:
+        by_regime.setdefault(regime, []).append(reward)
+    before = by_regime.get(0, [])
+    level = statistics.fmean(before[-window:]) if len(before) >= window else math.nan
     recovery, censored = {}, 0
-    for i, s in enumerate(shifts):
-        end = shifts[i + 1]["episode"] if i + 1 < len(shifts) else total + 1
-        r = s["episodes_to_recover"]
-        if r is None or (isinstance(r, float) and math.isnan(r)):
-            r, censored = end - s["episode"], censored + 1
-        recovery[s["regime"]] = r
+    for k in (1, 2, 3, 4):
+        rewards = by_regime.get(k)
+        if not rewards:
+            continue
+        r = None
+        for j in range(window - 1, len(rewards)):
+            if statistics.fmean(rewards[j - window + 1:j + 1]) >= share * level:
+                r = j + 1
+                break
+        if r is None:
+            r, censored = len(rewards), censored + 1
+        recovery[k] = r
 
     def mean_of(regimes):
         values = [recovery[k] for k in regimes if k in recovery]
         return statistics.fmean(values) if len(values) == len(regimes) else math.nan
 
-    return {"R_A": mean_of(RETURNS_TO_A), "R_B": mean_of(SHIFTS_TO_B), "eval_A": seed_entry["mean"],
+    return {"R_A": mean_of(RETURNS_TO_A), "R_B": mean_of(SHIFTS_TO_B), "L": level, "eval_A": eval_a,
             "eval_B": eval_b, "censored": censored, "recovery": recovery,
             "missing": [k for k in (1, 2, 3, 4) if k not in recovery]}
 
@@ -57,15 +70,16 @@ def main(argv):
     for arm in ARMS:
         runs[arm] = []
         for entry in res["configs"][arm]["per_seed"]:
-            f = compare / "runs" / f"{arm}-seed{entry['seed']}" / "eval_regime_b.json"
+            run = compare / "runs" / f"{arm}-seed{entry['seed']}"
+            f = run / "eval_regime_b.json"
             eval_b = json.loads(f.read_text())["mean_reward"] if f.exists() else math.nan
-            runs[arm].append(run_measures(entry, eval_b))
+            runs[arm].append(run_measures(run / "metrics.csv", entry["mean"], eval_b))
         runs[arm + "_switches"] = res["configs"][arm].get("switches_per_100_episodes")
     md = ["# Switching through repeated, cyclic regime shifts", "",
           "Written by tools/studies/switching_cyclic.py from `bash tools/studies/switching_cyclic.sh` "
-          "(docs/studies/switching-cyclic/PLAN.md). Recovery: training episodes until the mean of the last 20 "
-          "is within 5% of the 20 before the shift; a shift never recovered counts its phase's episodes "
-          "(censored). R_A: mean over the two returns to A; R_B: over the two shifts to B. Evaluation: greedy "
+          "(docs/studies/switching-cyclic/PLAN.md). Recovery: episodes of the new regime until the mean of its "
+          "last 20 is at least 95% of L, the mean of the last 20 episodes before the first shift; a shift "
+          "never recovered counts its phase's episodes (censored). R_A: mean over the two returns to A; R_B: over the two shifts to B. Evaluation: greedy "
           "mean of 1000 unseen episodes in regime A and in regime B. Intervals: 95% t across seeds.", "",
           "| arm | seeds | R_A | R_B | eval A | eval B | censored shifts | shifts not reached | switches per 100 episodes |",
           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -110,12 +124,12 @@ def main(argv):
 
     family("Primary", PRIMARY)
     family("Secondary", SECONDARY)
-    md.extend(["", "## Per run", "", "| arm | seed | recovery at regimes 1, 2, 3, 4 | eval A | eval B |",
-               "| --- | --- | --- | --- | --- |"])
+    md.extend(["", "## Per run", "", "| arm | seed | L | recovery at regimes 1, 2, 3, 4 | eval A | eval B |",
+               "| --- | --- | --- | --- | --- | --- |"])
     for arm in ARMS:
         for entry, x in zip(res["configs"][arm]["per_seed"], runs[arm]):
             rec = ", ".join(num(x["recovery"].get(k), 0) for k in (1, 2, 3, 4))
-            md.append(f"| {arm} | {entry['seed']} | {rec} | {num(x['eval_A'])} | {num(x['eval_B'])} |")
+            md.append(f"| {arm} | {entry['seed']} | {num(x['L'])} | {rec} | {num(x['eval_A'])} | {num(x['eval_B'])} |")
     out.mkdir(parents=True, exist_ok=True)
     (out / "table.md").write_text("\n".join(md) + "\n")
     with open(out / "table.csv", "w", newline="") as f:
