@@ -19,6 +19,52 @@ std::vector<float> discounted_returns(const std::vector<float>& rewards, double 
   return out;
 }
 
+namespace {
+
+// What both fits report of the pairs (R_k, V_k), population moments; n > 0.
+struct PairMoments {
+  double mean_value = 0, mean_return = 0, std_value = 0, std_return = 0;
+  double correlation = 0;                                  // 0 where either side is constant
+  double squared_error = 0, squared_deviation = 0;         // sum (R - V)^2, sum (R - mean R)^2
+  double mean_abs_error = 0, constant_mean_abs_error = 0;  // mean |R - V|, mean |R - mean R|
+  // Returns equal to float rounding (a solved task's bootstrapped returns)
+  // leave nothing to explain: a ratio over Var[R] would divide by noise.
+  bool constant_returns = false;
+};
+
+PairMoments pair_moments(const std::vector<float>& returns, const std::vector<float>& values) {
+  const auto n = static_cast<double>(returns.size());
+  PairMoments m;
+  double sv = 0, sr = 0;
+  for (size_t k = 0; k < returns.size(); ++k) {
+    sv += values[k];
+    sr += returns[k];
+  }
+  m.mean_value = sv / n;
+  m.mean_return = sr / n;
+  double vv = 0, vr = 0, abs_err = 0, abs_dev = 0;
+  for (size_t k = 0; k < returns.size(); ++k) {
+    const double dv = values[k] - m.mean_value, dr = returns[k] - m.mean_return;
+    const double e = static_cast<double>(returns[k]) - values[k];
+    vv += dv * dv;
+    m.squared_deviation += dr * dr;
+    vr += dv * dr;
+    m.squared_error += e * e;
+    abs_err += std::abs(e);
+    abs_dev += std::abs(dr);
+  }
+  const double rr = m.squared_deviation;
+  m.std_value = std::sqrt(vv / n);
+  m.std_return = std::sqrt(rr / n);
+  m.correlation = vv > 0 && rr > 0 ? vr / std::sqrt(vv * rr) : 0.0;
+  m.mean_abs_error = abs_err / n;
+  m.constant_mean_abs_error = abs_dev / n;
+  m.constant_returns = m.std_return <= 1e-4 * std::max(1.0, std::abs(m.mean_return));
+  return m;
+}
+
+}  // namespace
+
 ValueFit value_fit(const std::vector<ValueTrace>& traces, double gamma, double value_scale) {
   std::vector<float> returns, values;
   for (const auto& tr : traces) {
@@ -33,31 +79,16 @@ ValueFit value_fit(const std::vector<ValueTrace>& traces, double gamma, double v
   ValueFit f;
   f.steps = static_cast<int64_t>(returns.size());
   if (f.steps == 0) return f;
-  double sv = 0, sr = 0, abs_err = 0;
-  for (int64_t k = 0; k < f.steps; ++k) {
-    sv += values[k];
-    sr += returns[k];
-    abs_err += std::abs(static_cast<double>(returns[k]) - values[k]);
-  }
-  f.mean_value = sv / f.steps;
-  f.mean_return = sr / f.steps;
-  f.mean_abs_error = abs_err / f.steps;
-  double vv = 0, rr = 0, vr = 0;
-  for (int64_t k = 0; k < f.steps; ++k) {
-    const double dv = values[k] - f.mean_value, dr = returns[k] - f.mean_return;
-    vv += dv * dv;
-    rr += dr * dr;
-    vr += dv * dr;
-  }
-  f.std_value = std::sqrt(vv / f.steps);
-  f.std_return = std::sqrt(rr / f.steps);
-  f.correlation = vv > 0 && rr > 0 ? vr / std::sqrt(vv * rr) : 0.0;
-  // Returns equal to float rounding (a solved task's bootstrapped returns)
-  // leave nothing to explain: 1 - Var[R - V] / Var[R] would divide by noise.
-  const bool constant = f.std_return <= 1e-4 * std::max(1.0, std::abs(f.mean_return));
-  f.explained_variance = constant ? std::numeric_limits<double>::quiet_NaN()
-                                  : explained_variance(returns.data(), values.data(), f.steps);
-  if (constant) f.correlation = std::numeric_limits<double>::quiet_NaN();
+  const PairMoments m = pair_moments(returns, values);
+  f.mean_value = m.mean_value;
+  f.mean_return = m.mean_return;
+  f.std_value = m.std_value;
+  f.std_return = m.std_return;
+  f.mean_abs_error = m.mean_abs_error;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  f.explained_variance =
+      m.constant_returns ? nan : explained_variance(returns.data(), values.data(), f.steps);
+  f.correlation = m.constant_returns ? nan : m.correlation;
   return f;
 }
 
@@ -73,7 +104,7 @@ MonteCarloFit monte_carlo_fit(const std::vector<ValueTrace>& traces, double gamm
   // Undiscounted (gamma 1), a truncated episode's tail never fades: only terminated episodes count.
   f.horizon = gamma < 1.0 ? static_cast<int64_t>(std::ceil(std::log(tolerance) / std::log(gamma) - 1e-9))
                           : std::numeric_limits<int64_t>::max();
-  std::vector<double> returns, values;
+  std::vector<float> returns, values;
   for (const auto& tr : traces) {
     if (tr.values.size() != tr.rewards.size())
       throw std::invalid_argument("monte_carlo_fit: a trace has " + std::to_string(tr.values.size()) +
@@ -83,10 +114,8 @@ MonteCarloFit monte_carlo_fit(const std::vector<ValueTrace>& traces, double gamm
     const int64_t counted = !tr.truncated ? length : length >= f.horizon ? length - f.horizon + 1 : 0;
     if (counted == 0) continue;
     const auto r = discounted_returns(tr.rewards, gamma, 0.0);
-    for (int64_t t = 0; t < counted; ++t) {
-      returns.push_back(r[t]);
-      values.push_back(value_scale * tr.values[t]);
-    }
+    returns.insert(returns.end(), r.begin(), r.begin() + counted);
+    for (int64_t t = 0; t < counted; ++t) values.push_back(static_cast<float>(value_scale * tr.values[t]));
     ++f.episodes;
     if (!tr.truncated) ++f.terminated_episodes;
   }
@@ -97,35 +126,18 @@ MonteCarloFit monte_carlo_fit(const std::vector<ValueTrace>& traces, double gamm
     f.rmse = f.constant_rmse = f.mean_abs_error = f.constant_mean_abs_error = nan;
     return f;
   }
-  const double n = static_cast<double>(f.steps);
-  double sv = 0, sr = 0;
-  for (int64_t k = 0; k < f.steps; ++k) {
-    sv += values[k];
-    sr += returns[k];
-  }
-  f.mean_value = sv / n;
-  f.mean_return = sr / n;
-  double vv = 0, rr = 0, vr = 0, se = 0, abs_err = 0, abs_dev = 0, se_mean = 0;
-  const double mean_error = f.mean_return - f.mean_value;
-  for (int64_t k = 0; k < f.steps; ++k) {
-    const double dv = values[k] - f.mean_value, dr = returns[k] - f.mean_return, e = returns[k] - values[k];
-    vv += dv * dv;
-    rr += dr * dr;
-    vr += dv * dr;
-    se += e * e;
-    se_mean += (e - mean_error) * (e - mean_error);
-    abs_err += std::abs(e);
-    abs_dev += std::abs(dr);
-  }
-  f.std_return = std::sqrt(rr / n);
-  f.rmse = std::sqrt(se / n);
-  f.constant_rmse = f.std_return;
-  f.mean_abs_error = abs_err / n;
-  f.constant_mean_abs_error = abs_dev / n;
-  const bool constant = f.std_return <= 1e-4 * std::max(1.0, std::abs(f.mean_return));
-  f.r_squared = constant ? nan : 1.0 - se / rr;
-  f.explained_variance = constant ? nan : 1.0 - se_mean / rr;
-  f.correlation = constant ? nan : (vv > 0 ? vr / std::sqrt(vv * rr) : 0.0);
+  const PairMoments m = pair_moments(returns, values);
+  f.mean_value = m.mean_value;
+  f.mean_return = m.mean_return;
+  f.std_return = m.std_return;
+  f.rmse = std::sqrt(m.squared_error / static_cast<double>(f.steps));
+  f.constant_rmse = m.std_return;
+  f.mean_abs_error = m.mean_abs_error;
+  f.constant_mean_abs_error = m.constant_mean_abs_error;
+  f.r_squared = m.constant_returns ? nan : 1.0 - m.squared_error / m.squared_deviation;
+  f.explained_variance =
+      m.constant_returns ? nan : explained_variance(returns.data(), values.data(), f.steps);
+  f.correlation = m.constant_returns ? nan : m.correlation;
   return f;
 }
 

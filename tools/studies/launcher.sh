@@ -23,3 +23,12 @@ copy_compare_outputs() {
   cp "$1"/table.md "$1"/table.csv "$1"/*.dat "$1"/*.gp "$2"/
   cp "$1"/*.png "$2"/ 2>/dev/null || true
 }
+
+# model4_with_regimes OUT REGIMES [SED_ARGS...]: models/configs/model4.toml with env.regimes = REGIMES
+# and the sed expressions applied (the switching studies' arms), written to OUT.
+model4_with_regimes() {
+  local out=$1 regimes=$2
+  shift 2
+  sed -e "s|^name = \"ChallengingCartPole-v1\".*|&\nregimes = \"$regimes\"|" "$@" models/configs/model4.toml >"$out"
+  grep -q "^regimes = " "$out" || { echo "$(basename "$0"): no ChallengingCartPole-v1 env name in model4.toml" >&2; exit 1; }
+}

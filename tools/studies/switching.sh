@@ -36,8 +36,7 @@ mkdir -p "$out/configs" "$work"
 variant() {
   local name=$1
   shift
-  sed -e "s|^name = \"ChallengingCartPole-v1\".*|&\nregimes = \"$regimes\"|" "$@" models/configs/model4.toml \
-    >"$out/configs/$name.toml"
+  model4_with_regimes "$out/configs/$name.toml" "$regimes" "$@"
 }
 variant switching
 variant fixed-bi -e 's|^switch_every = .*|switch_every = 0|'

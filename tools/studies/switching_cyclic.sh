@@ -31,9 +31,7 @@ mkdir -p "$out/configs" "$work"
 arm() {
   local name=$1
   shift
-  sed -e "s|^name = \"ChallengingCartPole-v1\".*|&\nregimes = \"$regimes\"|" "$@" models/configs/model4.toml \
-    >"$out/configs/$name.toml"
-  grep -q "^regimes = " "$out/configs/$name.toml" || { echo "switching_cyclic.sh: no env name in model4.toml" >&2; exit 1; }
+  model4_with_regimes "$out/configs/$name.toml" "$regimes" "$@"
 }
 arm switching
 arm fixed-bi -e 's|^switch_every = .*|switch_every = 0|'
