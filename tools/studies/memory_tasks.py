@@ -8,7 +8,9 @@ The analysis is the plan's. Primary family: carried against window on each of th
 (Welch's t across seed means, Holm over the 3). Secondary family: carried against model3 and
 framestack on each task and against each window length of the ablation, Holm within it. A family
 whose comparisons have not all run is corrected with the missing p-values set to 1: Holm's adjusted
-p-values never fall as a raw p-value rises, so these are upper bounds of the final ones.
+p-values never fall as a raw p-value rises, so these are upper bounds of the final ones. The Pendulum
+part (the plan's amendment of 2026-12-18 18:45) has families of its own: carried against window
+alone, and carried against model3 and framestack under Holm over the 2.
 """
 import csv
 import json
@@ -22,10 +24,13 @@ TASKS = ["repeatfirst-medium", "countrecall-easy", "cartpole-masked"]
 ABLATION_TASKS = ["repeatfirst-medium", "cartpole-masked"]
 WINDOWS = [1, 2, 4, 16, 32]
 TARGET = "cartpole-masked-100k"  # #29's target, reported beside the families, in neither
+PENDULUM = "pendulum-novel"
 CHANCE = {"repeatfirst-medium": -0.5, "countrecall-easy": -12 / 13}
 PRIMARY = [(t, "window") for t in TASKS]
 SECONDARY = [(t, b) for t in TASKS for b in ("model3", "framestack")] + \
     [(t, f"window-{w}") for t in ABLATION_TASKS for w in WINDOWS]
+PENDULUM_PRIMARY = [(PENDULUM, "window")]
+PENDULUM_SECONDARY = [(PENDULUM, "model3"), (PENDULUM, "framestack")]
 
 
 def interval(pair, digits=3):
@@ -37,7 +42,7 @@ def main(argv):
         sys.exit("usage: memory_tasks.py WORK OUT")
     work, out = pathlib.Path(argv[0]), pathlib.Path(argv[1])
     results = {t: json.loads((work / t / "results.json").read_text())
-               for t in TASKS + [TARGET] if (work / t / "results.json").exists()}
+               for t in TASKS + [TARGET, PENDULUM] if (work / t / "results.json").exists()}
     if not results:
         sys.exit(f"memory_tasks.py: no task has run yet (no {work}/TASK/results.json)")
     arms_md = ["| task | env steps | arm | seeds | mean of seed means [95% t CI] | IQM [95% bootstrap CI] | "
@@ -45,7 +50,7 @@ def main(argv):
     arm_rows = []
     found = {}
     for task, res in results.items():
-        digits = 1 if task.startswith("cartpole") else 3
+        digits = 3 if task in CHANCE else 1
         for arm, c in res["configs"].items():
             seeds = [s["mean"] for s in c["per_seed"]]
             arms_md.append(f"| {task} | {res['train_steps']} | {arm} | {len(seeds)} | {num(c['mean'], digits)} "
@@ -73,7 +78,7 @@ def main(argv):
             if m not in found:
                 continue
             c = found[m]
-            digits = 1 if m[0].startswith("cartpole") else 3
+            digits = 3 if m[0] in CHANCE else 1
             p = c["welch_t_over_seeds"]["p_value"]
             md.append(f"| {m[0]} | {m[1]} | {num(c['mean_difference'], digits)} "
                       f"{interval(c['mean_difference_t_ci95_over_seeds'], digits)} | {pval(p)} | {pval(p_holm)} | "
@@ -85,13 +90,19 @@ def main(argv):
 
     primary_md, primary_rows = family("Primary", PRIMARY)
     secondary_md, secondary_rows = family("Secondary", SECONDARY)
+    pendulum_md, pendulum_rows = [], []
+    if PENDULUM in results:
+        for name, members in (("Pendulum primary", PENDULUM_PRIMARY), ("Pendulum secondary", PENDULUM_SECONDARY)):
+            m, r = family(name, members)
+            pendulum_md += m
+            pendulum_rows += r
     md = ["# When does memory past the window pay? The memory study's table", "",
           "Written by tools/studies/memory_tasks.py from exac compare's results.json of each task "
           "(runs/studies/memory-tasks/TASK/, made by tools/studies/memory_tasks.sh), as "
           "docs/studies/memory-tasks/PLAN.md registers the analysis. Greedy evaluation of each run's final "
           "model on 100 unseen episodes. Tasks run so far: " + ", ".join(results) + ".", "",
           "## Arms", "", *arms_md, "", "## Comparisons (Welch's t across seed means)", "",
-          *primary_md, *secondary_md]
+          *primary_md, *secondary_md, *pendulum_md]
     if (TARGET, "window") in found:
         c = found[(TARGET, "window")]
         md += [f"### #29's target, in neither family: masked CartPole at 100 000 env steps", "",
@@ -106,7 +117,7 @@ def main(argv):
         w.writerow([])
         w.writerow(["family", "task", "against", "difference", "lo", "hi", "welch_p", "holm_p", "p_improvement",
                     "p_improvement_lo", "p_improvement_hi"])
-        w.writerows(primary_rows + secondary_rows)
+        w.writerows(primary_rows + secondary_rows + pendulum_rows)
 
 
 if __name__ == "__main__":

@@ -4,6 +4,9 @@
 # does it cost anything where a few steps suffice? Arms (tools/studies/configs/memory-tasks/, model1's
 # shipped PPO hyperparameters for all): carried, window, model3, framestack; the window-length
 # ablation (model1 window with window 1, 2, 4, 16, 32) on RepeatFirst Medium and masked CartPole.
+# The Pendulum part (the plan's amendment of 2026-12-18 18:45): the same four arms with
+# pendulum-novel-model1.toml's PPO hyperparameters (tools/studies/configs/memory-pendulum/) on
+# Pendulum-v1 with the velocity masked, 250 000 env steps, study seeds FIRST_SEED + 700 ...
 #
 # Each task is one exac compare (SEEDS=10 seeds, study seeds FIRST_SEED=0.. with training seed 4096 k,
 # so that no two runs share an environment seed), greedy evaluation of each final model on EVAL=100
@@ -11,7 +14,7 @@
 # and figures) and the study's table (tools/studies/memory_tasks.py) once every task of the plan has
 # run. Runs and results.json live in runs/studies/memory-tasks/ (ignored); rerunning resumes.
 # usage: tools/studies/memory_tasks.sh   (TASKS="repeatfirst-medium countrecall-easy cartpole-masked
-#                                         cartpole-masked-100k" SEEDS=10 FIRST_SEED=0 EVAL=100 JOBS=2
+#                                         cartpole-masked-100k pendulum-novel" SEEDS=10 FIRST_SEED=0 EVAL=100 JOBS=2
 #                                         ABLATION=1 EXAC=build/exac; LAUNCHER=slurm as the others)
 # ABLATION=0 runs the main arms alone; a later run with ABLATION=1 adds the ablation's runs and
 # resumes the rest, so the plan can be run in parts.
@@ -19,14 +22,14 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 : "${SEED_SPACING:=4096}" "${FIRST_SEED:=0}"
 export SEED_SPACING FIRST_SEED
-source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
+study_first=$FIRST_SEED
 seeds=${SEEDS:-10} eval=${EVAL:-100}
 exac=${EXAC:-build/exac}
 [ -x "$exac" ] || bash tools/setup.sh >/dev/null
 arms=tools/studies/configs/memory-tasks
 out=docs/studies/memory-tasks
 work=runs/studies/memory-tasks
-all_tasks="repeatfirst-medium countrecall-easy cartpole-masked cartpole-masked-100k"
+all_tasks="repeatfirst-medium countrecall-easy cartpole-masked cartpole-masked-100k pendulum-novel"
 tasks=${TASKS:-$all_tasks}
 mkdir -p "$out" "$work/configs"
 # The ablation's arms: model1 window with another window length, generated from window.toml.
@@ -39,16 +42,21 @@ done
 extra=()
 [ "${ABLATION:-1}" = 1 ] && extra=("${ablation[@]}")
 main=("$arms/carried.toml" "$arms/window.toml" "$arms/model3.toml" "$arms/framestack.toml")
+pendulum=()
+for a in carried window model3 framestack; do pendulum+=("tools/studies/configs/memory-pendulum/$a.toml"); done
 for name in $tasks; do
-  budget=2000000 configs=("${main[@]}")
+  budget=2000000 configs=("${main[@]}") FIRST_SEED=$study_first
   case $name in
     repeatfirst-medium) env=RepeatFirst-v0 opts=(--set env.difficulty=medium) configs+=("${extra[@]}") ;;
     countrecall-easy) env=CountRecall-v0 opts=(--set env.difficulty=easy) ;;
     cartpole-masked) env=CartPole-v1 opts=(--set env.mask_velocity=true) configs+=("${extra[@]}") ;;
     cartpole-masked-100k) env=CartPole-v1 opts=(--set env.mask_velocity=true) budget=100000
       configs=("$arms/carried.toml" "$arms/window.toml") ;;
+    pendulum-novel) env=Pendulum-v1 opts=(--set env.mask_velocity=true) budget=250000
+      FIRST_SEED=$((study_first + 700)) configs=("${pendulum[@]}") ;;
     *) echo "memory_tasks.sh: unknown task '$name' (one of: $all_tasks)" >&2; exit 2 ;;
   esac
+  source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
   echo "== $name: $env ${opts[*]}, ${#configs[@]} arms x $seeds seeds x $budget env steps"
   "$exac" compare --configs "${configs[@]}" --env "$env" "${opts[@]}" --seeds "$seeds" --train-steps "$budget" \
     --eval-episodes "$eval" "${launch[@]}" --out "$work/$name" >"$work/$name.log"
