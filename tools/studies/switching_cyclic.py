@@ -32,10 +32,11 @@ SECONDARY = [("fixed-bi", "R_B"), ("fixed-bi", "eval_B")] + \
 def run_measures(metrics_csv, eval_a, eval_b, window=W, share=0.95):
     """R_A, R_B, L, censored count and the recoveries per regime of one run (its metrics.csv)."""
     with open(metrics_csv, newline="") as f:
-        rows = [(float(r["reward"]), int(float(r["regime"]))) for r in csv.DictReader(f)]
-    by_regime = {}
-    for reward, regime in rows:
+        rows = [(float(r["reward"]), int(float(r["regime"])), int(float(r["length"]))) for r in csv.DictReader(f)]
+    by_regime, steps = {}, {}
+    for reward, regime, length in rows:
         by_regime.setdefault(regime, []).append(reward)
+        steps[regime] = steps.get(regime, 0) + length
     before = by_regime.get(0, [])
     level = statistics.fmean(before[-window:]) if len(before) >= window else math.nan
     recovery, censored = {}, 0
@@ -57,8 +58,16 @@ def run_measures(metrics_csv, eval_a, eval_b, window=W, share=0.95):
         return statistics.fmean(values) if len(values) == len(regimes) else math.nan
 
     return {"R_A": mean_of(RETURNS_TO_A), "R_B": mean_of(SHIFTS_TO_B), "L": level, "eval_A": eval_a,
-            "eval_B": eval_b, "censored": censored, "recovery": recovery,
+            "eval_B": eval_b, "censored": censored, "recovery": recovery, "steps": steps,
             "missing": [k for k in (1, 2, 3, 4) if k not in recovery]}
+
+
+def switches(metrics_csv):
+    """Each switch of one run: (training episode, the regime that episode played, the mode switched to)."""
+    with open(metrics_csv, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [(i + 1, int(float(r["regime"])), r["mode"]) for i, r in enumerate(rows)
+            if i > 0 and r["mode"] != rows[i - 1]["mode"]]
 
 
 def main(argv):
@@ -124,12 +133,24 @@ def main(argv):
 
     family("Primary", PRIMARY)
     family("Secondary", SECONDARY)
-    md.extend(["", "## Per run", "", "| arm | seed | L | recovery at regimes 1, 2, 3, 4 | eval A | eval B |",
-               "| --- | --- | --- | --- | --- | --- |"])
+    md.extend(["", "## Per run", "", "Env steps per regime: the steps of the training episodes that played it "
+               "(added after the first runs were seen, descriptive).", "",
+               "| arm | seed | L | recovery at regimes 1, 2, 3, 4 | eval A | eval B | env steps in regimes 0-4 |",
+               "| --- | --- | --- | --- | --- | --- | --- |"])
     for arm in ARMS:
         for entry, x in zip(res["configs"][arm]["per_seed"], runs[arm]):
             rec = ", ".join(num(x["recovery"].get(k), 0) for k in (1, 2, 3, 4))
-            md.append(f"| {arm} | {entry['seed']} | {num(x['L'])} | {rec} | {num(x['eval_A'])} | {num(x['eval_B'])} |")
+            steps = ", ".join(str(x["steps"].get(k, 0)) for k in range(5))
+            md.append(f"| {arm} | {entry['seed']} | {num(x['L'])} | {rec} | {num(x['eval_A'])} | {num(x['eval_B'])} | "
+                      f"{steps} |")
+    md.extend(["", "## When the switching runs switched", "",
+               "Each switch as regime:mode (the regime the first episode in the new mode played; the regime is "
+               "per environment, so near a shift episodes of two regimes interleave), in order.", "",
+               "| seed | switches | per regime 0, 1, 2, 3, 4 | in order |", "| --- | --- | --- | --- |"])
+    for entry in res["configs"]["switching"]["per_seed"]:
+        sw = switches(compare / "runs" / f"switching-seed{entry['seed']}" / "metrics.csv")
+        per = ", ".join(str(sum(1 for _, k, _ in sw if k == regime)) for regime in range(5))
+        md.append(f"| {entry['seed']} | {len(sw)} | {per} | " + " ".join(f"{k}:{m}" for _, k, m in sw) + " |")
     out.mkdir(parents=True, exist_ok=True)
     (out / "table.md").write_text("\n".join(md) + "\n")
     with open(out / "table.csv", "w", newline="") as f:
