@@ -68,7 +68,7 @@ def main(argv):
         raw = [1.0 if p is None or (isinstance(p, float) and math.isnan(p)) else p for p in raw]
         adjusted = holm(raw)
         missing = [m for m in members if m not in found]
-        md = [f"### {name} family ({len(members)} comparisons" +
+        md = [f"### {name} family ({len(members)} comparison" + ("s" if len(members) != 1 else "") +
               (f"; {len(missing)} not run yet, counted as p = 1, so the Holm p-values are upper bounds)"
                if missing else ", all run)"), "",
               "| task | carried against | carried minus arm [95% t CI] | Welch p | Holm p | P(carried > arm) [95% CI] |",
