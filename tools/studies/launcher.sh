@@ -7,7 +7,10 @@
 #                             studies in docs/studies ran so, and these defaults reproduce them
 #   SEED_SPACING=4096         exac compare's own default: no two runs share an environment seed
 #   FIRST_SEED=F              study seeds F .. F+SEEDS-1 (a confirmatory run takes fresh ones)
-# Sets the array `launch`: the exac compare flags.
+#   EXAC=build/exac           the exac binary, built by tools/setup.sh when it is missing
+# Sets `exac` and the array `launch`: the exac compare flags.
+exac=${EXAC:-build/exac}
+[ -x "$exac" ] || bash tools/setup.sh >/dev/null
 case ${LAUNCHER:-local} in
   local) launch=(--jobs "${JOBS:-2}") ;;
   slurm) launch=(--launcher slurm --slurm-args "${SLURM_ARGS:-}") ;;
@@ -24,11 +27,14 @@ copy_compare_outputs() {
   cp "$1"/*.png "$2"/ 2>/dev/null || true
 }
 
-# model4_with_regimes OUT REGIMES [SED_ARGS...]: models/configs/model4.toml with env.regimes = REGIMES
-# and the sed expressions applied (the switching studies' arms), written to OUT.
-model4_with_regimes() {
-  local out=$1 regimes=$2
-  shift 2
+# model4_arm DIR NAME REGIMES [SED_ARGS...]: models/configs/model4.toml with env.regimes = REGIMES
+# and the sed expressions applied (the switching studies' arms), written to DIR/NAME.toml.
+# fixed_bi and fixed_uni: the sed expressions of model4 fixed in one path (no mode switching).
+fixed_bi=(-e 's|^switch_every = .*|switch_every = 0|')
+fixed_uni=(-e 's|^mode = .*|mode = "uni"|' -e 's|^switch_every = .*|switch_every = 0|')
+model4_arm() {
+  local out="$1/$2.toml" regimes=$3
+  shift 3
   sed -e "s|^name = \"ChallengingCartPole-v1\".*|&\nregimes = \"$regimes\"|" "$@" models/configs/model4.toml >"$out"
   grep -q "^regimes = " "$out" || { echo "$(basename "$0"): no ChallengingCartPole-v1 env name in model4.toml" >&2; exit 1; }
 }

@@ -27,7 +27,6 @@ cd "$(dirname "$0")/../.."
 source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
 seeds=${SEEDS:-5} steps=${STEPS:-300000} eval=${EVAL:-1000}
 tasks=${TASKS:-cartpole challenging acrobot}
-[ -x build/exac ] || bash tools/setup.sh >/dev/null
 configs=()
 for m in ${AGENTS:-baseline framestack model1 model3 model4}; do configs+=("models/configs/$m.toml"); done
 out=docs/studies/memory

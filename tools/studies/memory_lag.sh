@@ -11,8 +11,8 @@
 # usage: tools/studies/memory_lag.sh   (EPISODES=10 EXAC=build/exac)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-exac=${EXAC:-build/exac} episodes=${EPISODES:-10}
-[ -x "$exac" ] || bash tools/setup.sh >/dev/null
+source tools/studies/launcher.sh  # EXAC
+episodes=${EPISODES:-10}
 work=runs/studies/memory-tasks
 out=docs/studies/memory-tasks
 for task in repeatfirst-medium countrecall-easy cartpole-masked; do

@@ -27,8 +27,6 @@ cd "$(dirname "$0")/../.."
 export SEED_SPACING FIRST_SEED
 source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
 seeds=${SEEDS:-5} steps=${STEPS:-2000000} eval=${EVAL:-100}
-exac=${EXAC:-build/exac}
-[ -x "$exac" ] || bash tools/setup.sh >/dev/null
 arms=tools/studies/configs/memory-tasks
 out=docs/studies/memory-targets
 work=runs/studies/memory-targets

@@ -24,8 +24,6 @@ cd "$(dirname "$0")/../.."
 export SEED_SPACING FIRST_SEED
 study_first=$FIRST_SEED
 seeds=${SEEDS:-10} eval=${EVAL:-100}
-exac=${EXAC:-build/exac}
-[ -x "$exac" ] || bash tools/setup.sh >/dev/null
 arms=tools/studies/configs/memory-tasks
 out=docs/studies/memory-tasks
 work=runs/studies/memory-tasks

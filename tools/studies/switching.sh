@@ -26,21 +26,16 @@ cd "$(dirname "$0")/../.."
 source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
 seeds=${SEEDS:-5} steps=${STEPS:-300000} eval=${EVAL:-1000}
 tasks=${TASKS:-plain masked}
-[ -x build/exac ] || bash tools/setup.sh >/dev/null
 out=docs/studies/switching
 work=runs/studies/switching
 regimes="25:masspole=0.3;25:length=1;50:length=0.25;50:force_mag=7"
 final="0:masspole=0.3;0:length=0.25;0:force_mag=7"  # the last regime, from a fresh environment's first episode
 mkdir -p "$out/configs" "$work"
 # name: sed expressions applied to model4.toml
-variant() {
-  local name=$1
-  shift
-  model4_with_regimes "$out/configs/$name.toml" "$regimes" "$@"
-}
+variant() { model4_arm "$out/configs" "$1" "$regimes" "${@:2}"; }
 variant switching
-variant fixed-bi -e 's|^switch_every = .*|switch_every = 0|'
-variant fixed-uni -e 's|^mode = .*|mode = "uni"|' -e 's|^switch_every = .*|switch_every = 0|'
+variant fixed-bi "${fixed_bi[@]}"
+variant fixed-uni "${fixed_uni[@]}"
 variant dual -e 's|^mode = .*|mode = "dual"|' -e 's|^switch_every = .*|switch_every = 0|'
 variant threshold0 -e 's|^switch_threshold = .*|switch_threshold = 0.0|'
 variant episodes20 -e 's|^switch_episodes = .*|switch_episodes = 20|'

@@ -30,13 +30,16 @@ SECONDARY = [("fixed-bi", "R_B"), ("fixed-bi", "eval_B")] + \
 
 
 def run_measures(metrics_csv, eval_a, eval_b, window=W, share=0.95):
-    """R_A, R_B, L, censored count and the recoveries per regime of one run (its metrics.csv)."""
+    """R_A, R_B, L, censored count, the recoveries and env steps per regime, and the switches (training
+    episode, the regime it played, the mode switched to) of one run (its metrics.csv)."""
     with open(metrics_csv, newline="") as f:
-        rows = [(float(r["reward"]), int(float(r["regime"])), int(float(r["length"]))) for r in csv.DictReader(f)]
+        rows = [(float(r["reward"]), int(float(r["regime"])), int(float(r["length"])), r["mode"])
+                for r in csv.DictReader(f)]
     by_regime, steps = {}, {}
-    for reward, regime, length in rows:
+    for reward, regime, length, _ in rows:
         by_regime.setdefault(regime, []).append(reward)
         steps[regime] = steps.get(regime, 0) + length
+    switches = [(i + 1, rows[i][1], rows[i][3]) for i in range(1, len(rows)) if rows[i][3] != rows[i - 1][3]]
     before = by_regime.get(0, [])
     level = statistics.fmean(before[-window:]) if len(before) >= window else math.nan
     recovery, censored = {}, 0
@@ -58,16 +61,8 @@ def run_measures(metrics_csv, eval_a, eval_b, window=W, share=0.95):
         return statistics.fmean(values) if len(values) == len(regimes) else math.nan
 
     return {"R_A": mean_of(RETURNS_TO_A), "R_B": mean_of(SHIFTS_TO_B), "L": level, "eval_A": eval_a,
-            "eval_B": eval_b, "censored": censored, "recovery": recovery, "steps": steps,
+            "eval_B": eval_b, "censored": censored, "recovery": recovery, "steps": steps, "switches": switches,
             "missing": [k for k in (1, 2, 3, 4) if k not in recovery]}
-
-
-def switches(metrics_csv):
-    """Each switch of one run: (training episode, the regime that episode played, the mode switched to)."""
-    with open(metrics_csv, newline="") as f:
-        rows = list(csv.DictReader(f))
-    return [(i + 1, int(float(r["regime"])), r["mode"]) for i, r in enumerate(rows)
-            if i > 0 and r["mode"] != rows[i - 1]["mode"]]
 
 
 def main(argv):
@@ -147,8 +142,8 @@ def main(argv):
                "Each switch as regime:mode (the regime the first episode in the new mode played; the regime is "
                "per environment, so near a shift episodes of two regimes interleave), in order.", "",
                "| seed | switches | per regime 0, 1, 2, 3, 4 | in order |", "| --- | --- | --- | --- |"])
-    for entry in res["configs"]["switching"]["per_seed"]:
-        sw = switches(compare / "runs" / f"switching-seed{entry['seed']}" / "metrics.csv")
+    for entry, x in zip(res["configs"]["switching"]["per_seed"], runs["switching"]):
+        sw = x["switches"]
         per = ", ".join(str(sum(1 for _, k, _ in sw if k == regime)) for regime in range(5))
         md.append(f"| {entry['seed']} | {len(sw)} | {per} | " + " ".join(f"{k}:{m}" for _, k, m in sw) + " |")
     out.mkdir(parents=True, exist_ok=True)

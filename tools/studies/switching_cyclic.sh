@@ -18,8 +18,6 @@ cd "$(dirname "$0")/../.."
 export SEED_SPACING FIRST_SEED
 source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
 seeds=${SEEDS:-10} steps=${STEPS:-2000000} eval=${EVAL:-1000}
-exac=${EXAC:-build/exac}
-[ -x "$exac" ] || bash tools/setup.sh >/dev/null
 out=docs/studies/switching-cyclic
 work=runs/studies/switching-cyclic
 a="force_mag=10" b="force_mag=-10"  # B: the push reversed
@@ -27,15 +25,9 @@ shift_at() { local e=$1 params=$2; echo "$params" | tr ';' '\n' | sed "s|^|$e:|"
 regimes="$(shift_at 50 "$b");$(shift_at 100 "$a");$(shift_at 150 "$b");$(shift_at 200 "$a")"
 regime_b=$(shift_at 0 "$b")  # regime B from a fresh environment's first episode
 mkdir -p "$out/configs" "$work"
-# name: sed expressions applied to model4.toml
-arm() {
-  local name=$1
-  shift
-  model4_with_regimes "$out/configs/$name.toml" "$regimes" "$@"
-}
-arm switching
-arm fixed-bi -e 's|^switch_every = .*|switch_every = 0|'
-arm fixed-uni -e 's|^mode = .*|mode = "uni"|' -e 's|^switch_every = .*|switch_every = 0|'
+model4_arm "$out/configs" switching "$regimes"
+model4_arm "$out/configs" fixed-bi "$regimes" "${fixed_bi[@]}"
+model4_arm "$out/configs" fixed-uni "$regimes" "${fixed_uni[@]}"
 configs=("$out/configs/switching.toml" "$out/configs/fixed-bi.toml" "$out/configs/fixed-uni.toml")
 echo "== switching against fixed-bi and fixed-uni, $seeds seeds x $steps env steps, regimes $regimes"
 "$exac" compare --configs "${configs[@]}" --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \

@@ -20,7 +20,6 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
 seeds=${SEEDS:-5} steps=${STEPS:-500000} eval=${EVAL:-1000}
-[ -x build/exac ] || bash tools/setup.sh >/dev/null
 out=docs/studies/table5
 work=runs/studies/table5
 mkdir -p "$out" "$work"

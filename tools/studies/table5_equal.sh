@@ -18,8 +18,6 @@ cd "$(dirname "$0")/../.."
 export SEED_SPACING FIRST_SEED
 source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
 eval=${EVAL:-1000}
-exac=${EXAC:-build/exac}
-[ -x "$exac" ] || bash tools/setup.sh >/dev/null
 out=docs/studies/table5-equal
 work=runs/studies/table5-equal
 configs=(models/configs/model4.toml models/configs/baseline.toml tools/studies/configs/table5/baseline-ppo.toml)
