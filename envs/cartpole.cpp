@@ -19,7 +19,10 @@ void require(bool ok, const std::string& message) {
 }
 }  // namespace
 
-std::vector<Regime> parse_regimes(const std::string& text) {
+std::vector<Regime> parse_regimes(const std::string& text, RegimeClock clock) {
+  const std::string unit = clock == RegimeClock::kSteps ? "step" : "episode";
+  std::string upper = unit;
+  for (auto& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   std::vector<Regime> out;
   std::stringstream entries(text);
   std::string entry;
@@ -28,16 +31,16 @@ std::vector<Regime> parse_regimes(const std::string& text) {
     const auto colon = entry.find(':');
     const auto eq = entry.find('=');
     require(colon != std::string::npos && eq != std::string::npos && colon < eq,
-            "regime '" + entry + "': expected EPISODE:PARAM=VALUE");
+            "regime '" + entry + "': expected " + upper + ":PARAM=VALUE");
     Regime r;
-    std::string ep = entry.substr(0, colon);
+    std::string at = entry.substr(0, colon);
     r.param = entry.substr(colon + 1, eq - colon - 1);
     std::string val = entry.substr(eq + 1);
     char* end = nullptr;
     errno = 0;
-    r.episode = std::strtoll(ep.c_str(), &end, 10);
-    require(!ep.empty() && *end == '\0' && r.episode >= 0 && errno != ERANGE,
-            "regime '" + entry + "': episode must be an integer in [0, " +
+    r.at = std::strtoll(at.c_str(), &end, 10);
+    require(!at.empty() && *end == '\0' && r.at >= 0 && errno != ERANGE,
+            "regime '" + entry + "': " + unit + " must be an integer in [0, " +
                 std::to_string(std::numeric_limits<int64_t>::max()) + "]");
     r.value = std::strtod(val.c_str(), &end);
     require(r.param == "masspole" || r.param == "length" || r.param == "force_mag",
@@ -51,11 +54,11 @@ std::vector<Regime> parse_regimes(const std::string& text) {
         "regime '" + entry + "': value must be " +
             (reversible ? "a non-zero number (negative reverses the push)" : "a positive number"));
     for (const auto& earlier : out) {
-      if (earlier.episode != r.episode || earlier.param != r.param) continue;
+      if (earlier.at != r.at || earlier.param != r.param) continue;
       const std::string was = format_regimes({earlier});
-      require(false, "regime '" + entry + "': " + r.param + " is already set at episode " +
-                         std::to_string(r.episode) + " (to " + was.substr(was.find('=') + 1) +
-                         "); give each parameter one value per episode");
+      require(false, "regime '" + entry + "': " + r.param + " is already set at " + unit + " " +
+                         std::to_string(r.at) + " (to " + was.substr(was.find('=') + 1) +
+                         "); give each parameter one value per " + unit);
     }
     out.push_back(r);
   }
@@ -67,10 +70,16 @@ std::string format_regimes(const std::vector<Regime>& regimes) {
   for (size_t i = 0; i < regimes.size(); ++i) {
     char buf[64];
     const auto res = std::to_chars(buf, buf + sizeof(buf), regimes[i].value);
-    out += (i ? ";" : "") + std::to_string(regimes[i].episode) + ":" + regimes[i].param + "=" +
+    out += (i ? ";" : "") + std::to_string(regimes[i].at) + ":" + regimes[i].param + "=" +
            std::string(buf, res.ptr);
   }
   return out;
+}
+
+RegimeClock parse_regime_clock(const std::string& text) {
+  if (text == "episodes") return RegimeClock::kEpisodes;
+  if (text == "steps") return RegimeClock::kSteps;
+  throw std::invalid_argument("regime_clock must be 'episodes' or 'steps', got '" + text + "'");
 }
 
 void CartPoleOptions::validate() const {
@@ -101,8 +110,9 @@ CartPoleOptions CartPoleOptions::from(const EnvSettings& settings) {
   o.perturb_freq_min = settings.number("perturb_freq_min");
   o.perturb_freq_max = settings.number("perturb_freq_max");
   o.drag_coef = settings.number("drag_coef");
+  o.regime_clock = parse_regime_clock(settings.text("regime_clock"));
   try {
-    o.regimes = parse_regimes(settings.text("regimes"));
+    o.regimes = parse_regimes(settings.text("regimes"), o.regime_clock);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("regimes: ") + e.what());
   }
@@ -118,9 +128,13 @@ std::vector<OptionSpec> CartPole::options() {
       {"perturb_freq_max", T::kDouble, "upper bound (Hz) of f ~ U[min, max], per episode", "1"},
       {"drag_coef", T::kDouble, "C_d of the drag force F_d = -C_d v |v| added to F", "0"},
       {"regimes", T::kString,
-       "parameter schedule 'EPISODE:PARAM=VALUE;...' (PARAM: masspole, length, force_mag; "
-       "a negative force_mag reverses the push)",
+       "parameter schedule 'AT:PARAM=VALUE;...' (PARAM: masspole, length, force_mag; "
+       "a negative force_mag reverses the push; AT by regime_clock)",
        ""},
+      {"regime_clock", T::kString,
+       "what AT in regimes counts: 'episodes' (this env's resets from 0) or 'steps' (this env's "
+       "own env steps; a change starts at the first reset at or after it)",
+       "episodes"},
   };
 }
 
@@ -134,14 +148,14 @@ std::array<double, 2> CartPole::offset(int64_t k) const {
   return {options_.perturb_pos_amp * s, options_.perturb_vel_amp * s};
 }
 
-void CartPole::apply_regimes() {
+void CartPole::apply_regimes(int64_t now) {
   masspole_ = kMassPole;
   length_ = kHalfLength;
   force_mag_ = kForceMag;
   std::vector<int64_t> applied;
   for (const auto& r : options_.regimes) {
-    if (r.episode > state_.episodes) continue;
-    if (std::find(applied.begin(), applied.end(), r.episode) == applied.end()) applied.push_back(r.episode);
+    if (r.at > now) continue;
+    if (std::find(applied.begin(), applied.end(), r.at) == applied.end()) applied.push_back(r.at);
     if (r.param == "masspole") masspole_ = r.value;
     if (r.param == "length") length_ = r.value;
     if (r.param == "force_mag") force_mag_ = r.value;
@@ -152,7 +166,7 @@ void CartPole::apply_regimes() {
 }
 
 void CartPole::begin_episode() {
-  apply_regimes();
+  apply_regimes(regime_clock_now());
   state_.steps = 0;
   state_.needs_reset = false;
   // Drawn on every reset (even with perturbations off) so that switching an
@@ -204,6 +218,7 @@ StepResult CartPole::step(int action, float* observation) {
   // telescope and the state never carries more than one offset, |P(t)| <= A.
   const auto prev = offset_now_;
   ++state_.steps;
+  ++state_.lifetime_steps;
   const auto cur = offset(state_.steps);
   offset_now_ = cur;
   x += cur[0] - prev[0];
@@ -260,6 +275,7 @@ EnvState CartPole::state() const {
   st.extra = {state_.frequency};
   st.steps = state_.steps;
   st.episodes = state_.episodes;
+  st.lifetime_steps = state_.lifetime_steps;
   st.needs_reset = state_.needs_reset;
   st.rng = rng_.state();
   return st;
@@ -274,18 +290,18 @@ void CartPole::set_state(const EnvState& state) {
   state_.frequency = state.extra[0];
   state_.steps = state.steps;
   state_.episodes = state.episodes;
+  state_.lifetime_steps = state.lifetime_steps;
   state_.needs_reset = state.needs_reset;
   rng_.set_state(state.rng);
   offset_now_ = offset(state_.steps);
-  if (state_.episodes > 0) {
-    // Parameters of the episode in progress: regimes are applied at the
-    // reset that started it, when the count was one lower.
-    --state_.episodes;
-    apply_regimes();
-    ++state_.episodes;
-  } else {
-    apply_regimes();
-  }
+  // Parameters of the episode in progress: regimes are applied at the reset
+  // that started it, when the episode count was one lower and the lifetime
+  // step count lower by the episode's steps.
+  const bool by_steps = options_.regime_clock == RegimeClock::kSteps;
+  if (state_.episodes == 0)
+    apply_regimes(0);
+  else
+    apply_regimes(by_steps ? state_.lifetime_steps - state_.steps : state_.episodes - 1);
 }
 
 }  // namespace exac::envs

@@ -24,18 +24,28 @@ inline constexpr double kTau = 0.02;  // seconds between state updates
 inline constexpr double kThetaThreshold = 12.0 * 2.0 * 3.14159265358979323846 / 360.0;
 inline constexpr double kXThreshold = 2.4;
 
-// A parameter change that takes effect from a given episode on (counting the
-// resets of one env, 0-based). Non-stationarity across episodes.
+// What a regime schedule's numbers count, for one env (docs/user-guide.md,
+// "Environments"): its resets (0-based episodes), or its own env steps since
+// it was created. Either way a change takes effect at a reset, so that no
+// episode changes its dynamics midway: under kSteps at the first reset at or
+// after that step.
+enum class RegimeClock { kEpisodes, kSteps };
+
+// A parameter change that takes effect from a given point on (by the
+// schedule's clock). Non-stationarity across episodes.
 struct Regime {
-  int64_t episode = 0;
+  int64_t at = 0;     // episode or env step, by the clock
   std::string param;  // "masspole", "length" or "force_mag"
   double value = 0.0;
 };
 
-// Parses "EPISODE:PARAM=VALUE;EPISODE:PARAM=VALUE" (empty string: none).
-// Throws std::invalid_argument naming the bad entry.
-std::vector<Regime> parse_regimes(const std::string& text);
+// Parses "AT:PARAM=VALUE;AT:PARAM=VALUE" (empty string: none), AT an episode
+// or a step by the clock (which only names it in messages). Throws
+// std::invalid_argument naming the bad entry.
+std::vector<Regime> parse_regimes(const std::string& text, RegimeClock clock = RegimeClock::kEpisodes);
 std::string format_regimes(const std::vector<Regime>& regimes);
+// "episodes" or "steps"; throws std::invalid_argument naming anything else.
+RegimeClock parse_regime_clock(const std::string& text);
 
 struct CartPoleOptions {
   double noise_std = 0.0;         // sigma of Gaussian noise added to each observation
@@ -47,6 +57,7 @@ struct CartPoleOptions {
   bool mask_velocity = false;  // observe only (x, theta)
   int64_t max_episode_steps = 500;
   std::vector<Regime> regimes;
+  RegimeClock regime_clock = RegimeClock::kEpisodes;
   void validate() const;  // throws std::invalid_argument naming the option
   // From resolved settings (the common options and those of options() below).
   static CartPoleOptions from(const EnvSettings& settings);
@@ -97,7 +108,12 @@ class CartPole final : public Env {
 
  private:
   void begin_episode();
-  void apply_regimes();
+  // The parameters of the schedule at clock value `now` (an episode index or a lifetime step).
+  void apply_regimes(int64_t now);
+  // The clock value at the reset that starts the next episode.
+  int64_t regime_clock_now() const {
+    return options_.regime_clock == RegimeClock::kSteps ? state_.lifetime_steps : state_.episodes;
+  }
   void observe(float* observation);
   // Bounded perturbation offset at step k of the episode: [position, velocity].
   std::array<double, 2> offset(int64_t k) const;
@@ -106,6 +122,7 @@ class CartPole final : public Env {
     std::array<double, 4> physical{};  // x, x_dot, theta, theta_dot (perturbation included)
     int64_t steps = 0;
     int64_t episodes = 0;
+    int64_t lifetime_steps = 0;  // env steps since construction (the step clock of regimes)
     double frequency = 0.0;  // perturbation frequency of this episode (Hz)
     bool needs_reset = true;
   };

@@ -32,6 +32,7 @@ struct EnvState {
   std::vector<double> extra;     // the env's own per-episode values (CartPole: perturbation frequency)
   int64_t steps = 0;             // steps taken in the current episode
   int64_t episodes = 0;          // resets so far
+  int64_t lifetime_steps = 0;    // steps since the env was created (CartPole: a step-keyed regime schedule)
   bool needs_reset = true;
   Rng::State rng;
   std::string blob;  // an external environment's own state, opaque bytes (the Python bridge: a pickle)

@@ -74,6 +74,8 @@ cases=$(cat <<'TABLE'
 2 | regime '0:length=0.6';length is already set at episode 0 (to 0.5) | train --env.regimes 0:length=0.5;0:length=0.6 --out never
 2 | regime '3:force_mag=0';value must be a non-zero number (negative reverses the push) | train --env.regimes 3:force_mag=0 --out never
 2 | regime '3:length=-1';value must be a positive number | train --env.regimes 3:length=-1 --out never
+2 | regime_clock must be 'episodes' or 'steps', got 'step' | train --env.regime_clock step --out never
+2 | regime '0:length=0.6';length is already set at step 0 (to 0.5); one value per step | train --env.regime_clock steps --env.regimes 0:length=0.5;0:length=0.6 --out never
 2 | model.hidden must be at most 4096, got 100000000;GiB | train --model.hidden 100000000 --out never
 2 | unknown option '--env.bogus' for exac train;environment options:;--env.noise_std | train --env.bogus 1 --out never
 2 | unknown option '--episodez' for exac train;did you mean '--episodes' | train --episodez 5 --out never

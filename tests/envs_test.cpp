@@ -280,6 +280,68 @@ TEST(ChallengingCartPole, RegimeScheduleChangesParametersAcrossEpisodes) {
   EXPECT_EQ(parse_regimes("3:force_mag=-10")[0].value, -10.0);  // the push reversed
 }
 
+TEST(ChallengingCartPole, StepClockStartsARegimeAtTheFirstResetAtOrAfterItsStep) {
+  CartPoleOptions o;
+  o.regime_clock = RegimeClock::kSteps;
+  o.regimes = parse_regimes("5:force_mag=-10;9:length=1.0", o.regime_clock);
+  CartPole env(o, 0);
+  float obs[4];
+  env.reset_to({0.0, 0.0, 0.0, 0.0}, obs);
+  for (int k = 0; k < 3; ++k) env.step(k % 2, obs);
+  env.reset_to({0.0, 0.0, 0.0, 0.0}, obs);  // lifetime step 3: before 5
+  EXPECT_DOUBLE_EQ(env.force_mag(), 10.0);
+  EXPECT_EQ(env.regime(), 0);
+  for (int k = 0; k < 3; ++k) env.step(k % 2, obs);
+  EXPECT_DOUBLE_EQ(env.force_mag(), 10.0);  // step 6 is past 5, but no episode changes midway
+  env.reset_to({0.0, 0.0, 0.0, 0.0}, obs);
+  EXPECT_DOUBLE_EQ(env.force_mag(), -10.0);
+  EXPECT_DOUBLE_EQ(env.length(), 0.5);
+  EXPECT_EQ(env.regime(), 1);
+
+  // A saved state mid-episode keeps both the episode's parameters and the clock.
+  for (int k = 0; k < 2; ++k) env.step(k % 2, obs);  // lifetime step 8
+  CartPole copy(o, 1);
+  copy.set_state(env.state());
+  EXPECT_DOUBLE_EQ(copy.force_mag(), -10.0);
+  env.step(0, obs);  // step 9
+  copy.step(0, obs);
+  env.reset_to({0.0, 0.0, 0.0, 0.0}, obs);
+  copy.reset_to({0.0, 0.0, 0.0, 0.0}, obs);
+  EXPECT_DOUBLE_EQ(env.length(), 1.0);
+  EXPECT_DOUBLE_EQ(copy.length(), 1.0);
+  EXPECT_EQ(copy.regime(), 2);
+
+  // The same schedule by the episode clock changes nothing in 3 resets.
+  CartPoleOptions by_episode = o;
+  by_episode.regime_clock = RegimeClock::kEpisodes;
+  CartPole episodes(by_episode, 0);
+  for (int e = 0; e < 3; ++e) episodes.reset(obs);
+  EXPECT_DOUBLE_EQ(episodes.force_mag(), 10.0);
+}
+
+TEST(ChallengingCartPole, RegimeClockIsNamedInSettingsAndMessages) {
+  const auto steps = resolve_env("CartPole-v1", {{"regime_clock", "steps"}, {"regimes", "100:length=1"}});
+  EXPECT_EQ(CartPoleOptions::from(steps).regime_clock, RegimeClock::kSteps);
+  EXPECT_EQ(CartPoleOptions::from(resolve_env("CartPole-v1", {})).regime_clock, RegimeClock::kEpisodes);
+  try {
+    CartPoleOptions::from(resolve_env("CartPole-v1", {{"regime_clock", "step"}}));
+    ADD_FAILURE() << "regime_clock 'step' was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("regime_clock must be 'episodes' or 'steps', got 'step'"),
+              std::string::npos)
+        << e.what();
+  }
+  for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{
+           {"x", "expected STEP:PARAM=VALUE"}, {"x:length=1", "step must be an integer"}}) {
+    try {
+      parse_regimes(text, RegimeClock::kSteps);
+      ADD_FAILURE() << "'" << text << "' was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(CartPole, SavedStateContinuesExactly) {
   const auto s = resolve_env("ChallengingCartPole-v1", {});
   CartPole a(s, 9);

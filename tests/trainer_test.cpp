@@ -52,6 +52,33 @@ TEST_P(ResumeTest, StoppedAndResumedRunEndsBitIdentical) {
 
 INSTANTIATE_TEST_SUITE_P(Algorithms, ResumeTest, ::testing::Values("a2c", "episodic"));
 
+TEST(Trainer, StepKeyedRegimeScheduleResumesExactly) {
+  // The change comes after the checkpoint, so a resumed run must know how many
+  // steps each env has taken (the checkpoint's lifetime_steps) to place it.
+  const auto dir = exac::testing::temp_dir("resume_step_regimes");
+  auto config = [](int64_t episodes, bool with_regimes) {
+    io::Config c = small("a2c");
+    c.train.episodes = episodes;
+    if (with_regimes) c.env.overrides = {{"regime_clock", "steps"}, {"regimes", "150:force_mag=-10"}};
+    return c;
+  };
+  Trainer whole(config(40, true));
+  whole.run();
+  Trainer stationary(config(40, false));
+  stationary.run();
+  EXPECT_NE(whole.parameters_crc(), stationary.parameters_crc());  // the shift happened within the run
+
+  Trainer part(config(17, true));
+  part.run();
+  ASSERT_LT(part.progress().env_steps, 4 * 150);  // before any env reached step 150
+  part.save_checkpoint(dir + "/ck.pt");
+  auto rest = Trainer::resume(dir + "/ck.pt");
+  rest->set_target_episodes(40);
+  rest->run();
+  EXPECT_EQ(rest->progress().env_steps, whole.progress().env_steps);
+  EXPECT_EQ(rest->parameters_crc(), whole.parameters_crc());
+}
+
 TEST(Trainer, AnnealsTheLearningRateOverTheStepBudgetAndResumesExactly) {
   // The schedule follows train.max_env_steps; episodes only stop the first part.
   io::Config c = small("a2c");

@@ -76,6 +76,7 @@ nlohmann::json collector_to_json(const RolloutCollector::State& s) {
                          {"episodes", e.episodes},
                          {"needs_reset", e.needs_reset},
                          {"rng", rng_to_json(e.rng)}});
+    if (e.lifetime_steps != 0) envs_json.back()["lifetime_steps"] = e.lifetime_steps;  // a step clock's count
     if (!e.blob.empty()) envs_json.back()["blob"] = hex_text(e.blob);  // JSON strings must be UTF-8
   }
   nlohmann::json j = {{"window", {{"data", s.window_data}, {"mask", s.window_mask}}},
@@ -107,6 +108,8 @@ RolloutCollector::State collector_from_json(const nlohmann::json& h, const Loade
     st.steps = e.at("steps");
     st.episodes = e.at("episodes");
     st.needs_reset = e.at("needs_reset");
+    // Absent before step-keyed regime schedules; such checkpoints cannot hold one.
+    st.lifetime_steps = e.value("lifetime_steps", int64_t{0});
     st.rng = rng_from_json(e.at("rng"));
     if (e.contains("blob")) st.blob = hex_bytes(e.at("blob").get<std::string>());
     s.envs.push_back(st);
