@@ -1,15 +1,19 @@
 #!/usr/bin/env python3
-"""Tabulate the switching study (docs/studies/switching-cyclic/PLAN.md) from exac compare's results.json.
+"""Tabulate a switching study with shifts A, B, A, B, A from exac compare's results.json: the one of
+docs/studies/switching-cyclic/PLAN.md (phases placed by episodes, recovery in episodes; the default)
+or of docs/studies/switching-steps/PLAN.md (phases placed by env steps, recovery in env steps).
 
-usage: switching_cyclic.py COMPARE OUT   (reads COMPARE/results.json and each run's metrics.csv
-and eval_regime_b.json; writes OUT/table.md and OUT/table.csv)
+usage: switching_cyclic.py [--unit episodes|steps] COMPARE OUT   (reads COMPARE/results.json and each
+run's metrics.csv and eval_regime_b.json; writes OUT/table.md and OUT/table.csv)
 
-Per run and shift, from its metrics.csv: the episodes of the new regime until the mean of its last 20
-is at least 95% of L, the mean of the last 20 episodes before the first shift; a shift never
-recovered within its phase counts as the episodes its phase lasted (censored). R_A: the mean
-over the returns to A (regimes 2 and 4); R_B: over the shifts to B (regimes 1 and 3). The tests are
-the plan's: paired by seed, Holm within each family.
+Per run and shift, from its metrics.csv: the episodes of the new regime (--unit steps: the env steps
+of those episodes) until the mean of its last 20 is at least 95% of L, the mean of the last 20
+episodes before the first shift; a shift never recovered within its phase counts as the episodes
+(env steps) its phase lasted (censored). R_A: the mean over the returns to A (regimes 2 and 4); R_B:
+over the shifts to B (regimes 1 and 3). The tests are the plans': paired by seed, Holm within each
+family.
 """
+import argparse
 import csv
 import json
 import math
@@ -29,15 +33,16 @@ SECONDARY = [("fixed-bi", "R_B"), ("fixed-bi", "eval_B")] + \
     [("fixed-uni", m) for m in ("R_A", "eval_A", "R_B", "eval_B")]
 
 
-def run_measures(metrics_csv, eval_a, eval_b, window=W, share=0.95):
-    """R_A, R_B, L, censored count, the recoveries and env steps per regime, and the switches (training
-    episode, the regime it played, the mode switched to) of one run (its metrics.csv)."""
+def run_measures(metrics_csv, eval_a, eval_b, unit="episodes", window=W, share=0.95):
+    """R_A, R_B, L, censored count, the recoveries (in `unit`) and env steps per regime, and the switches
+    (training episode, the regime it played, the mode switched to) of one run (its metrics.csv)."""
     with open(metrics_csv, newline="") as f:
         rows = [(float(r["reward"]), int(float(r["regime"])), int(float(r["length"])), r["mode"])
                 for r in csv.DictReader(f)]
-    by_regime, steps = {}, {}
+    by_regime, lengths, steps = {}, {}, {}
     for reward, regime, length, _ in rows:
         by_regime.setdefault(regime, []).append(reward)
+        lengths.setdefault(regime, []).append(length)
         steps[regime] = steps.get(regime, 0) + length
     switches = [(i + 1, rows[i][1], rows[i][3]) for i in range(1, len(rows)) if rows[i][3] != rows[i - 1][3]]
     before = by_regime.get(0, [])
@@ -54,7 +59,7 @@ def run_measures(metrics_csv, eval_a, eval_b, window=W, share=0.95):
                 break
         if r is None:
             r, censored = len(rewards), censored + 1
-        recovery[k] = r
+        recovery[k] = r if unit == "episodes" else sum(lengths[k][:r])
 
     def mean_of(regimes):
         values = [recovery[k] for k in regimes if k in recovery]
@@ -66,9 +71,14 @@ def run_measures(metrics_csv, eval_a, eval_b, window=W, share=0.95):
 
 
 def main(argv):
-    if len(argv) != 2:
-        sys.exit("usage: switching_cyclic.py COMPARE OUT")
-    compare, out = pathlib.Path(argv[0]), pathlib.Path(argv[1])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--unit", choices=["episodes", "steps"], default="episodes",
+                        help="what a recovery counts: the new regime's episodes or their env steps")
+    parser.add_argument("compare")
+    parser.add_argument("out")
+    args = parser.parse_args(argv)
+    compare, out, unit = pathlib.Path(args.compare), pathlib.Path(args.out), args.unit
+    by_steps = unit == "steps"
     res = json.loads((compare / "results.json").read_text())
     runs = {}
     for arm in ARMS:
@@ -77,14 +87,24 @@ def main(argv):
             run = compare / "runs" / f"{arm}-seed{entry['seed']}"
             f = run / "eval_regime_b.json"
             eval_b = json.loads(f.read_text())["mean_reward"] if f.exists() else math.nan
-            runs[arm].append(run_measures(run / "metrics.csv", entry["mean"], eval_b))
+            runs[arm].append(run_measures(run / "metrics.csv", entry["mean"], eval_b, unit))
         runs[arm + "_switches"] = res["configs"][arm].get("switches_per_100_episodes")
-    md = ["# Switching through repeated, cyclic regime shifts", "",
-          "Written by tools/studies/switching_cyclic.py from `bash tools/studies/switching_cyclic.sh` "
-          "(docs/studies/switching-cyclic/PLAN.md). Recovery: episodes of the new regime until the mean of its "
-          "last 20 is at least 95% of L, the mean of the last 20 episodes before the first shift; a shift "
-          "never recovered counts its phase's episodes (censored). R_A: mean over the two returns to A; R_B: over the two shifts to B. Evaluation: greedy "
-          "mean of 1000 unseen episodes in regime A and in regime B. Intervals: 95% t across seeds.", "",
+    if by_steps:
+        title, script = "Switching through regime phases placed by env steps", "switching_steps"
+        what = ("env steps of the new regime's episodes until the mean of its last 20 episodes is at least 95% "
+                "of L, the mean of the last 20 episodes before the first shift; a shift never recovered counts "
+                "its phase's env steps (censored)")
+    else:
+        title, script = "Switching through repeated, cyclic regime shifts", "switching_cyclic"
+        what = ("episodes of the new regime until the mean of its last 20 is at least 95% of L, the mean of "
+                "the last 20 episodes before the first shift; a shift never recovered counts its phase's "
+                "episodes (censored)")
+    plan = script.replace("_", "-")
+    md = [f"# {title}", "",
+          f"Written by tools/studies/switching_cyclic.py from `bash tools/studies/{script}.sh` "
+          f"(docs/studies/{plan}/PLAN.md). Recovery: {what}. R_A: mean over the two returns to A; R_B: over "
+          "the two shifts to B. Evaluation: greedy mean of 1000 unseen episodes in regime A and in regime B. "
+          "Intervals: 95% t across seeds.", "",
           "| arm | seeds | R_A | R_B | eval A | eval B | censored shifts | shifts not reached | switches per 100 episodes |",
           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
 
@@ -128,9 +148,9 @@ def main(argv):
 
     family("Primary", PRIMARY)
     family("Secondary", SECONDARY)
-    md.extend(["", "## Per run", "", "Env steps per regime: the steps of the training episodes that played it "
-               "(added after the first runs were seen, descriptive).", "",
-               "| arm | seed | L | recovery at regimes 1, 2, 3, 4 | eval A | eval B | env steps in regimes 0-4 |",
+    md.extend(["", "## Per run", "", "Env steps per regime: the steps of the training episodes that played it " +
+               ("(descriptive)." if by_steps else "(added after the first runs were seen, descriptive)."), "",
+               f"| arm | seed | L | recovery{' (env steps)' if by_steps else ''} at regimes 1, 2, 3, 4 | eval A | eval B | env steps in regimes 0-4 |",
                "| --- | --- | --- | --- | --- | --- | --- |"])
     for arm in ARMS:
         for entry, x in zip(res["configs"][arm]["per_seed"], runs[arm]):

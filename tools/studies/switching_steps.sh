@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The switching study registered in docs/studies/switching-steps/PLAN.md (#31): model4 converged on
+# ChallengingCartPole-v1, then regime shifts that repeat and return (A, B, A, B, A; B reverses the push),
+# placed by each environment's own env steps (env.regime_clock = "steps": phases of PHASE=20000 steps
+# per environment, 320 000 of the run's at its 16 environments), switching against model4 fixed in bi
+# and in uni. The sequel of tools/studies/switching_cyclic.sh, whose phases, placed by episodes, gave
+# regime B too few env steps to relearn it.
+#
+# One exac compare (SEEDS=10 seeds, study seeds FIRST_SEED=1200.. with training seed 4096 k), each final
+# model evaluated greedily on EVAL=1000 unseen episodes in regime A (a fresh environment) and on the same
+# episodes in regime B (eval_regime_b.json beside its eval.json). Writes docs/studies/switching-steps/:
+# configs/ (the arms, from models/configs/model4.toml), compare/ (exac compare's tables and figures) and
+# the study's table (tools/studies/switching_cyclic.py --unit steps). Runs live in
+# runs/studies/switching-steps/ (ignored); rerunning resumes.
+# usage: tools/studies/switching_steps.sh   (SEEDS=10 FIRST_SEED=1200 PHASE=20000 EVAL=1000 JOBS=2
+#                                           EXAC=build/exac OUT=docs/studies/switching-steps; LAUNCHER=slurm
+#                                           as the others)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+: "${SEED_SPACING:=4096}" "${FIRST_SEED:=1200}"
+export SEED_SPACING FIRST_SEED
+source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
+seeds=${SEEDS:-10} phase=${PHASE:-20000} eval=${EVAL:-1000}
+out=${OUT:-docs/studies/switching-steps}
+work=runs/studies/$(basename "$out")
+envs=16                      # models/configs/model4.toml's num_envs
+steps=$((5 * phase * envs))  # five phases in every environment
+a="force_mag=10" b="force_mag=-10"  # B: the push reversed
+regimes="$phase:$b;$((2 * phase)):$a;$((3 * phase)):$b;$((4 * phase)):$a"
+mkdir -p "$out/configs" "$work"
+model4_arm "$out/configs" switching "$regimes"
+model4_arm "$out/configs" fixed-bi "$regimes" "${fixed_bi[@]}"
+model4_arm "$out/configs" fixed-uni "$regimes" "${fixed_uni[@]}"
+configs=()
+for arm in switching fixed-bi fixed-uni; do
+  sed -i 's|^regimes = .*|&\nregime_clock = "steps"  # regimes at these env steps of each environment|' \
+    "$out/configs/$arm.toml"
+  grep -q '^num_envs = '"$envs"'$' "$out/configs/$arm.toml" || { echo "switching_steps.sh: num_envs is not $envs" >&2; exit 1; }
+  configs+=("$out/configs/$arm.toml")
+done
+echo "== switching against fixed-bi and fixed-uni, $seeds seeds x $steps env steps, regimes $regimes (env steps)"
+"$exac" compare --configs "${configs[@]}" --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \
+  --shift-window 20 --eval-episodes "$eval" "${launch[@]}" --out "$work/compare" >"$work/compare.log"
+for run in "$work/compare"/runs/*/; do
+  run=${run%/}
+  [ -f "$run/eval_regime_b.json" ] && continue
+  "$exac" evaluate --checkpoint "$run/latest.pt" --episodes "$eval" --env.regimes "0:$b" --json \
+    >"$run/eval_regime_b.json.part"
+  mv "$run/eval_regime_b.json.part" "$run/eval_regime_b.json"
+done
+copy_compare_outputs "$work/compare" "$out/compare"
+/usr/bin/python3 tools/studies/switching_cyclic.py --unit steps "$work/compare" "$out"
+echo "written: $out/table.md, $out/table.csv, $out/configs/"
