@@ -6,15 +6,19 @@
 # ablation (model1 window with window 1, 2, 4, 16, 32) on RepeatFirst Medium and masked CartPole.
 # The Pendulum part (the plan's amendment of 2026-12-18 18:45): the same four arms with
 # pendulum-novel-model1.toml's PPO hyperparameters (tools/studies/configs/memory-pendulum/) on
-# Pendulum-v1 with the velocity masked, 250 000 env steps, study seeds FIRST_SEED + 700 ...
+# Pendulum-v1 with the velocity masked, 250 000 env steps, study seeds FIRST_SEED + 700 ... The
+# Pendulum critic follow-up (the plan's amendment of 2026-12-25): carried with the critic training the
+# GRU against carried and window, the same settings, study seeds FIRST_SEED + 720 ...
 #
 # Each task is one exac compare (SEEDS=10 seeds, study seeds FIRST_SEED=0.. with training seed 4096 k,
 # so that no two runs share an environment seed), greedy evaluation of each final model on EVAL=100
 # unseen episodes (seeds 1000000 + i). Writes docs/studies/memory-tasks/TASK/ (exac compare's tables
-# and figures) and the study's table (tools/studies/memory_tasks.py) once every task of the plan has
-# run. Runs and results.json live in runs/studies/memory-tasks/ (ignored); rerunning resumes.
+# and figures). Runs and results.json live in runs/studies/memory-tasks/ (ignored); rerunning resumes.
+# The study's table is written apart, once every task of the plan has run, from those results.json:
+# /usr/bin/python3 tools/studies/memory_tasks.py runs/studies/memory-tasks docs/studies/memory-tasks
+# (not from here: a run of some tasks in a checkout without the others' runs would drop them).
 # usage: tools/studies/memory_tasks.sh   (TASKS="repeatfirst-medium countrecall-easy cartpole-masked
-#                                         cartpole-masked-100k pendulum-novel" SEEDS=10 FIRST_SEED=0 EVAL=100 JOBS=2
+#                                         cartpole-masked-100k pendulum-novel pendulum-critic" SEEDS=10 FIRST_SEED=0 EVAL=100 JOBS=2
 #                                         ABLATION=1 EXAC=build/exac; LAUNCHER=slurm as the others)
 # ABLATION=0 runs the main arms alone; a later run with ABLATION=1 adds the ablation's runs and
 # resumes the rest, so the plan can be run in parts.
@@ -27,7 +31,7 @@ seeds=${SEEDS:-10} eval=${EVAL:-100}
 arms=tools/studies/configs/memory-tasks
 out=docs/studies/memory-tasks
 work=runs/studies/memory-tasks
-all_tasks="repeatfirst-medium countrecall-easy cartpole-masked cartpole-masked-100k pendulum-novel"
+all_tasks="repeatfirst-medium countrecall-easy cartpole-masked cartpole-masked-100k pendulum-novel pendulum-critic"
 tasks=${TASKS:-$all_tasks}
 mkdir -p "$out" "$work/configs"
 # The ablation's arms: model1 window with another window length, generated from window.toml.
@@ -42,6 +46,8 @@ extra=()
 main=("$arms/carried.toml" "$arms/window.toml" "$arms/model3.toml" "$arms/framestack.toml")
 pendulum=()
 for a in carried window model3 framestack; do pendulum+=("tools/studies/configs/memory-pendulum/$a.toml"); done
+critic=()
+for a in carried-critic carried window; do critic+=("tools/studies/configs/memory-pendulum/$a.toml"); done
 for name in $tasks; do
   budget=2000000 configs=("${main[@]}") FIRST_SEED=$study_first
   case $name in
@@ -52,6 +58,8 @@ for name in $tasks; do
       configs=("$arms/carried.toml" "$arms/window.toml") ;;
     pendulum-novel) env=Pendulum-v1 opts=(--set env.mask_velocity=true) budget=250000
       FIRST_SEED=$((study_first + 700)) configs=("${pendulum[@]}") ;;
+    pendulum-critic) env=Pendulum-v1 opts=(--set env.mask_velocity=true) budget=250000
+      FIRST_SEED=$((study_first + 720)) configs=("${critic[@]}") ;;
     *) echo "memory_tasks.sh: unknown task '$name' (one of: $all_tasks)" >&2; exit 2 ;;
   esac
   source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
