@@ -38,3 +38,25 @@ model4_arm() {
   sed -e "s|^name = \"ChallengingCartPole-v1\".*|&\nregimes = \"$regimes\"|" "$@" models/configs/model4.toml >"$out"
   grep -q "^regimes = " "$out" || { echo "$(basename "$0"): no ChallengingCartPole-v1 env name in model4.toml" >&2; exit 1; }
 }
+
+# switching_compare WORK OUT STEPS REGIME_B [SUMMARY_ARGS...]: the switching studies' runs and tables.
+# One exac compare of the configs in the array `configs` on ChallengingCartPole-v1 (SEEDS as `seeds`,
+# evaluation episodes as `eval`) into WORK/compare, each final model also evaluated on the same episodes
+# under --env.regimes REGIME_B (eval_regime_b.json beside its eval.json), exac compare's outputs copied
+# into OUT/compare, and the study's table written into OUT by tools/studies/switching_cyclic.py
+# SUMMARY_ARGS.
+switching_compare() {
+  local work=$1 out=$2 steps=$3 regime_b=$4 run
+  shift 4
+  "$exac" compare --configs "${configs[@]}" --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \
+    --shift-window 20 --eval-episodes "$eval" "${launch[@]}" --out "$work/compare" >"$work/compare.log"
+  for run in "$work/compare"/runs/*/; do
+    run=${run%/}
+    [ -f "$run/eval_regime_b.json" ] && continue
+    "$exac" evaluate --checkpoint "$run/latest.pt" --episodes "$eval" --env.regimes "$regime_b" --json \
+      >"$run/eval_regime_b.json.part"
+    mv "$run/eval_regime_b.json.part" "$run/eval_regime_b.json"
+  done
+  copy_compare_outputs "$work/compare" "$out/compare"
+  /usr/bin/python3 tools/studies/switching_cyclic.py "$@" "$work/compare" "$out"
+}

@@ -30,15 +30,5 @@ model4_arm "$out/configs" fixed-bi "$regimes" "${fixed_bi[@]}"
 model4_arm "$out/configs" fixed-uni "$regimes" "${fixed_uni[@]}"
 configs=("$out/configs/switching.toml" "$out/configs/fixed-bi.toml" "$out/configs/fixed-uni.toml")
 echo "== switching against fixed-bi and fixed-uni, $seeds seeds x $steps env steps, regimes $regimes"
-"$exac" compare --configs "${configs[@]}" --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \
-  --shift-window 20 --eval-episodes "$eval" "${launch[@]}" --out "$work/compare" >"$work/compare.log"
-for run in "$work/compare"/runs/*/; do
-  run=${run%/}
-  [ -f "$run/eval_regime_b.json" ] && continue
-  "$exac" evaluate --checkpoint "$run/latest.pt" --episodes "$eval" --env.regimes "$regime_b" --json \
-    >"$run/eval_regime_b.json.part"
-  mv "$run/eval_regime_b.json.part" "$run/eval_regime_b.json"
-done
-copy_compare_outputs "$work/compare" "$out/compare"
-/usr/bin/python3 tools/studies/switching_cyclic.py "$work/compare" "$out"
+switching_compare "$work" "$out" "$steps" "$regime_b"
 echo "written: $out/table.md, $out/table.csv, $out/configs/"

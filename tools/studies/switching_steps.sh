@@ -39,15 +39,5 @@ for arm in switching fixed-bi fixed-uni; do
   configs+=("$out/configs/$arm.toml")
 done
 echo "== switching against fixed-bi and fixed-uni, $seeds seeds x $steps env steps, regimes $regimes (env steps)"
-"$exac" compare --configs "${configs[@]}" --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \
-  --shift-window 20 --eval-episodes "$eval" "${launch[@]}" --out "$work/compare" >"$work/compare.log"
-for run in "$work/compare"/runs/*/; do
-  run=${run%/}
-  [ -f "$run/eval_regime_b.json" ] && continue
-  "$exac" evaluate --checkpoint "$run/latest.pt" --episodes "$eval" --env.regimes "0:$b" --json \
-    >"$run/eval_regime_b.json.part"
-  mv "$run/eval_regime_b.json.part" "$run/eval_regime_b.json"
-done
-copy_compare_outputs "$work/compare" "$out/compare"
-/usr/bin/python3 tools/studies/switching_cyclic.py --unit steps "$work/compare" "$out"
+switching_compare "$work" "$out" "$steps" "0:$b" --unit steps
 echo "written: $out/table.md, $out/table.csv, $out/configs/"
