@@ -1,6 +1,7 @@
 #include "envs/cartpole.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cerrno>
 #include <cmath>
