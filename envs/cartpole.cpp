@@ -1,13 +1,12 @@
 #include "envs/cartpole.hpp"
 
 #include <algorithm>
-#include <cctype>
-#include <charconv>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <limits>
 #include <cstdlib>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -21,9 +20,8 @@ void require(bool ok, const std::string& message) {
 }  // namespace
 
 std::vector<Regime> parse_regimes(const std::string& text, RegimeClock clock) {
-  const std::string unit = clock == RegimeClock::kSteps ? "step" : "episode";
-  std::string upper = unit;
-  for (auto& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  const bool by_steps = clock == RegimeClock::kSteps;
+  const std::string unit = by_steps ? "step" : "episode";
   std::vector<Regime> out;
   std::stringstream entries(text);
   std::string entry;
@@ -32,7 +30,7 @@ std::vector<Regime> parse_regimes(const std::string& text, RegimeClock clock) {
     const auto colon = entry.find(':');
     const auto eq = entry.find('=');
     require(colon != std::string::npos && eq != std::string::npos && colon < eq,
-            "regime '" + entry + "': expected " + upper + ":PARAM=VALUE");
+            "regime '" + entry + "': expected " + (by_steps ? "STEP" : "EPISODE") + ":PARAM=VALUE");
     Regime r;
     std::string at = entry.substr(0, colon);
     r.param = entry.substr(colon + 1, eq - colon - 1);

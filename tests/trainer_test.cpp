@@ -28,6 +28,16 @@ io::Config small(const std::string& algorithm) {
   return c;
 }
 
+// Saves `part` (a run stopped early) in dir, resumes it from that checkpoint and runs it on to
+// `target_episodes`: what every exact-resume test compares with the run made in one go.
+std::unique_ptr<Trainer> save_and_resume(Trainer& part, const std::string& dir, int64_t target_episodes) {
+  part.save_checkpoint(dir + "/ck.pt");
+  auto rest = Trainer::resume(dir + "/ck.pt");
+  rest->set_target_episodes(target_episodes);
+  rest->run();
+  return rest;
+}
+
 class ResumeTest : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(ResumeTest, StoppedAndResumedRunEndsBitIdentical) {
@@ -39,10 +49,7 @@ TEST_P(ResumeTest, StoppedAndResumedRunEndsBitIdentical) {
   first.train.episodes = 17;
   Trainer part(first);
   part.run();
-  part.save_checkpoint(dir + "/ck.pt");
-  auto rest = Trainer::resume(dir + "/ck.pt");
-  rest->set_target_episodes(40);
-  rest->run();
+  auto rest = save_and_resume(part, dir, 40);
 
   EXPECT_EQ(rest->progress().episodes, whole.progress().episodes);
   EXPECT_EQ(rest->progress().env_steps, whole.progress().env_steps);
@@ -71,10 +78,7 @@ TEST(Trainer, StepKeyedRegimeScheduleResumesExactly) {
   Trainer part(config(17, true));
   part.run();
   ASSERT_LT(part.progress().env_steps, 4 * 150);  // before any env reached step 150
-  part.save_checkpoint(dir + "/ck.pt");
-  auto rest = Trainer::resume(dir + "/ck.pt");
-  rest->set_target_episodes(40);
-  rest->run();
+  auto rest = save_and_resume(part, dir, 40);
   EXPECT_EQ(rest->progress().env_steps, whole.progress().env_steps);
   EXPECT_EQ(rest->parameters_crc(), whole.parameters_crc());
 }
@@ -101,10 +105,7 @@ TEST(Trainer, AnnealsTheLearningRateOverTheStepBudgetAndResumesExactly) {
   Trainer part(first);
   part.run();
   ASSERT_LT(part.progress().env_steps, 800);
-  part.save_checkpoint(dir + "/ck.pt");
-  auto rest = Trainer::resume(dir + "/ck.pt");
-  rest->set_target_episodes(100000);
-  rest->run();
+  auto rest = save_and_resume(part, dir, 100000);
   EXPECT_EQ(rest->progress().env_steps, whole.progress().env_steps);
   EXPECT_EQ(rest->parameters_crc(), whole.parameters_crc());
 }

@@ -44,10 +44,9 @@ done
 extra=()
 [ "${ABLATION:-1}" = 1 ] && extra=("${ablation[@]}")
 main=("$arms/carried.toml" "$arms/window.toml" "$arms/model3.toml" "$arms/framestack.toml")
-pendulum=()
-for a in carried window model3 framestack; do pendulum+=("tools/studies/configs/memory-pendulum/$a.toml"); done
-critic=()
-for a in carried-critic carried window; do critic+=("tools/studies/configs/memory-pendulum/$a.toml"); done
+pendulum_arms() { printf 'tools/studies/configs/memory-pendulum/%s.toml\n' "$@"; }
+mapfile -t pendulum < <(pendulum_arms carried window model3 framestack)
+mapfile -t critic < <(pendulum_arms carried-critic carried window)
 for name in $tasks; do
   budget=2000000 configs=("${main[@]}") FIRST_SEED=$study_first
   case $name in

@@ -39,11 +39,11 @@ def run_measures(metrics_csv, eval_a, eval_b, unit="episodes", window=W, share=0
     with open(metrics_csv, newline="") as f:
         rows = [(float(r["reward"]), int(float(r["regime"])), int(float(r["length"])), r["mode"])
                 for r in csv.DictReader(f)]
-    by_regime, lengths, steps = {}, {}, {}
+    by_regime, lengths = {}, {}
     for reward, regime, length, _ in rows:
         by_regime.setdefault(regime, []).append(reward)
         lengths.setdefault(regime, []).append(length)
-        steps[regime] = steps.get(regime, 0) + length
+    steps = {regime: sum(x) for regime, x in lengths.items()}
     switches = [(i + 1, rows[i][1], rows[i][3]) for i in range(1, len(rows)) if rows[i][3] != rows[i - 1][3]]
     before = by_regime.get(0, [])
     level = statistics.fmean(before[-window:]) if len(before) >= window else math.nan

@@ -34,9 +34,11 @@ mean() { /usr/bin/python3 -c 'import json, sys; print("%.1f" % json.load(sys.std
     name=$(basename "$run")
     active=$(tail -1 "$run/metrics.csv" | awk -F, '{print $6}')
     row="| $name | $active |"
+    for mode in bi uni; do
+      "$exac" export --checkpoint "$run/latest.pt" --mode "$mode" --out "$tmp/$mode.ts.pt" --force >/dev/null
+    done
     for regime in "" "0:force_mag=-10"; do
       for mode in bi uni; do
-        "$exac" export --checkpoint "$run/latest.pt" --mode "$mode" --out "$tmp/$mode.ts.pt" --force >/dev/null
         args=(--model "$tmp/$mode.ts.pt" --episodes "$episodes" --json)
         [ -n "$regime" ] && args+=(--env.regimes "$regime")
         row+=" $("$exac" evaluate "${args[@]}" | mean) |"
