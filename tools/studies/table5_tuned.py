@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Tabulate the tuned Table 5 study (docs/studies/table5-tuned/PLAN.md) from exac compare's results.json.
+
+usage: table5_tuned.py WORK OUT BUDGET...   (reads WORK/steps-BUDGET/compare/results.json and
+OUT/steps-BUDGET/ARM-tuned.toml; writes OUT/table.md and OUT/table.csv)
+
+Primary: model4-tuned − baseline-tuned at each budget, Welch's t across seed means (exac compare's own
+comparison), Holm-corrected over the budgets. Secondary: at each budget model4 − baseline as shipped,
+baseline-tuned − baseline and model4-tuned − model4, Welch's t across seed means, Holm-corrected over all.
+"""
+import csv
+import json
+import math
+import pathlib
+import statistics
+import sys
+import tomllib
+
+from scipy import stats
+
+from study_stats import holm, num as fmt, pval as fmt_p, t_interval
+
+ARMS = ["model4-tuned", "baseline-tuned", "model4", "baseline"]
+PRIMARY = ("model4-tuned", "baseline-tuned")
+SECONDARY = [("model4", "baseline"), ("baseline-tuned", "baseline"), ("model4-tuned", "model4")]
+TUNED_KEYS = ["lr", "n_steps", "gae_lambda", "entropy_coef", "normalize_rewards"]
+
+
+def welch(x, y):
+    """mean(x) − mean(y), its 95% Welch interval and the two-sided p."""
+    vx, vy = statistics.variance(x) / len(x), statistics.variance(y) / len(y)
+    d = statistics.fmean(x) - statistics.fmean(y)
+    if vx + vy == 0:
+        return d, d, d, float("nan")
+    dof = (vx + vy) ** 2 / (vx ** 2 / (len(x) - 1) + vy ** 2 / (len(y) - 1))
+    half = stats.t.ppf(0.975, dof) * (vx + vy) ** 0.5
+    return d, d - half, d + half, float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+
+
+def main(argv):
+    if len(argv) < 3:
+        sys.exit("usage: table5_tuned.py WORK OUT BUDGET...")
+    work, out, budgets = pathlib.Path(argv[0]), pathlib.Path(argv[1]), argv[2:]
+    rows, primary, secondary, tuned = [], [], [], []
+    for budget in budgets:
+        res = json.loads((work / f"steps-{budget}" / "compare" / "results.json").read_text())
+        steps = res["train_steps"]
+        seed_means = {arm: [s["mean"] for s in res["configs"][arm]["per_seed"]] for arm in ARMS}
+        for arm in ARMS:
+            c, xs = res["configs"][arm], seed_means[arm]
+            m, lo, hi = t_interval(xs)
+            iqm_lo, iqm_hi = c["iqm_of_seed_means_ci95"] or (math.nan, math.nan)  # none below 3 seeds
+            rows.append([steps, arm, len(xs), m, lo, hi, c["iqm_of_seed_means"], iqm_lo, iqm_hi,
+                         c["training_time_s"], " ".join(f"{x:.1f}" for x in xs)])
+        c = next(c for c in res["comparisons"] if (c["a"], c["b"]) == PRIMARY)
+        lo, hi = c["mean_difference_t_ci95_over_seeds"] or (math.nan, math.nan)
+        pi_lo, pi_hi = c["probability_of_improvement_over_seeds_ci95"] or (math.nan, math.nan)
+        primary.append([steps, *PRIMARY, c["mean_difference"], lo, hi, c["welch_t_over_seeds"]["p_value"],
+                        c["probability_of_improvement_over_seeds"], pi_lo, pi_hi])
+        secondary += [[steps, a, b, *welch(seed_means[a], seed_means[b])] for a, b in SECONDARY]
+        for arm in ("model4", "baseline"):
+            train = tomllib.loads((out / f"steps-{budget}" / f"{arm}-tuned.toml").read_text())["train"]
+            tuned.append([steps, f"{arm}-tuned", *(train[k] for k in TUNED_KEYS)])
+    for r, p in zip(primary, holm([r[6] for r in primary])):
+        r.insert(7, p)
+    for r, p in zip(secondary, holm([r[6] for r in secondary])):
+        r.append(p)
+
+    md = ["# Table 5 with both arms tuned alike", "",
+          "Written by tools/studies/table5_tuned.py from the runs of `bash tools/studies/table5_tuned.sh` "
+          "(docs/studies/table5-tuned/PLAN.md). ChallengingCartPole-v1; greedy evaluation of each final model "
+          "on 1000 unseen episodes. Intervals: 95% Student's t across seed means; IQM with exac compare's "
+          "bootstrap interval.", "",
+          "| env steps | arm | seeds | mean of seed means [95% CI] | IQM [95% CI] | training s (mean) | per seed |",
+          "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        md.append(f"| {r[0]} | {r[1]} | {r[2]} | {fmt(r[3])} [{fmt(r[4])}, {fmt(r[5])}] | "
+                  f"{fmt(r[6])} [{fmt(r[7])}, {fmt(r[8])}] | {fmt(r[9], 2)} | {r[10]} |")
+    md += ["", f"Primary (the plan's): Welch's t across seed means, Holm-corrected over the {len(primary)} budgets.",
+           "", "| env steps | comparison | difference [95% CI] | Welch p | Holm p | P(a > b) [95% CI] |",
+           "| --- | --- | --- | --- | --- | --- |"]
+    for steps, a, b, d, lo, hi, p, ph, pi, pi_lo, pi_hi in primary:
+        md.append(f"| {steps} | {a} − {b} | {fmt(d)} [{fmt(lo)}, {fmt(hi)}] | {fmt_p(p)} | {fmt_p(ph)} | "
+                  f"{pi:.2f} [{pi_lo:.2f}, {pi_hi:.2f}] |")
+    md += ["", f"Secondary: Welch's t across seed means, Holm-corrected over the {len(secondary)}.", "",
+           "| env steps | comparison | difference [95% CI] | Welch p | Holm p |", "| --- | --- | --- | --- | --- |"]
+    for steps, a, b, d, lo, hi, p, ph in secondary:
+        md.append(f"| {steps} | {a} − {b} | {fmt(d)} [{fmt(lo)}, {fmt(hi)}] | {fmt_p(p)} | {fmt_p(ph)} |")
+    md += ["", "The tuned values (each search's best trial; steps-N/tune-ARM.md lists every trial):", "",
+           "| env steps | arm | " + " | ".join(TUNED_KEYS) + " |", "| --- | --- |" + " --- |" * len(TUNED_KEYS)]
+    for steps, arm, *values in tuned:
+        md.append(f"| {steps} | {arm} | " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v).lower()
+                                                      for v in values) + " |")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.md").write_text("\n".join(md) + "\n")
+    with open(out / "table.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["env_steps", "arm", "seeds", "mean", "mean_lo", "mean_hi", "iqm", "iqm_lo", "iqm_hi",
+                    "training_s", "seed_means"])
+        w.writerows(rows)
+        w.writerow([])
+        w.writerow(["env_steps", "a", "b", "difference", "lo", "hi", "welch_p", "holm_p"])
+        w.writerows(r[:8] for r in primary)
+        w.writerows(secondary)
+        w.writerow([])
+        w.writerow(["env_steps", "arm", *TUNED_KEYS])
+        w.writerows(tuned)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
