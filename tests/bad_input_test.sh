@@ -64,6 +64,7 @@ cases=$(cat <<'TABLE'
 2 | train.algorithm | train --train.algorithm sarsa --out never
 2 | model.window | train --model.kind model1 --model.window 0 --out never
 2 | train.device | train --train.device tpu --out never
+2 | train.snapshot_every_steps must be >= 0, got -1 | train --train.snapshot_every_steps -1 --out never
 2 | unknown environment 'Pong';known | train --env Pong --out never
 2 | noise_std must be | train --env.noise_std -1 --out never
 2 | env.noise_std;expected a number | train --env.noise_std abc --out never

@@ -521,6 +521,31 @@ assert rows[0][-1]=='wall_s' and len(rows) > 30 and all(len(r)==len(rows[0]) for
 "$EXAC" train "${common[@]}" --env.regimes "10:length=0.8" --episodes 12 --out newreg >/dev/null 2>&1
 check "a fresh run with regimes has the regime column" bash -c "head -1 newreg/metrics.csv | grep -q ',regime\$'"
 
+# --- snapshots: the checkpoint of the first update at or after each multiple, kept through a resume -
+# Updates of 4 envs x 16 steps = 64 env steps; snapshots every 100 land at 128, 256, 320, 448, ...
+"$EXAC" train "${common[@]}" --train.snapshot_every_steps 100 --episodes 40 --out snapwhole >/dev/null 2>&1
+"$EXAC" train "${common[@]}" --train.snapshot_every_steps 100 --episodes 20 --out snappart >/dev/null 2>&1
+"$EXAC" train --resume snappart --episodes 40 >/dev/null 2>&1
+check "snapshots at the first update at or after each multiple" /usr/bin/python3 -c "
+import json, os
+steps = json.load(open('snapwhole/summary.json'))['env_steps']
+want = sorted({-(-m * 100 // 64) * 64 for m in range(1, steps // 100 + 1)})
+got = sorted(int(f[6:-3]) for f in os.listdir('snapwhole/snapshots'))
+assert len(want) > 3 and got == want, (got, want)"
+check "a resumed run keeps the same snapshots" bash -c "diff <(ls snapwhole/snapshots) <(ls snappart/snapshots) >/dev/null"
+third=$(ls snapwhole/snapshots | sort -t- -k2 -n | sed -n 3p)  # steps-N.pt
+# The same run stopped at N env steps: its latest.pt plays as the snapshot does.
+"$EXAC" train "${common[@]}" --episodes 40 --train.max_env_steps "$(echo "$third" | tr -dc 0-9)" --out snapstop \
+  >/dev/null 2>&1
+for f in snapwhole/snapshots/$third snappart/snapshots/$third snapstop/latest.pt snapwhole/latest.pt; do
+  "$EXAC" evaluate --checkpoint "$f" --episodes 5 --json 2>/dev/null | /usr/bin/python3 -c \
+    'import json, sys; print(json.load(sys.stdin)["rewards"])'
+done >snap_rewards.txt
+check "a snapshot plays as the run stopped at its env steps" bash -c \
+  "test \$(sort -u <(sed -n 1,3p snap_rewards.txt) | wc -l) -eq 1 && ! grep -q '^\$' snap_rewards.txt"
+check "a snapshot is not the final model" bash -c "test \"\$(sed -n 1p snap_rewards.txt)\" != \"\$(sed -n 4p snap_rewards.txt)\""
+check "a snapshot exports" "$EXAC" export --checkpoint "snapwhole/snapshots/$third" --out snap.ts.pt
+
 # --- SIGTERM writes a checkpoint and exits; the run resumes -------------------------------------
 "$EXAC" train "${common[@]}" --episodes 100000000 --train.eval_every 0 --out sig >sig.out 2>sig.err &
 pid=$!

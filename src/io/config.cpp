@@ -119,6 +119,10 @@ std::vector<Field> fields(Config& c) {
       {"train.device", "cpu | cuda", &t.device},
       {"train.checkpoint_every_s", "write latest.pt at most this often, in seconds (and at the end)",
        &t.checkpoint_every_s},
+      {"train.snapshot_every_steps",
+       "also keep the checkpoint of the first update at or after each multiple of this many env steps, as "
+       "snapshots/steps-N.pt in the run directory, N the run's env steps then (0 = off)",
+       &t.snapshot_every_steps},
       {"train.tensorboard", "also write TensorBoard scalars (events.out.tfevents.*) into the run directory",
        &t.tensorboard},
   };

@@ -93,6 +93,7 @@ struct TrainConfig {
   int64_t update_threads = 1;
   std::string device = "cpu";
   double checkpoint_every_s = 30;
+  int64_t snapshot_every_steps = 0;  // also keep snapshots/steps-N.pt at each multiple of env steps (0 = off)
   bool tensorboard = false;  // events.out.tfevents.* in the run directory (docs/tensorboard.md)
 };
 

@@ -171,6 +171,8 @@ void Config::validate() const {
   (void)device_of(t);
   require(t.checkpoint_every_s >= 0,
           "train.checkpoint_every_s must be >= 0, got " + double_text(t.checkpoint_every_s));
+  require(t.snapshot_every_steps >= 0,
+          "train.snapshot_every_steps must be >= 0, got " + std::to_string(t.snapshot_every_steps));
 }
 
 std::string unused_reason(const Config& c, const std::string& key) {

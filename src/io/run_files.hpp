@@ -15,6 +15,8 @@ inline constexpr const char* kSwitches = "switches.csv";  // model4: one row per
 inline constexpr const char* kSummary = "summary.json";   // counters, timings, parameters' CRC
 inline constexpr const char* kLatest = "latest.pt";       // the checkpoint a resume starts from
 inline constexpr const char* kBest = "best.pt";           // the best evaluated checkpoint
+// train.snapshot_every_steps: the folder of kept checkpoints, snapshots/steps-N.pt (N: the run's env steps).
+inline constexpr const char* kSnapshots = "snapshots";
 // Written beside the run's files by exac compare: the run's evaluation.
 inline constexpr const char* kCompareEval = "eval.json";
 

@@ -76,8 +76,9 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   // Temporary files of a process that died while writing (write_file_atomic's
   // NAME.tmp.PID): the caller holds the directory's lock, so none is live.
   if (resuming)
-    for (const auto& entry : fs::directory_iterator(dir_, ec))
-      if (entry.path().filename().string().find(".tmp.") != std::string::npos) fs::remove(entry.path(), ec);
+    for (const std::string& d : {dir_, path(io::run_files::kSnapshots)})
+      for (const auto& entry : fs::directory_iterator(d, ec))
+        if (entry.path().filename().string().find(".tmp.") != std::string::npos) fs::remove(entry.path(), ec);
   // A resumed run may have a new target (--episodes): config.toml says it.
   io::write_file_atomic(path(io::run_files::kConfig), io::to_toml(trainer.config()));
   const Progress p = trainer.progress();
@@ -110,6 +111,14 @@ RunDirectory::RunDirectory(std::string dir, const Trainer& trainer, bool resumin
   if (trainer.config().train.tensorboard) tensorboard_ = std::make_unique<TensorBoardSink>(dir_, p, resuming);
   last_checkpoint_ = std::chrono::steady_clock::now();
   checkpointed_ = p.episodes;
+  // Snapshots: a resumed run goes on from the next multiple it has not passed (those before are on disk).
+  snapshot_every_ = trainer.config().train.snapshot_every_steps;
+  if (snapshot_every_ > 0) {
+    next_snapshot_ = (p.env_steps / snapshot_every_ + 1) * snapshot_every_;
+    fs::create_directories(path(io::run_files::kSnapshots), ec);
+    if (ec)
+      throw std::runtime_error("cannot create '" + path(io::run_files::kSnapshots) + "': " + ec.message());
+  }
   // A fresh run is resumable from its first moment: a run stopped by an
   // error (a user's environment that raised) resumes from the last latest.pt.
   if (!resuming) checkpoint(trainer);
@@ -156,7 +165,17 @@ void RunDirectory::checkpoint(const Trainer& trainer) {
   checkpointed_ = trainer.progress().episodes;
 }
 
+// One snapshot per update that reaches a multiple of snapshot_every_ (an update that passes several
+// keeps one), written as latest.pt is (atomically), so a killed run leaves no half-written file.
+void RunDirectory::snapshot_if_due(const Trainer& trainer) {
+  const int64_t steps = trainer.progress().env_steps;
+  if (snapshot_every_ == 0 || steps < next_snapshot_) return;
+  trainer.save_checkpoint(fmt::format("{}/steps-{}.pt", path(io::run_files::kSnapshots), steps));
+  next_snapshot_ = (steps / snapshot_every_ + 1) * snapshot_every_;
+}
+
 void RunDirectory::on_iteration(const Trainer& trainer) {
+  snapshot_if_due(trainer);
   const double since =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint_).count();
   if (since >= every_s_) checkpoint(trainer);

@@ -1,7 +1,8 @@
 #pragma once
 // The sink that turns a training run into files: config.toml, metrics.csv,
-// updates.csv, evals.csv, latest.pt, best.pt and summary.json, and with
-// train.tensorboard the events file (src/rl/tensorboard_sink.hpp).
+// updates.csv, evals.csv, latest.pt, best.pt and summary.json, with
+// train.tensorboard the events file (src/rl/tensorboard_sink.hpp) and with
+// train.snapshot_every_steps the kept checkpoints snapshots/steps-N.pt.
 #include <chrono>
 #include <fstream>
 #include <memory>
@@ -40,6 +41,7 @@ class RunDirectory : public TrainerSink {
 
  private:
   void checkpoint(const Trainer& trainer);
+  void snapshot_if_due(const Trainer& trainer);
   std::string dir_;
   std::ofstream metrics_, updates_, evals_, switches_;
   bool with_mode_ = false;    // model4: metrics.csv gets a mode column
@@ -49,6 +51,7 @@ class RunDirectory : public TrainerSink {
   std::chrono::steady_clock::time_point last_checkpoint_;
   int64_t checkpointed_ = 0;
   double every_s_;
+  int64_t snapshot_every_ = 0, next_snapshot_ = 0;  // train.snapshot_every_steps; the env steps due next
   std::unique_ptr<TensorBoardSink> tensorboard_;  // train.tensorboard
 };
 
