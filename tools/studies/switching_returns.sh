@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# The switching study registered in docs/studies/switching-returns/PLAN.md (#31): does model4's inactive
+# path still play regime A when the agent returns to A after a long phase of B? The switching arm of
+# tools/studies/switching_steps.sh (phases A, B, A, B, A of PHASE=20000 env steps per environment, B the
+# push reversed) on fresh seeds, each run keeping a snapshot at every phase boundary
+# (train.snapshot_every_steps = one phase of the run's env steps); every snapshot exported in each path
+# (exac export --mode) and each export evaluated greedily on EPISODES=100 unseen episodes in A and in B.
+#
+# Writes docs/studies/switching-returns/: configs/switching.toml, paths.csv (one row per run and
+# boundary) and table.md (tools/studies/switching_returns.py). Runs live in
+# runs/studies/switching-returns/ (ignored); rerunning resumes.
+# usage: tools/studies/switching_returns.sh   (SEEDS=10 FIRST_SEED=1500 PHASE=20000 EPISODES=100 JOBS=2
+#                                             EXAC=build/exac OUT=docs/studies/switching-returns;
+#                                             LAUNCHER=slurm as the others)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+: "${SEED_SPACING:=4096}" "${FIRST_SEED:=1500}"
+export SEED_SPACING FIRST_SEED
+source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
+seeds=${SEEDS:-10} phase=${PHASE:-20000} episodes=${EPISODES:-100}
+out=${OUT:-docs/studies/switching-returns}
+work=runs/studies/$(basename "$out")
+envs=16                      # models/configs/model4.toml's num_envs
+steps=$((5 * phase * envs))  # five phases in every environment
+a="force_mag=10" b="force_mag=-10"  # B: the push reversed
+regimes="$phase:$b;$((2 * phase)):$a;$((3 * phase)):$b;$((4 * phase)):$a"
+mkdir -p "$out/configs" "$work"
+model4_arm "$out/configs" switching "$regimes"
+sed -i 's|^regimes = .*|&\nregime_clock = "steps"  # regimes at these env steps of each environment|' \
+  "$out/configs/switching.toml"
+grep -q '^num_envs = '"$envs"'$' "$out/configs/switching.toml" || { echo "switching_returns.sh: num_envs is not $envs" >&2; exit 1; }
+echo "== switching, $seeds seeds x $steps env steps, regimes $regimes (env steps), a snapshot every phase"
+"$exac" compare --configs "$out/configs/switching.toml" --env ChallengingCartPole-v1 --seeds "$seeds" \
+  --train-steps "$steps" --set train.snapshot_every_steps=$((phase * envs)) --eval-episodes 1000 "${launch[@]}" \
+  --out "$work/compare" >"$work/compare.log"
+
+# evaluate EXPORT REGIME: the greedy mean of EPISODES episodes (seeds 1000000 + i) under --env.regimes REGIME.
+evaluate() {
+  "$exac" evaluate --model "$1" --episodes "$episodes" --env.regimes "$2" --json |
+    /usr/bin/python3 -c 'import json, sys; print("%.1f" % json.load(sys.stdin)["mean_reward"])'
+}
+echo "== both paths of every snapshot, in A and in B"
+rows=$work/paths.csv
+[ -f "$rows" ] || echo "run,boundary,env_steps,active,bi_a,uni_a,bi_b,uni_b" >"$rows"
+for run in "$work/compare"/runs/*-seed*/; do
+  run=${run%/} name=$(basename "${run%/}")
+  for k in 1 2 3 4; do
+    snap=$(ls "$run/snapshots" | sort -t- -k2 -n | sed -n "${k}p")
+    [ -n "$snap" ] || { echo "switching_returns.sh: $run has no snapshot $k" >&2; exit 1; }
+    grep -q "^$name,$k," "$rows" && continue
+    n=$(echo "$snap" | tr -dc 0-9)
+    # The path the run acted with at the snapshot: the mode of its last episode finished by then.
+    active=$(awk -F, -v n="$n" 'NR > 1 && $2 <= n {m = $6} END {print m}' "$run/metrics.csv")
+    for mode in bi uni; do
+      "$exac" export --checkpoint "$run/snapshots/$snap" --mode "$mode" --out "$work/$mode.ts.pt" --force >/dev/null
+    done
+    echo "$name,$k,$n,$active,$(evaluate "$work/bi.ts.pt" "0:$a"),$(evaluate "$work/uni.ts.pt" "0:$a"),$(evaluate \
+      "$work/bi.ts.pt" "0:$b"),$(evaluate "$work/uni.ts.pt" "0:$b")" >>"$rows"
+  done
+done
+cp "$rows" "$out/paths.csv"
+/usr/bin/python3 tools/studies/switching_returns.py "$out/paths.csv" "$out/table.md"
+echo "written: $out/table.md, $out/paths.csv, $out/configs/"
