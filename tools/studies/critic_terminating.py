@@ -17,7 +17,7 @@ import sys
 
 from scipy import stats
 
-from study_stats import holm, is_missing, num, pval, t_interval
+from study_stats import holm, is_missing, num, pval, t_interval, welch
 
 SECONDARY = ("cartpole", "model4", "baseline-ppo")
 
@@ -63,12 +63,7 @@ def main(argv):
     by_key = {(a["part"], a["arm"]): a for a in arms}
     secondary = None
     if (SECONDARY[0], SECONDARY[1]) in by_key and (SECONDARY[0], SECONDARY[2]) in by_key:
-        x, y = by_key[SECONDARY[0], SECONDARY[1]]["r2"], by_key[SECONDARY[0], SECONDARY[2]]["r2"]
-        t = stats.ttest_ind(x, y, equal_var=False)
-        vx, vy = statistics.variance(x) / len(x), statistics.variance(y) / len(y)
-        dof = (vx + vy) ** 2 / (vx ** 2 / (len(x) - 1) + vy ** 2 / (len(y) - 1))
-        d, half = statistics.fmean(x) - statistics.fmean(y), stats.t.ppf(0.975, dof) * math.sqrt(vx + vy)
-        secondary = (d, d - half, d + half, t.pvalue)
+        secondary = welch(by_key[SECONDARY[0], SECONDARY[1]]["r2"], by_key[SECONDARY[0], SECONDARY[2]]["r2"])
 
     md = ["# The critics on episodes that terminate", "",
           "Written by tools/studies/critic_terminating.py from the runs of `bash tools/studies/critic_terminating.sh` "

@@ -39,6 +39,24 @@ model4_arm() {
   grep -q "^regimes = " "$out" || { echo "$(basename "$0"): no ChallengingCartPole-v1 env name in model4.toml" >&2; exit 1; }
 }
 
+# step_phases PHASE: the step-keyed schedule of the switching studies for model4's 16 environments. Sets
+# envs, steps (five phases A, B, A, B, A of PHASE env steps per environment), a and b (B reverses the
+# push) and regimes.
+step_phases() {
+  envs=16 steps=$((5 * $1 * 16)) a="force_mag=10" b="force_mag=-10"
+  regimes="$1:$b;$((2 * $1)):$a;$((3 * $1)):$b;$((4 * $1)):$a"
+}
+
+# model4_step_arm DIR NAME [SED_ARGS...]: model4_arm with env.regimes = $regimes keyed on each
+# environment's env steps (env.regime_clock = "steps"); refuses a config without $envs environments.
+model4_step_arm() {
+  local dir=$1 name=$2
+  shift 2
+  model4_arm "$dir" "$name" "$regimes" "$@"
+  sed -i 's|^regimes = .*|&\nregime_clock = "steps"  # regimes at these env steps of each environment|' "$dir/$name.toml"
+  grep -q '^num_envs = '"$envs"'$' "$dir/$name.toml" || { echo "$(basename "$0"): num_envs is not $envs" >&2; exit 1; }
+}
+
 # switching_compare WORK OUT STEPS REGIME_B [SUMMARY_ARGS...]: the switching studies' runs and tables.
 # One exac compare of the configs in the array `configs` on ChallengingCartPole-v1 (SEEDS as `seeds`,
 # evaluation episodes as `eval`) into WORK/compare, each final model also evaluated on the same episodes

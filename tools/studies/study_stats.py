@@ -1,5 +1,6 @@
 """What the study summarizers share (tools/studies/*.py): Holm's correction, Student's t interval
-of a mean, and how a number or a p-value is printed. Imported from the scripts' own folder."""
+of a mean, Welch's comparison of two, one arm of exac compare's results as a table row, and how a
+number or a p-value is printed. Imported from the scripts' own folder."""
 import math
 import statistics
 
@@ -28,6 +29,39 @@ def t_interval(xs, min_n=2):
         return m, math.nan, math.nan
     half = stats.t.ppf(0.975, len(xs) - 1) * statistics.stdev(xs) / math.sqrt(len(xs))
     return m, m - half, m + half
+
+
+def welch(x, y):
+    """mean(x) − mean(y), its 95% Welch interval and Welch's two-sided p (NaN where neither varies)."""
+    vx, vy = statistics.variance(x) / len(x), statistics.variance(y) / len(y)
+    d = statistics.fmean(x) - statistics.fmean(y)
+    if vx + vy == 0:
+        return d, d, d, math.nan
+    dof = (vx + vy) ** 2 / (vx ** 2 / (len(x) - 1) + vy ** 2 / (len(y) - 1))
+    half = stats.t.ppf(0.975, dof) * math.sqrt(vx + vy)
+    return d, d - half, d + half, float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+
+
+# One arm of an exac compare results.json per row: the Table 5 summarizers' first table and CSV block.
+ARM_COLUMNS = ["env_steps", "arm", "seeds", "mean", "mean_lo", "mean_hi", "iqm", "iqm_lo", "iqm_hi", "training_s",
+               "seed_means"]
+ARM_TABLE = ["| env steps | arm | seeds | mean of seed means [95% CI] | IQM [95% CI] | training s (mean) | per seed |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+
+
+def arm_row(steps, arm, c):
+    """The row of ARM_COLUMNS for results["configs"][arm] = c: seed means, t and IQM intervals, time."""
+    xs = [s["mean"] for s in c["per_seed"]]
+    m, lo, hi = t_interval(xs)
+    iqm_lo, iqm_hi = c["iqm_of_seed_means_ci95"] or (math.nan, math.nan)  # none below 3 seeds
+    return [steps, arm, len(xs), m, lo, hi, c["iqm_of_seed_means"], iqm_lo, iqm_hi, c["training_time_s"],
+            " ".join(f"{x:.1f}" for x in xs)]
+
+
+def arm_row_md(r):
+    """An arm_row as a line of ARM_TABLE."""
+    return (f"| {r[0]} | {r[1]} | {r[2]} | {num(r[3])} [{num(r[4])}, {num(r[5])}] | "
+            f"{num(r[6])} [{num(r[7])}, {num(r[8])}] | {num(r[9], 2)} | {r[10]} |")
 
 
 def num(x, digits=1):

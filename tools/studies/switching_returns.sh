@@ -20,15 +20,9 @@ source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED
 seeds=${SEEDS:-10} phase=${PHASE:-20000} episodes=${EPISODES:-100}
 out=${OUT:-docs/studies/switching-returns}
 work=runs/studies/$(basename "$out")
-envs=16                      # models/configs/model4.toml's num_envs
-steps=$((5 * phase * envs))  # five phases in every environment
-a="force_mag=10" b="force_mag=-10"  # B: the push reversed
-regimes="$phase:$b;$((2 * phase)):$a;$((3 * phase)):$b;$((4 * phase)):$a"
+step_phases "$phase"  # envs, steps, a, b, regimes
 mkdir -p "$out/configs" "$work"
-model4_arm "$out/configs" switching "$regimes"
-sed -i 's|^regimes = .*|&\nregime_clock = "steps"  # regimes at these env steps of each environment|' \
-  "$out/configs/switching.toml"
-grep -q '^num_envs = '"$envs"'$' "$out/configs/switching.toml" || { echo "switching_returns.sh: num_envs is not $envs" >&2; exit 1; }
+model4_step_arm "$out/configs" switching
 echo "== switching, $seeds seeds x $steps env steps, regimes $regimes (env steps), a snapshot every phase"
 "$exac" compare --configs "$out/configs/switching.toml" --env ChallengingCartPole-v1 --seeds "$seeds" \
   --train-steps "$steps" --set train.snapshot_every_steps=$((phase * envs)) --eval-episodes 1000 "${launch[@]}" \

@@ -23,21 +23,12 @@ source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED
 seeds=${SEEDS:-10} phase=${PHASE:-20000} eval=${EVAL:-1000}
 out=${OUT:-docs/studies/switching-steps}
 work=runs/studies/$(basename "$out")
-envs=16                      # models/configs/model4.toml's num_envs
-steps=$((5 * phase * envs))  # five phases in every environment
-a="force_mag=10" b="force_mag=-10"  # B: the push reversed
-regimes="$phase:$b;$((2 * phase)):$a;$((3 * phase)):$b;$((4 * phase)):$a"
+step_phases "$phase"  # envs, steps, a, b, regimes
 mkdir -p "$out/configs" "$work"
-model4_arm "$out/configs" switching "$regimes"
-model4_arm "$out/configs" fixed-bi "$regimes" "${fixed_bi[@]}"
-model4_arm "$out/configs" fixed-uni "$regimes" "${fixed_uni[@]}"
-configs=()
-for arm in switching fixed-bi fixed-uni; do
-  sed -i 's|^regimes = .*|&\nregime_clock = "steps"  # regimes at these env steps of each environment|' \
-    "$out/configs/$arm.toml"
-  grep -q '^num_envs = '"$envs"'$' "$out/configs/$arm.toml" || { echo "switching_steps.sh: num_envs is not $envs" >&2; exit 1; }
-  configs+=("$out/configs/$arm.toml")
-done
+model4_step_arm "$out/configs" switching
+model4_step_arm "$out/configs" fixed-bi "${fixed_bi[@]}"
+model4_step_arm "$out/configs" fixed-uni "${fixed_uni[@]}"
+configs=("$out/configs/switching.toml" "$out/configs/fixed-bi.toml" "$out/configs/fixed-uni.toml")
 echo "== switching against fixed-bi and fixed-uni, $seeds seeds x $steps env steps, regimes $regimes (env steps)"
 switching_compare "$work" "$out" "$steps" "0:$b" --unit steps
 echo "written: $out/table.md, $out/table.csv, $out/configs/"

@@ -13,7 +13,7 @@ import math
 import pathlib
 import sys
 
-from study_stats import holm, num as fmt, pval as fmt_p, t_interval
+from study_stats import ARM_COLUMNS, ARM_TABLE, arm_row, arm_row_md, holm, num as fmt, pval as fmt_p, t_interval
 
 ARMS = ["model4", "baseline", "baseline-ppo"]
 
@@ -26,13 +26,7 @@ def main(argv):
     for part in parts:
         res = json.loads((work / part / "results.json").read_text())
         steps = res["train_steps"]
-        for arm in ARMS:
-            c = res["configs"][arm]
-            seeds = [s["mean"] for s in c["per_seed"]]
-            m, lo, hi = t_interval(seeds)
-            iqm_lo, iqm_hi = c["iqm_of_seed_means_ci95"]
-            rows.append([steps, arm, len(seeds), m, lo, hi, c["iqm_of_seed_means"], iqm_lo, iqm_hi,
-                         c["training_time_s"], " ".join(f"{x:.1f}" for x in seeds)])
+        rows += [arm_row(steps, arm, res["configs"][arm]) for arm in ARMS]
         for comp in res["comparisons"]:
             lo, hi = comp["mean_difference_t_ci95_over_seeds"]
             pi_lo, pi_hi = comp["probability_of_improvement_over_seeds_ci95"]
@@ -56,11 +50,7 @@ def main(argv):
           "(docs/studies/table5-equal/PLAN.md). ChallengingCartPole-v1; greedy evaluation of each final "
           "model on 1000 unseen episodes. Intervals: 95% Student's t across seed means; IQM with exac "
           "compare's bootstrap interval.", "",
-          "| env steps | arm | seeds | mean of seed means [95% CI] | IQM [95% CI] | training s (mean) | per seed |",
-          "| --- | --- | --- | --- | --- | --- | --- |"]
-    for r in rows:
-        md.append(f"| {r[0]} | {r[1]} | {r[2]} | {fmt(r[3])} [{fmt(r[4])}, {fmt(r[5])}] | "
-                  f"{fmt(r[6])} [{fmt(r[7])}, {fmt(r[8])}] | {fmt(r[9], 2)} | {r[10]} |")
+          *ARM_TABLE, *map(arm_row_md, rows)]
     md += ["", f"Primary comparisons (the plan's): Welch's t across seed means, Holm-corrected over all "
            f"{len(comparisons)}.", "",
            "| env steps | comparison | difference [95% CI] | Welch p | Holm p | P(a > b) [95% CI] |",
@@ -88,8 +78,7 @@ def main(argv):
     (out / "table.md").write_text("\n".join(md) + "\n")
     with open(out / "table.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["env_steps", "arm", "seeds", "mean", "mean_lo", "mean_hi", "iqm", "iqm_lo", "iqm_hi",
-                    "training_s", "seed_means"])
+        w.writerow(ARM_COLUMNS)
         w.writerows(rows)
         w.writerow([])
         w.writerow(["env_steps", "a", "b", "difference", "lo", "hi", "welch_p", "holm_p", "p_improvement",

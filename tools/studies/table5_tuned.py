@@ -12,29 +12,15 @@ import csv
 import json
 import math
 import pathlib
-import statistics
 import sys
 import tomllib
 
-from scipy import stats
-
-from study_stats import holm, num as fmt, pval as fmt_p, t_interval
+from study_stats import ARM_COLUMNS, ARM_TABLE, arm_row, arm_row_md, holm, num as fmt, pval as fmt_p, welch
 
 ARMS = ["model4-tuned", "baseline-tuned", "model4", "baseline"]
 PRIMARY = ("model4-tuned", "baseline-tuned")
 SECONDARY = [("model4", "baseline"), ("baseline-tuned", "baseline"), ("model4-tuned", "model4")]
 TUNED_KEYS = ["lr", "n_steps", "gae_lambda", "entropy_coef", "normalize_rewards"]
-
-
-def welch(x, y):
-    """mean(x) − mean(y), its 95% Welch interval and the two-sided p."""
-    vx, vy = statistics.variance(x) / len(x), statistics.variance(y) / len(y)
-    d = statistics.fmean(x) - statistics.fmean(y)
-    if vx + vy == 0:
-        return d, d, d, float("nan")
-    dof = (vx + vy) ** 2 / (vx ** 2 / (len(x) - 1) + vy ** 2 / (len(y) - 1))
-    half = stats.t.ppf(0.975, dof) * (vx + vy) ** 0.5
-    return d, d - half, d + half, float(stats.ttest_ind(x, y, equal_var=False).pvalue)
 
 
 def main(argv):
@@ -46,12 +32,7 @@ def main(argv):
         res = json.loads((work / f"steps-{budget}" / "compare" / "results.json").read_text())
         steps = res["train_steps"]
         seed_means = {arm: [s["mean"] for s in res["configs"][arm]["per_seed"]] for arm in ARMS}
-        for arm in ARMS:
-            c, xs = res["configs"][arm], seed_means[arm]
-            m, lo, hi = t_interval(xs)
-            iqm_lo, iqm_hi = c["iqm_of_seed_means_ci95"] or (math.nan, math.nan)  # none below 3 seeds
-            rows.append([steps, arm, len(xs), m, lo, hi, c["iqm_of_seed_means"], iqm_lo, iqm_hi,
-                         c["training_time_s"], " ".join(f"{x:.1f}" for x in xs)])
+        rows += [arm_row(steps, arm, res["configs"][arm]) for arm in ARMS]
         c = next(c for c in res["comparisons"] if (c["a"], c["b"]) == PRIMARY)
         lo, hi = c["mean_difference_t_ci95_over_seeds"] or (math.nan, math.nan)
         pi_lo, pi_hi = c["probability_of_improvement_over_seeds_ci95"] or (math.nan, math.nan)
@@ -71,11 +52,7 @@ def main(argv):
           "(docs/studies/table5-tuned/PLAN.md). ChallengingCartPole-v1; greedy evaluation of each final model "
           "on 1000 unseen episodes. Intervals: 95% Student's t across seed means; IQM with exac compare's "
           "bootstrap interval.", "",
-          "| env steps | arm | seeds | mean of seed means [95% CI] | IQM [95% CI] | training s (mean) | per seed |",
-          "| --- | --- | --- | --- | --- | --- | --- |"]
-    for r in rows:
-        md.append(f"| {r[0]} | {r[1]} | {r[2]} | {fmt(r[3])} [{fmt(r[4])}, {fmt(r[5])}] | "
-                  f"{fmt(r[6])} [{fmt(r[7])}, {fmt(r[8])}] | {fmt(r[9], 2)} | {r[10]} |")
+          *ARM_TABLE, *map(arm_row_md, rows)]
     md += ["", f"Primary (the plan's): Welch's t across seed means, Holm-corrected over the {len(primary)} budgets.",
            "", "| env steps | comparison | difference [95% CI] | Welch p | Holm p | P(a > b) [95% CI] |",
            "| --- | --- | --- | --- | --- | --- |"]
@@ -95,8 +72,7 @@ def main(argv):
     (out / "table.md").write_text("\n".join(md) + "\n")
     with open(out / "table.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["env_steps", "arm", "seeds", "mean", "mean_lo", "mean_hi", "iqm", "iqm_lo", "iqm_hi",
-                    "training_s", "seed_means"])
+        w.writerow(ARM_COLUMNS)
         w.writerows(rows)
         w.writerow([])
         w.writerow(["env_steps", "a", "b", "difference", "lo", "hi", "welch_p", "holm_p"])

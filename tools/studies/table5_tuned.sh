@@ -31,17 +31,17 @@ space=tools/studies/configs/table5-tuned/space.toml
 # on 100 greedy episodes seeded 3 000 000 + i. Writes
 # WORK/steps-STEPS/ARM-tuned.toml and copies it and the trial table into OUT/steps-STEPS.
 search() {
-  local steps=$1 arm=$2 config=$3 tune=$work/steps-$1/tune done
+  local steps=$1 arm=$2 config=$3 tune=$work/steps-$1/tune have
   mkdir -p "$tune" "$out/steps-$steps"
-  done=$(/usr/bin/python3 -c "import optuna, os, sys
+  have=$(/usr/bin/python3 -c "import optuna, os, sys
 optuna.logging.set_verbosity(optuna.logging.ERROR)
 db = sys.argv[1]
 print(len(optuna.load_study(study_name=sys.argv[2], storage='sqlite:///' + db).trials) if os.path.exists(db) else 0)" \
     "$tune/$arm.db" "$arm")
-  echo "== $steps env steps: tuning $arm, $done of $trials trials done"
-  if [ "$done" -lt "$trials" ]; then
+  echo "== $steps env steps: tuning $arm, $have of $trials trials done"
+  if [ "$have" -lt "$trials" ]; then
     /usr/bin/python3 tools/tune.py --config "$config" --space "$space" --study "$arm" --out "$tune" \
-      --n-trials $((trials - done)) --no-prune --seed 0 --train-seed "$tune_seed" --eval-episodes 100 \
+      --n-trials $((trials - have)) --no-prune --seed 0 --train-seed "$tune_seed" --eval-episodes 100 \
       --eval-seed 3000000 --set train.max_env_steps="$steps" --set train.episodes=1000000 \
       --set train.stop_reward=0 --set train.eval_every=0 --enqueue "${space%/*}/enqueue-$arm.json" --exac "$exac" \
       --best-config "$work/steps-$steps/$arm-tuned.toml" --quiet >"$tune/$arm.log"
