@@ -1,6 +1,7 @@
 """What the study summarizers share (tools/studies/*.py): Holm's correction, Student's t interval
 of a mean, Welch's comparison of two, one arm of exac compare's results as a table row, and how a
 number or a p-value is printed. Imported from the scripts' own folder."""
+import csv
 import math
 import statistics
 
@@ -62,6 +63,19 @@ def arm_row_md(r):
     """An arm_row as a line of ARM_TABLE."""
     return (f"| {r[0]} | {r[1]} | {r[2]} | {num(r[3])} [{num(r[4])}, {num(r[5])}] | "
             f"{num(r[6])} [{num(r[7])}, {num(r[8])}] | {num(r[9], 2)} | {r[10]} |")
+
+
+def write_tables(out, md, blocks):
+    """OUT/table.md from the lines md, and OUT/table.csv from blocks of (header, rows), a blank row between."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.md").write_text("\n".join(md) + "\n")
+    with open(out / "table.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        for i, (header, rows) in enumerate(blocks):
+            if i:
+                w.writerow([])
+            w.writerow(header)
+            w.writerows(rows)
 
 
 def num(x, digits=1):

@@ -13,7 +13,8 @@ import math
 import pathlib
 import sys
 
-from study_stats import ARM_COLUMNS, ARM_TABLE, arm_row, arm_row_md, holm, num as fmt, pval as fmt_p, t_interval
+from study_stats import (ARM_COLUMNS, ARM_TABLE, arm_row, arm_row_md, holm, num as fmt, pval as fmt_p, t_interval,
+                         write_tables)
 
 ARMS = ["model4", "baseline", "baseline-ppo"]
 
@@ -74,18 +75,11 @@ def main(argv):
                           f"{sum(x > 0 for x in r2)} of {len(rs)} | "
                           + ", ".join(fmt(r[6], 3) for r in rs) + " | "
                           + ", ".join(f"{fmt(r[7], 2)} ({fmt(r[8], 2)})" for r in rs) + " |")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "table.md").write_text("\n".join(md) + "\n")
-    with open(out / "table.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(ARM_COLUMNS)
-        w.writerows(rows)
-        w.writerow([])
-        w.writerow(["env_steps", "a", "b", "difference", "lo", "hi", "welch_p", "holm_p", "p_improvement",
-                    "p_improvement_lo", "p_improvement_hi"])
-        for c in comparisons:
-            w.writerow([c["steps"], c["a"], c["b"], c["diff"], c["lo"], c["hi"], c["p"], c["p_holm"], c["pi"],
-                        c["pi_lo"], c["pi_hi"]])
+    write_tables(out, md, [(ARM_COLUMNS, rows),
+                           (["env_steps", "a", "b", "difference", "lo", "hi", "welch_p", "holm_p", "p_improvement",
+                             "p_improvement_lo", "p_improvement_hi"],
+                            [[c["steps"], c["a"], c["b"], c["diff"], c["lo"], c["hi"], c["p"], c["p_holm"], c["pi"],
+                              c["pi_lo"], c["pi_hi"]] for c in comparisons])])
     with open(out / "critic.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["env_steps", "arm", "seed", "steps", "episodes", "terminated_episodes", "r_squared", "rmse",

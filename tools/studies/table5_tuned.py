@@ -8,14 +8,14 @@ Primary: model4-tuned − baseline-tuned at each budget, Welch's t across seed m
 comparison), Holm-corrected over the budgets. Secondary: at each budget model4 − baseline as shipped,
 baseline-tuned − baseline and model4-tuned − model4, Welch's t across seed means, Holm-corrected over all.
 """
-import csv
 import json
 import math
 import pathlib
 import sys
 import tomllib
 
-from study_stats import ARM_COLUMNS, ARM_TABLE, arm_row, arm_row_md, holm, num as fmt, pval as fmt_p, welch
+from study_stats import (ARM_COLUMNS, ARM_TABLE, arm_row, arm_row_md, holm, num as fmt, pval as fmt_p, welch,
+                         write_tables)
 
 ARMS = ["model4-tuned", "baseline-tuned", "model4", "baseline"]
 PRIMARY = ("model4-tuned", "baseline-tuned")
@@ -68,19 +68,10 @@ def main(argv):
     for steps, arm, *values in tuned:
         md.append(f"| {steps} | {arm} | " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v).lower()
                                                       for v in values) + " |")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "table.md").write_text("\n".join(md) + "\n")
-    with open(out / "table.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(ARM_COLUMNS)
-        w.writerows(rows)
-        w.writerow([])
-        w.writerow(["env_steps", "a", "b", "difference", "lo", "hi", "welch_p", "holm_p"])
-        w.writerows(r[:8] for r in primary)
-        w.writerows(secondary)
-        w.writerow([])
-        w.writerow(["env_steps", "arm", *TUNED_KEYS])
-        w.writerows(tuned)
+    write_tables(out, md, [(ARM_COLUMNS, rows),
+                           (["env_steps", "a", "b", "difference", "lo", "hi", "welch_p", "holm_p"],
+                            [r[:8] for r in primary] + secondary),
+                           (["env_steps", "arm", *TUNED_KEYS], tuned)])
 
 
 if __name__ == "__main__":
