@@ -36,6 +36,22 @@ assert abs(c['train']['lr'] - $best_lr) < 1e-12 * $best_lr, (c['train']['lr'], $
 tune --space space.toml --n-trials 1 --study tiny --out out >/dev/null 2>&1
 check "a study resumes" test "$(states out/tiny.db tiny)" = "complete=4 pruned=0 fail=0"
 
+# --- several training seeds per trial: the score is the mean of their evaluations -----------------
+tune --space space.toml --n-trials 1 --train-seeds 2 --train-seed 3 --study seeds --out out >seeds.out 2>seeds.err
+check "--train-seeds exit 0" test $? -eq 0
+check "--train-seeds: one run per seed, seeded 4096 apart" /usr/bin/python3 -c "
+import tomllib
+seeds = [tomllib.load(open(f'out/seeds/{d}/config.toml', 'rb'))['train']['seed'] for d in ('trial_0000', 'trial_0000-seed1')]
+assert seeds == [3, 4099], seeds"
+for d in trial_0000 trial_0000-seed1; do
+  "$EXAC" evaluate --checkpoint "out/seeds/$d/best.pt" --episodes 5 --json >"seeds_$d.json" 2>/dev/null
+done
+check "--train-seeds: the trial scores the mean of both runs' evaluations" /usr/bin/python3 -c "
+import json, optuna
+t = optuna.load_study(study_name='seeds', storage='sqlite:///out/seeds.db').trials[0]
+runs = [json.load(open(f'seeds_{d}.json'))['mean_reward'] for d in ('trial_0000', 'trial_0000-seed1')]
+assert t.user_attrs['seed_scores'] == runs and abs(t.value - sum(runs) / 2) < 1e-9, (t.value, t.user_attrs, runs)"
+
 # --- a continuous-action task: the Gaussian's log_std_init is a parameter like any other ---------
 printf '[model.log_std_init]\ntype = "float"\nlow = -1.0\nhigh = 0.5\n' >space_continuous.toml
 /usr/bin/python3 "$SRC/tools/tune.py" --exac "$EXAC" --config "$SRC/models/configs/pendulum-baseline.toml" \
@@ -90,5 +106,6 @@ expect_error 2 "cannot open storage" -- tune --storage "nosuchdb://x/y" --out ba
 expect_error 2 "cannot open storage" -- tune --storage "sqlite:///$TMP/space.toml/x.db" --out bad
 expect_error 2 "exac is not built" -- /usr/bin/python3 "$SRC/tools/tune.py" --exac ./no-exac --out bad
 expect_error 2 "--jobs must be" -- tune --jobs 0 --out bad
+expect_error 2 "--train-seeds must be >= 1, got 0" -- tune --train-seeds 0 --out bad
 
 finish tune

@@ -70,7 +70,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
     p.add_argument("--jobs", type=int, default=1, help="trials run in parallel by this process")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampler (TPE)")
-    p.add_argument("--train-seed", type=int, default=0, help="train.seed of every trial (the same for all)")
+    p.add_argument("--train-seed", type=int, default=0, help="train.seed of every trial's (first) run, the same for all")
+    p.add_argument("--train-seeds", type=int, default=1,
+                   help="training runs per trial, run k with train.seed = --train-seed + 4096 k (no two share an "
+                   "environment seed); the trial scores the mean of their evaluations, and the pruner follows run 0")
     p.add_argument("--episodes", type=int, help="train.episodes per trial (default: the base config's)")
     p.add_argument("--eval-episodes", type=int, default=100, help="greedy episodes that score a trial")
     p.add_argument("--eval-seed", type=int, default=1000000, help="episode i of the scoring evaluation is seeded this + i")
@@ -102,6 +105,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         raise UsageError("--n-trials 0 needs --timeout (otherwise the search never ends)")
     if a.jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {a.jobs}")
+    if a.train_seeds < 1:
+        raise UsageError(f"--train-seeds must be >= 1, got {a.train_seeds}")
     if a.eval_episodes < 1:
         raise UsageError(f"--eval-episodes must be >= 1, got {a.eval_episodes}")
     if a.episodes is not None and a.episodes < 1:
@@ -238,35 +243,64 @@ class Objective:
             raise
 
     def run(self, trial) -> float:
+        a = self.args
+        values = suggest(trial, self.space)
+        trial.set_user_attr("host", socket.gethostname())
+        self.log(f"trial {trial.number}: " + ", ".join(f"{k}={shown(v)}" for k, v in values.items()))
+        scores, stds, wall = [], [], 0.0
+        for k in range(a.train_seeds):
+            # Run 0 keeps the folder name of a one-seed trial; the pruner follows it alone.
+            name = f"trial_{trial.number:04d}" + (f"-seed{k}" if k else "")
+            if k == 0:
+                trial.set_user_attr("run_dir", str(self.study_dir / name))
+            run_dir, seconds = self.train(trial, values, name, a.train_seed + 4096 * k, follow=k == 0)
+            wall += seconds
+            if k == 0:
+                config_toml = run_dir / "config.toml"
+                if config_toml.exists():
+                    trial.set_user_attr("config_toml", config_toml.read_text())
+            mean, std = self.evaluate(run_dir)
+            scores.append(mean)
+            stds.append(std)
+        trial.set_user_attr("train_wall_s", round(wall, 2))
+        trial.set_user_attr("eval_std", stds[0] if len(stds) == 1 else stds)
+        if len(scores) > 1:
+            trial.set_user_attr("seed_scores", scores)
+        score = sum(scores) / len(scores)
+        over = f"{a.eval_episodes} episodes" + (f" of each of {len(scores)} runs" if len(scores) > 1 else "")
+        self.log(f"trial {trial.number}: mean reward {score:.2f}"
+                 + (f" +- {stds[0]:.2f}" if len(stds) == 1 else f" (runs: {', '.join(f'{x:.2f}' for x in scores)})")
+                 + f" over {over} ({wall:.1f} s of training)")
+        return float(score)
+
+    def train(self, trial, values: dict, name: str, seed: int, follow: bool) -> tuple[pathlib.Path, float]:
+        """One `exac train` of the trial's values; with follow, its periodic evaluations feed the pruner."""
         import optuna
 
         a = self.args
-        values = suggest(trial, self.space)
-        run_dir = self.study_dir / f"trial_{trial.number:04d}"
+        run_dir = self.study_dir / name
         if run_dir.exists():  # a trial number is never reused within a study; a stale folder is
             shutil.rmtree(run_dir)
         run_dir.parent.mkdir(parents=True, exist_ok=True)
-        report = self.study_dir / f"trial_{trial.number:04d}.report.jsonl"
+        report = self.study_dir / f"{name}.report.jsonl"
         report.unlink(missing_ok=True)
-        cmd = [a.exac, "train", "--config", a.config, "--out", str(run_dir), "--seed", str(a.train_seed),
-               "--report", str(report)]
+        cmd = [a.exac, "train", "--config", a.config, "--out", str(run_dir), "--seed", str(seed), "--report",
+               str(report)]
         if a.episodes is not None:
             cmd += ["--episodes", str(a.episodes)]
         cmd += self.fixed
         for key, v in values.items():
             cmd += [f"--{key}", flag_value(v)]
-        trial.set_user_attr("run_dir", str(run_dir))
-        trial.set_user_attr("host", socket.gethostname())
-        self.log(f"trial {trial.number}: " + ", ".join(f"{k}={shown(v)}" for k, v in values.items()))
         start = time.monotonic()
-        log_path = self.study_dir / f"trial_{trial.number:04d}.log"
+        log_path = self.study_dir / f"{name}.log"
         with open(log_path, "w") as log:
             proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         seen, pruned = 0, False
         try:
             while True:
                 done = proc.poll() is not None
-                seen, pruned = self.follow(trial, report, seen)
+                if follow:
+                    seen, pruned = self.follow(trial, report, seen)
                 if pruned or self.stopping.is_set():
                     proc.send_signal(signal.SIGTERM)  # exac writes its checkpoint and exits
                     proc.wait(timeout=120)
@@ -280,22 +314,24 @@ class Objective:
                 proc.wait(timeout=120)
             raise
         wall = time.monotonic() - start
-        trial.set_user_attr("train_wall_s", round(wall, 2))
         summary = run_dir / "summary.json"
-        if summary.exists():
+        if follow and summary.exists():
             s = json.loads(summary.read_text())
             trial.set_user_attr("env_steps", s.get("env_steps"))
             trial.set_user_attr("episodes", s.get("episodes"))
         if pruned:
+            trial.set_user_attr("train_wall_s", round(wall, 2))
             self.log(f"trial {trial.number}: pruned after {seen} evaluations ({wall:.1f} s)")
             raise optuna.TrialPruned()
         if self.stopping.is_set():
             raise TrialFailed("interrupted")
         if proc.returncode != 0:
             raise TrialFailed(f"exac train exited with {proc.returncode}: {last_line(log_path)} (log: {log_path})")
-        config_toml = run_dir / "config.toml"
-        if config_toml.exists():
-            trial.set_user_attr("config_toml", config_toml.read_text())
+        return run_dir, wall
+
+    def evaluate(self, run_dir: pathlib.Path) -> tuple[float, float]:
+        """The greedy mean and std of a run's best.pt (latest.pt without one) on the scoring episodes."""
+        a = self.args
         best = run_dir / "best.pt"
         if not best.exists():
             best = run_dir / "latest.pt"
@@ -304,10 +340,7 @@ class Objective:
         if ev.returncode != 0:
             raise TrialFailed(f"exac evaluate exited with {ev.returncode}: {ev.stderr.strip()[:300]}")
         result = json.loads(ev.stdout)
-        trial.set_user_attr("eval_std", result["std_reward"])
-        self.log(f"trial {trial.number}: mean reward {result['mean_reward']:.2f} +- {result['std_reward']:.2f} "
-                 f"over {a.eval_episodes} episodes ({wall:.1f} s of training)")
-        return float(result["mean_reward"])
+        return float(result["mean_reward"]), float(result["std_reward"])
 
     def follow(self, trial, report: pathlib.Path, seen: int) -> tuple[int, bool]:
         """Feeds new report lines to the pruner; returns (lines seen, prune?)."""
