@@ -70,7 +70,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
     p.add_argument("--jobs", type=int, default=1, help="trials run in parallel by this process")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampler (TPE)")
-    p.add_argument("--train-seed", type=int, default=0, help="train.seed of every trial's (first) run, the same for all")
+    p.add_argument("--train-seed", type=int, default=0,
+                   help="train.seed of every trial's (first) run, the same for all")
     p.add_argument("--train-seeds", type=int, default=1,
                    help="training runs per trial, run k with train.seed = --train-seed + 4096 k (no two share an "
                    "environment seed); the trial scores the mean of their evaluations, and the pruner follows run 0")
