@@ -168,8 +168,9 @@ void RunDirectory::checkpoint(const Trainer& trainer) {
 // One snapshot per update that reaches a multiple of snapshot_every_ (an update that passes several
 // keeps one), written as latest.pt is (atomically), so a killed run leaves no half-written file.
 void RunDirectory::snapshot_if_due(const Trainer& trainer) {
+  if (snapshot_every_ == 0) return;  // the default: nothing to compute at each update
   const int64_t steps = trainer.progress().env_steps;
-  if (snapshot_every_ == 0 || steps < next_snapshot_) return;
+  if (steps < next_snapshot_) return;
   trainer.save_checkpoint(fmt::format("{}/steps-{}.pt", path(io::run_files::kSnapshots), steps));
   next_snapshot_ = (steps / snapshot_every_ + 1) * snapshot_every_;
 }
