@@ -35,20 +35,11 @@ part() {
   copy_compare_outputs "$work/$name" "$out/compare-$name"
   echo "== $name: the critics on Monte-Carlo returns"
   for run in "$work/$name"/runs/*-seed*/; do
-    critic "${run%/}" critic.json --sample  # the policy whose values the critic learnt (primary)
-    critic "${run%/}" critic_greedy.json     # the greedy policy that exac evaluate reports (descriptive)
+    run=${run%/} fit=(--values --episodes "$episodes" --seed 2000000 --env.max_episode_steps 5000 --json)
+    # On sampled actions, the policy whose values the critic learnt (primary); on greedy ones (descriptive).
+    keep_output "$run/critic.json" "$exac" evaluate --checkpoint "$run/latest.pt" "${fit[@]}" --sample
+    keep_output "$run/critic_greedy.json" "$exac" evaluate --checkpoint "$run/latest.pt" "${fit[@]}"
   done
-}
-
-# critic RUN FILE [FLAGS...]: RUN's final critic on Monte-Carlo returns of CRITIC_EPISODES episodes at a
-# 5000-step limit, written to RUN/FILE (kept when it is there).
-critic() {
-  local run=$1 f=$1/$2
-  shift 2
-  [ -f "$f" ] && return
-  "$exac" evaluate --checkpoint "$run/latest.pt" --values "$@" --episodes "$episodes" --seed 2000000 \
-    --env.max_episode_steps 5000 --json >"$f.part"
-  mv "$f.part" "$f"
 }
 
 part acrobot 200000 Acrobot-v1 models/configs/acrobot-model4.toml models/configs/acrobot-baseline.toml

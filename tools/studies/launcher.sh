@@ -27,6 +27,33 @@ copy_compare_outputs() {
   cp "$1"/*.png "$2"/ 2>/dev/null || true
 }
 
+# keep_output FILE COMMAND...: COMMAND's standard output as FILE, written whole or not at all, and not run
+# again where FILE is there (a rerun of a study resumes).
+keep_output() {
+  local f=$1
+  shift
+  [ -f "$f" ] && return
+  "$@" >"$f.part"
+  mv "$f.part" "$f"
+}
+
+# path_scores CHECKPOINT TMP EPISODES A B: CHECKPOINT exported in each of model4's paths (into TMP), each
+# export's greedy mean on EPISODES unseen episodes (seeds 1000000 + i) under --env.regimes 0:A and 0:B;
+# prints "bi_in_A uni_in_A bi_in_B uni_in_B".
+path_scores() {
+  local ck=$1 tmp=$2 episodes=$3 regime mode scores=()
+  for mode in bi uni; do
+    "$exac" export --checkpoint "$ck" --mode "$mode" --out "$tmp/$mode.ts.pt" --force >/dev/null
+  done
+  for regime in "$4" "$5"; do
+    for mode in bi uni; do
+      scores+=("$("$exac" evaluate --model "$tmp/$mode.ts.pt" --episodes "$episodes" --env.regimes "0:$regime" \
+        --json | /usr/bin/python3 -c 'import json, sys; print("%.1f" % json.load(sys.stdin)["mean_reward"])')")
+    done
+  done
+  echo "${scores[@]}"
+}
+
 # model4_arm DIR NAME REGIMES [SED_ARGS...]: models/configs/model4.toml with env.regimes = REGIMES
 # and the sed expressions applied (the switching studies' arms), written to DIR/NAME.toml.
 # fixed_bi and fixed_uni: the sed expressions of model4 fixed in one path (no mode switching).
@@ -69,11 +96,8 @@ switching_compare() {
   "$exac" compare --configs "${configs[@]}" --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \
     --shift-window 20 --eval-episodes "$eval" "${launch[@]}" --out "$work/compare" >"$work/compare.log"
   for run in "$work/compare"/runs/*/; do
-    run=${run%/}
-    [ -f "$run/eval_regime_b.json" ] && continue
-    "$exac" evaluate --checkpoint "$run/latest.pt" --episodes "$eval" --env.regimes "$regime_b" --json \
-      >"$run/eval_regime_b.json.part"
-    mv "$run/eval_regime_b.json.part" "$run/eval_regime_b.json"
+    keep_output "${run%/}/eval_regime_b.json" "$exac" evaluate --checkpoint "${run%/}/latest.pt" --episodes "$eval" \
+      --env.regimes "$regime_b" --json
   done
   copy_compare_outputs "$work/compare" "$out/compare"
   /usr/bin/python3 tools/studies/switching_cyclic.py "$@" "$work/compare" "$out"

@@ -13,12 +13,10 @@ cd "$(dirname "$0")/../.."
 work=${1:-runs/studies/switching-steps/compare}
 out=${2:-docs/studies/switching-steps/paths.md}
 episodes=${EPISODES:-100}
-exac=${EXAC:-build/exac}
 [ -d "$work/runs" ] || { echo "switching_paths.sh: no runs in $work (run its study first)" >&2; exit 2; }
-[ -x "$exac" ] || bash tools/setup.sh >/dev/null
+source tools/studies/launcher.sh  # exac (EXAC), path_scores
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp" "$out.part"' EXIT  # a failed run leaves nothing half-written
-mean() { /usr/bin/python3 -c 'import json, sys; print("%.1f" % json.load(sys.stdin)["mean_reward"])'; }
 {
   echo "# Both paths of each final model, in both regimes"
   echo
@@ -33,18 +31,8 @@ mean() { /usr/bin/python3 -c 'import json, sys; print("%.1f" % json.load(sys.std
     run=${run%/}
     name=$(basename "$run")
     active=$(tail -1 "$run/metrics.csv" | awk -F, '{print $6}')
-    row="| $name | $active |"
-    for mode in bi uni; do
-      "$exac" export --checkpoint "$run/latest.pt" --mode "$mode" --out "$tmp/$mode.ts.pt" --force >/dev/null
-    done
-    for regime in "" "0:force_mag=-10"; do
-      for mode in bi uni; do
-        args=(--model "$tmp/$mode.ts.pt" --episodes "$episodes" --json)
-        [ -n "$regime" ] && args+=(--env.regimes "$regime")
-        row+=" $("$exac" evaluate "${args[@]}" | mean) |"
-      done
-    done
-    echo "$row"
+    scores=$(path_scores "$run/latest.pt" "$tmp" "$episodes" force_mag=10 force_mag=-10)
+    echo "| $name | $active | ${scores// / | } |"
   done
 } >"$out.part"
 mv "$out.part" "$out"

@@ -28,16 +28,11 @@ echo "== switching, $seeds seeds x $steps env steps, regimes $regimes (env steps
   --train-steps "$steps" --set train.snapshot_every_steps=$((phase * envs)) --eval-episodes 1000 "${launch[@]}" \
   --out "$work/compare" >"$work/compare.log"
 
-# evaluate EXPORT REGIME: the greedy mean of EPISODES episodes (seeds 1000000 + i) under --env.regimes REGIME.
-evaluate() {
-  "$exac" evaluate --model "$1" --episodes "$episodes" --env.regimes "$2" --json |
-    /usr/bin/python3 -c 'import json, sys; print("%.1f" % json.load(sys.stdin)["mean_reward"])'
-}
 echo "== both paths of every snapshot, in A and in B"
 rows=$work/paths.csv
 [ -f "$rows" ] || echo "run,boundary,env_steps,active,bi_a,uni_a,bi_b,uni_b" >"$rows"
 for run in "$work/compare"/runs/*-seed*/; do
-  run=${run%/} name=$(basename "${run%/}")
+  run=${run%/} name=$(basename "$run")
   for k in 1 2 3 4; do
     snap=$(ls "$run/snapshots" | sort -t- -k2 -n | sed -n "${k}p")
     [ -n "$snap" ] || { echo "switching_returns.sh: $run has no snapshot $k" >&2; exit 1; }
@@ -45,11 +40,8 @@ for run in "$work/compare"/runs/*-seed*/; do
     n=$(echo "$snap" | tr -dc 0-9)
     # The path the run acted with at the snapshot: the mode of its last episode finished by then.
     active=$(awk -F, -v n="$n" 'NR > 1 && $2 <= n {m = $6} END {print m}' "$run/metrics.csv")
-    for mode in bi uni; do
-      "$exac" export --checkpoint "$run/snapshots/$snap" --mode "$mode" --out "$work/$mode.ts.pt" --force >/dev/null
-    done
-    echo "$name,$k,$n,$active,$(evaluate "$work/bi.ts.pt" "0:$a"),$(evaluate "$work/uni.ts.pt" "0:$a"),$(evaluate \
-      "$work/bi.ts.pt" "0:$b"),$(evaluate "$work/uni.ts.pt" "0:$b")" >>"$rows"
+    scores=$(path_scores "$run/snapshots/$snap" "$work" "$episodes" "$a" "$b")
+    echo "$name,$k,$n,$active,${scores// /,}" >>"$rows"
   done
 done
 cp "$rows" "$out/paths.csv"

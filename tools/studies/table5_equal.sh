@@ -34,11 +34,8 @@ for spec in ${BUDGETS:-15000@20 500000@10}; do
   if [ "$steps" = "$critic_steps" ]; then
     echo "== $part: the critics on Monte-Carlo returns"
     for run in "$work/$part"/runs/*-seed*/; do
-      run=${run%/} f=$run/critic.json
-      [ -f "$f" ] && continue
-      "$exac" evaluate --checkpoint "$run/latest.pt" --values --episodes 20 --seed 2000000 \
-        --env.max_episode_steps 5000 --json >"$f.part"
-      mv "$f.part" "$f"
+      keep_output "${run%/}/critic.json" "$exac" evaluate --checkpoint "${run%/}/latest.pt" --values --episodes 20 \
+        --seed 2000000 --env.max_episode_steps 5000 --json
     done
   fi
 done
