@@ -285,8 +285,9 @@ class Objective:
         run_dir.parent.mkdir(parents=True, exist_ok=True)
         report = self.study_dir / f"{name}.report.jsonl"
         report.unlink(missing_ok=True)
-        cmd = [a.exac, "train", "--config", a.config, "--out", str(run_dir), "--seed", str(seed), "--report",
-               str(report)]
+        cmd = [a.exac, "train", "--config", a.config, "--out", str(run_dir), "--seed", str(seed)]
+        if follow:  # the periodic evaluations the pruner reads
+            cmd += ["--report", str(report)]
         if a.episodes is not None:
             cmd += ["--episodes", str(a.episodes)]
         cmd += self.fixed
