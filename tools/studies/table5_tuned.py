@@ -21,39 +21,53 @@ ARMS = ["model4-tuned", "baseline-tuned", "model4", "baseline"]
 PRIMARY = ("model4-tuned", "baseline-tuned")
 SECONDARY = [("model4", "baseline"), ("baseline-tuned", "baseline"), ("model4-tuned", "model4")]
 TUNED_KEYS = ["lr", "n_steps", "gae_lambda", "entropy_coef", "normalize_rewards"]
+TITLE = "Table 5 with both arms tuned alike"
+SCRIPT = "table5_tuned"
+PLAN = "docs/studies/table5-tuned/PLAN.md"
+
+
+def tuned_configs(out, budget):
+    """(arm, path) of each tuned config of one budget."""
+    return [(f"{arm}-tuned", out / f"steps-{budget}" / f"{arm}-tuned.toml") for arm in ("model4", "baseline")]
 
 
 def main(argv):
     if len(argv) < 3:
-        sys.exit("usage: table5_tuned.py WORK OUT BUDGET...")
-    work, out, budgets = pathlib.Path(argv[0]), pathlib.Path(argv[1]), argv[2:]
+        sys.exit(f"usage: {SCRIPT}.py WORK OUT BUDGET...")
+    summarize(pathlib.Path(argv[0]), pathlib.Path(argv[1]), argv[2:], sys.modules[__name__])
+
+
+def summarize(work, out, budgets, study):
+    """The study's table.md and table.csv; study names its ARMS, PRIMARY, SECONDARY, TITLE, SCRIPT, PLAN and
+    tuned_configs(out, budget)."""
     rows, primary, secondary, tuned = [], [], [], []
     for budget in budgets:
         res = json.loads((work / f"steps-{budget}" / "compare" / "results.json").read_text())
         steps = res["train_steps"]
-        seed_means = {arm: [s["mean"] for s in res["configs"][arm]["per_seed"]] for arm in ARMS}
-        rows += [arm_row(steps, arm, res["configs"][arm]) for arm in ARMS]
-        c = next(c for c in res["comparisons"] if (c["a"], c["b"]) == PRIMARY)
+        seed_means = {arm: [s["mean"] for s in res["configs"][arm]["per_seed"]] for arm in study.ARMS}
+        rows += [arm_row(steps, arm, res["configs"][arm]) for arm in study.ARMS]
+        c = next(c for c in res["comparisons"] if (c["a"], c["b"]) == study.PRIMARY)
         lo, hi = c["mean_difference_t_ci95_over_seeds"] or (math.nan, math.nan)
         pi_lo, pi_hi = c["probability_of_improvement_over_seeds_ci95"] or (math.nan, math.nan)
-        primary.append([steps, *PRIMARY, c["mean_difference"], lo, hi, c["welch_t_over_seeds"]["p_value"],
+        primary.append([steps, *study.PRIMARY, c["mean_difference"], lo, hi, c["welch_t_over_seeds"]["p_value"],
                         c["probability_of_improvement_over_seeds"], pi_lo, pi_hi])
-        secondary += [[steps, a, b, *welch(seed_means[a], seed_means[b])] for a, b in SECONDARY]
-        for arm in ("model4", "baseline"):
-            train = tomllib.loads((out / f"steps-{budget}" / f"{arm}-tuned.toml").read_text())["train"]
-            tuned.append([steps, f"{arm}-tuned", *(train[k] for k in TUNED_KEYS)])
+        secondary += [[steps, a, b, *welch(seed_means[a], seed_means[b])] for a, b in study.SECONDARY]
+        for arm, path in study.tuned_configs(out, budget):
+            train = tomllib.loads(path.read_text())["train"]
+            tuned.append([steps, arm, *(train[k] for k in TUNED_KEYS)])
     for r, p in zip(primary, holm([r[6] for r in primary])):
         r.insert(7, p)
     for r, p in zip(secondary, holm([r[6] for r in secondary])):
         r.append(p)
 
-    md = ["# Table 5 with both arms tuned alike", "",
-          "Written by tools/studies/table5_tuned.py from the runs of `bash tools/studies/table5_tuned.sh` "
-          "(docs/studies/table5-tuned/PLAN.md). ChallengingCartPole-v1; greedy evaluation of each final model "
+    md = [f"# {study.TITLE}", "",
+          f"Written by tools/studies/{study.SCRIPT}.py from the runs of `bash tools/studies/{study.SCRIPT}.sh` "
+          f"({study.PLAN}). ChallengingCartPole-v1; greedy evaluation of each final model "
           "on 1000 unseen episodes. Intervals: 95% Student's t across seed means; IQM with exac compare's "
           "bootstrap interval.", "",
           *ARM_TABLE, *map(arm_row_md, rows)]
-    md += ["", f"Primary (the plan's): Welch's t across seed means, Holm-corrected over the {len(primary)} budgets.",
+    over = f"Holm-corrected over the {len(primary)} budgets" if len(primary) > 1 else "one comparison (Holm p = p)"
+    md += ["", f"Primary (the plan's): Welch's t across seed means, {over}.",
            "", "| env steps | comparison | difference [95% CI] | Welch p | Holm p | P(a > b) [95% CI] |",
            "| --- | --- | --- | --- | --- | --- |"]
     for steps, a, b, d, lo, hi, p, ph, pi, pi_lo, pi_hi in primary:
