@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """Tabulate the switching-returns study (docs/studies/switching-returns/PLAN.md) from its paths.csv.
 
-usage: switching_returns.py PATHS_CSV OUT_MD
+usage: switching_returns.py PATHS_CSV OUT_MD [COMMAND]   (COMMAND: the study's command, as the table names it;
+default bash tools/studies/switching_returns.sh. The plan is PLAN.md beside OUT_MD.)
 
 Boundaries 1 and 3 end a phase of A (the shifts to B), 2 and 4 a phase of B (the returns to A). Primary:
 at the returns to A, the inactive path's greedy mean in A minus the active path's, averaged over the two
 returns of each run, then across runs: its mean with a 95% t interval and the one-sample t-test of 0.
 """
 import csv
+import os
 import statistics
 import sys
 
@@ -27,8 +29,10 @@ def paths(row):
 
 
 def main(argv):
-    if len(argv) != 2:
-        sys.exit("usage: switching_returns.py PATHS_CSV OUT_MD")
+    if len(argv) not in (2, 3):
+        sys.exit("usage: switching_returns.py PATHS_CSV OUT_MD [COMMAND]")
+    command = argv[2] if len(argv) == 3 else "bash tools/studies/switching_returns.sh"
+    plan = os.path.join(os.path.dirname(argv[1]), "PLAN.md")
     rows = list(csv.DictReader(open(argv[0])))
     runs = sorted({r["run"] for r in rows})
     per_run = []
@@ -40,8 +44,8 @@ def main(argv):
     p = stats.ttest_1samp(per_run, 0.0).pvalue if len(set(per_run)) > 1 else float("nan")
 
     md = ["# Both paths at every phase boundary", "",
-          "Written by tools/studies/switching_returns.py from the runs of `bash tools/studies/switching_returns.sh` "
-          "(docs/studies/switching-returns/PLAN.md). Each snapshot exported in each path and evaluated greedily "
+          f"Written by tools/studies/switching_returns.py from the runs of `{command}` "
+          f"({plan}). Each snapshot exported in each path and evaluated greedily "
           "on the same unseen episodes in regime A and in regime B (the push reversed). Boundaries 1 and 3 end a "
           "phase of A (shifts to B), 2 and 4 a phase of B (returns to A). Active: the path of the run's last "
           "episode before the snapshot.", "",

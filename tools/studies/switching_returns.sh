@@ -10,7 +10,7 @@
 # boundary) and table.md (tools/studies/switching_returns.py). Runs live in
 # runs/studies/switching-returns/ (ignored); rerunning resumes.
 # usage: tools/studies/switching_returns.sh   (SEEDS=10 FIRST_SEED=1500 PHASE=20000 EPISODES=100 JOBS=2
-#                                             EXAC=build/exac OUT=docs/studies/switching-returns;
+#                                             EXAC=build/exac OUT=docs/studies/switching-returns COMMAND=...;
 #                                             LAUNCHER=slurm as the others)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -45,5 +45,6 @@ for run in "$work/compare"/runs/*-seed*/; do
   done
 done
 cp "$rows" "$out/paths.csv"
-/usr/bin/python3 tools/studies/switching_returns.py "$out/paths.csv" "$out/table.md"
+command=${COMMAND:-bash tools/studies/switching_returns.sh}  # as table.md names it
+/usr/bin/python3 tools/studies/switching_returns.py "$out/paths.csv" "$out/table.md" "$command"
 echo "written: $out/table.md, $out/paths.csv, $out/configs/"
