@@ -51,6 +51,13 @@ import json, optuna
 t = optuna.load_study(study_name='seeds', storage='sqlite:///out/seeds.db').trials[0]
 runs = [json.load(open(f'seeds_{d}.json'))['mean_reward'] for d in ('trial_0000', 'trial_0000-seed1')]
 assert t.user_attrs['seed_scores'] == runs and abs(t.value - sum(runs) / 2) < 1e-9, (t.value, t.user_attrs, runs)"
+check "--train-seeds: the best config's header names both runs' scores" /usr/bin/python3 -c "
+import json, re
+runs = [json.load(open(f'seeds_{d}.json'))['mean_reward'] for d in ('trial_0000', 'trial_0000-seed1')]
+head = open('out/seeds/best.toml').read().splitlines()[1]
+want = '# mean greedy reward %.2f over 5 unseen episodes of each of 2 training runs (%.2f, %.2f).' % (
+    sum(runs) / 2, *runs)
+assert head == want, (head, want)"
 
 # --- a continuous-action task: the Gaussian's log_std_init is a parameter like any other ---------
 printf '[model.log_std_init]\ntype = "float"\nlow = -1.0\nhigh = 0.5\n' >space_continuous.toml

@@ -411,6 +411,14 @@ def create_study(optuna, args: argparse.Namespace, storage, pruner):
     raise UsageError(f"cannot create or load study '{args.study}'")
 
 
+def of_runs(trial) -> str:
+    """What a trial's score averages beyond its episodes: nothing, or each of its training runs."""
+    runs = trial.user_attrs.get("seed_scores")
+    if not runs:
+        return ""
+    return f" of each of {len(runs)} training runs (" + ", ".join(f"{x:.2f}" for x in runs) + ")"
+
+
 def write_best(study, path: pathlib.Path, args: argparse.Namespace) -> None:
     best = study.best_trial
     text = best.user_attrs.get("config_toml")
@@ -419,7 +427,7 @@ def write_best(study, path: pathlib.Path, args: argparse.Namespace) -> None:
     header = [
         f"# Found by tools/tune.py, study '{study.study_name}', trial {best.number} of "
         f"{len(study.trials)} ({datetime.date.today().isoformat()}):",
-        f"# mean greedy reward {best.value:.2f} over {args.eval_episodes} unseen episodes.",
+        f"# mean greedy reward {best.value:.2f} over {args.eval_episodes} unseen episodes{of_runs(best)}.",
         "# Parameters: " + ", ".join(f"{k} = {flag_value(v)}" for k, v in best.params.items()),
         "",
     ]
