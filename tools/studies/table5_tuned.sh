@@ -12,23 +12,25 @@
 # runs/studies/table5-tuned/ (ignored); rerunning the same command resumes (a search runs only the
 # trials it still lacks).
 # usage: tools/studies/table5_tuned.sh   (BUDGETS="15000 100000" TRIALS=16 SEEDS=20 FIRST_SEED=1400
-#                                         SEED_SPACING=4096 TUNE_SEED=9000000 EVAL=1000
-#                                         OUT=docs/studies/table5-tuned JOBS=2 EXAC=build/exac;
+#                                         SEED_SPACING=4096 TUNE_SEED=9000000 EVAL=1000 TRAIN_SEEDS=1
+#                                         OUT=docs/studies/table5-tuned SUMMARY=table5_tuned JOBS=2
+#                                         EXAC=build/exac;
 #                                         LAUNCHER=slurm as the others)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 : "${SEED_SPACING:=4096}" "${FIRST_SEED:=1400}"
 export SEED_SPACING FIRST_SEED
 source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
-budgets=${BUDGETS:-15000 100000} trials=${TRIALS:-16} seeds=${SEEDS:-20} eval=${EVAL:-1000}
+budgets=${BUDGETS:-15000 100000} trials=${TRIALS:-16} train_seeds=${TRAIN_SEEDS:-1} seeds=${SEEDS:-20}
+eval=${EVAL:-1000}
 tune_seed=${TUNE_SEED:-9000000} out=${OUT:-docs/studies/table5-tuned}
 work=runs/studies/$(basename "$out")
 # tune_search (launcher.sh) reads work, out, space, trials and tune_seed.
 space=tools/studies/configs/table5-tuned/space.toml
 
 for steps in $budgets; do
-  tune_search "$steps" model4 models/configs/model4.toml
-  tune_search "$steps" baseline models/configs/baseline.toml
+  tune_search "$steps" model4 models/configs/model4.toml --train-seeds "$train_seeds"
+  tune_search "$steps" baseline models/configs/baseline.toml --train-seeds "$train_seeds"
   echo "== $steps env steps: the tuned and the shipped configs, $seeds seeds"
   "$exac" compare --configs "$work/steps-$steps/model4-tuned.toml" "$work/steps-$steps/baseline-tuned.toml" \
     models/configs/model4.toml models/configs/baseline.toml --env ChallengingCartPole-v1 --seeds "$seeds" \
@@ -37,5 +39,5 @@ for steps in $budgets; do
   copy_compare_outputs "$work/steps-$steps/compare" "$out/steps-$steps/compare"
 done
 # shellcheck disable=SC2086  # the budgets are words
-/usr/bin/python3 tools/studies/table5_tuned.py "$work" "$out" $budgets
+/usr/bin/python3 "tools/studies/${SUMMARY:-table5_tuned}.py" "$work" "$out" $budgets
 echo "written: $out/table.md, $out/table.csv and per budget the tuned configs, the searches' trials and compare/"
