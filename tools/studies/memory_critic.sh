@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# The target check registered in docs/studies/memory-critic/PLAN.md (#29, #31): carried model1 on POPGym's
+# RepeatPrevious Easy with its critic training the memory (model.critic_trains_memory = true, the rule
+# of the memory-targets study's first run) against the default (false), on fresh seeds, for #29's target
+# of POPGym's GRU MMER of 1.00. Arms: tools/studies/configs/memory-tasks/carried.toml and the same with
+# critic_trains_memory = true (generated). Each arm SEEDS runs of STEPS env steps, greedy evaluation of
+# each final model on EVAL unseen episodes (seeds 1000000 + i).
+#
+# Writes docs/studies/memory-critic/: table.md and table.csv (tools/studies/memory_critic.py),
+# configs/ (the generated arm) and compare/ (exac compare's tables and figures). Runs and results.json
+# live in runs/studies/memory-critic/ (ignored); rerunning resumes.
+# usage: tools/studies/memory_critic.sh   (SEEDS=10 FIRST_SEED=1900 STEPS=2000000 EVAL=100 JOBS=2
+#                                         OUT=docs/studies/memory-critic EXAC=build/exac;
+#                                         LAUNCHER=slurm as the others)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+: "${SEED_SPACING:=4096}" "${FIRST_SEED:=1900}"
+export SEED_SPACING FIRST_SEED
+source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
+seeds=${SEEDS:-10} steps=${STEPS:-2000000} eval=${EVAL:-100}
+out=${OUT:-docs/studies/memory-critic}
+work=runs/studies/$(basename "$out")
+arms=tools/studies/configs/memory-tasks
+mkdir -p "$out/configs" "$work"
+sed -e 's|^critic_trains_memory = false|critic_trains_memory = true|' "$arms/carried.toml" \
+  >"$out/configs/carried-critic.toml"
+grep -q '^critic_trains_memory = true' "$out/configs/carried-critic.toml" ||
+  { echo "memory_critic.sh: no critic_trains_memory = false in carried.toml" >&2; exit 1; }
+echo "== RepeatPrevious-v0 easy: carried-critic and carried, $seeds seeds x $steps env steps"
+"$exac" compare --configs "$out/configs/carried-critic.toml" "$arms/carried.toml" --env RepeatPrevious-v0 \
+  --set env.difficulty=easy --seeds "$seeds" --train-steps "$steps" --eval-episodes "$eval" "${launch[@]}" \
+  --out "$work/compare" >"$work/compare.log"
+copy_compare_outputs "$work/compare" "$out/compare"
+/usr/bin/python3 tools/studies/memory_critic.py "$work/compare/results.json" "$out"
+echo "written: $out/table.md, $out/table.csv, $out/configs/ and $out/compare/"
