@@ -9,8 +9,9 @@
 # Writes docs/studies/memory-critic/: table.md and table.csv (tools/studies/memory_critic.py),
 # configs/ (the generated arm) and compare/ (exac compare's tables and figures). Runs and results.json
 # live in runs/studies/memory-critic/ (ignored); rerunning resumes.
-# usage: tools/studies/memory_critic.sh   (SEEDS=10 FIRST_SEED=1900 STEPS=2000000 EVAL=100 JOBS=2
-#                                         OUT=docs/studies/memory-critic EXAC=build/exac;
+# TASK=countrecall-easy or repeatfirst-medium runs that card game instead (tools/studies/memory_critic_cards.sh).
+# usage: tools/studies/memory_critic.sh   (TASK=repeatprevious-easy SEEDS=10 FIRST_SEED=1900 STEPS=2000000
+#                                         EVAL=100 JOBS=2 OUT=docs/studies/memory-critic EXAC=build/exac;
 #                                         LAUNCHER=slurm as the others)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -18,18 +19,25 @@ cd "$(dirname "$0")/../.."
 export SEED_SPACING FIRST_SEED
 source tools/studies/launcher.sh  # LAUNCHER=local|slurm, JOBS, SLURM_ARGS, SEED_SPACING, FIRST_SEED
 seeds=${SEEDS:-10} steps=${STEPS:-2000000} eval=${EVAL:-100}
-out=${OUT:-docs/studies/memory-critic}
-work=runs/studies/$(basename "$out")
+out=${OUT:-docs/studies/memory-critic} task=${TASK:-repeatprevious-easy}
+work=runs/studies/${out#docs/studies/}
+case $task in
+  repeatprevious-easy) env=RepeatPrevious-v0 difficulty=easy ;;
+  countrecall-easy) env=CountRecall-v0 difficulty=easy ;;
+  repeatfirst-medium) env=RepeatFirst-v0 difficulty=medium ;;
+  *) echo "memory_critic.sh: TASK must be repeatprevious-easy, countrecall-easy or repeatfirst-medium, got '$task'" >&2
+    exit 2 ;;
+esac
 arms=tools/studies/configs/memory-tasks
 mkdir -p "$out/configs" "$work"
 sed -e 's|^critic_trains_memory = false|critic_trains_memory = true|' "$arms/carried.toml" \
   >"$out/configs/carried-critic.toml"
 grep -q '^critic_trains_memory = true' "$out/configs/carried-critic.toml" ||
   { echo "memory_critic.sh: no critic_trains_memory = false in carried.toml" >&2; exit 1; }
-echo "== RepeatPrevious-v0 easy: carried-critic and carried, $seeds seeds x $steps env steps"
-"$exac" compare --configs "$out/configs/carried-critic.toml" "$arms/carried.toml" --env RepeatPrevious-v0 \
-  --set env.difficulty=easy --seeds "$seeds" --train-steps "$steps" --eval-episodes "$eval" "${launch[@]}" \
+echo "== $env $difficulty: carried-critic and carried, $seeds seeds x $steps env steps"
+"$exac" compare --configs "$out/configs/carried-critic.toml" "$arms/carried.toml" --env "$env" \
+  --set env.difficulty="$difficulty" --seeds "$seeds" --train-steps "$steps" --eval-episodes "$eval" "${launch[@]}" \
   --out "$work/compare" >"$work/compare.log"
 copy_compare_outputs "$work/compare" "$out/compare"
-/usr/bin/python3 tools/studies/memory_critic.py "$work/compare/results.json" "$out"
-echo "written: $out/table.md, $out/table.csv, $out/configs/ and $out/compare/"
+[ -n "${NO_TABLE:-}" ] || /usr/bin/python3 tools/studies/memory_critic.py "$out" "$task=$work/compare/results.json"
+echo "written: $out/configs/ and $out/compare/${NO_TABLE:+ (no table: NO_TABLE is set)}"
