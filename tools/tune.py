@@ -268,10 +268,8 @@ class Objective:
         if len(scores) > 1:
             trial.set_user_attr("seed_scores", scores)
         score = sum(scores) / len(scores)
-        over = f"{a.eval_episodes} episodes" + (f" of each of {len(scores)} runs" if len(scores) > 1 else "")
-        self.log(f"trial {trial.number}: mean reward {score:.2f}"
-                 + (f" +- {stds[0]:.2f}" if len(stds) == 1 else f" (runs: {', '.join(f'{x:.2f}' for x in scores)})")
-                 + f" over {over} ({wall:.1f} s of training)")
+        self.log(f"trial {trial.number}: mean reward {score:.2f}" + (f" +- {stds[0]:.2f}" if len(stds) == 1 else "")
+                 + f" over {a.eval_episodes} episodes{of_runs(scores)} ({wall:.1f} s of training)")
         return float(score)
 
     def train(self, trial, values: dict, name: str, seed: int, follow: bool) -> tuple[pathlib.Path, float]:
@@ -411,12 +409,11 @@ def create_study(optuna, args: argparse.Namespace, storage, pruner):
     raise UsageError(f"cannot create or load study '{args.study}'")
 
 
-def of_runs(trial) -> str:
-    """What a trial's score averages beyond its episodes: nothing, or each of its training runs."""
-    runs = trial.user_attrs.get("seed_scores")
-    if not runs:
+def of_runs(scores: list) -> str:
+    """What a trial's score averages beyond its episodes: nothing for one run, else each of its runs' scores."""
+    if len(scores) < 2:
         return ""
-    return f" of each of {len(runs)} training runs (" + ", ".join(f"{x:.2f}" for x in runs) + ")"
+    return f" of each of {len(scores)} training runs (" + ", ".join(f"{x:.2f}" for x in scores) + ")"
 
 
 def write_best(study, path: pathlib.Path, args: argparse.Namespace) -> None:
@@ -427,7 +424,8 @@ def write_best(study, path: pathlib.Path, args: argparse.Namespace) -> None:
     header = [
         f"# Found by tools/tune.py, study '{study.study_name}', trial {best.number} of "
         f"{len(study.trials)} ({datetime.date.today().isoformat()}):",
-        f"# mean greedy reward {best.value:.2f} over {args.eval_episodes} unseen episodes{of_runs(best)}.",
+        f"# mean greedy reward {best.value:.2f} over {args.eval_episodes} unseen episodes"
+        f"{of_runs(best.user_attrs.get('seed_scores', []))}.",
         "# Parameters: " + ", ".join(f"{k} = {flag_value(v)}" for k, v in best.params.items()),
         "",
     ]
