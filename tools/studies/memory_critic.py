@@ -2,7 +2,8 @@
 """Tabulate the critic-memory checks (docs/studies/memory-critic/PLAN.md, docs/studies/memory-critic-cards/PLAN.md)
 from exac compare's results.json.
 
-usage: memory_critic.py OUT TASK=RESULTS_JSON...   (writes OUT/table.md and OUT/table.csv)
+usage: memory_critic.py OUT COMMAND TASK=RESULTS_JSON...   (writes OUT/table.md and OUT/table.csv; COMMAND: the
+study's command, as the table names it; the plan is OUT/PLAN.md)
 
 Per task and arm: the MMER of every run (memory_targets.py's, POPGym's measure), its mean over seeds with a
 95% t interval, how many seeds reach POPGym's GRU value at two decimals, whether the mean does (#29's rule),
@@ -19,20 +20,18 @@ from study_stats import holm, welch, write_tables
 ARMS = ["carried-critic", "carried"]
 NAMES = {"repeatprevious-easy": "RepeatPrevious Easy", "countrecall-easy": "CountRecall Easy",
          "repeatfirst-medium": "RepeatFirst Medium"}
-STUDY = {1: ("memory_critic", "docs/studies/memory-critic/PLAN.md")}
 
 
 def main(argv):
-    if len(argv) < 2 or any("=" not in a for a in argv[1:]):
-        sys.exit("usage: memory_critic.py OUT TASK=RESULTS_JSON...")
-    out = pathlib.Path(argv[0])
-    tasks = [a.split("=", 1) for a in argv[1:]]
-    script, plan = STUDY.get(len(tasks), ("memory_critic_cards", "docs/studies/memory-critic-cards/PLAN.md"))
+    if len(argv) < 3 or any("=" not in a for a in argv[2:]):
+        sys.exit("usage: memory_critic.py OUT COMMAND TASK=RESULTS_JSON...")
+    out, command = pathlib.Path(argv[0]), argv[1]
+    tasks = [a.split("=", 1) for a in argv[2:]]
     one = len(tasks) == 1
     title = NAMES[tasks[0][0]] if one else "POPGym's card games"
     md = [f"# Carried model1 on {title}, the critic training the memory or not", "",
-          f"Written by tools/studies/memory_critic.py from the runs of `bash tools/studies/{script}.sh` "
-          f"({plan}). MMER: the best mean training return over 65 536-step blocks "
+          f"Written by tools/studies/memory_critic.py from the runs of `{command}` "
+          f"({out / 'PLAN.md'}). MMER: the best mean training return over 65 536-step blocks "
           "(tools/studies/memory_targets.py, POPGym's measure); greedy: the final model on 100 unseen episodes. "
           + (f"Target: POPGym's GRU MMER of {POPGYM_GRU[tasks[0][0]]:.2f}" if one else "Target: POPGym's GRU MMER")
           + "; met where the mean MMER over seeds, rounded to two decimals, is at least that.", "",

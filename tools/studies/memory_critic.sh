@@ -39,5 +39,6 @@ echo "== $env $difficulty: carried-critic and carried, $seeds seeds x $steps env
   --set env.difficulty="$difficulty" --seeds "$seeds" --train-steps "$steps" --eval-episodes "$eval" "${launch[@]}" \
   --out "$work/compare" >"$work/compare.log"
 copy_compare_outputs "$work/compare" "$out/compare"
-[ -n "${NO_TABLE:-}" ] || /usr/bin/python3 tools/studies/memory_critic.py "$out" "$task=$work/compare/results.json"
+[ -n "${NO_TABLE:-}" ] || /usr/bin/python3 tools/studies/memory_critic.py "$out" \
+  "bash tools/studies/memory_critic.sh" "$task=$work/compare/results.json"
 echo "written: $out/configs/ and $out/compare/${NO_TABLE:+ (no table: NO_TABLE is set)}"

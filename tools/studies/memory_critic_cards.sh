@@ -14,5 +14,5 @@ for task in countrecall-easy repeatfirst-medium; do
   FIRST_SEED=${FIRST_SEED:-1950} TASK=$task OUT=$out/$task NO_TABLE=1 bash tools/studies/memory_critic.sh
   pairs+=("$task=runs/studies/${out#docs/studies/}/$task/compare/results.json")  # memory_critic.sh's work
 done
-/usr/bin/python3 tools/studies/memory_critic.py "$out" "${pairs[@]}"
+/usr/bin/python3 tools/studies/memory_critic.py "$out" "bash tools/studies/memory_critic_cards.sh" "${pairs[@]}"
 echo "written: $out/table.md, $out/table.csv and per task $out/TASK/"

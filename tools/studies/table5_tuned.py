@@ -8,6 +8,7 @@ Primary: model4-tuned − baseline-tuned at each budget, Welch's t across seed m
 comparison), Holm-corrected over the budgets. Secondary: at each budget model4 − baseline as shipped,
 baseline-tuned − baseline and model4-tuned − model4, Welch's t across seed means, Holm-corrected over all.
 """
+import dataclasses
 import json
 import math
 import pathlib
@@ -17,52 +18,61 @@ import tomllib
 from study_stats import (ARM_COLUMNS, ARM_TABLE, arm_row, arm_row_md, holm, num as fmt, pval as fmt_p, welch,
                          write_tables)
 
-ARMS = ["model4-tuned", "baseline-tuned", "model4", "baseline"]
-PRIMARY = ("model4-tuned", "baseline-tuned")
-SECONDARY = [("model4", "baseline"), ("baseline-tuned", "baseline"), ("model4-tuned", "model4")]
 TUNED_KEYS = ["lr", "n_steps", "gae_lambda", "entropy_coef", "normalize_rewards"]
-TITLE = "Table 5 with both arms tuned alike"
-SCRIPT = "table5_tuned"
-PLAN = "docs/studies/table5-tuned/PLAN.md"
 
 
-def tuned_configs(out, budget):
-    """(arm, path) of each tuned config of one budget."""
-    return [(f"{arm}-tuned", out / f"steps-{budget}" / f"{arm}-tuned.toml") for arm in ("model4", "baseline")]
+@dataclasses.dataclass(frozen=True)
+class Study:
+    """What a tuned Table 5 study tabulates: its arms (exac compare's config names), the primary and the
+    secondary comparisons (a, b), the tuned arms (each read from OUT/steps-N/ARM.toml), and how its table
+    names itself."""
+    arms: list
+    primary: tuple
+    secondary: list
+    tuned: list
+    title: str
+    script: str  # tools/studies/SCRIPT.sh made the runs
+    plan: str
 
 
-def main(argv):
+STUDY = Study(arms=["model4-tuned", "baseline-tuned", "model4", "baseline"],
+              primary=("model4-tuned", "baseline-tuned"),
+              secondary=[("model4", "baseline"), ("baseline-tuned", "baseline"), ("model4-tuned", "model4")],
+              tuned=["model4-tuned", "baseline-tuned"], title="Table 5 with both arms tuned alike",
+              script="table5_tuned", plan="docs/studies/table5-tuned/PLAN.md")
+
+
+def main(argv, study=STUDY):
     if len(argv) < 3:
-        sys.exit(f"usage: {SCRIPT}.py WORK OUT BUDGET...")
-    summarize(pathlib.Path(argv[0]), pathlib.Path(argv[1]), argv[2:], sys.modules[__name__])
+        sys.exit(f"usage: {study.script}.py WORK OUT BUDGET...")
+    summarize(pathlib.Path(argv[0]), pathlib.Path(argv[1]), argv[2:], study)
 
 
 def summarize(work, out, budgets, study):
-    """The study's table.md and table.csv; study names its ARMS, PRIMARY, SECONDARY, TITLE, SCRIPT, PLAN and
-    tuned_configs(out, budget)."""
+    """The study's table.md and table.csv."""
     rows, primary, secondary, tuned = [], [], [], []
     for budget in budgets:
         res = json.loads((work / f"steps-{budget}" / "compare" / "results.json").read_text())
         steps = res["train_steps"]
-        seed_means = {arm: [s["mean"] for s in res["configs"][arm]["per_seed"]] for arm in study.ARMS}
-        rows += [arm_row(steps, arm, res["configs"][arm]) for arm in study.ARMS]
-        c = next(c for c in res["comparisons"] if (c["a"], c["b"]) == study.PRIMARY)
+        seed_means = {arm: [s["mean"] for s in res["configs"][arm]["per_seed"]] for arm in study.arms}
+        rows += [arm_row(steps, arm, res["configs"][arm]) for arm in study.arms]
+        c = next(c for c in res["comparisons"] if (c["a"], c["b"]) == study.primary)
         lo, hi = c["mean_difference_t_ci95_over_seeds"] or (math.nan, math.nan)
         pi_lo, pi_hi = c["probability_of_improvement_over_seeds_ci95"] or (math.nan, math.nan)
-        primary.append([steps, *study.PRIMARY, c["mean_difference"], lo, hi, c["welch_t_over_seeds"]["p_value"],
+        primary.append([steps, *study.primary, c["mean_difference"], lo, hi, c["welch_t_over_seeds"]["p_value"],
                         c["probability_of_improvement_over_seeds"], pi_lo, pi_hi])
-        secondary += [[steps, a, b, *welch(seed_means[a], seed_means[b])] for a, b in study.SECONDARY]
-        for arm, path in study.tuned_configs(out, budget):
-            train = tomllib.loads(path.read_text())["train"]
+        secondary += [[steps, a, b, *welch(seed_means[a], seed_means[b])] for a, b in study.secondary]
+        for arm in study.tuned:
+            train = tomllib.loads((out / f"steps-{budget}" / f"{arm}.toml").read_text())["train"]
             tuned.append([steps, arm, *(train[k] for k in TUNED_KEYS)])
     for r, p in zip(primary, holm([r[6] for r in primary])):
         r.insert(7, p)
     for r, p in zip(secondary, holm([r[6] for r in secondary])):
         r.append(p)
 
-    md = [f"# {study.TITLE}", "",
-          f"Written by tools/studies/{study.SCRIPT}.py from the runs of `bash tools/studies/{study.SCRIPT}.sh` "
-          f"({study.PLAN}). ChallengingCartPole-v1; greedy evaluation of each final model "
+    md = [f"# {study.title}", "",
+          f"Written by tools/studies/{study.script}.py from the runs of `bash tools/studies/{study.script}.sh` "
+          f"({study.plan}). ChallengingCartPole-v1; greedy evaluation of each final model "
           "on 1000 unseen episodes. Intervals: 95% Student's t across seed means; IQM with exac compare's "
           "bootstrap interval.", "",
           *ARM_TABLE, *map(arm_row_md, rows)]
