@@ -59,6 +59,38 @@ want = '# mean greedy reward %.2f over 5 unseen episodes of each of 2 training r
     sum(runs) / 2, *runs)
 assert head == want, (head, want)"
 
+# --- --objective auc: the score is the runs' mean training return, episodes weighted by length ------
+tune --space space.toml --n-trials 1 --train-seeds 2 --objective auc --study auc --out out >auc.out 2>auc.err
+check "--objective auc exit 0" test $? -eq 0
+cat >auc_check.py <<'PY'
+import csv, json, subprocess, sys
+import optuna
+def auc(d):
+    rows = list(csv.DictReader(open(f"out/auc/{d}/metrics.csv")))
+    return sum(float(r["reward"]) * float(r["length"]) for r in rows) / sum(float(r["length"]) for r in rows)
+runs = [auc(d) for d in ("trial_0000", "trial_0000-seed1")]
+greedy = [json.loads(subprocess.run([sys.argv[2], "evaluate", "--checkpoint", f"out/auc/{d}/best.pt", "--episodes", "5",
+                                     "--json"], capture_output=True, text=True).stdout)["mean_reward"]
+          for d in ("trial_0000", "trial_0000-seed1")]
+t = optuna.load_study(study_name="auc", storage="sqlite:///out/auc.db").trials[0]
+if sys.argv[1] == "score":
+    assert all(abs(a - b) < 1e-9 for a, b in zip(t.user_attrs["seed_scores"], runs)), (t.user_attrs, runs)
+    assert abs(t.value - sum(runs) / 2) < 1e-9 and abs(t.user_attrs["greedy"] - sum(greedy) / 2) < 1e-9, (t.value, runs)
+    assert t.value != t.user_attrs["greedy"], "the training return and the greedy mean coincide: nothing tested"
+else:
+    head = open("out/auc/best.toml").read().splitlines()[1]
+    want = ("# mean training return %.2f, each training episode weighted by its length of each of 2 training runs "
+            "(%.2f, %.2f); greedy reward %.2f over 5 unseen episodes." % (sum(runs) / 2, *runs, sum(greedy) / 2))
+    assert head == want, (head, want)
+PY
+check "--objective auc: the mean of the runs' length-weighted training returns, the greedy mean beside it" \
+  /usr/bin/python3 auc_check.py score "$EXAC"
+check "--objective auc: the best config's header names both" /usr/bin/python3 auc_check.py header "$EXAC"
+check "--objective auc: the table has both columns" grep -q '^| trial | state | training return | greedy reward | model.hidden |' auc.out
+expect_error 2 "study 'auc' scores its trials by --objective auc, not final" -- tune --space space.toml --study auc --out out
+expect_error 2 "study 'tiny' scores its trials by --objective final, not auc" -- \
+  tune --space space.toml --study tiny --objective auc --out out
+
 # --- a continuous-action task: the Gaussian's log_std_init is a parameter like any other ---------
 printf '[model.log_std_init]\ntype = "float"\nlow = -1.0\nhigh = 0.5\n' >space_continuous.toml
 /usr/bin/python3 "$SRC/tools/tune.py" --exac "$EXAC" --config "$SRC/models/configs/pendulum-baseline.toml" \

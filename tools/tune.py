@@ -5,8 +5,10 @@ Each trial runs `exac train` as a subprocess over a base config with the
 sampled values as flags, follows its periodic evaluations (`--report`) to
 prune it early (Optuna's MedianPruner), then evaluates its best.pt greedily
 on unseen episodes. The objective is that mean reward, maximised (eq. 19
-minimises its negative). Studies live in Optuna's storage, so several
-processes, on one machine or many, can work on one study.
+minimises its negative), or with --objective auc the run's mean training
+return weighted by episode length, which ranks how soon configs learn where
+many of them reach the same final score. Studies live in Optuna's storage,
+so several processes, on one machine or many, can work on one study.
 
 Run with Debian's Python: /usr/bin/python3 tools/tune.py --help
 """
@@ -39,6 +41,10 @@ DEFAULT_SPACE = {
     "model.window": {"type": "int", "low": 2, "high": 16},
     "train.entropy_coef": {"type": "float", "low": 0.0, "high": 0.02},
 }
+
+
+# --objective: what scores a trial, as the trial log and the best config's header name it.
+OBJECTIVES = {"final": "mean greedy reward", "auc": "mean training return"}
 
 
 class UsageError(Exception):
@@ -76,6 +82,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="training runs per trial, run k with train.seed = --train-seed + 4096 k (no two share an "
                    "environment seed); the trial scores the mean of their evaluations, and the pruner follows run 0")
     p.add_argument("--episodes", type=int, help="train.episodes per trial (default: the base config's)")
+    p.add_argument("--objective", choices=OBJECTIVES, default="final",
+                   help="what a trial's score is: final = the greedy mean reward of its model on --eval-episodes "
+                   "unseen episodes; auc = the mean return of its training episodes, each weighted by its length "
+                   "(the area under the learning curve per env step), which ranks how soon configs learn where "
+                   "many reach the same final score (a ceiling); the greedy mean is reported beside it. A study "
+                   "keeps the objective it was created with")
     p.add_argument("--eval-episodes", type=int, default=100, help="greedy episodes that score a trial")
     p.add_argument("--eval-seed", type=int, default=1000000, help="episode i of the scoring evaluation is seeded this + i")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -248,7 +260,7 @@ class Objective:
         values = suggest(trial, self.space)
         trial.set_user_attr("host", socket.gethostname())
         self.log(f"trial {trial.number}: " + ", ".join(f"{k}={shown(v)}" for k, v in values.items()))
-        scores, stds, wall = [], [], 0.0
+        scores, greedy, stds, wall = [], [], [], 0.0
         for k in range(a.train_seeds):
             # Run 0 keeps the folder name of a one-seed trial; the pruner follows it alone.
             name = f"trial_{trial.number:04d}" + (f"-seed{k}" if k else "")
@@ -261,15 +273,20 @@ class Objective:
                 if config_toml.exists():
                     trial.set_user_attr("config_toml", config_toml.read_text())
             mean, std = self.evaluate(run_dir)
-            scores.append(mean)
+            greedy.append(mean)
             stds.append(std)
+            scores.append(training_auc(run_dir / "metrics.csv") if a.objective == "auc" else mean)
         trial.set_user_attr("train_wall_s", round(wall, 2))
         trial.set_user_attr("eval_std", stds[0] if len(stds) == 1 else stds)
         if len(scores) > 1:
             trial.set_user_attr("seed_scores", scores)
         score = sum(scores) / len(scores)
-        self.log(f"trial {trial.number}: mean reward {score:.2f}" + (f" +- {stds[0]:.2f}" if len(stds) == 1 else "")
-                 + f" over {a.eval_episodes} episodes{of_runs(scores)} ({wall:.1f} s of training)")
+        if a.objective == "auc":
+            trial.set_user_attr("greedy", sum(greedy) / len(greedy))
+            self.log(f"trial {trial.number}: {describe(a, score, scores, greedy)} ({wall:.1f} s of training)")
+        else:
+            self.log(f"trial {trial.number}: mean reward {score:.2f}" + (f" +- {stds[0]:.2f}" if len(stds) == 1 else "")
+                     + f" over {a.eval_episodes} episodes{of_runs(scores)} ({wall:.1f} s of training)")
         return float(score)
 
     def train(self, trial, values: dict, name: str, seed: int, follow: bool) -> tuple[pathlib.Path, float]:
@@ -409,11 +426,51 @@ def create_study(optuna, args: argparse.Namespace, storage, pruner):
     raise UsageError(f"cannot create or load study '{args.study}'")
 
 
+def keep_objective(study, args: argparse.Namespace) -> None:
+    """A study's trials are all scored alike: the objective it was created with (trials from before tune.py
+    stored one were scored by the greedy mean) stays, and another is refused."""
+    have = study.user_attrs.get("objective", "final" if study.trials else None)
+    if have is None:
+        study.set_user_attr("objective", args.objective)
+    elif have != args.objective:
+        raise UsageError(f"study '{args.study}' scores its trials by --objective {have}, not {args.objective} "
+                         "(a study keeps one objective; give another --study)")
+    elif "objective" not in study.user_attrs:
+        study.set_user_attr("objective", have)
+
+
 def of_runs(scores: list) -> str:
     """What a trial's score averages beyond its episodes: nothing for one run, else each of its runs' scores."""
     if len(scores) < 2:
         return ""
     return f" of each of {len(scores)} training runs (" + ", ".join(f"{x:.2f}" for x in scores) + ")"
+
+
+def training_auc(metrics: pathlib.Path) -> float:
+    """A run's mean training return, each finished episode weighted by its length: the return of the episode
+    that an env step of training belonged to, averaged over the run (the area under its learning curve per
+    env step, over the steps of its finished episodes)."""
+    import csv
+
+    steps = weighted = 0.0
+    try:
+        with open(metrics, newline="") as f:
+            for row in csv.DictReader(f):
+                steps += float(row["length"])
+                weighted += float(row["reward"]) * float(row["length"])
+    except (OSError, KeyError, ValueError) as e:
+        raise TrialFailed(f"cannot read the training episodes of {metrics}: {e}")
+    if steps == 0:
+        raise TrialFailed(f"{metrics}: no training episode finished, so --objective auc has nothing to score")
+    return weighted / steps
+
+
+def describe(args: argparse.Namespace, score: float, scores: list, greedy: list) -> str:
+    """A trial's score as the trial log and the best config's header say it."""
+    if args.objective == "auc":
+        return (f"mean training return {score:.2f}, each training episode weighted by its length{of_runs(scores)};"
+                f" greedy reward {sum(greedy) / len(greedy):.2f} over {args.eval_episodes} unseen episodes")
+    return f"mean greedy reward {score:.2f} over {args.eval_episodes} unseen episodes{of_runs(scores)}"
 
 
 def write_best(study, path: pathlib.Path, args: argparse.Namespace) -> None:
@@ -424,8 +481,7 @@ def write_best(study, path: pathlib.Path, args: argparse.Namespace) -> None:
     header = [
         f"# Found by tools/tune.py, study '{study.study_name}', trial {best.number} of "
         f"{len(study.trials)} ({datetime.date.today().isoformat()}):",
-        f"# mean greedy reward {best.value:.2f} over {args.eval_episodes} unseen episodes"
-        f"{of_runs(best.user_attrs.get('seed_scores', []))}.",
+        f"# {describe(args, best.value, best.user_attrs.get('seed_scores', []), [best.user_attrs.get('greedy')])}.",
         "# Parameters: " + ", ".join(f"{k} = {flag_value(v)}" for k, v in best.params.items()),
         "",
     ]
@@ -453,13 +509,18 @@ def base_episodes(args: argparse.Namespace) -> int:
 
 def summary_table(study) -> str:
     keys = sorted({k for t in study.trials for k in t.params})
-    rows = ["| trial | state | reward | " + " | ".join(keys) + " |", "|" + " --- |" * (3 + len(keys))]
+    auc = study.user_attrs.get("objective") == "auc"
+    score = "training return | greedy reward" if auc else "reward"
+    rows = ["| trial | state | " + score + " | " + " | ".join(keys) + " |", "|" + " --- |" * (3 + auc + len(keys))]
     for t in study.trials:
         value = "" if t.value is None else f"{t.value:.2f}"
         params = [shown(t.params[k]) if k in t.params else "" for k in keys]
         if t.state.name == "PRUNED" and t.intermediate_values:
             step = max(t.intermediate_values)
             value = f"({t.intermediate_values[step]:.1f} at evaluation {step})"
+        if auc:  # a pruned trial's last periodic evaluation is a greedy mean
+            value = (f" | {value}" if t.state.name == "PRUNED" else
+                     value + " | " + ("" if t.user_attrs.get("greedy") is None else f"{t.user_attrs['greedy']:.2f}"))
         rows.append(f"| {t.number} | {t.state.name.lower()} | {value} | " + " | ".join(params) + " |")
     return "\n".join(rows)
 
@@ -512,6 +573,7 @@ def main(argv: list[str]) -> int:
                   optuna.pruners.MedianPruner(n_startup_trials=args.pruner_startup_trials,
                                               n_warmup_steps=args.pruner_warmup_steps))
         study = create_study(optuna, args, storage, pruner)
+        keep_objective(study, args)
         for params in enqueued:
             study.enqueue_trial(params, skip_if_exists=True)
         if args.launcher == "slurm" and not args.worker:
@@ -565,7 +627,7 @@ def finish(args: argparse.Namespace, storage, study_dir: pathlib.Path, ran: str)
     except TrialFailed as e:
         fail(str(e), 1)
     best = study.best_trial
-    print(f"tune.py: best trial {best.number}: mean reward {best.value:.2f}; config: {best_path}\n"
+    print(f"tune.py: best trial {best.number}: {OBJECTIVES[args.objective]} {best.value:.2f}; config: {best_path}\n"
           f"  train it: {args.exac} train --config {best_path} --out runs/tuned")
     return 0
 
