@@ -79,15 +79,17 @@ if sys.argv[1] == "score":
     assert t.value != t.user_attrs["greedy"], "the training return and the greedy mean coincide: nothing tested"
 else:
     head = open("out/auc/best.toml").read().splitlines()[1]
-    want = ("# mean training return %.2f, each training episode weighted by its length of each of 2 training runs "
+    want = ("# mean training return %.2f (each training episode weighted by its length) of each of 2 training runs "
             "(%.2f, %.2f); greedy reward %.2f over 5 unseen episodes." % (sum(runs) / 2, *runs, sum(greedy) / 2))
     assert head == want, (head, want)
 PY
 check "--objective auc: the mean of the runs' length-weighted training returns, the greedy mean beside it" \
   /usr/bin/python3 auc_check.py score "$EXAC"
 check "--objective auc: the best config's header names both" /usr/bin/python3 auc_check.py header "$EXAC"
-check "--objective auc: the table has both columns" grep -q '^| trial | state | training return | greedy reward | model.hidden |' auc.out
-expect_error 2 "study 'auc' scores its trials by --objective auc, not final" -- tune --space space.toml --study auc --out out
+check "--objective auc: the table has both columns" \
+  grep -q '^| trial | state | training return | greedy reward | model.hidden |' auc.out
+expect_error 2 "study 'auc' scores its trials by --objective auc, not final" -- \
+  tune --space space.toml --study auc --out out
 expect_error 2 "study 'tiny' scores its trials by --objective final, not auc" -- \
   tune --space space.toml --study tiny --objective auc --out out
 
