@@ -105,13 +105,13 @@ switching_compare() {
 
 # tune_search STEPS ARM CONFIG [TUNE_ARGS...]: the tuned Table 5 studies' search. $trials trials of
 # tools/tune.py over CONFIG and the space $space (TPE seeded 0, no pruning), the first the shipped values
-# (${space%/*}/enqueue-ARM.json), each trained from training seed $tune_seed for STEPS env steps with no
-# early stop and no periodic evaluation, so that its final model is scored (as exac compare scores a run)
-# on 100 greedy episodes seeded 3 000 000 + i; TUNE_ARGS go to tune.py as they are (--train-seeds K).
-# Writes $work/steps-STEPS/ARM-tuned.toml and copies it and the trial table into $out/steps-STEPS. A rerun
-# runs only the trials the search still lacks.
+# (${space%/*}/enqueue-E.json, E = $enqueue where set, else ARM), each trained from training seed $tune_seed
+# for STEPS env steps with no early stop and no periodic evaluation, so that its final model is scored (as
+# exac compare scores a run) on 100 greedy episodes seeded 3 000 000 + i; TUNE_ARGS go to tune.py as they
+# are (--train-seeds K, --objective auc). Writes $work/steps-STEPS/ARM-tuned.toml and copies it and the
+# trial table into $out/steps-STEPS. A rerun runs only the trials the search still lacks.
 tune_search() {
-  local steps=$1 arm=$2 config=$3 tune=$work/steps-$1/tune have
+  local steps=$1 arm=$2 config=$3 tune=$work/steps-$1/tune have first=${enqueue:-$2}
   shift 3
   mkdir -p "$tune" "$out/steps-$steps"
   have=$(/usr/bin/python3 -c "import optuna, os, sys
@@ -124,7 +124,7 @@ print(len(optuna.load_study(study_name=sys.argv[2], storage='sqlite:///' + db).t
     /usr/bin/python3 tools/tune.py --config "$config" --space "$space" --study "$arm" --out "$tune" \
       --n-trials $((trials - have)) --no-prune --seed 0 --train-seed "$tune_seed" --eval-episodes 100 \
       --eval-seed 3000000 --set train.max_env_steps="$steps" --set train.episodes=1000000 \
-      --set train.stop_reward=0 --set train.eval_every=0 --enqueue "${space%/*}/enqueue-$arm.json" --exac "$exac" \
+      --set train.stop_reward=0 --set train.eval_every=0 --enqueue "${space%/*}/enqueue-$first.json" --exac "$exac" \
       --best-config "$work/steps-$steps/$arm-tuned.toml" --quiet "$@" >"$tune/$arm.log"
   fi
   cp "$work/steps-$steps/$arm-tuned.toml" "$out/steps-$steps/$arm-tuned.toml"
