@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Tabulate the memory study (docs/studies/memory-tasks/PLAN.md) from exac compare's results.json.
 
-usage: memory_tasks.py WORK OUT   (reads WORK/TASK/results.json of every task that has run; writes
-OUT/table.md and OUT/table.csv)
+usage: memory_tasks.py WORK OUT   (reads WORK/TASK/results.json of every task that has run, or where a
+checkout lacks a task's runs, its rows of the tables written before; writes OUT/table.md and OUT/table.csv)
 
 The analysis is the plan's. Primary family: carried against window on each of the three tasks
 (Welch's t across seed means, Holm over the 3). Secondary family: carried against model3 and
@@ -11,6 +11,10 @@ whose comparisons have not all run is corrected with the missing p-values set to
 p-values never fall as a raw p-value rises, so these are upper bounds of the final ones. The Pendulum
 part (the plan's amendment of 2026-12-18 18:45) has families of its own: carried against window
 alone, and carried against model3 and framestack under Holm over the 2.
+
+A task read from the earlier tables keeps every number as they hold it: the arms' statistics at full
+precision (OUT/table.csv), the per-seed means as OUT/table.md prints them, and the comparisons from exac
+compare's OUT/TASK/table.csv at full precision; the table names the tasks read so.
 """
 import csv
 import json
@@ -33,6 +37,44 @@ PENDULUM_PRIMARY = [(PENDULUM, "window")]
 PENDULUM_SECONDARY = [(PENDULUM, "model3"), (PENDULUM, "framestack")]
 
 
+def from_earlier_tables(out: pathlib.Path, task: str):
+    """The parts of a task's results.json that this script reads, from the tables it wrote before (OUT/table.csv
+    and the per-seed means of OUT/table.md, as printed) and exac compare's OUT/TASK/table.csv (the
+    comparisons, at full precision); None where the task is not in them."""
+    study_csv, study_md, compare_csv = out / "table.csv", out / "table.md", out / task / "table.csv"
+    if not (study_csv.exists() and study_md.exists() and compare_csv.exists()):
+        return None
+    configs, steps = {}, None
+    for r in csv.reader(open(study_csv, newline="")):
+        if len(r) == 10 and r[0] == task:
+            steps = int(r[1])
+            configs[r[2]] = {"mean": float(r[4]), "mean_of_seed_means_ci95": [float(r[5]), float(r[6])],
+                             "iqm_of_seed_means": float(r[7]), "iqm_of_seed_means_ci95": [float(r[8]), float(r[9])]}
+    if not configs:
+        return None
+    for line in study_md.read_text().splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 8 and cells[0] == task and cells[2] in configs:
+            configs[cells[2]]["per_seed"] = [{"mean": float(x)} for x in cells[6].split(",")]
+    rows = list(csv.reader(open(compare_csv, newline="")))
+    first = rows[0][1]
+    scalar = {r[0]: float(r[1]) for r in rows[1:] if len(r) == 2 and r[1] != ""}
+    comparisons = []
+    for b in configs:
+        pre = f"{first}_vs_{b}_"
+        if pre + "mean_difference" not in scalar:
+            continue
+        comparisons.append({
+            "a": first, "b": b, "mean_difference": scalar[pre + "mean_difference"],
+            "mean_difference_t_ci95_over_seeds": [scalar[pre + "mean_difference_t_ci95_lo"],
+                                                  scalar[pre + "mean_difference_t_ci95_hi"]],
+            "welch_t_over_seeds": {"p_value": scalar[pre + "welch_over_seeds_p"]},
+            "probability_of_improvement_over_seeds": scalar[pre + "probability_of_improvement_over_seeds"],
+            "probability_of_improvement_over_seeds_ci95": [scalar[pre + "probability_of_improvement_ci95_lo"],
+                                                           scalar[pre + "probability_of_improvement_ci95_hi"]]})
+    return {"train_steps": steps, "configs": configs, "comparisons": comparisons}
+
+
 def interval(pair, digits=3):
     return "n/a" if pair is None else f"[{num(pair[0], digits)}, {num(pair[1], digits)}]"
 
@@ -41,10 +83,15 @@ def main(argv):
     if len(argv) != 2:
         sys.exit("usage: memory_tasks.py WORK OUT")
     work, out = pathlib.Path(argv[0]), pathlib.Path(argv[1])
-    results = {t: json.loads((work / t / "results.json").read_text())
-               for t in TASKS + [TARGET, PENDULUM] if (work / t / "results.json").exists()}
+    results, from_tables = {}, []
+    for t in TASKS + [TARGET, PENDULUM]:
+        if (work / t / "results.json").exists():
+            results[t] = json.loads((work / t / "results.json").read_text())
+        elif (res := from_earlier_tables(out, t)) is not None:
+            results[t] = res
+            from_tables.append(t)
     if not results:
-        sys.exit(f"memory_tasks.py: no task has run yet (no {work}/TASK/results.json)")
+        sys.exit(f"memory_tasks.py: no task has run yet (no {work}/TASK/results.json, none in {out}/table.csv)")
     arms_md = ["| task | env steps | arm | seeds | mean of seed means [95% t CI] | IQM [95% bootstrap CI] | "
                "per seed | chance |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     arm_rows = []
@@ -100,7 +147,9 @@ def main(argv):
           "Written by tools/studies/memory_tasks.py from exac compare's results.json of each task "
           "(runs/studies/memory-tasks/TASK/, made by tools/studies/memory_tasks.sh), as "
           "docs/studies/memory-tasks/PLAN.md registers the analysis. Greedy evaluation of each run's final "
-          "model on 100 unseen episodes. Tasks run so far: " + ", ".join(results) + ".", "",
+          "model on 100 unseen episodes. Tasks run so far: " + ", ".join(results) + "." +
+          (" Read from this table as it was written before, with exac compare's comparisons in TASK/table.csv "
+           "(the runs were not in the checkout): " + ", ".join(from_tables) + "." if from_tables else ""), "",
           "## Arms", "", *arms_md, "", "## Comparisons (Welch's t across seed means)", "",
           *primary_md, *secondary_md, *pendulum_md]
     if (TARGET, "window") in found:
