@@ -14,9 +14,9 @@
 # so that no two runs share an environment seed), greedy evaluation of each final model on EVAL=100
 # unseen episodes (seeds 1000000 + i). Writes docs/studies/memory-tasks/TASK/ (exac compare's tables
 # and figures). Runs and results.json live in runs/studies/memory-tasks/ (ignored); rerunning resumes.
-# The study's table is written apart, once every task of the plan has run, from those results.json:
-# /usr/bin/python3 tools/studies/memory_tasks.py runs/studies/memory-tasks docs/studies/memory-tasks
-# (not from here: a run of some tasks in a checkout without the others' runs would drop them).
+# The study's table is written apart, from those results.json and, for a task whose runs the checkout
+# lacks, from the table written before: /usr/bin/python3 tools/studies/memory_tasks.py
+# runs/studies/memory-tasks docs/studies/memory-tasks, after any part.
 # usage: tools/studies/memory_tasks.sh   (TASKS="repeatfirst-medium countrecall-easy cartpole-masked
 #                                         cartpole-masked-100k pendulum-novel pendulum-critic" SEEDS=10 FIRST_SEED=0 EVAL=100 JOBS=2
 #                                         ABLATION=1 EXAC=build/exac; LAUNCHER=slurm as the others)
