@@ -45,11 +45,13 @@ def from_earlier_tables(out: pathlib.Path, task: str):
     if not (study_csv.exists() and study_md.exists() and compare_csv.exists()):
         return None
     configs, steps = {}, None
+    value = lambda x: float(x) if x else None  # an empty cell: an interval this table wrote as n/a
+    pair = lambda lo, hi: None if lo == hi == "" else [float(lo), float(hi)]
     for r in csv.reader(open(study_csv, newline="")):
         if len(r) == 10 and r[0] == task:
             steps = int(r[1])
-            configs[r[2]] = {"mean": float(r[4]), "mean_of_seed_means_ci95": [float(r[5]), float(r[6])],
-                             "iqm_of_seed_means": float(r[7]), "iqm_of_seed_means_ci95": [float(r[8]), float(r[9])]}
+            configs[r[2]] = {"mean": float(r[4]), "mean_of_seed_means_ci95": pair(r[5], r[6]),
+                             "iqm_of_seed_means": value(r[7]), "iqm_of_seed_means_ci95": pair(r[8], r[9])}
     if not configs:
         return None
     for line in study_md.read_text().splitlines():
