@@ -281,12 +281,9 @@ class Objective:
         if len(scores) > 1:
             trial.set_user_attr("seed_scores", scores)
         score = sum(scores) / len(scores)
-        if a.objective == "auc":
-            trial.set_user_attr("greedy", sum(greedy) / len(greedy))
-            self.log(f"trial {trial.number}: {describe(a, score, scores, greedy)} ({wall:.1f} s of training)")
-        else:
-            self.log(f"trial {trial.number}: mean reward {score:.2f}" + (f" +- {stds[0]:.2f}" if len(stds) == 1 else "")
-                     + f" over {a.eval_episodes} episodes{of_runs(scores)} ({wall:.1f} s of training)")
+        trial.set_user_attr("greedy", sum(greedy) / len(greedy))
+        spread = f", greedy episode std {stds[0]:.2f}" if len(stds) == 1 else ""
+        self.log(f"trial {trial.number}: {describe(a, score, scores, greedy)}{spread} ({wall:.1f} s of training)")
         return float(score)
 
     def train(self, trial, values: dict, name: str, seed: int, follow: bool) -> tuple[pathlib.Path, float]:
