@@ -319,7 +319,7 @@ expect_error 2 "required" -- "$EXAC" explain --checkpoint run1/latest.pt
 check "stats --json keys" /usr/bin/python3 -c "
 import json; d=json.load(open('stats.json'))
 assert set(d) == {'a','b','mean_difference','relative_improvement_pct','variance_ratio','welch_t','mann_whitney_u',
-                  'probability_of_improvement','permutation_test','resampling'}, set(d)
+                  'probability_of_improvement','permutation_test','resampling','mean_difference_welch_ci95'}, set(d)
 assert set(d['a']) == {'n','mean','std','min','max','skewness','kurtosis','iqm','iqm_ci95'} and d['a']['n'] == 30
 assert d['resampling'] == {'bootstrap': 10000, 'permutations': 10000, 'seed': 0}, d['resampling']
 assert 0 <= d['probability_of_improvement'] <= 1 and 0 < d['permutation_test']['p_value'] <= 1
@@ -409,6 +409,11 @@ m={k: np.array([s['mean'] for s in d['configs'][k]['per_seed']]) for k in ('mlp1
 c=d['comparisons'][0]
 def near(got, want): assert (got is None and want != want) or abs(got - want) < 1e-9, (got, want)
 near(c['paired_t_over_seeds']['p_value'], stats.ttest_rel(m['mlp1'], m['stack4']).pvalue)
+va, vb = m['mlp1'].var(ddof=1) / 3, m['stack4'].var(ddof=1) / 3
+welch_ci = stats.t.interval(0.95, (va + vb) ** 2 / (va ** 2 / 2 + vb ** 2 / 2), m['mlp1'].mean() - m['stack4'].mean(),
+                            np.sqrt(va + vb))
+# Boost's t quantile at a fractional df agrees with SciPy's to about 1e-9 relative.
+for got, want in zip(c['mean_difference_welch_ci95_over_seeds'], welch_ci): assert abs(got - want) < 1e-8 * abs(want), (got, want)
 diff=lambda x, y, axis=-1: np.mean(x, axis=axis) - np.mean(y, axis=axis)
 near(c['permutation_test_over_seeds']['p_value'], stats.permutation_test((m['mlp1'], m['stack4']), diff,
      permutation_type='independent', vectorized=True, n_resamples=200000).pvalue)

@@ -4,9 +4,10 @@
 usage: stats_scipy_test.py EXAC
 
 For pairs of reward samples written as `exac evaluate --json` files, `exac
-stats --json` must agree with scipy.stats: the summary moments, Welch's t,
-Mann-Whitney U, the interquartile mean (trim_mean(x, 0.25)), the probability
-of improvement (U / (n m)), and the permutation test of the mean difference
+stats --json` must agree with scipy.stats: the summary moments, Welch's t
+and its interval of the mean difference, Mann-Whitney U, the interquartile
+mean (trim_mean(x, 0.25)), the probability of improvement (U / (n m)), and
+the permutation test of the mean difference
 where SciPy enumerates every relabelling (both sides then exact); with
 --paired, scipy.stats.ttest_rel, Student's t interval of the mean paired
 difference and the permutation test that swaps within pairs (exact, checked
@@ -70,6 +71,12 @@ with tempfile.TemporaryDirectory() as tmp:
         welch = stats.ttest_ind(a, b, equal_var=False)
         close(f"{name} welch t", j["welch_t"]["statistic"], float(welch.statistic))
         close(f"{name} welch p", j["welch_t"]["p_value"], float(welch.pvalue))
+        va, vb = np.var(a, ddof=1) / len(a), np.var(b, ddof=1) / len(b)
+        dof = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+        want = stats.t.interval(0.95, dof, np.mean(a) - np.mean(b), np.sqrt(va + vb))
+        for k, side in enumerate(("low", "high")):
+            # Boost's t quantile at a fractional df agrees with SciPy's to about 1e-9 relative.
+            close(f"{name} welch interval {side}", j["mean_difference_welch_ci95"][k], float(want[k]), rel=1e-8)
         u = stats.mannwhitneyu(a, b, method="asymptotic")
         close(f"{name} mann-whitney U", j["mann_whitney_u"]["statistic"], float(u.statistic))
         close(f"{name} mann-whitney p", j["mann_whitney_u"]["p_value"], float(u.pvalue))

@@ -109,6 +109,25 @@ TEST(TInterval, IsTheStudentTIntervalOfTheMean) {
   EXPECT_TRUE(std::isnan(t_mean_ci95({1}).low));
 }
 
+TEST(TInterval, WelchIntervalGoesWithWelchsTest) {
+  // The hand-worked sample of Welch.HandWorkedExample: difference -3, se^2 = 2.5, df = 6.25 / 1.0625;
+  // scipy.stats.t.ppf(0.975, df) = 2.4588237068884107.
+  const Interval ci = welch_difference_ci95({1, 2, 3, 4, 5}, {2, 4, 6, 8, 10});
+  const double half = 2.4588237068884107 * std::sqrt(2.5);
+  // Boost's t quantile at a fractional df agrees with SciPy's to about 1e-9 relative.
+  EXPECT_NEAR(ci.low, -3 - half, 1e-8);
+  EXPECT_NEAR(ci.high, -3 + half, 1e-8);
+  // It excludes 0 exactly when Welch's p is below 0.05.
+  const std::vector<double> x{10, 11, 12, 13}, y{1, 2, 3, 4, 9};
+  EXPECT_GT(welch_difference_ci95(x, y).low, 0.0);
+  EXPECT_LT(welch_t_test(x, y).p_value, 0.05);
+  // Neither sample varies: the difference itself; fewer than 2 values: NaN.
+  const Interval point = welch_difference_ci95({5, 5, 5}, {3, 3});
+  EXPECT_EQ(point.low, 2.0);
+  EXPECT_EQ(point.high, 2.0);
+  EXPECT_TRUE(std::isnan(welch_difference_ci95({1}, {2, 3}).low));
+}
+
 // scipy.stats.trim_mean(range(1, 11), 0.25) = 5.5: int(2.5) = 2 cut from each end.
 TEST(Aggregates, InterquartileMeanIsScipysTrimMean) {
   EXPECT_DOUBLE_EQ(iqm({10, 1, 9, 2, 8, 3, 7, 4, 6, 5}), 5.5);

@@ -83,7 +83,9 @@ Command add_stats(CLI::App& app) {
   add_seed_option(*cmd, o->seed, "seed of the bootstrap and of the permutations");
   cmd->footer(
       "Definitions follow scipy.stats defaults: population std; biased skewness and Fisher (excess) "
-      "kurtosis; Welch's t-test, two-sided; Mann-Whitney U of A, two-sided, normal approximation with tie "
+      "kurtosis; Welch's t-test, two-sided, and its 95% interval of the mean difference (with the "
+      "Welch-Satterthwaite "
+      "df, as R's t.test(A, B) reports it); Mann-Whitney U of A, two-sided, normal approximation with tie "
       "and continuity correction. Mean difference = mean(A) - mean(B); relative improvement = 100 * "
       "difference / |mean(B)|; variance ratio = var(A) / var(B) with sample variances. Interquartile mean "
       "(IQM): scipy.stats.trim_mean(x, 0.25), with a 95% percentile bootstrap interval; probability of "
@@ -97,6 +99,7 @@ Command add_stats(CLI::App& app) {
                            " (exac stats A.json B.json; make them with exac evaluate --json)");
     const std::vector<double> a = read_rewards(o->a), b = read_rewards(o->b);
     const auto c = stats::compare(a, b);
+    const stats::Interval welch_ci = stats::welch_difference_ci95(a, b);
     Rng rng(o->seed);
     const stats::Interval iqm_a = stats::iqm_bootstrap_ci95({a}, o->bootstrap, rng);
     const stats::Interval iqm_b = stats::iqm_bootstrap_ci95({b}, o->bootstrap, rng);
@@ -106,6 +109,7 @@ Command add_stats(CLI::App& app) {
     if (o->paired) paired = paired_result(o->a, a, o->b, b, o->permutations, rng);
     if (o->json) {
       nlohmann::json j = comparison_json(c);
+      j["mean_difference_welch_ci95"] = {json_number(welch_ci.low), json_number(welch_ci.high)};
       j["a"] = summary_json(c.a);
       j["b"] = summary_json(c.b);
       j["a"]["iqm"] = json_number(stats::iqm(a));
@@ -130,6 +134,7 @@ Command add_stats(CLI::App& app) {
                num(iqm_a.low), num(iqm_a.high), num(stats::iqm(b)), num(iqm_b.low), num(iqm_b.high));
     fmt::print("\n| comparison (A against B) | value |\n| --- | --- |\n");
     fmt::print("| mean difference | {} |\n", num(c.mean_difference));
+    fmt::print("| mean difference, 95% Welch CI | [{}, {}] |\n", num(welch_ci.low), num(welch_ci.high));
     fmt::print("| relative improvement (%) | {} |\n", num(c.relative_improvement_pct));
     fmt::print("| variance ratio | {} |\n", num(c.variance_ratio));
     fmt::print("| Welch's t | {} (p = {}) |\n", num(c.welch_t.statistic), num(c.welch_t.p_value));

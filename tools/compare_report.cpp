@@ -209,6 +209,8 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
   const bool enough = diffs.size() >= 3;
   const auto ci = enough ? stats::bootstrap_mean_ci95(diffs, s.bootstrap, rng) : stats::Interval{NAN, NAN};
   const auto t_ci = enough ? stats::t_mean_ci95(diffs) : stats::Interval{NAN, NAN};
+  // Welch's interval goes with Welch's p across seed means (the study summarizers' primary test).
+  const auto welch_ci = enough ? stats::welch_difference_ci95(means_a, means_b) : stats::Interval{NAN, NAN};
   const auto improvement_ci =
       enough ? stats::probability_of_improvement_ci95(means_a, means_b, s.bootstrap, seeds_rng)
              : stats::Interval{NAN, NAN};
@@ -220,6 +222,7 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
   pair["b"] = lb;
   pair["mean_difference_ci95_over_seeds"] = interval_json(ci);
   pair["mean_difference_t_ci95_over_seeds"] = interval_json(t_ci);
+  pair["mean_difference_welch_ci95_over_seeds"] = interval_json(welch_ci);
   if (!enough) pair["mean_difference_ci95_note"] = fmt::format("needs at least 3 seeds, got {}", diffs.size());
   pair["welch_t_over_seeds"] = test_json(over_seeds);
   pair["permutation_test_over_seeds"] = test_json(permutation);
@@ -240,6 +243,7 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
       {"across seeds (one value per seed)", "value"},
       {{"mean difference of seed means", num(stats::mean(diffs))},
        {"95% CI of the mean paired difference (Student's t)", interval_cell(t_ci)},
+       {"95% CI of the difference of seed means (Welch's t)", interval_cell(welch_ci)},
        {"95% bootstrap CI of the mean difference across seeds", interval_cell(ci)},
        {"probability of improvement P(" + la + " seed > " + lb + " seed)",
         num(improvement) + (enough ? " " + interval_cell(improvement_ci) : "")},
@@ -276,6 +280,8 @@ void pair_rows(const CompareSettings& s, const ConfigResults& a, const ConfigRes
       {"mean_difference_ci95_hi", ci.high},
       {"mean_difference_t_ci95_lo", t_ci.low},
       {"mean_difference_t_ci95_hi", t_ci.high},
+      {"mean_difference_welch_ci95_lo", welch_ci.low},
+      {"mean_difference_welch_ci95_hi", welch_ci.high},
       {"permutation_over_seeds_p", permutation.p_value},
       {"paired_t_over_seeds_t", paired_t.statistic},
       {"paired_t_over_seeds_p", paired_t.p_value},

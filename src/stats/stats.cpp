@@ -68,22 +68,41 @@ double two_sided_normal_p(double z) {
   return std::min(1.0, 2.0 * boost::math::cdf(boost::math::complement(dist, std::abs(z))));
 }
 
-TestResult welch_t_test(const std::vector<double>& a, const std::vector<double>& b) {
-  if (a.size() < 2 || b.size() < 2) return {kNaN, kNaN};
+namespace {
+// What Welch's test and interval share: the difference of means, its squared standard error and the
+// Welch-Satterthwaite degrees of freedom (NaN when neither sample varies).
+struct WelchParts {
+  double diff = 0, se2 = 0, df = 0;
+};
+WelchParts welch_parts(const std::vector<double>& a, const std::vector<double>& b) {
   const double va = sample_variance(a) / static_cast<double>(a.size());
   const double vb = sample_variance(b) / static_cast<double>(b.size());
-  const double diff = mean(a) - mean(b);
   const double se2 = va + vb;
-  if (se2 == 0) {
-    // Both samples constant: scipy gives NaN for equal means, +-inf otherwise.
-    if (diff == 0) return {kNaN, kNaN};
-    return {diff > 0 ? std::numeric_limits<double>::infinity() : -std::numeric_limits<double>::infinity(),
-            0.0};
-  }
-  const double t = diff / std::sqrt(se2);
   const double df =
       se2 * se2 / (va * va / static_cast<double>(a.size() - 1) + vb * vb / static_cast<double>(b.size() - 1));
-  return {t, two_sided_t_p(t, df)};
+  return {mean(a) - mean(b), se2, se2 == 0 ? kNaN : df};
+}
+}  // namespace
+
+TestResult welch_t_test(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() < 2 || b.size() < 2) return {kNaN, kNaN};
+  const WelchParts w = welch_parts(a, b);
+  if (w.se2 == 0) {
+    // Both samples constant: scipy gives NaN for equal means, +-inf otherwise.
+    if (w.diff == 0) return {kNaN, kNaN};
+    return {w.diff > 0 ? std::numeric_limits<double>::infinity() : -std::numeric_limits<double>::infinity(),
+            0.0};
+  }
+  const double t = w.diff / std::sqrt(w.se2);
+  return {t, two_sided_t_p(t, w.df)};
+}
+
+Interval welch_difference_ci95(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() < 2 || b.size() < 2) return {kNaN, kNaN};
+  const WelchParts w = welch_parts(a, b);
+  if (w.se2 == 0) return {w.diff, w.diff};
+  const double half = boost::math::quantile(boost::math::students_t(w.df), 0.975) * std::sqrt(w.se2);
+  return {w.diff - half, w.diff + half};
 }
 
 TestResult mann_whitney_u(const std::vector<double>& a, const std::vector<double>& b) {

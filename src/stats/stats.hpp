@@ -70,6 +70,11 @@ Interval bootstrap_mean_ci95(const std::vector<double>& x, int64_t resamples, Rn
 // Student's t interval of the mean: mean +- t(0.975, n - 1) s / sqrt(n)
 // (scipy.stats.t.interval(0.95, n - 1, mean, sem)); NaN for n < 2.
 Interval t_mean_ci95(const std::vector<double>& x);
+// Welch's interval of mean(a) - mean(b): the difference +- t(0.975, df) sqrt(va / na + vb / nb) with
+// the Welch-Satterthwaite df of welch_t_test, the interval that goes with its p (R's
+// t.test(a, b) conf.int; scipy.stats.t.interval(0.95, df, diff, se)); NaN when either sample has
+// fewer than 2 values, the difference itself when neither varies.
+Interval welch_difference_ci95(const std::vector<double>& a, const std::vector<double>& b);
 
 // ---- aggregates of runs (src/stats/aggregate.cpp) ----
 // Agarwal et al., "Deep Reinforcement Learning at the Edge of the
