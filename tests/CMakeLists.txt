@@ -42,6 +42,8 @@ set_tests_properties(export_fixtures PROPERTIES FIXTURES_SETUP exports ENVIRONME
   "EXAC_EXPORT_FIXTURES=${EXPORT_FIXTURES};EXAC_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp_fixtures")
 # exac stats against SciPy (python3-scipy): moments, tests, IQM, probability of improvement, permutations.
 add_test(NAME stats_scipy COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/stats_scipy_test.py $<TARGET_FILE:exac>)
+# The study summarizers' Welch interval from two arms' t intervals (tools/studies/study_stats.py) against SciPy.
+add_test(NAME study_stats COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/study_stats_test.py ${CMAKE_SOURCE_DIR})
 add_test(NAME export_python COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/export_test.py
   ${EXPORT_FIXTURES} ${CMAKE_SOURCE_DIR} $<TARGET_FILE:exac>)
 set_tests_properties(export_python PROPERTIES FIXTURES_REQUIRED exports TIMEOUT 300)

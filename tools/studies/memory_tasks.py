@@ -12,9 +12,11 @@ p-values never fall as a raw p-value rises, so these are upper bounds of the fin
 part (the plan's amendment of 2026-12-18 18:45) has families of its own: carried against window
 alone, and carried against model3 and framestack under Holm over the 2.
 
-A task read from the earlier tables keeps every number as they hold it: the arms' statistics at full
-precision (OUT/table.csv), the per-seed means as OUT/table.md prints them, and the comparisons from exac
-compare's OUT/TASK/table.csv at full precision; the table names the tasks read so.
+The interval beside Welch's p is Welch's (exac compare's mean_difference_welch_ci95_over_seeds). A task
+read from the earlier tables keeps every number as they hold it: the arms' statistics at full precision
+(OUT/table.csv), the per-seed means as OUT/table.md prints them, and the comparisons from exac compare's
+OUT/TASK/table.csv at full precision; where that table predates Welch's interval, it is recomputed from the
+two arms' t intervals (study_stats.welch_from_t_intervals). The table names the tasks read so.
 """
 import csv
 import json
@@ -22,7 +24,7 @@ import math
 import pathlib
 import sys
 
-from study_stats import holm, num, pval
+from study_stats import holm, num, pval, welch_from_t_intervals
 
 TASKS = ["repeatfirst-medium", "countrecall-easy", "cartpole-masked"]
 ABLATION_TASKS = ["repeatfirst-medium", "cartpole-masked"]
@@ -66,10 +68,14 @@ def from_earlier_tables(out: pathlib.Path, task: str):
         pre = f"{first}_vs_{b}_"
         if pre + "mean_difference" not in scalar:
             continue
+        if pre + "mean_difference_welch_ci95_lo" in scalar:
+            welch_ci = [scalar[pre + "mean_difference_welch_ci95_lo"], scalar[pre + "mean_difference_welch_ci95_hi"]]
+        else:  # exac compare before it wrote Welch's interval
+            welch_ci = list(welch_from_t_intervals(*((configs[k]["mean"], *configs[k]["mean_of_seed_means_ci95"],
+                                                      len(configs[k]["per_seed"])) for k in (first, b))))
         comparisons.append({
             "a": first, "b": b, "mean_difference": scalar[pre + "mean_difference"],
-            "mean_difference_t_ci95_over_seeds": [scalar[pre + "mean_difference_t_ci95_lo"],
-                                                  scalar[pre + "mean_difference_t_ci95_hi"]],
+            "mean_difference_welch_ci95_over_seeds": welch_ci,
             "welch_t_over_seeds": {"p_value": scalar[pre + "welch_over_seeds_p"]},
             "probability_of_improvement_over_seeds": scalar[pre + "probability_of_improvement_over_seeds"],
             "probability_of_improvement_over_seeds_ci95": [scalar[pre + "probability_of_improvement_ci95_lo"],
@@ -120,7 +126,8 @@ def main(argv):
         md = [f"### {name} family ({len(members)} comparison" + ("s" if len(members) != 1 else "") +
               (f"; {len(missing)} not run yet, counted as p = 1, so the Holm p-values are upper bounds)"
                if missing else ", all run)"), "",
-              "| task | carried against | carried minus arm [95% t CI] | Welch p | Holm p | P(carried > arm) [95% CI] |",
+              "| task | carried against | carried minus arm [95% Welch CI] | Welch p | Holm p | "
+              "P(carried > arm) [95% CI] |",
               "| --- | --- | --- | --- | --- | --- |"]
         rows = []
         for m, p_holm in zip(members, adjusted):
@@ -130,10 +137,10 @@ def main(argv):
             digits = 3 if m[0] in CHANCE else 1
             p = c["welch_t_over_seeds"]["p_value"]
             md.append(f"| {m[0]} | {m[1]} | {num(c['mean_difference'], digits)} "
-                      f"{interval(c['mean_difference_t_ci95_over_seeds'], digits)} | {pval(p)} | {pval(p_holm)} | "
+                      f"{interval(c['mean_difference_welch_ci95_over_seeds'], digits)} | {pval(p)} | {pval(p_holm)} | "
                       f"{num(c['probability_of_improvement_over_seeds'], 2)} "
                       f"{interval(c['probability_of_improvement_over_seeds_ci95'], 2)} |")
-            rows.append([name, m[0], m[1], c["mean_difference"], *c["mean_difference_t_ci95_over_seeds"], p, p_holm,
+            rows.append([name, m[0], m[1], c["mean_difference"], *c["mean_difference_welch_ci95_over_seeds"], p, p_holm,
                          c["probability_of_improvement_over_seeds"], *c["probability_of_improvement_over_seeds_ci95"]])
         return md + [""], rows
 
@@ -156,8 +163,9 @@ def main(argv):
           *primary_md, *secondary_md, *pendulum_md]
     if (TARGET, "window") in found:
         c = found[(TARGET, "window")]
-        md += [f"### #29's target, in neither family: masked CartPole at 100 000 env steps", "",
-               f"carried minus window {num(c['mean_difference'], 1)} {interval(c['mean_difference_t_ci95_over_seeds'], 1)}, "
+        md += ["### #29's target, in neither family: masked CartPole at 100 000 env steps", "",
+               f"carried minus window {num(c['mean_difference'], 1)} "
+               f"{interval(c['mean_difference_welch_ci95_over_seeds'], 1)}, "
                f"Welch p {pval(c['welch_t_over_seeds']['p_value'])}.", ""]
     out.mkdir(parents=True, exist_ok=True)
     (out / "table.md").write_text("\n".join(md) + "\n")

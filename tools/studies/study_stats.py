@@ -1,6 +1,7 @@
 """What the study summarizers share (tools/studies/*.py): Holm's correction, Student's t interval
-of a mean, Welch's comparison of two, one arm of exac compare's results as a table row, and how a
-number or a p-value is printed. Imported from the scripts' own folder."""
+of a mean, Welch's comparison of two (from their samples or from their t intervals), one arm of exac
+compare's results as a table row, and how a number or a p-value is printed. Imported from the
+scripts' own folder."""
 import csv
 import math
 import statistics
@@ -41,6 +42,20 @@ def welch(x, y):
     dof = (vx + vy) ** 2 / (vx ** 2 / (len(x) - 1) + vy ** 2 / (len(y) - 1))
     half = stats.t.ppf(0.975, dof) * math.sqrt(vx + vy)
     return d, d - half, d + half, float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+
+
+def welch_from_t_intervals(a, b):
+    """Welch's 95% interval of mean_a − mean_b from each arm's (mean, lo, hi, n): its 95% Student's t interval
+    across n seed means gives its standard error, (hi − lo) / 2 / t(0.975, n − 1). For the tables of runs
+    that a checkout lacks; equal to welch() of the seed means but for rounding."""
+    (ma, lo_a, hi_a, na), (mb, lo_b, hi_b, nb) = a, b
+    va, vb = (((hi - lo) / 2 / stats.t.ppf(0.975, n - 1)) ** 2 for lo, hi, n in ((lo_a, hi_a, na), (lo_b, hi_b, nb)))
+    d = ma - mb
+    if va + vb == 0:
+        return d, d
+    dof = (va + vb) ** 2 / (va ** 2 / (na - 1) + vb ** 2 / (nb - 1))
+    half = stats.t.ppf(0.975, dof) * math.sqrt(va + vb)
+    return d - half, d + half
 
 
 # One arm of an exac compare results.json per row: the Table 5 summarizers' first table and CSV block.

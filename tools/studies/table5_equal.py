@@ -29,7 +29,7 @@ def main(argv):
         steps = res["train_steps"]
         rows += [arm_row(steps, arm, res["configs"][arm]) for arm in ARMS]
         for comp in res["comparisons"]:
-            lo, hi = comp["mean_difference_t_ci95_over_seeds"]
+            lo, hi = comp["mean_difference_welch_ci95_over_seeds"]
             pi_lo, pi_hi = comp["probability_of_improvement_over_seeds_ci95"]
             comparisons.append({"steps": steps, "a": comp["a"], "b": comp["b"], "diff": comp["mean_difference"],
                                 "lo": lo, "hi": hi, "p": comp["welch_t_over_seeds"]["p_value"],
@@ -54,7 +54,7 @@ def main(argv):
           *ARM_TABLE, *map(arm_row_md, rows)]
     md += ["", f"Primary comparisons (the plan's): Welch's t across seed means, Holm-corrected over all "
            f"{len(comparisons)}.", "",
-           "| env steps | comparison | difference [95% CI] | Welch p | Holm p | P(a > b) [95% CI] |",
+           "| env steps | comparison | difference [95% Welch CI] | Welch p | Holm p | P(a > b) [95% CI] |",
            "| --- | --- | --- | --- | --- | --- |"]
     for c in comparisons:
         md.append(f"| {c['steps']} | {c['a']} − {c['b']} | {fmt(c['diff'])} [{fmt(c['lo'])}, {fmt(c['hi'])}] | "

@@ -57,7 +57,7 @@ def summarize(work, out, budgets, study):
         seed_means = {arm: [s["mean"] for s in res["configs"][arm]["per_seed"]] for arm in study.arms}
         rows += [arm_row(steps, arm, res["configs"][arm]) for arm in study.arms]
         c = next(c for c in res["comparisons"] if (c["a"], c["b"]) == study.primary)
-        lo, hi = c["mean_difference_t_ci95_over_seeds"] or (math.nan, math.nan)
+        lo, hi = c["mean_difference_welch_ci95_over_seeds"] or (math.nan, math.nan)
         pi_lo, pi_hi = c["probability_of_improvement_over_seeds_ci95"] or (math.nan, math.nan)
         primary.append([steps, *study.primary, c["mean_difference"], lo, hi, c["welch_t_over_seeds"]["p_value"],
                         c["probability_of_improvement_over_seeds"], pi_lo, pi_hi])
@@ -78,13 +78,14 @@ def summarize(work, out, budgets, study):
           *ARM_TABLE, *map(arm_row_md, rows)]
     over = f"Holm-corrected over the {len(primary)} budgets" if len(primary) > 1 else "one comparison (Holm p = p)"
     md += ["", f"Primary (the plan's): Welch's t across seed means, {over}.",
-           "", "| env steps | comparison | difference [95% CI] | Welch p | Holm p | P(a > b) [95% CI] |",
+           "", "| env steps | comparison | difference [95% Welch CI] | Welch p | Holm p | P(a > b) [95% CI] |",
            "| --- | --- | --- | --- | --- | --- |"]
     for steps, a, b, d, lo, hi, p, ph, pi, pi_lo, pi_hi in primary:
         md.append(f"| {steps} | {a} − {b} | {fmt(d)} [{fmt(lo)}, {fmt(hi)}] | {fmt_p(p)} | {fmt_p(ph)} | "
                   f"{pi:.2f} [{pi_lo:.2f}, {pi_hi:.2f}] |")
     md += ["", f"Secondary: Welch's t across seed means, Holm-corrected over the {len(secondary)}.", "",
-           "| env steps | comparison | difference [95% CI] | Welch p | Holm p |", "| --- | --- | --- | --- | --- |"]
+           "| env steps | comparison | difference [95% Welch CI] | Welch p | Holm p |",
+           "| --- | --- | --- | --- | --- |"]
     for steps, a, b, d, lo, hi, p, ph in secondary:
         md.append(f"| {steps} | {a} − {b} | {fmt(d)} [{fmt(lo)}, {fmt(hi)}] | {fmt_p(p)} | {fmt_p(ph)} |")
     md += ["", "The tuned values (each search's best trial; steps-N/tune-ARM.md lists every trial):", "",
