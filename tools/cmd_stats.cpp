@@ -84,15 +84,14 @@ Command add_stats(CLI::App& app) {
   cmd->footer(
       "Definitions follow scipy.stats defaults: population std; biased skewness and Fisher (excess) "
       "kurtosis; Welch's t-test, two-sided, and its 95% interval of the mean difference (with the "
-      "Welch-Satterthwaite "
-      "df, as R's t.test(A, B) reports it); Mann-Whitney U of A, two-sided, normal approximation with tie "
-      "and continuity correction. Mean difference = mean(A) - mean(B); relative improvement = 100 * "
-      "difference / |mean(B)|; variance ratio = var(A) / var(B) with sample variances. Interquartile mean "
-      "(IQM): scipy.stats.trim_mean(x, 0.25), with a 95% percentile bootstrap interval; probability of "
-      "improvement: P(A > B) + P(A = B) / 2 over all pairs of episodes (Agarwal et al. 2021, as rliable); "
-      "permutation test: scipy.stats.permutation_test of the mean difference, two-sided. --paired: "
-      "scipy.stats.ttest_rel(A, B), Student's t interval of the mean of the differences A[i] - B[i], and "
-      "scipy.stats.permutation_test(..., permutation_type=\"samples\").");
+      "Welch-Satterthwaite df, as R's t.test(A, B) reports it); Mann-Whitney U of A, two-sided, normal "
+      "approximation with tie and continuity correction. Mean difference = mean(A) - mean(B); relative "
+      "improvement = 100 * difference / |mean(B)|; variance ratio = var(A) / var(B) with sample variances. "
+      "Interquartile mean (IQM): scipy.stats.trim_mean(x, 0.25), with a 95% percentile bootstrap interval; "
+      "probability of improvement: P(A > B) + P(A = B) / 2 over all pairs of episodes (Agarwal et al. "
+      "2021, as rliable); permutation test: scipy.stats.permutation_test of the mean difference, two-sided. "
+      "--paired: scipy.stats.ttest_rel(A, B), Student's t interval of the mean of the differences A[i] - "
+      "B[i], and scipy.stats.permutation_test(..., permutation_type=\"samples\").");
   auto run = [o]() -> int {
     if (o->a.empty() || o->b.empty())
       throw io::UsageError(std::string("stats needs two evaluation files, got ") + (o->a.empty() ? "none" : "one") +
