@@ -130,3 +130,15 @@ print(len(optuna.load_study(study_name=sys.argv[2], storage='sqlite:///' + db).t
   cp "$work/steps-$steps/$arm-tuned.toml" "$out/steps-$steps/$arm-tuned.toml"
   cp "$tune/$arm/trials.md" "$out/steps-$steps/tune-$arm.md"
 }
+
+# table5_compare STEPS CONFIG...: the tuned Table 5 studies' comparison. One exac compare of the CONFIGs
+# (the first against each other) on ChallengingCartPole-v1 for STEPS env steps ($seeds seeds, $eval
+# evaluation episodes) into $work/steps-STEPS/compare, its tables and figures copied into
+# $out/steps-STEPS/compare. A rerun resumes the finished runs.
+table5_compare() {
+  local steps=$1 dir=$work/steps-$1
+  shift
+  "$exac" compare --configs "$@" --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \
+    --eval-episodes "$eval" "${launch[@]}" --out "$dir/compare" >"$dir/compare.log"
+  copy_compare_outputs "$dir/compare" "$out/steps-$steps/compare"
+}

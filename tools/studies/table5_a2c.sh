@@ -29,11 +29,8 @@ tune_search "$steps" baseline models/configs/baseline.toml --train-seeds "$train
 cp docs/studies/table5-tuned/steps-100000/baseline-tuned.toml "$work/steps-$steps/baseline-tuned100k.toml"
 echo "== $steps env steps: the tuned, the 100k-tuned and the shipped configs, $seeds seeds"
 # model4 first: exac compare compares the first config with each other one.
-"$exac" compare --configs models/configs/model4.toml "$work/steps-$steps/baseline-tuned.toml" \
-  "$work/steps-$steps/baseline-tuned100k.toml" models/configs/baseline.toml --env ChallengingCartPole-v1 \
-  --seeds "$seeds" --train-steps "$steps" --eval-episodes "$eval" "${launch[@]}" --out "$work/steps-$steps/compare" \
-  >"$work/steps-$steps/compare.log"
-copy_compare_outputs "$work/steps-$steps/compare" "$out/steps-$steps/compare"
+table5_compare "$steps" models/configs/model4.toml "$work/steps-$steps/baseline-tuned.toml" \
+  "$work/steps-$steps/baseline-tuned100k.toml" models/configs/baseline.toml
 cp "$work/steps-$steps/baseline-tuned100k.toml" "$out/steps-$steps/baseline-tuned100k.toml"
 /usr/bin/python3 tools/studies/table5_a2c.py "$work" "$out" "$steps"
 echo "written: $out/table.md, $out/table.csv and steps-$steps/ (the tuned config, the search's trials, compare/)"

@@ -34,10 +34,8 @@ tune_search "$steps" baseline-auc models/configs/baseline.toml --train-seeds "$t
 cp "$study12" "$work/steps-$steps/baseline-tuned.toml"
 echo "== $steps env steps: the auc-tuned, the final-tuned (study 12's) and the shipped configs, $seeds seeds"
 # The auc choice first: exac compare compares the first config with each other one.
-"$exac" compare --configs "$work/steps-$steps/baseline-auc-tuned.toml" "$work/steps-$steps/baseline-tuned.toml" \
-  models/configs/baseline.toml --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \
-  --eval-episodes "$eval" "${launch[@]}" --out "$work/steps-$steps/compare" >"$work/steps-$steps/compare.log"
-copy_compare_outputs "$work/steps-$steps/compare" "$out/steps-$steps/compare"
+table5_compare "$steps" "$work/steps-$steps/baseline-auc-tuned.toml" "$work/steps-$steps/baseline-tuned.toml" \
+  models/configs/baseline.toml
 cp "$study12" "$out/steps-$steps/baseline-tuned.toml"
 /usr/bin/python3 tools/studies/table5_a2c_auc.py "$work" "$out" "$steps"
 echo "written: $out/table.md, $out/table.csv and steps-$steps/ (the tuned configs, the search's trials, compare/)"

@@ -30,10 +30,8 @@ study12=docs/studies/table5-a2c-500k/steps-500000/baseline-tuned.toml
 tune_search "$steps" model4 models/configs/model4.toml --train-seeds "$train_seeds"
 cp "$study12" "$work/steps-$steps/baseline-tuned.toml"
 echo "== $steps env steps: the tuned model4, study 12's tuned baseline and model4 as shipped, $seeds seeds"
-"$exac" compare --configs "$work/steps-$steps/model4-tuned.toml" "$work/steps-$steps/baseline-tuned.toml" \
-  models/configs/model4.toml --env ChallengingCartPole-v1 --seeds "$seeds" --train-steps "$steps" \
-  --eval-episodes "$eval" "${launch[@]}" --out "$work/steps-$steps/compare" >"$work/steps-$steps/compare.log"
-copy_compare_outputs "$work/steps-$steps/compare" "$out/steps-$steps/compare"
+table5_compare "$steps" "$work/steps-$steps/model4-tuned.toml" "$work/steps-$steps/baseline-tuned.toml" \
+  models/configs/model4.toml
 cp "$study12" "$out/steps-$steps/baseline-tuned.toml"
 /usr/bin/python3 tools/studies/table5_model4_500k.py "$work" "$out" "$steps"
 echo "written: $out/table.md, $out/table.csv and steps-$steps/ (the tuned configs, the search's trials, compare/)"

@@ -32,11 +32,8 @@ for steps in $budgets; do
   tune_search "$steps" model4 models/configs/model4.toml --train-seeds "$train_seeds"
   tune_search "$steps" baseline models/configs/baseline.toml --train-seeds "$train_seeds"
   echo "== $steps env steps: the tuned and the shipped configs, $seeds seeds"
-  "$exac" compare --configs "$work/steps-$steps/model4-tuned.toml" "$work/steps-$steps/baseline-tuned.toml" \
-    models/configs/model4.toml models/configs/baseline.toml --env ChallengingCartPole-v1 --seeds "$seeds" \
-    --train-steps "$steps" --eval-episodes "$eval" "${launch[@]}" --out "$work/steps-$steps/compare" \
-    >"$work/steps-$steps/compare.log"
-  copy_compare_outputs "$work/steps-$steps/compare" "$out/steps-$steps/compare"
+  table5_compare "$steps" "$work/steps-$steps/model4-tuned.toml" "$work/steps-$steps/baseline-tuned.toml" \
+    models/configs/model4.toml models/configs/baseline.toml
 done
 # shellcheck disable=SC2086  # the budgets are words
 /usr/bin/python3 "tools/studies/${SUMMARY:-table5_tuned}.py" "$work" "$out" $budgets
