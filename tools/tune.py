@@ -464,10 +464,11 @@ def training_auc(metrics: pathlib.Path) -> float:
 
 def describe(args: argparse.Namespace, score: float, scores: list, greedy: list) -> str:
     """A trial's score as the trial log and the best config's header say it."""
+    name = f"{OBJECTIVES[args.objective]} {score:.2f}"
     if args.objective == "auc":
-        return (f"mean training return {score:.2f} (each training episode weighted by its length){of_runs(scores)};"
+        return (f"{name} (each training episode weighted by its length){of_runs(scores)};"
                 f" greedy reward {sum(greedy) / len(greedy):.2f} over {args.eval_episodes} unseen episodes")
-    return f"mean greedy reward {score:.2f} over {args.eval_episodes} unseen episodes{of_runs(scores)}"
+    return f"{name} over {args.eval_episodes} unseen episodes{of_runs(scores)}"
 
 
 def write_best(study, path: pathlib.Path, args: argparse.Namespace) -> None:
