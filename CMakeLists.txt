@@ -49,13 +49,12 @@ target_include_directories(exac_models PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(exac_models PUBLIC ${TORCH_LIBRARIES} exac_model_spec PRIVATE Eigen3::Eigen fmt::fmt exac_warnings)
 # The fused kernels' Eigen code for this machine's vector width, and only
 # here: GCC 12.2 vectorising exac's other code for AVX2/AVX-512 dropped a
-# double -> float rounding (envs/acrobot.cpp's reset), and Eigen objects
-# compiled for two vector widths must agree on heap alignment, so these
-# units keep the portable units' (malloc's 16 bytes). docs/gru_kernels.md.
+# double -> float rounding (envs/acrobot.cpp's reset). Eigen objects compiled
+# for two vector widths agree on heap alignment through the one
+# EIGEN_MAX_ALIGN_BYTES of cmake/Dependencies.cmake. docs/gru_kernels.md.
 if(EXAC_NATIVE_FLAGS)
   target_compile_options(exac_models PRIVATE ${EXAC_NATIVE_FLAGS} -ffp-contract=off)
-  target_compile_definitions(exac_models PRIVATE EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MALLOC_ALREADY_ALIGNED=1
-                                                 EXAC_NATIVE_KERNELS=1)
+  target_compile_definitions(exac_models PRIVATE EXAC_NATIVE_KERNELS=1)
 endif()
 # The inference GRU's kernels (models/executors/packed_gru_kernels.hpp), once per
 # instruction set, chosen at run time (models/executors/packed_gru.cpp) in native and

@@ -193,7 +193,9 @@ TEST(GruBackends, WholeModelsAgreeInEveryParameterGradient) {
 // and of every parameter; and acting one step at a time without gradients.
 TEST(GruBackends, CarriedSegmentsAgreeInOutputsAndEveryGradient) {
   if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
-  for (const int64_t hidden : {16, 5})          // 5: a part block, the kernels' padded units
+  // 5: a part block, the kernels' padded units. 256: the widest of tools/tune.py's default space, whose
+  // heads' products pack blocks past Eigen's 128 KB stack limit onto the heap (docs/gru_kernels.md).
+  for (const int64_t hidden : {16, 5, 256})
     for (const int64_t batch : {1, 16, 130}) {  // 130: two blocks of the hand GRU's rows
       const std::string what = "h" + std::to_string(hidden) + " B" + std::to_string(batch);
       models::ModelSpec s;
@@ -264,53 +266,57 @@ TEST(GruBackends, FusedInferenceMatchesLibTorchInEveryOutput) {
   // (exac's inference GRU, then LayerNorm, projection and heads in Eigen).
   if (!models::onednn_available()) GTEST_SKIP() << "built without oneDNN";
   for (const auto& [kind, mode] : std::vector<std::pair<std::string, std::string>>{
-           {"model1", "uni"}, {"model3", "bi"}, {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}}) {
-    for (const int64_t batch : {1, 16, 64}) {
-      models::ModelSpec s;
-      s.kind = models::parse_model_kind(kind);
-      s.hidden = 32;
-      s.window = 8;
-      s.dropout = 0.1;
-      torch::manual_seed(6);
-      auto ref = models::make_model(s);
-      s.gru_backend = models::GruBackend::kFused;
-      {
-        // Away from the initialisation (zero biases), the same for both.
-        torch::NoGradGuard no_grad;
-        for (auto& p : ref->parameters()) p.add_(0.1 * torch::randn_like(p));
+           {"model1", "uni"}, {"model3", "bi"}, {"model4", "bi"}, {"model4", "uni"}, {"model4", "dual"}})
+    for (const int64_t hidden : {32, 256})  // 256: as in CarriedSegmentsAgreeInOutputsAndEveryGradient
+      for (const int64_t batch : {1, 16, 64}) {
+        models::ModelSpec s;
+        s.kind = models::parse_model_kind(kind);
+        s.hidden = hidden;
+        s.window = 8;
+        s.dropout = 0.1;
+        torch::manual_seed(6);
+        auto ref = models::make_model(s);
+        s.gru_backend = models::GruBackend::kFused;
+        {
+          // Away from the initialisation (zero biases), the same for both.
+          torch::NoGradGuard no_grad;
+          for (auto& p : ref->parameters()) p.add_(0.1 * torch::randn_like(p));
+        }
+        auto fused = models::make_model(s);
+        copy_parameters(*ref, *fused);
+        ref->eval();
+        fused->eval();
+        const torch::Tensor mask = random_mask(batch, 8);
+        const torch::Tensor w = torch::randn({batch, 8, 4}) * mask.unsqueeze(-1);
+        c10::InferenceMode inference;
+        const auto a = ref->forward_mode(w, mask, models::parse_path_mode(mode));
+        const auto b = fused->forward_mode(w, mask, models::parse_path_mode(mode));
+        const std::string what =
+            kind + " " + mode + " h" + std::to_string(hidden) + " B" + std::to_string(batch);
+        EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << what;
+        EXPECT_LT(relative_error(b.value, a.value), 1e-5) << what;
+        EXPECT_LT(relative_error(b.actor_attention.temporal, a.actor_attention.temporal), 1e-5) << what;
+        EXPECT_LT(relative_error(b.actor_attention.feature, a.actor_attention.feature), 1e-5) << what;
+        EXPECT_LT(relative_error(b.critic_attention.temporal, a.critic_attention.temporal), 1e-5) << what;
+        EXPECT_LT(relative_error(b.critic_attention.feature, a.critic_attention.feature), 1e-5) << what;
+        ASSERT_EQ(a.hidden.size(), b.hidden.size()) << what;
+        for (const auto& [name, h] : a.hidden)
+          EXPECT_LT(relative_error(b.hidden.at(name), h), 1e-5) << what << " " << name;
+        // The logits alone (greedy evaluation skips the critic) are the logits, bit for bit, on either
+        // backend.
+        fused->set_mode(models::parse_path_mode(mode));
+        ref->set_mode(models::parse_path_mode(mode));
+        EXPECT_TRUE(torch::equal(fused->forward_logits(w, mask), b.logits)) << what;
+        EXPECT_TRUE(torch::equal(ref->forward_logits(w, mask), a.logits)) << what;
+        // So are the logits and value alone (rollout collection skips the attention weights and hidden
+        // states).
+        using Pair = std::pair<models::ActorCriticImpl*, const models::PolicyOutput*>;
+        for (const auto& [model, full] : {Pair{fused.get(), &b}, Pair{ref.get(), &a}}) {
+          const auto pv = model->forward_policy_value(w, mask);
+          EXPECT_TRUE(torch::equal(pv.logits, full->logits)) << what;
+          EXPECT_TRUE(torch::equal(pv.value, full->value)) << what;
+        }
       }
-      auto fused = models::make_model(s);
-      copy_parameters(*ref, *fused);
-      ref->eval();
-      fused->eval();
-      const torch::Tensor mask = random_mask(batch, 8);
-      const torch::Tensor w = torch::randn({batch, 8, 4}) * mask.unsqueeze(-1);
-      c10::InferenceMode inference;
-      const auto a = ref->forward_mode(w, mask, models::parse_path_mode(mode));
-      const auto b = fused->forward_mode(w, mask, models::parse_path_mode(mode));
-      const std::string what = kind + " " + mode + " B" + std::to_string(batch);
-      EXPECT_LT(relative_error(b.logits, a.logits), 1e-5) << what;
-      EXPECT_LT(relative_error(b.value, a.value), 1e-5) << what;
-      EXPECT_LT(relative_error(b.actor_attention.temporal, a.actor_attention.temporal), 1e-5) << what;
-      EXPECT_LT(relative_error(b.actor_attention.feature, a.actor_attention.feature), 1e-5) << what;
-      EXPECT_LT(relative_error(b.critic_attention.temporal, a.critic_attention.temporal), 1e-5) << what;
-      EXPECT_LT(relative_error(b.critic_attention.feature, a.critic_attention.feature), 1e-5) << what;
-      ASSERT_EQ(a.hidden.size(), b.hidden.size()) << what;
-      for (const auto& [name, h] : a.hidden) EXPECT_LT(relative_error(b.hidden.at(name), h), 1e-5) << what << " " << name;
-      // The logits alone (greedy evaluation skips the critic) are the logits, bit for bit, on either backend.
-      fused->set_mode(models::parse_path_mode(mode));
-      ref->set_mode(models::parse_path_mode(mode));
-      EXPECT_TRUE(torch::equal(fused->forward_logits(w, mask), b.logits)) << what;
-      EXPECT_TRUE(torch::equal(ref->forward_logits(w, mask), a.logits)) << what;
-      // So are the logits and value alone (rollout collection skips the attention weights and hidden states).
-      using Pair = std::pair<models::ActorCriticImpl*, const models::PolicyOutput*>;
-      for (const auto& [model, full] : {Pair{fused.get(), &b}, Pair{ref.get(), &a}}) {
-        const auto pv = model->forward_policy_value(w, mask);
-        EXPECT_TRUE(torch::equal(pv.logits, full->logits)) << what;
-        EXPECT_TRUE(torch::equal(pv.value, full->value)) << what;
-      }
-    }
-  }
 }
 
 // The inference kernel (models/executors/packed_gru.hpp) for hidden sizes that are

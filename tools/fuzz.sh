@@ -18,7 +18,7 @@ mkdir -p build-fuzz
 # -DNDEBUG as exac's own builds: toml++ 3.3's debug assertions fire on invalid table headers ("[#", "[\0")
 # that its release parser reports as parse errors (the two kept crashers in tests/fuzz/crashes/config).
 flags=(-std=c++17 -O1 -g -DNDEBUG -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -I.
-  -I/usr/include/eigen3)
+  -I/usr/include/eigen3 -DEIGEN_MAX_ALIGN_BYTES=64)  # as cmake/Dependencies.cmake
 envs=(envs/env.cpp envs/cartpole.cpp envs/acrobot.cpp envs/mountain_car.cpp envs/registry.cpp envs/vector_env.cpp)
 io=(src/io/config.cpp src/io/suggest.cpp src/io/files.cpp src/io/toml_text.cpp src/io/printable.cpp "${envs[@]}")
 declare -A sources=(
