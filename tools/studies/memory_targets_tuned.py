@@ -22,6 +22,10 @@ import study_stats
 from memory_targets import POPGYM_GRU, fmt, interval, mmer
 
 PREVIOUS = pathlib.Path("docs/studies/memory-targets/table.csv")  # the untuned carried arm, seeds 100-104
+# Tried after seeing the registered runs (tools/studies/memory_targets_tuned.sh), each with the task whose
+# target and tuned config it shares.
+EXPLORATORY = {"noisypositiononly-medium-prevaction": "noisypositiononly-medium",
+               "repeatfirst-medium-anneal": "repeatfirst-medium"}
 
 
 def parameters(task_dir, arm):
@@ -55,7 +59,7 @@ def main():
         "seeds unless named.\n",
     ]
     rows = []
-    popgym = [t for t in tasks if t in POPGYM_GRU]
+    popgym = [t for t in tasks if EXPLORATORY.get(t, t) in POPGYM_GRU]
     if popgym:
         md.append("## MMER against POPGym's GRU\n")
         md.append(
@@ -77,13 +81,15 @@ def main():
         runs = c["per_seed"]
         m = [mmer(s["training_env_steps"], s["training_rewards"]) for s in runs]
         g = [s["mean"] for s in runs]
-        target = POPGYM_GRU[t]
+        base = EXPLORATORY.get(t, t)
+        target = POPGYM_GRU[base]
         met = round(statistics.fmean(m), 2) >= target
         at = sum(round(x, 2) >= target for x in m)
-        before = previous_mmer(t)
-        chosen = parameters(work / t, "carried-tuned")
+        before = previous_mmer(base)
+        chosen = parameters(work / base, "carried-tuned")
+        label = f"{t} (exploratory)" if t in EXPLORATORY else t
         md.append(
-            f"| {t} | {len(runs)} | {target:.2f} | {interval(m)} | {', '.join(fmt(x) for x in m)} | "
+            f"| {label} | {len(runs)} | {target:.2f} | {interval(m)} | {', '.join(fmt(x) for x in m)} | "
             f"{at} of {len(runs)} | {'yes' if met else 'no'} | {interval(g)} | {fmt(c['training_time_s'], 1)} | "
             f"{interval(before) if before else 'n/a'} | {chosen} |"
         )
@@ -124,11 +130,8 @@ def main():
             f"(95% Welch CI), Welch p = {study_stats.pval(k['welch_t_over_seeds']['p_value'])}; carried at least "
             f"as good on {wins} of {len(k['per_seed'])} paired seeds.\n"
         )
-    (out / "table.md").write_text("\n".join(md) + "\n")
-    with open(out / "table.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["task", "arm", "training_seed", "mmer", "greedy_mean", "training_time_s"])
-        w.writerows(rows)
+    header = ["task", "arm", "training_seed", "mmer", "greedy_mean", "training_time_s"]
+    study_stats.write_tables(out, md, [(header, rows)])
 
 
 if __name__ == "__main__":
