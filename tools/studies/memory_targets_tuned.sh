@@ -54,6 +54,7 @@ for name in ${TASKS:-$all_tasks}; do
   esac
   # tune_search (launcher.sh) reads work, out, space, trials and tune_seed.
   work=$root_work/$name out=$root_out/$name
+  mkdir -p "$work"
   configs=()
   # An exploratory task trains the choice of the registered task it extends (its name up to the last '-').
   [ -n "$tuned" ] || configs=("$root_work/${name%-*}/steps-$search/carried-tuned.toml")
