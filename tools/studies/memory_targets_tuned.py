@@ -97,6 +97,24 @@ def main():
             rows.append([t, "carried-tuned", s["seed"], fmt(x, 6), fmt(s["mean"], 6), fmt(s["training_time_s"], 3)])
     if popgym:
         md.append("")
+        md.append("## Where each run ended\n")
+        md.append(
+            "The mean return of each run's last 100 training episodes (actions sampled) beside the greedy "
+            "evaluation of its final model, per seed in the order above: where both are well below its MMER, the "
+            "run learnt the task during training and lost it before the end.\n"
+        )
+        md.append("| task | last 100 training episodes, per seed | mean [95% CI] | greedy evaluation, per seed |")
+        md.append("| --- | --- | --- | --- |")
+    for t in popgym:
+        runs = json.loads((work / t / "compare" / "results.json").read_text())["configs"]["carried-tuned"]["per_seed"]
+        last = [statistics.fmean(s["training_rewards"][-100:]) for s in runs]
+        label = f"{t} (exploratory)" if t in EXPLORATORY else t
+        md.append(
+            f"| {label} | {', '.join(fmt(x) for x in last)} | {interval(last)} | "
+            f"{', '.join(fmt(s['mean']) for s in runs)} |"
+        )
+    if popgym:
+        md.append("")
     if "cartpole-masked" in tasks:
         t = "cartpole-masked"
         r = json.loads((work / t / "compare" / "results.json").read_text())
