@@ -46,9 +46,14 @@ def previous_mmer(task):
                 if r["task"] == task and r["arm"] == "carried" and r["mmer"]]
 
 
+def label(task):
+    return f"{task} (exploratory)" if task in EXPLORATORY else task
+
+
 def main():
     work, out = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
     tasks = sys.argv[3:]
+    results = {t: json.loads((work / t / "compare" / "results.json").read_text()) for t in tasks}
     md = [
         "# #29's missed targets with the carried arm tuned per task\n",
         "Written by tools/studies/memory_targets_tuned.py from exac compare's results.json of each task "
@@ -76,8 +81,7 @@ def main():
         )
         md.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for t in popgym:
-        r = json.loads((work / t / "compare" / "results.json").read_text())
-        c = r["configs"]["carried-tuned"]
+        c = results[t]["configs"]["carried-tuned"]
         runs = c["per_seed"]
         m = [mmer(s["training_env_steps"], s["training_rewards"]) for s in runs]
         g = [s["mean"] for s in runs]
@@ -87,9 +91,8 @@ def main():
         at = sum(round(x, 2) >= target for x in m)
         before = previous_mmer(base)
         chosen = parameters(work / base, "carried-tuned")
-        label = f"{t} (exploratory)" if t in EXPLORATORY else t
         md.append(
-            f"| {label} | {len(runs)} | {target:.2f} | {interval(m)} | {', '.join(fmt(x) for x in m)} | "
+            f"| {label(t)} | {len(runs)} | {target:.2f} | {interval(m)} | {', '.join(fmt(x) for x in m)} | "
             f"{at} of {len(runs)} | {'yes' if met else 'no'} | {interval(g)} | {fmt(c['training_time_s'], 1)} | "
             f"{interval(before) if before else 'n/a'} | {chosen} |"
         )
@@ -106,18 +109,17 @@ def main():
         md.append("| task | last 100 training episodes, per seed | mean [95% CI] | greedy evaluation, per seed |")
         md.append("| --- | --- | --- | --- |")
     for t in popgym:
-        runs = json.loads((work / t / "compare" / "results.json").read_text())["configs"]["carried-tuned"]["per_seed"]
+        runs = results[t]["configs"]["carried-tuned"]["per_seed"]
         last = [statistics.fmean(s["training_rewards"][-100:]) for s in runs]
-        label = f"{t} (exploratory)" if t in EXPLORATORY else t
         md.append(
-            f"| {label} | {', '.join(fmt(x) for x in last)} | {interval(last)} | "
+            f"| {label(t)} | {', '.join(fmt(x) for x in last)} | {interval(last)} | "
             f"{', '.join(fmt(s['mean']) for s in runs)} |"
         )
     if popgym:
         md.append("")
     if "cartpole-masked" in tasks:
         t = "cartpole-masked"
-        r = json.loads((work / t / "compare" / "results.json").read_text())
+        r = results[t]
         steps = r["train_steps"]
         md.append(f"## cartpole-masked: CartPole-v1, velocities masked, {steps} env steps, both arms tuned alike\n")
         md.append(
